@@ -1,0 +1,72 @@
+"""Thermodynamic observables of a simulation.
+
+* ``T_kin = sum_i m_i v_i^2 / (k_B n_dof)`` with ``n_dof = 3N - 3`` when the dynamics conserves
+  total momentum (DPD) and ``3N`` otherwise (Langevin).
+* ``T_conf = sum_i |grad_i U|^2 / sum_i laplacian_i U`` (configurational temperature), from
+  the conservative forces only.
+* Pressure tensor ``P_ab = (sum_i m_i v_ia v_ib + W_ab) / V`` with the virial
+  ``W_ab = sum_pairs r_ij,a F_ij,b``. Two variants: ``pressure`` uses the conservative forces
+  only (available for every scheme); ``pressure_all`` also includes the dissipative and random
+  forces of the last force evaluation, which exist only for schemes that put the thermostat
+  in the force (velocity Verlet, Groot–Warren); it is NaN otherwise. In both, the kinetic
+  part uses the current velocities.
+"""
+
+import numpy as np
+
+from ..forces.driver import pair_forces
+
+
+def kinetic_temperature(state, conserves_momentum: bool = True) -> float:
+    """Kinetic temperature [energy] with the right number of degrees of freedom."""
+    ndof = 3 * state.n - (3 if conserves_momentum else 0)
+    return 2.0 * state.kinetic_energy() / max(ndof, 1)
+
+
+def configurational_temperature(sim) -> float:
+    """``sum_i |F^C_i|^2 / sum_i lap_i U`` from a conservative-only force evaluation."""
+    s = sim.state
+    f = np.zeros_like(s.positions)
+    virial = np.zeros((2, 6))
+    _, lap = pair_forces(s.positions, s.velocities, s.typeid, s.tags, sim.box.L,
+                         sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.styles,
+                         sim.pair_params, sim.tables, False, sim.thermostat_params,
+                         sim.integrator.timestep, sim.seed, 0, True, f, virial)
+    return float(np.einsum("ij,ij->", f, f) / lap) if lap != 0 else float("nan")
+
+
+def kinetic_tensor(state) -> np.ndarray:
+    """``sum_i m_i v_i (x) v_i`` as (xx, yy, zz, xy, xz, yz)."""
+    m, vel = state.masses, state.velocities
+    t = np.einsum("i,ij,ik->jk", m, vel, vel)
+    return np.array([t[0, 0], t[1, 1], t[2, 2], t[0, 1], t[0, 2], t[1, 2]])
+
+
+def thermo_quantities(sim) -> dict:
+    """Observables of ``sim`` at its current step (reduced or the simulation's units).
+
+    Keys: ``step``, ``time``, ``T_kin``, ``T_conf``, ``pressure`` (conservative virial),
+    ``pressure_all`` (all pair forces, NaN for splitting schemes), ``P_xx`` ... ``P_yz``
+    (conservative), ``E_pot``, ``E_kin``, ``E_total``, ``p_x``, ``p_y``, ``p_z`` (total momentum).
+    """
+    s = sim.state
+    volume = sim.box.volume
+    kin = kinetic_tensor(s)
+    p_cons = (kin + sim.virial[0]) / volume
+    e_kin = s.kinetic_energy()
+    out = {
+        "step": sim.step,
+        "time": sim.time,
+        "T_kin": kinetic_temperature(s, sim.integrator.conserves_momentum),
+        "T_conf": configurational_temperature(sim),
+        "pressure": float(p_cons[:3].mean()),
+        "pressure_all": (float(((kin + sim.virial[1]) / volume)[:3].mean())
+                         if sim.virial_has_thermostat else float("nan")),
+    }
+    for k, name in enumerate(("P_xx", "P_yy", "P_zz", "P_xy", "P_xz", "P_yz")):
+        out[name] = float(p_cons[k])
+    momentum = s.total_momentum()
+    out.update({"E_pot": float(sim.potential_energy), "E_kin": e_kin,
+                "E_total": float(sim.potential_energy) + e_kin,
+                "p_x": float(momentum[0]), "p_y": float(momentum[1]), "p_z": float(momentum[2])})
+    return out

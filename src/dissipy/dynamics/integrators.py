@@ -1,0 +1,255 @@
+"""Integrators for DPD and Langevin dynamics, each a composition of named steps.
+
+Every integrator has ``timestep`` [time], a ``step(sim)`` method whose docstring gives the
+step order, and flags the simulation uses: ``stochastic`` (needs a seed) and
+``conserves_momentum`` (sets the degrees of freedom of the kinetic temperature).
+Steps used (``sim`` helpers and :mod:`.steps` kernels):
+
+* ``kick(h)``: ``v += h F/m``; ``drift(h)``: ``q += h v``;
+* ``neighbours``: rebuild the Verlet list if needed (may reorder particles);
+* ``forces(v)``: conservative forces, plus DPD friction/noise evaluated with velocities ``v``
+  when the integrator puts the thermostat in the force;
+* ``fd_sweep(dt)``: the sequential pairwise fluctuation/dissipation sweep
+  (:mod:`dissipy.forces.sweep`);
+* ``O(h)``: the exact Ornstein–Uhlenbeck velocity step of Langevin dynamics.
+"""
+
+import numpy as np
+
+from .. import validation as v
+from ..errors import InputError
+from ..forces.sweep import EXACT_OU, SHARDLOW_S1, fd_sweep
+from ..forces.thermostat import DPDThermostat
+from .steps import drift, kick, ou_velocities, predicted_velocities
+
+
+class Integrator:
+    """Base class: holds the timestep and, for DPD schemes, the thermostat."""
+
+    name = ""
+    stochastic = False
+    conserves_momentum = True
+    thermostat_in_force = False
+
+    def __init__(self, timestep: float, thermostat: DPDThermostat | None = None):
+        self.timestep = v.positive_real(f"{type(self).__name__}.timestep", timestep)
+        if thermostat is not None and not isinstance(thermostat, DPDThermostat):
+            raise InputError(f"{type(self).__name__}.thermostat: expected a DPDThermostat, "
+                             f"got {type(thermostat).__name__}")
+        self.thermostat = thermostat
+        if thermostat is not None:
+            self.stochastic = True
+
+    def step(self, sim):  # pragma: no cover - abstract
+        """Advance ``sim`` by one timestep."""
+        raise NotImplementedError
+
+    def to_dict(self) -> dict:
+        """Plain-data description."""
+        d = {"integrator": self.name, "timestep": self.timestep}
+        if self.thermostat is not None:
+            d["thermostat"] = self.thermostat.to_dict()
+        return d
+
+
+class GrootWarren(Integrator):
+    """Groot–Warren modified velocity Verlet with parameter ``lam`` (lambda).
+
+    Step order::
+
+        v_half = v + dt/2 F/m           # kick
+        q     += dt v_half              # drift
+        neighbours
+        v_pred = v_half + (lam - 1/2) dt F/m   # = v + lam dt F/m
+        F      = F^C(q) + F^D(q, v_pred) + F^R(q)
+        v      = v_half + dt/2 F/m      # kick
+
+    ``lam = 0.5`` is plain velocity Verlet with the DPD force evaluated at the half-step
+    velocity (what LAMMPS ``pair dpd`` + ``fix nve`` does); Groot and Warren recommended 0.65.
+    R. D. Groot and P. B. Warren, J. Chem. Phys. 107, 4423 (1997).
+    """
+
+    name = "groot_warren"
+    thermostat_in_force = True
+
+    def __init__(self, timestep, thermostat=None, lam: float = 0.65):
+        super().__init__(timestep, thermostat)
+        self.lam = v.real(f"{type(self).__name__}.lam", lam)
+        if not 0.0 <= self.lam <= 1.0:
+            raise InputError(f"{type(self).__name__}.lam = {lam!r}: must lie in [0, 1]")
+        self._vpred = None
+
+    def step(self, sim):
+        """One step (see the class docstring for the order)."""
+        s = sim.state
+        dt = self.timestep
+        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        drift(s.positions, s.velocities, dt)
+        sim.update_neighbors()
+        s = sim.state
+        if self.lam == 0.5 or self.thermostat is None:
+            v_force = s.velocities
+        else:
+            if self._vpred is None or self._vpred.shape != s.velocities.shape:
+                self._vpred = np.empty_like(s.velocities)
+            predicted_velocities(s.velocities, s.forces, sim.inv_mass, (self.lam - 0.5) * dt,
+                                 self._vpred)
+            v_force = self._vpred
+        sim.compute_forces(v_force, with_thermostat=self.thermostat is not None)
+        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+
+    def to_dict(self):
+        """Plain-data description."""
+        return {**super().to_dict(), "lam": self.lam}
+
+
+class VelocityVerlet(GrootWarren):
+    """Velocity Verlet; with a thermostat, DPD forces use the half-step velocities.
+
+    Step order::
+
+        v += dt/2 F/m ; q += dt v ; neighbours ; F = F(q, v) ; v += dt/2 F/m
+
+    Without a thermostat this is the symplectic velocity Verlet (NVE).
+    """
+
+    name = "velocity_verlet"
+
+    def __init__(self, timestep, thermostat=None):
+        super().__init__(timestep, thermostat, lam=0.5)
+
+    def to_dict(self):
+        """Plain-data description."""
+        d = super().to_dict()
+        d.pop("lam")
+        return d
+
+
+class _SweepThenVerlet(Integrator):
+    scheme = -1
+
+    def __init__(self, timestep, thermostat):
+        if thermostat is None:
+            raise InputError(f"{type(self).__name__}.thermostat: required (a DPDThermostat); "
+                             "for a run without friction use VelocityVerlet")
+        super().__init__(timestep, thermostat)
+
+    def step(self, sim):
+        """One step (see the class docstring for the order)."""
+        s = sim.state
+        dt = self.timestep
+        fd_sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+                 sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
+                 self.thermostat.kT, dt, sim.seed, sim.step, self.thermostat.gaussian,
+                 self.scheme)
+        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        drift(s.positions, s.velocities, dt)
+        sim.update_neighbors()
+        s = sim.state
+        sim.compute_forces(s.velocities, with_thermostat=False)
+        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+
+
+class Shardlow(_SweepThenVerlet):
+    """Shardlow's S1 splitting: a sequential pairwise fluctuation/dissipation sweep, then Verlet.
+
+    Step order::
+
+        fd_sweep(dt)     # each pair in turn: S1 closed-form step of its OU dynamics on v_ij
+        v += dt/2 F^C/m ; q += dt v ; neighbours ; F^C = F^C(q) ; v += dt/2 F^C/m
+
+    (The sweep comes first, as in LAMMPS ``fix shardlow``.) The isolated-pair update keeps
+    ``<u^2> = k_B T/mu`` exactly for any dt. T. Shardlow, SIAM J. Sci. Comput. 24, 1267
+    (2003); the lecture's recommended scheme.
+    """
+
+    name = "shardlow"
+    scheme = SHARDLOW_S1
+
+
+class PetersOU(_SweepThenVerlet):
+    """Sequential sweep of exact pairwise Ornstein–Uhlenbeck steps, then Verlet.
+
+    Step order as :class:`Shardlow`, with the pair update
+    ``dp = -mu (1 - e^{-W}) u + sqrt(kT mu (1 - e^{-2W})) xi``, ``W = gamma chi^2 dt / mu``.
+    E. A. J. F. Peters, Europhys. Lett. 66, 311 (2004).
+    """
+
+    name = "peters"
+    scheme = EXACT_OU
+
+
+class LangevinBAOAB(Integrator):
+    """Langevin dynamics ``dp = -grad V dt - gamma p/m dt + sqrt(2 gamma kT) dW``, BAOAB splitting.
+
+    Step order::
+
+        B: v += dt/2 F/m ; A: q += dt/2 v ; O: v <- e^{-gamma dt/m} v + noise ;
+        A: q += dt/2 v ; neighbours ; F = F^C(q) ; B: v += dt/2 F/m
+
+    Not Galilean invariant and does not conserve momentum (the kinetic temperature counts
+    3N degrees of freedom). B. Leimkuhler and C. Matthews, Appl. Math. Res. Express (2013).
+
+    Parameters
+    ----------
+    timestep : float
+        [time]
+    kT : float
+        Temperature [energy].
+    gamma : float or dict
+        Friction [mass/time], one value or one per type name.
+    noise : {"gaussian", "uniform"}
+    """
+
+    name = "langevin"
+    stochastic = True
+    conserves_momentum = False
+
+    def __init__(self, timestep, kT=1.0, gamma=1.0, noise="gaussian"):
+        super().__init__(timestep, None)
+        self.stochastic = True
+        self.kT = v.positive_real("LangevinBAOAB.kT", kT)
+        if isinstance(gamma, dict):
+            self.gamma = {str(k): v.nonnegative_real(f"LangevinBAOAB.gamma[{k!r}]", g)
+                          for k, g in gamma.items()}
+        else:
+            self.gamma = v.nonnegative_real("LangevinBAOAB.gamma", gamma)
+        self.noise = v.one_of("LangevinBAOAB.noise", noise, ("gaussian", "uniform"))
+
+    def gamma_per_particle(self, state) -> np.ndarray:
+        """Friction of every particle [mass/time]."""
+        if isinstance(self.gamma, dict):
+            unknown = set(self.gamma) - set(state.type_names)
+            if unknown:
+                raise InputError(f"LangevinBAOAB.gamma: unknown types {sorted(unknown)}; "
+                                 f"known: {state.type_names}")
+            missing = set(state.type_names) - set(self.gamma)
+            if missing:
+                raise InputError(f"LangevinBAOAB.gamma: no friction for types {sorted(missing)}")
+            per_type = np.array([self.gamma[t] for t in state.type_names])
+            return per_type[state.typeid]
+        return np.full(state.n, self.gamma)
+
+    def step(self, sim):
+        """One step (see the class docstring for the order)."""
+        s = sim.state
+        dt = self.timestep
+        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        drift(s.positions, s.velocities, 0.5 * dt)
+        gamma = self.gamma_per_particle(s) if isinstance(self.gamma, dict) else np.full(s.n, self.gamma)
+        ou_velocities(s.velocities, sim.inv_mass, s.tags, gamma, self.kT, dt, sim.seed, sim.step,
+                      self.noise == "gaussian")
+        drift(s.positions, s.velocities, 0.5 * dt)
+        sim.update_neighbors()
+        s = sim.state
+        sim.compute_forces(s.velocities, with_thermostat=False)
+        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+
+    def to_dict(self):
+        """Plain-data description."""
+        return {"integrator": self.name, "timestep": self.timestep, "kT": self.kT,
+                "gamma": self.gamma, "noise": self.noise}
+
+
+INTEGRATORS = {cls.name: cls for cls in (VelocityVerlet, GrootWarren, Shardlow, PetersOU,
+                                         LangevinBAOAB)}

@@ -1,0 +1,55 @@
+"""Elementary steps that integrators are composed of (kernels over state arrays).
+
+``kick``: ``v += h F / m``; ``drift``: ``q += h v``; ``ou_velocities``: the exact
+Ornstein–Uhlenbeck step of Langevin dynamics ``dv = -(gamma/m) v dt + sqrt(2 gamma kT)/m dW``.
+"""
+
+import math
+
+import numba as nb
+
+from ..random.philox import STREAM_LANGEVIN, particle_noise
+
+
+@nb.njit(cache=True)
+def kick(vel, forces, inv_mass, h):
+    """``v_i += h F_i / m_i``."""
+    for i in range(vel.shape[0]):
+        c = h * inv_mass[i]
+        vel[i, 0] += c * forces[i, 0]
+        vel[i, 1] += c * forces[i, 1]
+        vel[i, 2] += c * forces[i, 2]
+
+
+@nb.njit(cache=True)
+def drift(pos, vel, h):
+    """``q_i += h v_i``."""
+    for i in range(pos.shape[0]):
+        pos[i, 0] += h * vel[i, 0]
+        pos[i, 1] += h * vel[i, 1]
+        pos[i, 2] += h * vel[i, 2]
+
+
+@nb.njit(cache=True)
+def predicted_velocities(vel, forces, inv_mass, h, out):
+    """``out_i = v_i + h F_i / m_i`` (Groot–Warren's predicted velocity)."""
+    for i in range(vel.shape[0]):
+        c = h * inv_mass[i]
+        for d in range(3):
+            out[i, d] = vel[i, d] + c * forces[i, d]
+
+
+@nb.njit(cache=True)
+def ou_velocities(vel, inv_mass, tags, gamma, kT, h, seed, step, gaussian):
+    """Exact OU step over ``h``: ``v <- a v + sqrt((1 - a^2) kT / m) G``, ``a = exp(-gamma h/m)``.
+
+    ``gamma`` is a per-particle friction [mass/time]; noise from Philox keyed on
+    (seed, STREAM_LANGEVIN, step) and counted by the particle's tag.
+    """
+    for i in range(vel.shape[0]):
+        a = math.exp(-gamma[i] * h * inv_mass[i])
+        s = math.sqrt((1.0 - a * a) * kT * inv_mass[i])
+        g0, g1, g2, _ = particle_noise(seed, STREAM_LANGEVIN, step, tags[i], gaussian)
+        vel[i, 0] = a * vel[i, 0] + s * g0
+        vel[i, 1] = a * vel[i, 1] + s * g1
+        vel[i, 2] = a * vel[i, 2] + s * g2

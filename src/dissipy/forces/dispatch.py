@@ -1,0 +1,24 @@
+"""Select the conservative pair evaluator by style id (the one place that lists them).
+
+Numba cannot cache functions that receive other jitted functions as arguments or closures, so
+the generic loop drivers call this dispatcher with an integer style id; each branch is one
+small evaluator ``evaluate(r, prm, tables) -> (U, F, d2U/dr2)`` (``F = -dU/dr``).
+"""
+
+import numba as nb
+
+from .styles import exp6, lj, soft, table
+
+SOFT, LJ, EXP6, TABLE = 0, 1, 2, 3
+
+
+@nb.njit(cache=True, inline="always")
+def conservative_pair(style, r, prm, tables):
+    """``(U, F, d2U/dr2)`` of style ``style`` at distance ``r`` with parameter row ``prm``."""
+    if style == SOFT:
+        return soft.evaluate(r, prm, tables)
+    if style == LJ:
+        return lj.evaluate(r, prm, tables)
+    if style == EXP6:
+        return exp6.evaluate(r, prm, tables)
+    return table.evaluate(r, prm, tables)

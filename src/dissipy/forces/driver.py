@@ -1,0 +1,143 @@
+"""The generic pair-force loop over a half neighbour list (written once, used by every scheme).
+
+For each listed pair within its cut-offs the driver evaluates the conservative styles
+(:func:`dissipy.forces.dispatch.conservative_pair`) and, when asked, the DPD dissipative and
+random forces::
+
+    F^C_ij = F(r) e_ij
+    F^D_ij = -gamma chi^2 (e.v_ij) e_ij - gamma_perp chi^2 (I - e e^T) v_ij
+    F^R_ij = [sigma chi xi_ij e_ij + sigma_perp chi (I - e e^T) xi_vec_ij] / sqrt(dt)
+
+and accumulates ``F_i += F_ij``, ``F_j -= F_ij`` (serial loop: no race, a fixed order).
+It also returns the potential energy, the virial tensor ``sum_pairs r_ij (x) F_ij`` of the
+conservative forces and of all forces, and (for the configurational temperature) the sum of
+the Laplacian of the potential energy.
+"""
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..random.philox import STREAM_DPD_FORCE, pair_noise, pair_noise_scalar
+from ..state.geometry import separation
+from .dispatch import conservative_pair
+from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
+                         TH_SIGMA_PERP, weight)
+
+
+@nb.njit(cache=True)
+def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
+                styles, prm, tables, with_thermostat, th, dt, seed, step, gaussian,
+                forces, virial):
+    """Accumulate pair forces into ``forces`` (zeroed here).
+
+    Parameters
+    ----------
+    styles : (nforces,) int64
+        Style id of each conservative force object.
+    prm : (nforces, nt, nt, NPARAM) float64
+        Parameter rows; ``prm[k, a, b, 0]`` is the cut-off.
+    th : (nt, nt, NTHERMO) float64
+        Thermostat rows (used when ``with_thermostat``).
+    virial : (2, 6) float64
+        Output: ``[conservative, all]`` virial sums ``(xx, yy, zz, xy, xz, yz)``.
+
+    Returns
+    -------
+    energy, laplacian : float
+        Potential energy and ``sum_pairs 2 (U'' + 2 U'/r)`` (3D Laplacian summed over both
+        particles of each pair).
+    """
+    n = pos.shape[0]
+    nforces = styles.shape[0]
+    forces[:, :] = 0.0
+    virial[:, :] = 0.0
+    energy = 0.0
+    laplacian = 0.0
+    inv_sqrt_dt = 1.0 / math.sqrt(dt) if with_thermostat else 0.0
+    for i in range(n):
+        ti = typeid[i]
+        fix = 0.0
+        fiy = 0.0
+        fiz = 0.0
+        for c in range(count[i]):
+            j = nbr[i, c]
+            tj = typeid[j]
+            dx, dy, dz = separation(pos, i, j, L, periodic)
+            r2 = dx * dx + dy * dy + dz * dz
+            r = -1.0
+            fc = 0.0  # conservative F(r), along e_ij
+            for k in range(nforces):
+                rc = prm[k, ti, tj, 0]
+                if r2 < rc * rc:
+                    if r < 0.0:
+                        r = math.sqrt(r2)
+                    u, f, d2u = conservative_pair(styles[k], r, prm[k, ti, tj], tables)
+                    energy += u
+                    fc += f
+                    laplacian += 2.0 * (d2u - 2.0 * f / r)
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            if r > 0.0:
+                fx = fc * dx / r
+                fy = fc * dy / r
+                fz = fc * dz / r
+                virial[0, 0] += dx * fx
+                virial[0, 1] += dy * fy
+                virial[0, 2] += dz * fz
+                virial[0, 3] += dx * fy
+                virial[0, 4] += dx * fz
+                virial[0, 5] += dy * fz
+            if with_thermostat:
+                rct = th[ti, tj, TH_RCUT]
+                if r2 < rct * rct:
+                    if r < 0.0:
+                        r = math.sqrt(r2)
+                    chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
+                    ex = dx / r
+                    ey = dy / r
+                    ez = dz / r
+                    vx = vel[i, 0] - vel[j, 0]
+                    vy = vel[i, 1] - vel[j, 1]
+                    vz = vel[i, 2] - vel[j, 2]
+                    ev = ex * vx + ey * vy + ez * vz
+                    gperp = th[ti, tj, TH_GAMMA_PERP]
+                    if gperp > 0.0:
+                        xi, x1, x2, x3 = pair_noise(seed, STREAM_DPD_FORCE, step,
+                                                    tags[i], tags[j], gaussian)
+                    else:
+                        xi = pair_noise_scalar(seed, STREAM_DPD_FORCE, step,
+                                               tags[i], tags[j], gaussian)
+                    # F^D + F^R along e_ij
+                    fpar = (-th[ti, tj, TH_GAMMA] * chi * chi * ev
+                            + th[ti, tj, TH_SIGMA] * chi * xi * inv_sqrt_dt)
+                    fx += fpar * ex
+                    fy += fpar * ey
+                    fz += fpar * ez
+                    if gperp > 0.0:
+                        # perpendicular part: P_perp w = w - (e.w) e
+                        ex3 = ex * x1 + ey * x2 + ez * x3
+                        a = -gperp * chi * chi
+                        b = th[ti, tj, TH_SIGMA_PERP] * chi * inv_sqrt_dt
+                        fx += a * (vx - ev * ex) + b * (x1 - ex3 * ex)
+                        fy += a * (vy - ev * ey) + b * (x2 - ex3 * ey)
+                        fz += a * (vz - ev * ez) + b * (x3 - ex3 * ez)
+            if r > 0.0:
+                virial[1, 0] += dx * fx
+                virial[1, 1] += dy * fy
+                virial[1, 2] += dz * fz
+                virial[1, 3] += dx * fy
+                virial[1, 4] += dx * fz
+                virial[1, 5] += dy * fz
+                fix += fx
+                fiy += fy
+                fiz += fz
+                forces[j, 0] -= fx
+                forces[j, 1] -= fy
+                forces[j, 2] -= fz
+        forces[i, 0] += fix
+        forces[i, 1] += fiy
+        forces[i, 2] += fiz
+    return energy, laplacian

@@ -1,0 +1,135 @@
+"""Verlet (half) neighbour lists with a skin, built from cell lists.
+
+Format ("dense half list", as jax-md's ``Dense`` format): ``nbr[i, :count[i]]`` are the rows
+``j`` paired with row ``i``; each unordered pair within ``r_list = r_cut + skin`` appears once.
+The capacity (columns of ``nbr``) is allocated in Python; the compiled build returns the
+largest count it needed, and Python grows the buffer and rebuilds when it overflowed.
+
+The list is rebuilt when some particle moved more than half the skin since the last build.
+Each rebuild wraps positions, sorts particles by (cell, tag) (see :mod:`.cells`) and permutes
+every state field accordingly.
+"""
+
+import numba as nb
+import numpy as np
+
+from ..errors import InputError, SimulationError
+from ..state.geometry import separation, wrap_positions
+from .cells import cell_grid, sort_by_cell, stencil_table
+
+
+@nb.njit(cache=True, parallel=True)
+def build_half_list(pos, sorted_cell, cell_start, stencil, half, L, periodic, r_list_sq,
+                    nbr, count):
+    """Fill ``nbr``/``count``; return the largest count needed (may exceed capacity)."""
+    n = pos.shape[0]
+    capacity = nbr.shape[1]
+    for i in nb.prange(n):
+        ci = sorted_cell[i]
+        c = 0
+        for s in range(stencil.shape[1]):
+            cj = stencil[ci, s]
+            if cj < 0:
+                continue
+            start = cell_start[cj]
+            if cj == ci or not half:
+                if start <= i:
+                    start = i + 1
+            for j in range(start, cell_start[cj + 1]):
+                dx, dy, dz = separation(pos, i, j, L, periodic)
+                if dx * dx + dy * dy + dz * dz < r_list_sq:
+                    if c < capacity:
+                        nbr[i, c] = j
+                    c += 1
+        count[i] = c
+    largest = 0
+    for i in range(n):
+        if count[i] > largest:
+            largest = count[i]
+    return largest
+
+
+@nb.njit(cache=True)
+def max_displacement_sq(pos, ref):
+    """Largest squared displacement since the reference positions."""
+    best = 0.0
+    for i in range(pos.shape[0]):
+        d = 0.0
+        for k in range(3):
+            x = pos[i, k] - ref[i, k]
+            d += x * x
+        if d > best:
+            best = d
+    return best
+
+
+class NeighborList:
+    """Half Verlet list with automatic rebuild.
+
+    Parameters
+    ----------
+    r_cut : float
+        Largest interaction cut-off [length].
+    skin : float
+        Extra radius [length]; the list is rebuilt when a particle has moved more than
+        ``skin / 2`` since the last build.
+    """
+
+    def __init__(self, r_cut: float, skin: float = 0.4):
+        if not skin >= 0:
+            raise InputError(f"skin = {skin!r}: must be >= 0")
+        self.r_cut = float(r_cut)
+        self.skin = float(skin)
+        self.r_list = self.r_cut + self.skin
+        self.capacity = 0
+        self.nbr = np.zeros((0, 0), np.int32)
+        self.count = np.zeros(0, np.int32)
+        self.reference = None
+        self.builds = 0
+        self._grid = None
+
+    def _grid_for(self, box):
+        key = (box.lengths, box.periodic)
+        if self._grid is None or self._grid[0] != key:
+            ncell = cell_grid(box.lengths, self.r_list)
+            stencil, half = stencil_table(ncell, box.periodic)
+            self._grid = (key, ncell, stencil, half)
+        return self._grid[1:]
+
+    def needs_rebuild(self, state) -> bool:
+        """Whether some particle moved more than half the skin since the last build."""
+        if self.reference is None or self.reference.shape != state.positions.shape:
+            return True
+        return max_displacement_sq(state.positions, self.reference) > (0.5 * self.skin) ** 2
+
+    def build(self, state, box, step=None):
+        """Wrap, sort and rebuild; permutes ``state`` in place. Returns the permutation."""
+        lost, first = wrap_positions(state.positions, state.image, box.lo_array, box.L,
+                                     box.periodic_array)
+        if lost:
+            q = state.positions[first]
+            raise SimulationError(
+                f"{lost} particle(s) left the box along a non-periodic axis (first: tag "
+                f"{state.tags[first]} at {q.tolist()}, box lo {list(box.lo)} hi {list(box.hi)}); "
+                "reduce the timestep or add walls", step)
+        ncell, stencil, half = self._grid_for(box)
+        perm, cell_start, sorted_cell = sort_by_cell(state.positions, state.tags, box.lo_array,
+                                                     box.L, ncell)
+        state.permute(perm)
+        n = state.n
+        if self.capacity == 0:
+            density = n / box.volume
+            self.capacity = max(8, int(1.5 * density * 2.0 * np.pi / 3.0 * self.r_list ** 3) + 8)
+        while True:
+            if self.nbr.shape != (n, self.capacity):
+                self.nbr = np.zeros((n, self.capacity), np.int32)
+                self.count = np.zeros(n, np.int32)
+            largest = build_half_list(state.positions, sorted_cell, cell_start, stencil, half,
+                                      box.L, box.periodic_array, self.r_list ** 2, self.nbr,
+                                      self.count)
+            if largest <= self.capacity:
+                break
+            self.capacity = int(largest * 1.2) + 4
+        self.reference = state.positions.copy()
+        self.builds += 1
+        return perm

@@ -1,0 +1,149 @@
+"""The :class:`Simulation`: holds the state, the forces and the integrator, and runs steps.
+
+Contract of :meth:`Simulation.run` (one iteration per step)::
+
+    integrator.step(sim)      # composed of kick/drift/neighbours/forces/sweep steps
+    step += 1
+    callbacks(sim)            # writers, loggers (every step they ask for)
+
+Everything is validated in the constructor, before any kernel runs: types known to the
+state, every type pair set, cut-offs below half the box, a seed when the dynamics is
+stochastic.
+"""
+
+import numpy as np
+
+from . import validation as v
+from .analysis import thermo as thermo_mod
+from .errors import InputError, SimulationError
+from .forces.pair import PairForce
+from .neighbor.verlet import NeighborList
+from .state.box import Box
+from .state.state import State
+from .forces.driver import pair_forces
+
+
+class Simulation:
+    """A system, its forces and its integrator.
+
+    Parameters
+    ----------
+    state : State
+    box : Box
+    forces : sequence of PairForce
+        Conservative pair forces (may be empty, e.g. a pure thermostat).
+    integrator : Integrator
+    seed : int, optional
+        Random seed; required when the integrator is stochastic.
+    skin : float
+        Verlet-list skin [length].
+    """
+
+    def __init__(self, state: State, box: Box, forces=(), integrator=None, seed=None,
+                 skin: float = 0.4):
+        if not isinstance(state, State):
+            raise InputError(f"state: expected a dissipy State, got {type(state).__name__}")
+        if not isinstance(box, Box):
+            raise InputError(f"box: expected a dissipy Box, got {type(box).__name__}")
+        if integrator is None:
+            raise InputError("integrator: required (e.g. dissipy.dynamics.Shardlow(timestep=0.04, "
+                             "thermostat=...))")
+        self.state = state
+        self.box = box
+        self.forces = list(forces)
+        for k, f in enumerate(self.forces):
+            if not isinstance(f, PairForce):
+                raise InputError(f"forces[{k}]: expected a pair force, got {type(f).__name__}")
+        self.integrator = integrator
+        self.seed = (v.seed("seed", seed) if integrator.stochastic or seed is not None
+                     else 0)
+        self.skin = v.nonnegative_real("skin", skin)
+        self.step = 0
+        names = state.type_names
+        for f in self.forces + ([integrator.thermostat] if integrator.thermostat else []):
+            if f.types is not None:
+                for t in f.types:
+                    if t not in names:
+                        raise InputError(f"{type(f).__name__}: unknown particle type {t!r}; "
+                                         f"the state has types {names}")
+        self.styles = np.array([f.style_id for f in self.forces], dtype=np.int64)
+        nt = len(names)
+        self.pair_params = (np.stack([f.compile(names) for f in self.forces])
+                            if self.forces else np.zeros((0, nt, nt, 8)))
+        tables = [f.tables() for f in self.forces if hasattr(f, "tables")]
+        self.tables = next((t for f, t in zip(self.forces, tables) if f.name == "table"),
+                           np.zeros((1, 2, 2)))
+        th = integrator.thermostat
+        self.thermostat_params = th.compile(names) if th is not None else np.zeros((nt, nt, 6))
+        cutoffs = [float(self.pair_params[..., 0].max()) if self.forces else 0.0,
+                   float(self.thermostat_params[..., 0].max())]
+        self.r_cut = max(cutoffs)
+        if self.r_cut <= 0:
+            raise InputError("no interaction: give at least one pair force or a thermostat")
+        if self.r_cut > box.max_cutoff():
+            raise InputError(f"cut-off {self.r_cut} is longer than half the shortest periodic box "
+                             f"edge ({box.max_cutoff()}); use a larger box or a shorter cut-off")
+        if hasattr(integrator, "gamma_per_particle"):
+            integrator.gamma_per_particle(state)  # validates per-type frictions
+        self.nlist = NeighborList(self.r_cut, self.skin)
+        self.potential_energy = 0.0
+        self.laplacian = 0.0
+        self.virial = np.zeros((2, 6))
+        self.virial_has_thermostat = False
+        self.inv_mass = 1.0 / state.masses
+        self.callbacks = []
+        self._noise_step = 0  # forces computed during step n use the noise of time level n + 1
+        self.update_neighbors(force=True)
+        self.compute_forces(self.state.velocities, with_thermostat=integrator.thermostat_in_force)
+
+    # ----------------------------------------------------------------- steps used by integrators
+    def update_neighbors(self, force: bool = False) -> bool:
+        """Rebuild the neighbour list if a particle moved more than half the skin."""
+        if not force and not self.nlist.needs_rebuild(self.state):
+            return False
+        self.nlist.build(self.state, self.box, self.step)
+        self.inv_mass = 1.0 / self.state.masses
+        return True
+
+    def compute_forces(self, velocities, with_thermostat: bool):
+        """Pair forces into ``state.forces``; the thermostat part uses ``velocities``."""
+        s = self.state
+        with_th = bool(with_thermostat and self.integrator.thermostat is not None)
+        th = self.integrator.thermostat
+        self.potential_energy, self.laplacian = pair_forces(
+            s.positions, velocities, s.typeid, s.tags, self.box.L, self.box.periodic_array,
+            self.nlist.nbr, self.nlist.count, self.styles, self.pair_params, self.tables,
+            with_th, self.thermostat_params, self.integrator.timestep, self.seed, self._noise_step,
+            th.gaussian if th is not None else True, s.forces, self.virial)
+        self.virial_has_thermostat = with_th
+
+    # ----------------------------------------------------------------------------- running
+    def run(self, steps: int, check_every: int = 100):
+        """Advance ``steps`` timesteps; NaN checks every ``check_every`` steps."""
+        steps = v.integer("steps", steps, minimum=0)
+        for _ in range(steps):
+            self._noise_step = self.step + 1
+            self.integrator.step(self)
+            self.step += 1
+            if self.step % check_every == 0:
+                self.check_finite()
+            for cb in self.callbacks:
+                cb(self)
+        self.check_finite()
+
+    def check_finite(self):
+        """Raise :class:`SimulationError` if positions or velocities are not finite."""
+        s = self.state
+        if not (np.isfinite(s.velocities).all() and np.isfinite(s.positions).all()):
+            raise SimulationError("positions or velocities became NaN or infinite; reduce the "
+                                  "timestep or check the pair parameters", self.step)
+
+    # -------------------------------------------------------------------------- observables
+    @property
+    def time(self) -> float:
+        """Simulated time [time]."""
+        return self.step * self.integrator.timestep
+
+    def thermo(self) -> dict:
+        """Current observables (see :func:`dissipy.analysis.thermo.thermo_quantities`)."""
+        return thermo_mod.thermo_quantities(self)

@@ -1,0 +1,64 @@
+"""The one place that declares the per-particle fields of a :class:`~dissipy.state.State`.
+
+Each field says its dtype, its trailing shape, whether it is written to trajectories and to
+checkpoints, and its name in GSD files (standard GSD particle fields, or ``log/particles/...``
+for the others, which OVITO reads as extra properties). Later physics adds fields here
+(internal energy for DPDE, density for SDPD, progress variable for reactive DPDE); the state,
+the neighbour-list sort, the writers and the checkpoints all iterate over this table.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """Description of one per-particle field.
+
+    Parameters
+    ----------
+    name : str
+        Attribute name on :class:`State`.
+    dtype : numpy dtype
+        Storage type (float64 for every physical quantity).
+    shape : tuple
+        Trailing shape (``()`` for a scalar per particle, ``(3,)`` for a vector).
+    trajectory : bool
+        Written in every trajectory frame.
+    checkpoint : bool
+        Written to checkpoints (everything needed to continue exactly).
+    gsd_name : str or None
+        Name in GSD files; ``None`` means not written to GSD.
+    units : str
+        Physical dimension, for documentation and unit conversion at I/O.
+    """
+
+    name: str
+    dtype: type
+    shape: tuple
+    trajectory: bool
+    checkpoint: bool
+    gsd_name: str | None
+    units: str
+
+
+CORE_FIELDS = (
+    FieldSpec("positions", np.float64, (3,), True, True, "particles/position", "length"),
+    FieldSpec("velocities", np.float64, (3,), True, True, "particles/velocity", "velocity"),
+    FieldSpec("masses", np.float64, (), True, True, "particles/mass", "mass"),
+    FieldSpec("typeid", np.int32, (), True, True, "particles/typeid", "1"),
+    FieldSpec("tags", np.int64, (), True, True, "log/particles/tag", "1"),
+    FieldSpec("image", np.int32, (3,), True, True, "particles/image", "1"),
+    FieldSpec("forces", np.float64, (3,), True, True, "log/particles/force", "force"),
+)
+
+#: Optional fields, present only when a model needs them.
+OPTIONAL_FIELDS = (
+    FieldSpec("internal_energy", np.float64, (), True, True,
+              "log/particles/internal_energy", "energy"),
+    FieldSpec("density", np.float64, (), True, True, "log/particles/density", "mass/length^3"),
+    FieldSpec("progress", np.float64, (), True, True, "log/particles/progress", "1"),
+)
+
+FIELDS = {f.name: f for f in CORE_FIELDS + OPTIONAL_FIELDS}
