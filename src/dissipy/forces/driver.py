@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 from ..random.philox import STREAM_DPD_FORCE, pair_noise, pair_noise_scalar
-from ..state.geometry import separation
+from ..state.geometry import box_scalars, min_image
 from .dispatch import conservative_pair
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
@@ -51,20 +51,32 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
     """
     n = pos.shape[0]
     nforces = styles.shape[0]
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     forces[:, :] = 0.0
-    virial[:, :] = 0.0
     energy = 0.0
     laplacian = 0.0
+    # conservative virial (c*) and the dissipative + random part (t*), kept in registers
+    cxx = cyy = czz = cxy = cxz = cyz = 0.0
+    txx = tyy = tzz = txy = txz = tyz = 0.0
     inv_sqrt_dt = 1.0 / math.sqrt(dt) if with_thermostat else 0.0
     for i in range(n):
         ti = typeid[i]
+        xi_ = pos[i, 0]
+        yi_ = pos[i, 1]
+        zi_ = pos[i, 2]
+        vix = vel[i, 0]
+        viy = vel[i, 1]
+        viz = vel[i, 2]
+        tag_i = tags[i]
         fix = 0.0
         fiy = 0.0
         fiz = 0.0
         for c in range(count[i]):
             j = nbr[i, c]
             tj = typeid[j]
-            dx, dy, dz = separation(pos, i, j, L, periodic)
+            dx = min_image(xi_ - pos[j, 0], lx, hx)
+            dy = min_image(yi_ - pos[j, 1], ly, hy)
+            dz = min_image(zi_ - pos[j, 2], lz, hz)
             r2 = dx * dx + dy * dy + dz * dz
             r = -1.0
             fc = 0.0  # conservative F(r), along e_ij
@@ -81,56 +93,62 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
             fy = 0.0
             fz = 0.0
             if r > 0.0:
-                fx = fc * dx / r
-                fy = fc * dy / r
-                fz = fc * dz / r
-                virial[0, 0] += dx * fx
-                virial[0, 1] += dy * fy
-                virial[0, 2] += dz * fz
-                virial[0, 3] += dx * fy
-                virial[0, 4] += dx * fz
-                virial[0, 5] += dy * fz
+                a = fc / r
+                fx = a * dx
+                fy = a * dy
+                fz = a * dz
+                cxx += dx * fx
+                cyy += dy * fy
+                czz += dz * fz
+                cxy += dx * fy
+                cxz += dx * fz
+                cyz += dy * fz
             if with_thermostat:
                 rct = th[ti, tj, TH_RCUT]
                 if r2 < rct * rct:
                     if r < 0.0:
                         r = math.sqrt(r2)
                     chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
-                    ex = dx / r
-                    ey = dy / r
-                    ez = dz / r
-                    vx = vel[i, 0] - vel[j, 0]
-                    vy = vel[i, 1] - vel[j, 1]
-                    vz = vel[i, 2] - vel[j, 2]
+                    inv_r = 1.0 / r
+                    ex = dx * inv_r
+                    ey = dy * inv_r
+                    ez = dz * inv_r
+                    vx = vix - vel[j, 0]
+                    vy = viy - vel[j, 1]
+                    vz = viz - vel[j, 2]
                     ev = ex * vx + ey * vy + ez * vz
                     gperp = th[ti, tj, TH_GAMMA_PERP]
                     if gperp > 0.0:
                         xi, x1, x2, x3 = pair_noise(seed, STREAM_DPD_FORCE, step,
-                                                    tags[i], tags[j], gaussian)
+                                                    tag_i, tags[j], gaussian)
                     else:
                         xi = pair_noise_scalar(seed, STREAM_DPD_FORCE, step,
-                                               tags[i], tags[j], gaussian)
+                                               tag_i, tags[j], gaussian)
+                        x1 = x2 = x3 = 0.0
                     # F^D + F^R along e_ij
                     fpar = (-th[ti, tj, TH_GAMMA] * chi * chi * ev
                             + th[ti, tj, TH_SIGMA] * chi * xi * inv_sqrt_dt)
-                    fx += fpar * ex
-                    fy += fpar * ey
-                    fz += fpar * ez
+                    gx = fpar * ex
+                    gy = fpar * ey
+                    gz = fpar * ez
                     if gperp > 0.0:
                         # perpendicular part: P_perp w = w - (e.w) e
                         ex3 = ex * x1 + ey * x2 + ez * x3
                         a = -gperp * chi * chi
                         b = th[ti, tj, TH_SIGMA_PERP] * chi * inv_sqrt_dt
-                        fx += a * (vx - ev * ex) + b * (x1 - ex3 * ex)
-                        fy += a * (vy - ev * ey) + b * (x2 - ex3 * ey)
-                        fz += a * (vz - ev * ez) + b * (x3 - ex3 * ez)
+                        gx += a * (vx - ev * ex) + b * (x1 - ex3 * ex)
+                        gy += a * (vy - ev * ey) + b * (x2 - ex3 * ey)
+                        gz += a * (vz - ev * ez) + b * (x3 - ex3 * ez)
+                    txx += dx * gx
+                    tyy += dy * gy
+                    tzz += dz * gz
+                    txy += dx * gy
+                    txz += dx * gz
+                    tyz += dy * gz
+                    fx += gx
+                    fy += gy
+                    fz += gz
             if r > 0.0:
-                virial[1, 0] += dx * fx
-                virial[1, 1] += dy * fy
-                virial[1, 2] += dz * fz
-                virial[1, 3] += dx * fy
-                virial[1, 4] += dx * fz
-                virial[1, 5] += dy * fz
                 fix += fx
                 fiy += fy
                 fiz += fz
@@ -140,4 +158,16 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
         forces[i, 0] += fix
         forces[i, 1] += fiy
         forces[i, 2] += fiz
+    virial[0, 0] = cxx
+    virial[0, 1] = cyy
+    virial[0, 2] = czz
+    virial[0, 3] = cxy
+    virial[0, 4] = cxz
+    virial[0, 5] = cyz
+    virial[1, 0] = cxx + txx
+    virial[1, 1] = cyy + tyy
+    virial[1, 2] = czz + tzz
+    virial[1, 3] = cxy + txy
+    virial[1, 4] = cxz + txz
+    virial[1, 5] = cyz + tyz
     return energy, laplacian

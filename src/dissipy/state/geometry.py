@@ -29,6 +29,28 @@ def separation(pos, i, j, L, periodic):
     return dx, dy, dz
 
 
+@nb.njit(cache=True, inline="always")
+def box_scalars(L, periodic):
+    """``(Lx, Ly, Lz, hx, hy, hz)`` with ``h = L/2`` on periodic axes and ``inf`` otherwise.
+
+    Loops hoist these out of their inner loop and call :func:`min_image`.
+    """
+    hx = 0.5 * L[0] if periodic[0] else np.inf
+    hy = 0.5 * L[1] if periodic[1] else np.inf
+    hz = 0.5 * L[2] if periodic[2] else np.inf
+    return L[0], L[1], L[2], hx, hy, hz
+
+
+@nb.njit(cache=True, inline="always")
+def min_image(d, length, half):
+    """One minimum-image shift of ``d`` (``half = inf`` on a non-periodic axis)."""
+    if d > half:
+        return d - length
+    if d < -half:
+        return d + length
+    return d
+
+
 @nb.njit(cache=True)
 def wrap_positions(pos, image, lo, L, periodic):
     """Wrap periodic coordinates into ``[lo, lo + L)`` and count box crossings in ``image``.

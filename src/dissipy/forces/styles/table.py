@@ -235,7 +235,10 @@ def load_table(values: dict, where: str):
         if not values["file"] or not values["keyword"]:
             missing = "file" if not values["file"] else "keyword"
             raise InputError(f"{where}: {missing!r} is required with a table file")
-        r, u, f = read_lammps_table(values["file"], values["keyword"])
+        try:
+            r, u, f = read_lammps_table(values["file"], values["keyword"])
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
         src = f"{where} (from {values['file']!r}, section {values['keyword']!r})"
         for nm, a in (("r", r), ("U", u), ("F", f)):
             bad = np.flatnonzero(~np.isfinite(a))
