@@ -78,6 +78,8 @@ class Simulation:
         cutoffs = [float(self.pair_params[..., 0].max()) if self.forces else 0.0,
                    float(self.thermostat_params[..., 0].max())]
         self.r_cut = max(cutoffs)
+        per_pair = [self.thermostat_params[..., 0]] + [p[..., 0] for p in self.pair_params]
+        self.cut_sq = np.max(np.stack(per_pair), axis=0) ** 2
         if self.r_cut <= 0:
             raise InputError("no interaction: give at least one pair force or a thermostat")
         if self.r_cut > box.max_cutoff():
@@ -87,7 +89,6 @@ class Simulation:
             integrator.gamma_per_particle(state)  # validates per-type frictions
         self.nlist = NeighborList(self.r_cut, self.skin)
         self.potential_energy = 0.0
-        self.laplacian = 0.0
         self.virial = np.zeros((2, 6))
         self.virial_has_thermostat = False
         self.inv_mass = 1.0 / state.masses
@@ -110,11 +111,12 @@ class Simulation:
         s = self.state
         with_th = bool(with_thermostat and self.integrator.thermostat is not None)
         th = self.integrator.thermostat
-        self.potential_energy, self.laplacian = pair_forces(
+        self.potential_energy, _ = pair_forces(
             s.positions, velocities, s.typeid, s.tags, self.box.L, self.box.periodic_array,
-            self.nlist.nbr, self.nlist.count, self.styles, self.pair_params, self.tables,
-            with_th, self.thermostat_params, self.integrator.timestep, self.seed, self._noise_step,
-            th.gaussian if th is not None else True, s.forces, self.virial)
+            self.nlist.nbr, self.nlist.count, self.cut_sq, self.styles, self.pair_params,
+            self.tables, with_th, self.thermostat_params, self.integrator.timestep, self.seed,
+            self._noise_step, th.gaussian if th is not None else True, False, s.forces,
+            self.virial)
         self.virial_has_thermostat = with_th
 
     # ----------------------------------------------------------------------------- running

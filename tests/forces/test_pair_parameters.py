@@ -190,11 +190,15 @@ def test_table_file_errors_name_the_file(tmp_path):
     path = tmp_path / "pot.table"
     path.write_text("# no sections\nFOO\nN 4 R 1.0 2.0\n\n1 1.0 3 0\n2 1.3 2 0\n3 1.7 1 0\n4 2.0 0 0\n")
     f = TabulatedPair()
-    with pytest.raises(InputError, match=r"pot\.table'.*keyword 'BAR' not found; sections in the file: \['FOO'\]"):
+    with pytest.raises(InputError, match=r"params\[\('A', 'A'\)\]: table file '.*pot\.table': "
+                                         r"keyword 'BAR' not found; sections in the file: \['FOO'\]"):
         f.params[("A", "A")] = dict(file=str(path), keyword="BAR")
-    f.params[("A", "A")] = dict(file=path, keyword="FOO", r_cut=1.8)
-    prm = f.compile(["A"])
-    assert prm[0, 0, 0] == 1.8 and prm[0, 0, 4] == 4
+    # as in LAMMPS, "R rlo rhi" overrides the r column (1.3, 1.7 instead of 4/3, 5/3): warned
+    with pytest.warns(UserWarning, match="r values in the file differ"):
+        f.params[("A", "A")] = dict(file=path, keyword="FOO", r_cut=1.8)
+    with pytest.warns(UserWarning, match="r values in the file differ"):
+        prm = f.compile(["A"])
+    assert prm[0, 0, 0] == 1.8 and prm[0, 0, 4] == 4 and prm[0, 0, 3] == pytest.approx(1 / 3)
     path.write_text("FOO\nN 4 BITMAP\n")
     with pytest.raises(InputError, match=r"pot\.table', line 2: BITMAP tables are not supported"):
         f.params[("A", "A")] = dict(file=str(path), keyword="FOO")

@@ -12,6 +12,15 @@ from .styles import exp6, lj, soft, table
 SOFT, LJ, EXP6, TABLE = 0, 1, 2, 3
 
 
+@nb.njit(cache=True)
+def _other_pair(style, r, prm, tables):
+    # styles with transcendental functions or table look-ups: a real call, so that their
+    # register needs do not slow down the inlined soft/LJ path of the loop drivers
+    if style == EXP6:
+        return exp6.evaluate(r, prm, tables)
+    return table.evaluate(r, prm, tables)
+
+
 @nb.njit(cache=True, inline="always")
 def conservative_pair(style, r, prm, tables):
     """``(U, F, d2U/dr2)`` of style ``style`` at distance ``r`` with parameter row ``prm``."""
@@ -19,6 +28,4 @@ def conservative_pair(style, r, prm, tables):
         return soft.evaluate(r, prm, tables)
     if style == LJ:
         return lj.evaluate(r, prm, tables)
-    if style == EXP6:
-        return exp6.evaluate(r, prm, tables)
-    return table.evaluate(r, prm, tables)
+    return _other_pair(style, r, prm, tables)

@@ -21,19 +21,59 @@ import numpy as np
 
 from ..random.philox import STREAM_DPD_FORCE, pair_noise, pair_noise_scalar
 from ..state.geometry import box_scalars, min_image
-from .dispatch import conservative_pair
+from .dispatch import LJ, SOFT, conservative_pair
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
 
 @nb.njit(cache=True)
-def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
+def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
                 styles, prm, tables, with_thermostat, th, dt, seed, step, gaussian,
-                forces, virial):
+                want_laplacian, forces, virial):
+    """Accumulate pair forces into ``forces`` (zeroed here).
+
+    The loop body (:func:`_pair_loop`) is inlined with compile-time constants for the common
+    cases (one soft or one LJ force, with or without the thermostat), so the style dispatch
+    and the thermostat test fold away there; every other combination runs the generic copy.
+    See :func:`_pair_loop` for the parameters.
+    """
+    single = styles[0] if styles.shape[0] == 1 else -1
+    if single == SOFT:
+        if with_thermostat:
+            return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                              tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                              virial, SOFT, True)
+        return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                          tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                          virial, SOFT, False)
+    if single == LJ:
+        if with_thermostat:
+            return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                              tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                              virial, LJ, True)
+        return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                          tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                          virial, LJ, False)
+    if with_thermostat:
+        return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                          tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                          virial, -1, True)
+    return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                      tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                      virial, -1, False)
+
+
+@nb.njit(cache=True, inline="always")
+def _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+               th, dt, seed, step, gaussian, want_laplacian, forces, virial, style_hint,
+               with_thermostat):
     """Accumulate pair forces into ``forces`` (zeroed here).
 
     Parameters
     ----------
+    cut_sq : (nt, nt) float64
+        Square of the largest cut-off of any force (and the thermostat) per type pair;
+        list entries beyond it are skipped at once.
     styles : (nforces,) int64
         Style id of each conservative force object.
     prm : (nforces, nt, nt, NPARAM) float64
@@ -46,11 +86,11 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
     Returns
     -------
     energy, laplacian : float
-        Potential energy and ``sum_pairs 2 (U'' + 2 U'/r)`` (3D Laplacian summed over both
-        particles of each pair).
+        Potential energy and, if ``want_laplacian``, ``sum_pairs 2 (U'' + 2 U'/r)`` (3D
+        Laplacian summed over both particles of each pair; 0 otherwise).
     """
     n = pos.shape[0]
-    nforces = styles.shape[0]
+    nforces = styles.shape[0] if style_hint < 0 else 1
     lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     forces[:, :] = 0.0
     energy = 0.0
@@ -78,38 +118,34 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
             dy = min_image(yi_ - pos[j, 1], ly, hy)
             dz = min_image(zi_ - pos[j, 2], lz, hz)
             r2 = dx * dx + dy * dy + dz * dz
-            r = -1.0
+            if r2 >= cut_sq[ti, tj]:
+                continue
+            r = math.sqrt(r2)
+            inv_r = 1.0 / r
             fc = 0.0  # conservative F(r), along e_ij
             for k in range(nforces):
                 rc = prm[k, ti, tj, 0]
                 if r2 < rc * rc:
-                    if r < 0.0:
-                        r = math.sqrt(r2)
-                    u, f, d2u = conservative_pair(styles[k], r, prm[k, ti, tj], tables)
+                    style = styles[k] if style_hint < 0 else style_hint
+                    u, f, d2u = conservative_pair(style, r, prm[k, ti, tj], tables)
                     energy += u
                     fc += f
-                    laplacian += 2.0 * (d2u - 2.0 * f / r)
-            fx = 0.0
-            fy = 0.0
-            fz = 0.0
-            if r > 0.0:
-                a = fc / r
-                fx = a * dx
-                fy = a * dy
-                fz = a * dz
-                cxx += dx * fx
-                cyy += dy * fy
-                czz += dz * fz
-                cxy += dx * fy
-                cxz += dx * fz
-                cyz += dy * fz
+                    if want_laplacian:
+                        laplacian += 2.0 * (d2u - 2.0 * f * inv_r)
+            a = fc * inv_r
+            fx = a * dx
+            fy = a * dy
+            fz = a * dz
+            cxx += dx * fx
+            cyy += dy * fy
+            czz += dz * fz
+            cxy += dx * fy
+            cxz += dx * fz
+            cyz += dy * fz
             if with_thermostat:
                 rct = th[ti, tj, TH_RCUT]
                 if r2 < rct * rct:
-                    if r < 0.0:
-                        r = math.sqrt(r2)
                     chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
-                    inv_r = 1.0 / r
                     ex = dx * inv_r
                     ey = dy * inv_r
                     ez = dz * inv_r
@@ -148,13 +184,12 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count,
                     fx += gx
                     fy += gy
                     fz += gz
-            if r > 0.0:
-                fix += fx
-                fiy += fy
-                fiz += fz
-                forces[j, 0] -= fx
-                forces[j, 1] -= fy
-                forces[j, 2] -= fz
+            fix += fx
+            fiy += fy
+            fiz += fz
+            forces[j, 0] -= fx
+            forces[j, 1] -= fy
+            forces[j, 2] -= fz
         forces[i, 0] += fix
         forces[i, 1] += fiy
         forces[i, 2] += fiz

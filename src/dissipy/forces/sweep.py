@@ -14,7 +14,7 @@ import math
 import numba as nb
 
 from ..random.philox import STREAM_PETERS, STREAM_SHARDLOW, pair_noise, pair_noise_scalar
-from ..state.geometry import separation
+from ..state.geometry import box_scalars, min_image
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
@@ -32,43 +32,87 @@ def _impulse(scheme, u, mu_inv, gamma, sigma, kT, chi, dt, xi):
 @nb.njit(cache=True)
 def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
              seed, step, gaussian, scheme):
-    """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order."""
+    """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order.
+
+    Dispatches to :func:`_sweep` inlined with compile-time constants (scheme, whether any
+    pair has a perpendicular friction), so those tests fold away in the pair loop.
+    """
+    with_perp = False
+    for a in range(th.shape[0]):
+        for b in range(th.shape[1]):
+            if th[a, b, TH_GAMMA_PERP] > 0.0:
+                with_perp = True
+    if scheme == SHARDLOW_S1:
+        if with_perp:
+            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+                   step, gaussian, SHARDLOW_S1, True)
+        else:
+            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+                   step, gaussian, SHARDLOW_S1, False)
+    else:
+        if with_perp:
+            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+                   step, gaussian, EXACT_OU, True)
+        else:
+            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+                   step, gaussian, EXACT_OU, False)
+
+
+@nb.njit(cache=True, inline="always")
+def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed, step,
+           gaussian, scheme, with_perp):
     stream = STREAM_SHARDLOW if scheme == SHARDLOW_S1 else STREAM_PETERS
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     n = pos.shape[0]
     for i in range(n):
         ti = typeid[i]
+        xi_ = pos[i, 0]
+        yi_ = pos[i, 1]
+        zi_ = pos[i, 2]
+        mi = inv_mass[i]
+        tag_i = tags[i]
+        # v_i stays in registers while row i's pairs are processed (no pair of row i touches
+        # another row's v_i, since j != i)
+        vix = vel[i, 0]
+        viy = vel[i, 1]
+        viz = vel[i, 2]
         for c in range(count[i]):
             j = nbr[i, c]
             tj = typeid[j]
             rct = th[ti, tj, TH_RCUT]
-            dx, dy, dz = separation(pos, i, j, L, periodic)
+            dx = min_image(xi_ - pos[j, 0], lx, hx)
+            dy = min_image(yi_ - pos[j, 1], ly, hy)
+            dz = min_image(zi_ - pos[j, 2], lz, hz)
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rct * rct:
                 continue
             r = math.sqrt(r2)
             chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
-            ex = dx / r
-            ey = dy / r
-            ez = dz / r
-            mi = inv_mass[i]
+            inv_r = 1.0 / r
+            ex = dx * inv_r
+            ey = dy * inv_r
+            ez = dz * inv_r
             mj = inv_mass[j]
             mu_inv = mi + mj
-            vx = vel[i, 0] - vel[j, 0]
-            vy = vel[i, 1] - vel[j, 1]
-            vz = vel[i, 2] - vel[j, 2]
+            vx = vix - vel[j, 0]
+            vy = viy - vel[j, 1]
+            vz = viz - vel[j, 2]
             u = ex * vx + ey * vy + ez * vz
-            gperp = th[ti, tj, TH_GAMMA_PERP]
+            gperp = th[ti, tj, TH_GAMMA_PERP] if with_perp else 0.0
             if gperp > 0.0:
-                xi, x1, x2, x3 = pair_noise(seed, stream, step, tags[i], tags[j], gaussian)
+                xi, x1, x2, x3 = pair_noise(seed, stream, step, tag_i, tags[j], gaussian)
             else:
-                xi = pair_noise_scalar(seed, stream, step, tags[i], tags[j], gaussian)
+                xi = pair_noise_scalar(seed, stream, step, tag_i, tags[j], gaussian)
+                x1 = x2 = x3 = 0.0
             dp = _impulse(scheme, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
                           chi, dt, xi)
             px = dp * ex
             py = dp * ey
             pz = dp * ez
             if gperp > 0.0:
-                # perpendicular plane: orthonormal basis (b1, b2) of e_perp, noise projected
+                # perpendicular plane: the update is linear and isotropic there, so apply it
+                # along a = w/|w| (w: in-plane relative velocity) and b = e x a, with the
+                # in-plane noise projected on them (each N(0, 1), independent)
                 wx = vx - u * ex
                 wy = vy - u * ey
                 wz = vz - u * ez
@@ -76,19 +120,15 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
                 nx = x1 - xe * ex
                 ny = x2 - xe * ey
                 nz = x3 - xe * ez
-                # the update is linear and isotropic in the plane: apply it per component of
-                # the in-plane velocity w and the in-plane noise n (variance 1 per direction)
-                # along the unit vectors of w and of the part of n orthogonal to w.
                 wn = math.sqrt(wx * wx + wy * wy + wz * wz)
                 if wn > 0.0:
                     ax, ay, az = wx / wn, wy / wn, wz / wn
                 else:  # any unit vector in the plane
-                    ax, ay, az = ey, -ex, 0.0
-                    an = math.sqrt(ax * ax + ay * ay)
+                    an = math.sqrt(ex * ex + ey * ey)
                     if an == 0.0:
                         ax, ay, az = 1.0, 0.0, 0.0
                     else:
-                        ax, ay, az = ax / an, ay / an, 0.0
+                        ax, ay, az = ey / an, -ex / an, 0.0
                 bx = ey * az - ez * ay
                 by = ez * ax - ex * az
                 bz = ex * ay - ey * ax
@@ -100,9 +140,12 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
                 px += da * ax + db * bx
                 py += da * ay + db * by
                 pz += da * az + db * bz
-            vel[i, 0] += px * mi
-            vel[i, 1] += py * mi
-            vel[i, 2] += pz * mi
+            vix += px * mi
+            viy += py * mi
+            viz += pz * mi
             vel[j, 0] -= px * mj
             vel[j, 1] -= py * mj
             vel[j, 2] -= pz * mj
+        vel[i, 0] = vix
+        vel[i, 1] = viy
+        vel[i, 2] = viz

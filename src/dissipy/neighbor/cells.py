@@ -15,16 +15,19 @@ def cell_grid(lengths, r_list):
     return np.maximum(1, np.floor(np.asarray(lengths) / r_list).astype(np.int64))
 
 
-def stencil_table(ncell, periodic):
+def stencil_table(ncell, periodic, lengths):
     """Neighbour cells of every cell.
 
-    Returns ``(table, half)``: ``table[c]`` lists the cells whose particles may pair with
-    those of cell ``c`` (``-1`` padding). When every axis has at least three cells, ``half``
-    is True and the table holds the cell itself plus the 13 "forward" neighbours, so each
-    unordered pair of cells appears once; otherwise it holds every distinct neighbour cell and
-    the list keeps only pairs ``j > i``.
+    Returns ``(table, shift, offsets, half)``. ``table[c]`` lists the cells whose particles may
+    pair with those of cell ``c`` (``-1`` padding). When every axis has at least three cells,
+    ``half`` is True: the table holds the cell itself plus the 13 "forward" neighbours, so each
+    unordered pair of cells appears once, ``offsets[k]`` is the cell offset of column ``k`` and
+    ``shift[c, k]`` the periodic image shift to add to the neighbour's positions (so no
+    minimum-image test is needed). Otherwise (small boxes) it holds every distinct neighbour
+    cell, the list keeps only pairs ``j > i`` and uses the minimum image.
     """
     ncell = np.asarray(ncell, dtype=np.int64)
+    lengths = np.asarray(lengths, dtype=np.float64)
     half = bool(np.all(ncell >= 3))
     offsets = [(dx, dy, dz) for dz in (-1, 0, 1) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
     if half:
@@ -33,6 +36,7 @@ def stencil_table(ncell, periodic):
                                  or (o[2] == 0 and o[1] == 0 and o[0] > 0)]
     total = int(np.prod(ncell))
     table = np.full((total, len(offsets)), -1, dtype=np.int64)
+    shift = np.zeros((total, len(offsets), 3))
     coords = np.stack(np.meshgrid(np.arange(ncell[0]), np.arange(ncell[1]), np.arange(ncell[2]),
                                   indexing="ij"), -1).reshape(-1, 3)
     index = coords[:, 0] + ncell[0] * (coords[:, 1] + ncell[1] * coords[:, 2])
@@ -41,6 +45,8 @@ def stencil_table(ncell, periodic):
         valid = np.ones(len(coords), bool)
         for d in range(3):
             if periodic[d]:
+                wrapped = nb_coords[:, d] // ncell[d]  # -1, 0 or +1
+                shift[index, k, d] = wrapped * lengths[d]
                 nb_coords[:, d] %= ncell[d]
             else:
                 valid &= (nb_coords[:, d] >= 0) & (nb_coords[:, d] < ncell[d])
@@ -51,7 +57,8 @@ def stencil_table(ncell, periodic):
             row = [x for x in dict.fromkeys(table[c].tolist()) if x >= 0]
             table[c] = -1
             table[c, :len(row)] = row
-    return table, half
+        shift[:] = 0.0
+    return table, shift, np.asarray(offsets, dtype=np.int64), half
 
 
 @nb.njit(cache=True)

@@ -14,33 +14,83 @@ import numba as nb
 import numpy as np
 
 from ..errors import InputError, SimulationError
-from ..state.geometry import separation, wrap_positions
+from ..state.geometry import box_scalars, min_image, wrap_positions
 from .cells import cell_grid, sort_by_cell, stencil_table
 
 
 @nb.njit(cache=True, parallel=True)
-def build_half_list(pos, sorted_cell, cell_start, stencil, half, L, periodic, r_list_sq,
-                    nbr, count):
-    """Fill ``nbr``/``count``; return the largest count needed (may exceed capacity)."""
+def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L,
+                    periodic, ncell, r_list_sq, nbr, count):
+    """Fill ``nbr``/``count``; return the largest count needed (may exceed capacity).
+
+    Half mode: for each stencil cell, the periodic image shift is constant, neighbour cells
+    farther than ``r_list`` from the particle are skipped, and the candidate loop is
+    branch-free (the entry is always written, the count advances only for a hit).
+    """
     n = pos.shape[0]
     capacity = nbr.shape[1]
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+    csx = L[0] / ncell[0]
+    csy = L[1] / ncell[1]
+    csz = L[2] / ncell[2]
     for i in nb.prange(n):
         ci = sorted_cell[i]
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        zi = pos[i, 2]
         c = 0
-        for s in range(stencil.shape[1]):
-            cj = stencil[ci, s]
-            if cj < 0:
-                continue
-            start = cell_start[cj]
-            if cj == ci or not half:
-                if start <= i:
+        if half:
+            # position inside its own cell, for the cell-distance pruning
+            ux = (xi - lo[0]) - (ci % ncell[0]) * csx
+            uy = (yi - lo[1]) - ((ci // ncell[0]) % ncell[1]) * csy
+            uz = (zi - lo[2]) - (ci // (ncell[0] * ncell[1])) * csz
+            for s in range(stencil.shape[1]):
+                cj = stencil[ci, s]
+                if cj < 0:
+                    continue
+                gx = 0.0
+                gy = 0.0
+                gz = 0.0
+                if offsets[s, 0] == 1:
+                    gx = csx - ux
+                elif offsets[s, 0] == -1:
+                    gx = ux
+                if offsets[s, 1] == 1:
+                    gy = csy - uy
+                elif offsets[s, 1] == -1:
+                    gy = uy
+                if offsets[s, 2] == 1:
+                    gz = csz - uz
+                if gx * gx + gy * gy + gz * gz >= r_list_sq:
+                    continue
+                sx = xi - shift[ci, s, 0]
+                sy = yi - shift[ci, s, 1]
+                sz = zi - shift[ci, s, 2]
+                start = cell_start[cj]
+                if cj == ci:
                     start = i + 1
-            for j in range(start, cell_start[cj + 1]):
-                dx, dy, dz = separation(pos, i, j, L, periodic)
-                if dx * dx + dy * dy + dz * dz < r_list_sq:
+                for j in range(start, cell_start[cj + 1]):
+                    dx = sx - pos[j, 0]
+                    dy = sy - pos[j, 1]
+                    dz = sz - pos[j, 2]
                     if c < capacity:
                         nbr[i, c] = j
-                    c += 1
+                    c += dx * dx + dy * dy + dz * dz < r_list_sq
+        else:
+            for s in range(stencil.shape[1]):
+                cj = stencil[ci, s]
+                if cj < 0:
+                    continue
+                start = cell_start[cj]
+                if start <= i:
+                    start = i + 1
+                for j in range(start, cell_start[cj + 1]):
+                    dx = min_image(xi - pos[j, 0], lx, hx)
+                    dy = min_image(yi - pos[j, 1], ly, hy)
+                    dz = min_image(zi - pos[j, 2], lz, hz)
+                    if c < capacity:
+                        nbr[i, c] = j
+                    c += dx * dx + dy * dy + dz * dz < r_list_sq
         count[i] = c
     largest = 0
     for i in range(n):
@@ -92,8 +142,8 @@ class NeighborList:
         key = (box.lengths, box.periodic)
         if self._grid is None or self._grid[0] != key:
             ncell = cell_grid(box.lengths, self.r_list)
-            stencil, half = stencil_table(ncell, box.periodic)
-            self._grid = (key, ncell, stencil, half)
+            stencil, shift, offsets, half = stencil_table(ncell, box.periodic, box.lengths)
+            self._grid = (key, ncell, stencil, shift, offsets, half)
         return self._grid[1:]
 
     def needs_rebuild(self, state) -> bool:
@@ -112,7 +162,7 @@ class NeighborList:
                 f"{lost} particle(s) left the box along a non-periodic axis (first: tag "
                 f"{state.tags[first]} at {q.tolist()}, box lo {list(box.lo)} hi {list(box.hi)}); "
                 "reduce the timestep or add walls", step)
-        ncell, stencil, half = self._grid_for(box)
+        ncell, stencil, shift, offsets, half = self._grid_for(box)
         perm, cell_start, sorted_cell = sort_by_cell(state.positions, state.tags, box.lo_array,
                                                      box.L, ncell)
         state.permute(perm)
@@ -124,9 +174,9 @@ class NeighborList:
             if self.nbr.shape != (n, self.capacity):
                 self.nbr = np.zeros((n, self.capacity), np.int32)
                 self.count = np.zeros(n, np.int32)
-            largest = build_half_list(state.positions, sorted_cell, cell_start, stencil, half,
-                                      box.L, box.periodic_array, self.r_list ** 2, self.nbr,
-                                      self.count)
+            largest = build_half_list(state.positions, sorted_cell, cell_start, stencil, shift,
+                                      offsets, half, box.lo_array, box.L, box.periodic_array,
+                                      ncell, self.r_list ** 2, self.nbr, self.count)
             if largest <= self.capacity:
                 break
             self.capacity = int(largest * 1.2) + 4

@@ -189,7 +189,7 @@ def _array(name, value):
         raise InputError(f"{name}: {a.size} point(s), too few; need at least {MIN_POINTS}")
     bad = np.flatnonzero(~np.isfinite(a))
     if bad.size:
-        raise InputError(f"{name}[{bad[0]}] = {a[bad[0]]!r}: expected finite real numbers "
+        raise InputError(f"{name}[{bad[0]}] = {float(a[bad[0]])!r}: expected finite real numbers "
                          f"({bad.size} non-finite value(s))")
     return tuple(float(x) for x in a)
 
@@ -243,7 +243,7 @@ def load_table(values: dict, where: str):
         for nm, a in (("r", r), ("U", u), ("F", f)):
             bad = np.flatnonzero(~np.isfinite(a))
             if bad.size:
-                raise InputError(f"{src}: {nm}[{bad[0]}] = {a[bad[0]]!r}: expected finite values")
+                raise InputError(f"{src}: {nm}[{bad[0]}] = {float(a[bad[0]])!r}: expected finite values")
     else:
         if values["r"] is None or values["U"] is None:
             missing = "r" if values["r"] is None else "U"
@@ -262,16 +262,16 @@ def load_table(values: dict, where: str):
     bad = np.flatnonzero(dr <= 0.0)
     if bad.size:
         k = bad[0]
-        raise InputError(f"{src}.r: must be strictly increasing, but r[{k}] = {r[k]!r} and "
-                         f"r[{k + 1}] = {r[k + 1]!r}")
+        raise InputError(f"{src}.r: must be strictly increasing, but r[{k}] = {float(r[k])!r} and "
+                         f"r[{k + 1}] = {float(r[k + 1])!r}")
     if r[0] < 0.0:
-        raise InputError(f"{src}.r[0] = {r[0]!r}: distances must be >= 0")
+        raise InputError(f"{src}.r[0] = {float(r[0])!r}: distances must be >= 0")
     rc = values["r_cut"]
     if rc > 0.0:
         if rc > r[-1] * (1.0 + 1e-12):
-            raise InputError(f"{where}.r_cut = {rc!r}: beyond the table, whose last r is {r[-1]!r}")
+            raise InputError(f"{where}.r_cut = {rc!r}: beyond the table, whose last r is {float(r[-1])!r}")
         if rc <= r[0]:
-            raise InputError(f"{where}.r_cut = {rc!r}: must be > the first tabulated r = {r[0]!r}")
+            raise InputError(f"{where}.r_cut = {rc!r}: must be > the first tabulated r = {float(r[0])!r}")
     return r, u, f
 
 
