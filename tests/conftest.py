@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import dissipy as dp
-from dissipy.random import STREAM_DPD_FORCE, pair_noise_array
+from dissipy.random import STREAM_DPD_FORCE
+from dissipy.random.dpd_noise import dpd_pair_noise_array
 
 
 # ----------------------------------------------------------------------------- state factories
@@ -90,21 +91,22 @@ def pairs_within(positions, box, radius):
     return set(zip(i[keep].tolist(), j[keep].tolist()))
 
 
-def _per_pair(force_or_thermostat, names, ti, tj):
-    """The parameter dict of every listed pair (Python-layer API ``params[(a, b)]``)."""
-    cache = {}
-    out = []
-    for a, b in zip(ti.tolist(), tj.tolist()):
-        key = (min(a, b), max(a, b))
-        if key not in cache:
-            cache[key] = force_or_thermostat.params[(names[key[0]], names[key[1]])]
-        out.append(cache[key])
-    return out
+def _per_pair(obj, names, ti, tj):
+    """Per-pair parameter arrays ``{name: (npairs,) array}`` from ``obj.params[(a, b)]``.
+
+    Uses only the Python-layer API (``TypePairParameters.__getitem__``), not ``compile``.
+    """
+    nt = len(names)
+    tables = {}
+    for a in range(nt):
+        for b in range(nt):
+            for key, value in obj.params[(names[a], names[b])].items():
+                tables.setdefault(key, np.zeros((nt, nt)))[a, b] = float(value)
+    return {key: t[ti, tj] for key, t in tables.items()}
 
 
 def _soft(r, p):
-    a = np.array([q["a"] for q in p])
-    rc = np.array([q["r_cut"] for q in p])
+    a, rc = p["a"], p["r_cut"]
     inside = r < rc
     x = np.where(inside, 1.0 - r / rc, 0.0)
     u = 0.5 * a * rc * x * x
@@ -114,10 +116,9 @@ def _soft(r, p):
 
 
 def _lj(r, p):
-    eps = np.array([q["epsilon"] for q in p])
-    sig = np.array([q["sigma"] for q in p])
-    rc = np.array([q["r_cut"] if q["r_cut"] > 0 else 2.5 * q["sigma"] for q in p])
-    shift = np.array([bool(q["shift"]) for q in p])
+    eps, sig = p["epsilon"], p["sigma"]
+    rc = np.where(p["r_cut"] > 0, p["r_cut"], 2.5 * sig)
+    shift = p["shift"] != 0
     inside = r < rc
     rr = np.where(inside, r, 1.0)
     u = 4 * eps * ((sig / rr) ** 12 - (sig / rr) ** 6)
@@ -169,20 +170,19 @@ def numpy_pair_forces(state, box, forces=(), thermostat=None, velocities=None, d
     if thermostat is not None:
         vel = state.velocities if velocities is None else velocities
         p = _per_pair(thermostat, names, ti, tj)
-        rct = np.array([q["r_cut"] for q in p])
-        gamma = np.array([q["gamma"] for q in p])
-        gperp = np.array([q["gamma_perp"] for q in p])
-        s = np.array([q["exponent"] for q in p])
+        rct, gamma, gperp, s = p["r_cut"], p["gamma"], p["gamma_perp"], p["exponent"]
         kT = thermostat.kT
         sigma, sperp = np.sqrt(2 * gamma * kT), np.sqrt(2 * gperp * kT)
         inside = r < rct
         chi = np.where(inside, np.clip(1.0 - r / rct, 0.0, None) ** s, 0.0)
         v = vel[i] - vel[j]
         ev = (e * v).sum(axis=1)
-        z = pair_noise_array(seed, STREAM_DPD_FORCE, step, state.tags[i], state.tags[j],
-                             thermostat.gaussian)
+        # the kernel's convention (dissipy.random.dpd_noise): perpendicular vector oriented
+        # to act on the first particle of the pair as given
+        z = dpd_pair_noise_array(seed, STREAM_DPD_FORCE, step, state.tags[i], state.tags[j],
+                                 thermostat.gaussian)
         xi = z[:, 0]
-        x = z[:, 1:] * np.where(state.tags[i] < state.tags[j], 1.0, -1.0)[:, None]
+        x = z[:, 1:]
         f_d = -(gamma * chi ** 2 * ev)[:, None] * e
         f_r = (sigma * chi * xi / np.sqrt(dt))[:, None] * e
         v_perp = v - ev[:, None] * e

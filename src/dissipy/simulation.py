@@ -119,6 +119,33 @@ class Simulation:
             self.virial)
         self.virial_has_thermostat = with_th
 
+    def restore_state(self, state: State, step: int, reference, noise_step: int | None = None,
+                      capacity: int = 0, potential_energy: float = 0.0, laplacian: float = 0.0,
+                      virial=None, virial_has_thermostat: bool = False) -> None:
+        """Continue from saved data: install ``state`` as stored, ``step``, and the list.
+
+        ``state`` (rows in the saved order, ``state.forces`` the forces carried between
+        steps) replaces the current one without wrapping or sorting; the neighbour list is
+        rebuilt from ``reference`` (the positions of its last build) by
+        :meth:`NeighborList.restore`. Together with the seed this continues the run exactly.
+        The remaining arguments restore the observables of the last force evaluation.
+        """
+        if not isinstance(state, State):
+            raise InputError(f"state: expected a dissipy State, got {type(state).__name__}")
+        if state.type_names != self.state.type_names:
+            raise InputError(f"state: type names {state.type_names} differ from the "
+                             f"simulation's {self.state.type_names}")
+        self.state = state
+        self.step = v.integer("step", step, minimum=0)
+        self._noise_step = self.step if noise_step is None else int(noise_step)
+        self.nlist.restore(state, self.box, reference, capacity)
+        self.inv_mass = 1.0 / state.masses
+        self.potential_energy = float(potential_energy)
+        self.laplacian = float(laplacian)
+        if virial is not None:
+            self.virial = np.array(virial, dtype=np.float64).reshape(2, 6)
+        self.virial_has_thermostat = bool(virial_has_thermostat)
+
     # ----------------------------------------------------------------------------- running
     def run(self, steps: int, check_every: int = 100):
         """Advance ``steps`` timesteps; NaN checks every ``check_every`` steps."""

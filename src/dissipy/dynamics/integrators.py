@@ -128,39 +128,62 @@ class VelocityVerlet(GrootWarren):
 class _SweepThenVerlet(Integrator):
     scheme = -1
 
-    def __init__(self, timestep, thermostat):
+    def __init__(self, timestep, thermostat, splitting: str = "lie"):
         if thermostat is None:
             raise InputError(f"{type(self).__name__}.thermostat: required (a DPDThermostat); "
                              "for a run without friction use VelocityVerlet")
         super().__init__(timestep, thermostat)
+        self.splitting = v.one_of(f"{type(self).__name__}.splitting", splitting,
+                                  ("lie", "strang"))
+
+    def _sweep(self, sim, h, second_half):
+        s = sim.state
+        fd_sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+                 sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
+                 self.thermostat.kT, h, sim.seed, sim.step, self.thermostat.gaussian,
+                 self.scheme, second_half)
 
     def step(self, sim):
         """One step (see the class docstring for the order)."""
-        s = sim.state
         dt = self.timestep
-        fd_sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
-                 sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
-                 self.thermostat.kT, dt, sim.seed, sim.step, self.thermostat.gaussian,
-                 self.scheme)
+        strang = self.splitting == "strang"
+        self._sweep(sim, 0.5 * dt if strang else dt, False)
+        s = sim.state
         kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
         drift(s.positions, s.velocities, dt)
         sim.update_neighbors()
         s = sim.state
         sim.compute_forces(s.velocities, with_thermostat=False)
         kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        if strang:
+            self._sweep(sim, 0.5 * dt, True)
+
+    def to_dict(self):
+        """Plain-data description."""
+        return {**super().to_dict(), "splitting": self.splitting}
 
 
 class Shardlow(_SweepThenVerlet):
     """Shardlow's S1 splitting: a sequential pairwise fluctuation/dissipation sweep, then Verlet.
 
-    Step order::
+    Step order (``splitting="lie"``, the default, Shardlow's S1)::
 
         fd_sweep(dt)     # each pair in turn: S1 closed-form step of its OU dynamics on v_ij
         v += dt/2 F^C/m ; q += dt v ; neighbours ; F^C = F^C(q) ; v += dt/2 F^C/m
 
-    (The sweep comes first, as in LAMMPS ``fix shardlow``.) The isolated-pair update keeps
+    (The sweep comes first, as in LAMMPS ``fix shardlow``.) With ``splitting="strang"`` the
+    sweep is split in two half steps around the Verlet step (``fd_sweep(dt/2)``, Verlet,
+    ``fd_sweep(dt/2)`` with an independent noise stream): second order in dt for static
+    averages, at the cost of a second sweep. The isolated-pair update keeps
     ``<u^2> = k_B T/mu`` exactly for any dt. T. Shardlow, SIAM J. Sci. Comput. 24, 1267
     (2003); the lecture's recommended scheme.
+
+    Parameters
+    ----------
+    timestep : float
+        [time]
+    thermostat : DPDThermostat
+    splitting : {"lie", "strang"}
     """
 
     name = "shardlow"

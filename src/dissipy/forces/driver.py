@@ -19,7 +19,8 @@ import math
 import numba as nb
 import numpy as np
 
-from ..random.philox import STREAM_DPD_FORCE, pair_noise, pair_noise_scalar
+from ..random.dpd_noise import dpd_pair_noise
+from ..random.philox import STREAM_DPD_FORCE
 from ..state.geometry import box_scalars, min_image
 from .dispatch import LJ, SOFT, conservative_pair
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
@@ -154,13 +155,8 @@ def _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, 
                     vz = viz - vel[j, 2]
                     ev = ex * vx + ey * vy + ez * vz
                     gperp = th[ti, tj, TH_GAMMA_PERP]
-                    if gperp > 0.0:
-                        xi, x1, x2, x3 = pair_noise(seed, STREAM_DPD_FORCE, step,
-                                                    tag_i, tags[j], gaussian)
-                    else:
-                        xi = pair_noise_scalar(seed, STREAM_DPD_FORCE, step,
-                                               tag_i, tags[j], gaussian)
-                        x1 = x2 = x3 = 0.0
+                    xi, x1, x2, x3 = dpd_pair_noise(seed, STREAM_DPD_FORCE, step, tag_i,
+                                                    tags[j], gaussian, gperp > 0.0)
                     # F^D + F^R along e_ij
                     fpar = (-th[ti, tj, TH_GAMMA] * chi * chi * ev
                             + th[ti, tj, TH_SIGMA] * chi * xi * inv_sqrt_dt)

@@ -4,7 +4,7 @@ Pairs are visited in list order (row ``i`` ascending, then its listed partners);
 sees the velocities already updated by the pairs before it. Because rows are sorted by
 (cell, tag) at every list rebuild (:mod:`dissipy.neighbor.cells`), this order depends only on
 positions and tags, not on how the user stored the particles. The noise of a pair is keyed on
-(seed, stream, step) and counted by its tags.
+(seed, stream, step) and counted by its tags (convention: :mod:`dissipy.random.dpd_noise`).
 
 Schemes (pair updates in :mod:`.fd_pair`): ``SHARDLOW_S1`` and ``EXACT_OU`` (Peters).
 """
@@ -13,7 +13,9 @@ import math
 
 import numba as nb
 
-from ..random.philox import STREAM_PETERS, STREAM_SHARDLOW, pair_noise, pair_noise_scalar
+from ..random.dpd_noise import dpd_pair_noise
+from ..random.philox import (STREAM_PETERS, STREAM_PETERS_SECOND_HALF, STREAM_SHARDLOW,
+                             STREAM_SHARDLOW_SECOND_HALF)
 from ..state.geometry import box_scalars, min_image
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
@@ -31,8 +33,12 @@ def _impulse(scheme, u, mu_inv, gamma, sigma, kT, chi, dt, xi):
 
 @nb.njit(cache=True)
 def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-             seed, step, gaussian, scheme):
+             seed, step, gaussian, scheme, second_half=False):
     """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order.
+
+    The noise stream is ``STREAM_SHARDLOW`` (S1) or ``STREAM_PETERS`` (exact OU); with
+    ``second_half`` (the second half-sweep of a symmetric splitting) it is the matching
+    ``*_SECOND_HALF`` stream, so the two half-sweeps of a step draw independent numbers.
 
     Dispatches to :func:`_sweep` inlined with compile-time constants (scheme, whether any
     pair has a perpendicular friction), so those tests fold away in the pair loop.
@@ -43,25 +49,28 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
             if th[a, b, TH_GAMMA_PERP] > 0.0:
                 with_perp = True
     if scheme == SHARDLOW_S1:
+        stream = STREAM_SHARDLOW_SECOND_HALF if second_half else STREAM_SHARDLOW
+    else:
+        stream = STREAM_PETERS_SECOND_HALF if second_half else STREAM_PETERS
+    if scheme == SHARDLOW_S1:
         if with_perp:
             _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, SHARDLOW_S1, True)
+                   step, gaussian, stream, SHARDLOW_S1, True)
         else:
             _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, SHARDLOW_S1, False)
+                   step, gaussian, stream, SHARDLOW_S1, False)
     else:
         if with_perp:
             _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, EXACT_OU, True)
+                   step, gaussian, stream, EXACT_OU, True)
         else:
             _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, EXACT_OU, False)
+                   step, gaussian, stream, EXACT_OU, False)
 
 
 @nb.njit(cache=True, inline="always")
 def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed, step,
-           gaussian, scheme, with_perp):
-    stream = STREAM_SHARDLOW if scheme == SHARDLOW_S1 else STREAM_PETERS
+           gaussian, stream, scheme, with_perp):
     lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     n = pos.shape[0]
     for i in range(n):
@@ -99,11 +108,8 @@ def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt
             vz = viz - vel[j, 2]
             u = ex * vx + ey * vy + ez * vz
             gperp = th[ti, tj, TH_GAMMA_PERP] if with_perp else 0.0
-            if gperp > 0.0:
-                xi, x1, x2, x3 = pair_noise(seed, stream, step, tag_i, tags[j], gaussian)
-            else:
-                xi = pair_noise_scalar(seed, stream, step, tag_i, tags[j], gaussian)
-                x1 = x2 = x3 = 0.0
+            xi, x1, x2, x3 = dpd_pair_noise(seed, stream, step, tag_i, tags[j], gaussian,
+                                            gperp > 0.0)
             dp = _impulse(scheme, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
                           chi, dt, xi)
             px = dp * ex

@@ -178,8 +178,41 @@ class NeighborList:
                                       offsets, half, box.lo_array, box.L, box.periodic_array,
                                       ncell, self.r_list ** 2, self.nbr, self.count)
             if largest <= self.capacity:
+                if largest < self.capacity // 2:  # shrink after a dense start
+                    self.capacity = int(largest * 1.3) + 4
+                    self.nbr = np.ascontiguousarray(self.nbr[:, :self.capacity])
                 break
             self.capacity = int(largest * 1.2) + 4
         self.reference = state.positions.copy()
         self.builds += 1
         return perm
+
+    def restore(self, state, box, reference, capacity: int = 0):
+        """Rebuild ``nbr``/``count`` as they were when ``reference`` was taken; no sort, no wrap.
+
+        For continuing from a checkpoint: ``reference`` are the positions of the last build
+        (``self.reference``), in the current row order. The rows of ``state`` are not permuted
+        and its positions are not wrapped, so the list (and the pair order within it) is the
+        one the uninterrupted run had. Raises :class:`InputError` if ``reference`` is not in
+        the (cell, tag) order a build leaves.
+        """
+        ref = np.ascontiguousarray(reference, dtype=np.float64)
+        n = state.n
+        if ref.shape != (n, 3):
+            raise InputError(f"neighbour-list reference: shape {ref.shape}, expected {(n, 3)}")
+        ncell, stencil, half = self._grid_for(box)
+        perm, cell_start, sorted_cell = sort_by_cell(ref, state.tags, box.lo_array, box.L, ncell)
+        if not np.array_equal(perm, np.arange(n)):
+            raise InputError("neighbour-list reference positions are not in the row order of "
+                             "the last build; the checkpoint is inconsistent")
+        self.capacity = max(int(capacity), self.capacity, 8)
+        while True:
+            if self.nbr.shape != (n, self.capacity):
+                self.nbr = np.zeros((n, self.capacity), np.int32)
+                self.count = np.zeros(n, np.int32)
+            largest = build_half_list(ref, sorted_cell, cell_start, stencil, half, box.L,
+                                      box.periodic_array, self.r_list ** 2, self.nbr, self.count)
+            if largest <= self.capacity:
+                break
+            self.capacity = int(largest * 1.2) + 4
+        self.reference = ref.copy()

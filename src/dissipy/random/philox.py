@@ -96,6 +96,8 @@ STREAM_CONDUCTION = 5
 STREAM_METROPOLIS = 6
 STREAM_SER = 7
 STREAM_INIT = 8
+STREAM_SHARDLOW_SECOND_HALF = 9
+STREAM_PETERS_SECOND_HALF = 10
 
 #: Largest admissible global particle tag (``2**32 - 2``); see the module docstring.
 MAX_TAG = 0xFFFFFFFE

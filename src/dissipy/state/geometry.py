@@ -64,13 +64,19 @@ def wrap_positions(pos, image, lo, L, periodic):
         for d in range(3):
             x = pos[i, d] - lo[d]
             if periodic[d]:
-                k = np.floor(x / L[d])
-                if k != 0.0:
-                    pos[i, d] -= k * L[d]
+                if x < 0.0 or x >= L[d]:
+                    k = np.floor(x / L[d])
+                    x -= k * L[d]
+                    if x < 0.0:  # round-off: (x - lo)/L rounded up to an integer
+                        x += L[d]
+                        k -= 1.0
+                    if x >= L[d]:
+                        x -= L[d]
+                        k += 1.0
+                    pos[i, d] = lo[d] + x
+                    if pos[i, d] >= lo[d] + L[d]:
+                        pos[i, d] = lo[d]
                     image[i, d] += np.int32(k)
-                    if pos[i, d] - lo[d] >= L[d]:  # round-off at the upper edge
-                        pos[i, d] -= L[d]
-                        image[i, d] += 1
             elif not (x >= 0.0 and x <= L[d]):
                 lost += 1
                 if first < 0:

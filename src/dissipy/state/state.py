@@ -34,7 +34,7 @@ class State:
 
     def __init__(self, positions, velocities, masses, typeid, type_names, tags=None,
                  image=None, forces=None, **extra):
-        pos = np.ascontiguousarray(positions, dtype=np.float64)
+        pos = np.array(positions, dtype=np.float64, order="C", copy=True)
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise InputError(f"positions: shape {pos.shape}, expected (N, 3)")
         n = pos.shape[0]
@@ -43,8 +43,10 @@ class State:
             raise InputError(f"type_names = {type_names!r}: expected distinct, non-empty names")
         self.positions = pos
         self.velocities = self._check("velocities", velocities, (n, 3), np.float64)
-        m = np.broadcast_to(np.asarray(masses, dtype=np.float64), (n,))
-        self.masses = np.ascontiguousarray(m)
+        m = np.asarray(masses, dtype=np.float64)
+        if m.ndim > 1 or (m.ndim == 1 and m.shape != (n,)):
+            raise InputError(f"masses: shape {m.shape}, expected a scalar or ({n},)")
+        self.masses = np.array(np.broadcast_to(m, (n,)), dtype=np.float64, order="C")
         if np.any(~np.isfinite(self.masses)) or np.any(self.masses <= 0):
             bad = self.masses[(~np.isfinite(self.masses)) | (self.masses <= 0)][0]
             raise InputError(f"masses: value {bad!r} found, every mass must be > 0")

@@ -1,0 +1,335 @@
+"""The input-file schema (pydantic v2): what each key of a dissipy TOML file may hold.
+
+Every model forbids unknown keys and is strict (a string is not a number, ``1`` is not
+``true``; an integer is accepted where a real number is expected). Values are in the units
+of the file's ``units`` (see :mod:`dissipy.config.units` and ``docs/units.md``); they are
+converted only when the API objects are built (:mod:`dissipy.config.build`).
+
+The ``pair`` section is generated from the pair-style registry: one array of tables per
+registered style (``[[pair.soft]]``, ``[[pair.lj]]``, ...), whose keys are the style's
+``param_spec`` plus ``types``. Each value is type-checked here (from
+:data:`PAIR_PARAMETER_KINDS`) and then checked by the style's own validator, so a style's
+rules live in one place. ``docs/input.md`` documents every key.
+"""
+
+import functools
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, create_model,
+                      field_validator)
+
+from ..dynamics import INTEGRATORS
+from ..errors import InputError
+from ..forces import pair_style, pair_styles
+from ..forces.parameters import REQUIRED
+
+#: kind of every parameter of the built-in pair styles: a dimension (a real number in those
+#: units), ``"<dimension>[]"`` (an array of them), ``"bool"``, ``"int"``, ``"str"`` or
+#: ``"path"`` (a file, relative to the input file). A third-party style may instead declare
+#: a ``param_units`` dict of the same form as a class attribute.
+PAIR_PARAMETER_KINDS = {
+    "soft": {"a": "force", "r_cut": "length"},
+    "lj": {"epsilon": "energy", "sigma": "length", "r_cut": "length", "shift": "bool"},
+    "exp6": {"epsilon": "energy", "alpha": "1", "r_m": "length", "r_cut": "length",
+             "shift": "bool", "r_inner": "length", "inner_stiffness": "energy/length^2"},
+    "table": {"r": "length[]", "U": "energy[]", "F": "force[]", "file": "path", "keyword": "str",
+              "r_cut": "length", "npoints": "int"},
+}
+
+#: dimension of every thermostat pair parameter
+THERMOSTAT_PARAMETER_KINDS = {"gamma": "mass/time", "gamma_perp": "mass/time", "r_cut": "length",
+                              "exponent": "1"}
+
+NONSTOCHASTIC_OK = ("velocity_verlet", "groot_warren")
+
+
+class Strict(BaseModel):
+    """Base of every section: unknown keys rejected, no silent type coercion."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+def _broadcast3(value):
+    """A single number (or bool) stands for the same value on the three axes."""
+    return [value] * 3 if isinstance(value, (int, float, bool)) else value
+
+
+PosReal = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegReal = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Real = Annotated[float, Field(allow_inf_nan=False)]
+NonNegInt = Annotated[int, Field(ge=0)]
+PosInt = Annotated[int, Field(ge=1)]
+Seed = Annotated[int, Field(ge=0, lt=2**32)]
+Lengths3 = Annotated[list[PosReal], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
+Reals3 = Annotated[list[Real], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
+Bools3 = Annotated[list[bool], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
+Cells3 = Annotated[list[PosInt], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
+TypeName = Annotated[str, Field(min_length=1)]
+TypeSelector = Union[TypeName, Annotated[list[TypeName], Field(min_length=1)]]
+TypePair = Annotated[list[TypeSelector], Field(min_length=2, max_length=2)]
+
+
+# ------------------------------------------------------------------------------------ system
+class _DrawnFill(Strict):
+    fractions: dict[str, NonNegReal] | None = None  # per type, summing to 1; default equal
+    temperature: NonNegReal | None = None           # [temperature]; default dynamics.temperature
+    seed: Seed | None = None                        # default dynamics.seed
+
+
+class RandomFill(_DrawnFill):
+    """Uniformly random positions, Maxwell–Boltzmann velocities."""
+
+    method: Literal["random"]
+    n: PosInt | None = None             # number of particles, or:
+    density: PosReal | None = None      # [1/length^3]
+
+
+class LatticeFill(_DrawnFill):
+    """A simple cubic, bcc or fcc lattice filling the box."""
+
+    method: Literal["lattice"]
+    lattice: Literal["sc", "bcc", "fcc"] = "sc"
+    cells: Cells3                        # unit cells per axis
+
+
+class FileFill(Strict):
+    """A GSD frame or a dissipy checkpoint."""
+
+    method: Literal["file"]
+    path: str                            # relative to the input file
+    frame: int = -1                      # GSD frame (negative: from the end)
+    temperature: NonNegReal | None = None  # draw new velocities at this temperature
+    seed: Seed | None = None
+
+
+Fill = Annotated[Union[RandomFill, LatticeFill, FileFill], Field(discriminator="method")]
+
+
+class System(Strict):
+    """Box, particle types and masses, and how to fill the box."""
+
+    box: Lengths3 | None = None          # [length]; one number for a cube
+    periodic: Bools3 = [True, True, True]
+    lo: Reals3 | None = None             # [length]; default origin (or the file's)
+    types: Annotated[list[TypeName], Field(min_length=1)]
+    masses: dict[str, PosReal] = {}      # [mass]; default 1 for each type
+    fill: Fill
+
+
+# ---------------------------------------------------------------------------------- dynamics
+class ThermostatPair(Strict):
+    """DPD friction and noise for some type pairs."""
+
+    types: TypePair
+    gamma: NonNegReal                    # [mass/time]
+    gamma_perp: NonNegReal | None = None  # [mass/time]; default 0
+    r_cut: PosReal | None = None         # [length]; default 1 (reduced) — give it in real/metal
+    exponent: PosReal | None = None      # weight exponent s; default 1
+
+
+class _Dynamics(Strict):
+    timestep: PosReal                    # [time]
+    seed: Seed | None = None
+    temperature: PosReal | None = None   # [temperature]
+    noise: Literal["gaussian", "uniform"] = "gaussian"
+
+
+class _DPDDynamics(_Dynamics):
+    thermostat: list[ThermostatPair] = []
+
+
+class VelocityVerletDynamics(_DPDDynamics):
+    """Velocity Verlet; DPD forces (if any) at the half-step velocity."""
+
+    integrator: Literal["velocity_verlet"]
+
+
+class GrootWarrenDynamics(_DPDDynamics):
+    """Groot–Warren modified velocity Verlet."""
+
+    integrator: Literal["groot_warren"]
+    lam: Annotated[float, Field(ge=0, le=1)] = 0.65
+
+
+class ShardlowDynamics(_DPDDynamics):
+    """Shardlow S1 splitting."""
+
+    integrator: Literal["shardlow"]
+    thermostat: Annotated[list[ThermostatPair], Field(min_length=1)]
+    splitting: Literal["lie", "strang"] = "lie"
+
+
+class PetersDynamics(_DPDDynamics):
+    """Peters' exact pairwise Ornstein–Uhlenbeck splitting."""
+
+    integrator: Literal["peters"]
+    thermostat: Annotated[list[ThermostatPair], Field(min_length=1)]
+    splitting: Literal["lie", "strang"] = "lie"
+
+
+class LangevinDynamics(_Dynamics):
+    """Langevin BAOAB."""
+
+    integrator: Literal["langevin"]
+    gamma: NonNegReal | dict[str, NonNegReal] = 1.0  # [mass/time], one or one per type
+
+
+DYNAMICS_MODELS = {"velocity_verlet": VelocityVerletDynamics, "groot_warren": GrootWarrenDynamics,
+                   "shardlow": ShardlowDynamics, "peters": PetersDynamics,
+                   "langevin": LangevinDynamics}
+assert set(DYNAMICS_MODELS) == set(INTEGRATORS), "schema out of step with dynamics.INTEGRATORS"
+
+Dynamics = Annotated[Union[tuple(DYNAMICS_MODELS.values())], Field(discriminator="integrator")]
+
+
+# ------------------------------------------------------------------------- run and outputs
+class Neighbor(Strict):
+    """Verlet-list settings."""
+
+    skin: NonNegReal = 0.4               # [length]; give it explicitly in real/metal
+
+
+class Run(Strict):
+    """Run length and health checks."""
+
+    steps: NonNegInt                     # total number of steps from step 0
+    check_every: PosInt = 100            # NaN / lost particle / temperature checks
+    max_temperature: PosReal | None = None  # [temperature]; default 10 x the target
+
+
+class Periodic(Strict):
+    """A writer that fires every ``every`` steps (0: off)."""
+
+    every: NonNegInt = 0
+
+
+class ThermoOutput(Periodic):
+    """``thermo.csv``."""
+
+    every: NonNegInt = 100
+
+
+class TrajectoryOutput(Periodic):
+    """``trajectory.gsd``."""
+
+    every: NonNegInt = 1000
+
+
+class CheckpointOutput(Periodic):
+    """``checkpoint.h5`` (always also at the end and on interruption)."""
+
+
+class RDFOutput(Periodic):
+    """g(r) sampling into ``rdf.csv``."""
+
+    r_max: PosReal | None = None         # [length]; default min(3 r_cut, half the box)
+    bins: PosInt = 100
+    types: TypePair | None = None        # a type pair; default all particles
+
+
+class Output(Strict):
+    """What is written, and where."""
+
+    directory: str | None = None         # default out/<input name>; --output overrides
+    thermo: ThermoOutput = ThermoOutput()
+    trajectory: TrajectoryOutput = TrajectoryOutput()
+    xyz: Periodic = Periodic()
+    checkpoint: CheckpointOutput = CheckpointOutput()
+    rdf: RDFOutput = RDFOutput()
+
+
+class ConfigBase(Strict):
+    """Root of an input file (the ``pair`` section is added by :func:`config_model`)."""
+
+    units: Literal["reduced", "real", "metal"] = "reduced"
+    title: str = ""
+    system: System
+    dynamics: Dynamics
+    neighbor: Neighbor = Neighbor()
+    run: Run
+    output: Output = Output()
+    _source: str = PrivateAttr("<string>")
+
+    @property
+    def source(self) -> str:
+        """File the input came from (for messages)."""
+        return self._source
+
+
+# ------------------------------------------------------------------------------ pair section
+def pair_parameter_kinds(style: str) -> dict:
+    """Kind of each parameter of pair style ``style`` (see :data:`PAIR_PARAMETER_KINDS`)."""
+    cls = pair_style(style)
+    kinds = getattr(cls, "param_units", None) or PAIR_PARAMETER_KINDS.get(style)
+    if kinds is None:
+        kinds = {name: "1" for name in cls.param_spec}
+    missing = set(cls.param_spec) - set(kinds)
+    if missing:
+        raise InputError(f"pair style {style!r}: no unit/kind declared for {sorted(missing)}")
+    return kinds
+
+
+def _python_type(kind: str):
+    if kind == "bool":
+        return bool
+    if kind == "int":
+        return int
+    if kind in ("str", "path"):
+        return str
+    if kind.endswith("[]"):
+        return list[Real]
+    return Real
+
+
+def _style_model(style: str):
+    cls = pair_style(style)
+    kinds = pair_parameter_kinds(style)
+    fields = {"types": (TypePair, ...)}
+    for name, (_, default) in cls.param_spec.items():
+        required = default is None or default is REQUIRED
+        fields[name] = (_python_type(kinds[name]), ... if required else None)
+    spec = cls.param_spec
+
+    def check(value, info):
+        """The style's own check of one parameter."""
+        if value is None or info.field_name == "types":
+            return value
+        try:
+            spec[info.field_name][0](info.field_name, value)
+        except InputError as exc:
+            text = str(exc)
+            prefix = f"{info.field_name} = {value!r}: "
+            raise ValueError(text[len(prefix):] if text.startswith(prefix) else text) from None
+        return value
+
+    validators = {"style_check": field_validator("*")(check)}
+    return create_model(f"Pair_{style}", __base__=Strict, __validators__=validators,
+                        __doc__=f"One ``[[pair.{style}]]`` entry.", **fields)
+
+
+@functools.lru_cache(maxsize=None)
+def _config_model(styles: tuple):
+    section = {s: (list[_style_model(s)] | None, None) for s in styles}
+    pair = create_model("Pair", __base__=Strict, __doc__="Pair styles by registered name.",
+                        **section)
+    return create_model("Config", __base__=ConfigBase, pair=(pair, pair()))
+
+
+def config_model():
+    """The root model for the currently registered pair styles."""
+    return _config_model(tuple(pair_styles()))
+
+
+def pair_entries(cfg) -> dict:
+    """``{style: [entry, ...]}`` for the styles the input uses, in file order."""
+    out = {}
+    for style in type(cfg.pair).model_fields:
+        entries = getattr(cfg.pair, style)
+        if entries:
+            out[style] = entries
+    return out
+
+
+def given_parameters(entry) -> dict:
+    """Parameters set in a pair entry (not ``types``; omitted ones keep the style default)."""
+    return {k: getattr(entry, k) for k in entry.model_fields_set if k != "types"}

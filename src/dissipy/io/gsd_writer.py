@@ -1,0 +1,118 @@
+"""``trajectory.gsd``: HOOMD-schema frames that OVITO and the ``gsd`` package read.
+
+Each frame holds the particles in tag order (so a particle keeps its index across frames
+although dissipy reorders its rows), in the input's units:
+
+* ``configuration/box`` (HOOMD convention, centred on the origin: positions are shifted by
+  ``-(lo + L/2)`` and periodic axes wrapped into ``[-L/2, L/2)``; ``particles/image`` counts
+  the crossings), ``configuration/step``;
+* ``particles/position``, ``velocity``, ``mass``, ``typeid``, ``image`` and ``types``;
+* every other trajectory field of :data:`dissipy.state.fields.FIELDS` present on the state
+  under its ``log/particles/...`` name (tags, forces, internal energy, density, ...), written
+  in every frame;
+* ``log/dissipy/units`` (the unit system as JSON bytes), ``log/dissipy/box_lo`` and
+  ``log/dissipy/time``.
+
+Positions and other floats are stored in single precision, as HOOMD does; checkpoints hold
+the exact state.
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..state.fields import FIELDS
+
+_STANDARD = {"positions", "velocities", "masses", "typeid", "image"}
+
+
+def _frame(sim, units):
+    import gsd.hoomd
+
+    s = sim.state
+    order = np.argsort(s.tags, kind="stable")
+    L = sim.box.L
+    lo = sim.box.lo_array
+    pos = s.positions[order] - lo - 0.5 * L
+    image = s.image[order].copy()
+    for d in range(3):
+        if sim.box.periodic[d]:
+            k = np.floor((pos[:, d] + 0.5 * L[d]) / L[d])
+            pos[:, d] -= k * L[d]
+            image[:, d] += k.astype(np.int32)
+    f = gsd.hoomd.Frame()
+    f.configuration.step = int(sim.step)
+    f.configuration.dimensions = 3
+    Lu = units.from_internal(L, "length")
+    f.configuration.box = [Lu[0], Lu[1], Lu[2], 0.0, 0.0, 0.0]
+    p = f.particles
+    p.N = s.n
+    p.types = list(s.type_names)
+    p.typeid = s.typeid[order].astype(np.uint32)
+    p.position = units.from_internal(pos, "length")
+    p.velocity = units.from_internal(s.velocities[order], "velocity")
+    p.mass = units.from_internal(s.masses[order], "mass")
+    p.image = image
+    for name in s.field_names():
+        spec = FIELDS[name]
+        if name in _STANDARD or not spec.trajectory or not spec.gsd_name:
+            continue
+        value = getattr(s, name)[order]
+        if spec.dtype == np.float64:
+            value = units.from_internal(value, spec.units)
+        f.log[spec.gsd_name[len("log/"):]] = np.ascontiguousarray(value)
+    f.log["dissipy/units"] = np.frombuffer(json.dumps(units.describe()).encode(), np.uint8)
+    f.log["dissipy/box_lo"] = units.from_internal(lo, "length")
+    f.log["dissipy/time"] = np.array([units.from_internal(sim.time, "time")])
+    return f
+
+
+def truncate_after(path, step: int) -> None:
+    """Keep only the frames with ``configuration.step <= step`` (rewritten atomically)."""
+    import gsd.hoomd
+
+    path = Path(path)
+    with gsd.hoomd.open(str(path), "r") as t:
+        n = len(t)
+        if n == 0 or int(t[n - 1].configuration.step) <= step:
+            return
+        tmp = path.with_name(path.name + ".tmp")
+        with gsd.hoomd.open(str(tmp), "w") as out:
+            for frame in t:
+                if int(frame.configuration.step) <= step:
+                    out.append(frame)
+    os.replace(tmp, path)
+
+
+class GSDWriter:
+    """Append frames of a simulation to a GSD file.
+
+    Parameters
+    ----------
+    path : path-like
+    units : UnitSystem
+    append_after : int, optional
+        Continue an existing file; frames after this step are dropped first (resume).
+    """
+
+    def __init__(self, path, units, append_after: int | None = None):
+        import gsd.hoomd
+
+        self.path = Path(path)
+        self.units = units
+        mode = "w"
+        if append_after is not None and self.path.exists():
+            truncate_after(self.path, append_after)
+            mode = "r+"
+        self._traj = gsd.hoomd.open(str(self.path), mode)
+
+    def write(self, sim) -> None:
+        """Append the current frame of ``sim`` and flush it to disk."""
+        self._traj.append(_frame(sim, self.units))
+        self._traj.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self._traj.close()

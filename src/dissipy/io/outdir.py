@@ -1,0 +1,65 @@
+"""The output directory of a run: the files it holds, and when it may be written.
+
+A directory *holds a previous run* when it contains any of :data:`RESULT_FILES`. A new run
+refuses such a directory unless ``overwrite`` is set (then only those files are removed;
+anything else in the directory is left alone). Nothing is created before the input has been
+validated and the simulation built.
+"""
+
+import os
+import tempfile
+from pathlib import Path
+
+from ..config.errors import ConfigError, Problem
+
+THERMO = "thermo.csv"
+TRAJECTORY = "trajectory.gsd"
+XYZ = "trajectory.xyz"
+CHECKPOINT = "checkpoint.h5"
+RESOLVED = "input.resolved.toml"
+RDF = "rdf.csv"
+RESULT_FILES = (THERMO, TRAJECTORY, XYZ, CHECKPOINT, RESOLVED, RDF, "thermo.png", "rdf.png")
+
+
+def previous_results(path) -> list:
+    """Result files of an earlier run found in ``path``."""
+    path = Path(path)
+    if not path.is_dir():
+        return []
+    return [name for name in RESULT_FILES if (path / name).exists()]
+
+
+def prepare_new(path, overwrite: bool = False, source: str = "output") -> Path:
+    """Create (or clear, with ``overwrite``) the directory of a new run; check it is writable."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ConfigError([Problem("output.directory", "exists and is not a directory",
+                                   str(path))], source)
+    found = previous_results(path)
+    if found and not overwrite:
+        raise ConfigError([Problem("output.directory", f"holds a previous run ({', '.join(found)}); "
+                                   "choose another --output, continue it with --resume, or "
+                                   "pass --overwrite to replace it", str(path))], source)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".dissipy-write-test-"):
+            pass
+    except OSError as exc:
+        raise ConfigError([Problem("output.directory", f"cannot write there ({exc.strerror or exc})",
+                                   str(path))], source) from None
+    for name in found:
+        os.remove(path / name)
+    return path
+
+
+def check_resume(path, source: str = "--resume") -> Path:
+    """The directory of a run to continue: it must hold a checkpoint and be writable."""
+    path = Path(path)
+    if not (path / CHECKPOINT).is_file():
+        raise ConfigError([Problem("--resume", f"no {CHECKPOINT} in this directory; resume "
+                                   "needs the output directory of a run that wrote a "
+                                   "checkpoint", str(path))], source)
+    if not os.access(path, os.W_OK):
+        raise ConfigError([Problem("--resume", "the directory is not writable", str(path))],
+                          source)
+    return path

@@ -1,0 +1,129 @@
+"""``thermo.csv``: one row of observables per output step, in the input's units.
+
+Format: a comment line recording the dissipy version and the unit system (``# ...``), one
+header row naming each column with its unit (``T_kin [K]``), then one row per output step,
+flushed as it is written (a run that stops leaves a readable file). Read it with
+``numpy.genfromtxt(path, delimiter=",", names=True, comments="#")`` or
+``pandas.read_csv(path, comment="#")``, or :func:`read_thermo`.
+"""
+
+import json
+import os
+from pathlib import Path
+
+from .. import __version__
+
+#: dimension of the columns of :func:`dissipy.analysis.thermo.thermo_quantities`
+COLUMN_DIMENSIONS = {"step": "1", "time": "time", "T_kin": "temperature",
+                     "T_conf": "temperature", "pressure": "pressure", "pressure_all": "pressure",
+                     "E_pot": "energy", "E_kin": "energy", "E_total": "energy"}
+
+
+def column_dimension(name: str) -> str:
+    """Dimension of a thermo column; later models' columns follow the naming rules.
+
+    ``T_*`` temperatures, ``E_*``/``U_*`` energies, ``P_*``/``pressure*`` pressures,
+    ``p_*`` momenta, ``rho*`` number densities; anything else is dimensionless.
+    """
+    if name in COLUMN_DIMENSIONS:
+        return COLUMN_DIMENSIONS[name]
+    rules = (("T_", "temperature"), ("E_", "energy"), ("U_", "energy"), ("P_", "pressure"),
+             ("pressure", "pressure"), ("p_", "momentum"), ("rho", "1/length^3"))
+    for prefix, dim in rules:
+        if name.startswith(prefix):
+            return dim
+    return "1"
+
+
+def _header(columns, units) -> str:
+    return ",".join(f"{c} [{units.label(column_dimension(c))}]" for c in columns)
+
+
+def _format(x) -> str:
+    if isinstance(x, (int,)) and not isinstance(x, bool):
+        return str(x)
+    return repr(float(x))
+
+
+def read_thermo(path) -> tuple:
+    """``(columns, units, rows)`` of a thermo file: names, unit labels, list of float lists."""
+    columns, labels, rows = [], [], []
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            if not columns:
+                for cell in line.strip().split(","):
+                    name, _, unit = cell.partition(" [")
+                    columns.append(name)
+                    labels.append(unit.rstrip("]"))
+                continue
+            rows.append([float(x) for x in line.strip().split(",")])
+    return columns, labels, rows
+
+
+def truncate_after(path, step: int) -> None:
+    """Drop rows with ``step`` greater than ``step`` (rewritten atomically)."""
+    path = Path(path)
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    keep, header_seen = [], False
+    for line in lines:
+        if line.startswith("#") or not header_seen:
+            keep.append(line)
+            header_seen = header_seen or not line.startswith("#")
+            continue
+        try:
+            row_step = int(float(line.split(",", 1)[0]))
+        except ValueError:
+            continue  # a torn last line
+        if row_step <= step and line.endswith("\n"):
+            keep.append(line)
+    if keep != lines:
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text("".join(keep), encoding="utf-8")
+        os.replace(tmp, path)
+
+
+class ThermoWriter:
+    """Write thermo rows to ``path``.
+
+    Parameters
+    ----------
+    path : path-like
+    units : UnitSystem
+        Values are converted from internal to these units.
+    append_after : int, optional
+        Continue an existing file: rows after this step are dropped first (resume).
+    """
+
+    def __init__(self, path, units, append_after: int | None = None):
+        self.path = Path(path)
+        self.units = units
+        self.columns = None
+        if append_after is not None and self.path.exists():
+            truncate_after(self.path, append_after)
+            self.columns = read_thermo(self.path)[0] or None
+            self._file = open(self.path, "a", encoding="utf-8")
+        else:
+            self._file = open(self.path, "w", encoding="utf-8")
+            record = json.dumps(units.describe())
+            self._file.write(f"# dissipy {__version__} thermo; units = {units.name}; {record}\n")
+            self._file.flush()
+
+    def write(self, row: dict) -> None:
+        """Append one row (a :meth:`Simulation.thermo` dict, internal units) and flush."""
+        if self.columns is None:
+            self.columns = list(row)
+            self._file.write(_header(self.columns, self.units) + "\n")
+        cells = []
+        for c in self.columns:
+            x = row.get(c, float("nan"))
+            if c != "step":
+                x = self.units.from_internal(float(x), column_dimension(c))
+            cells.append(_format(x))
+        self._file.write(",".join(cells) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self._file.close()

@@ -1,0 +1,110 @@
+"""Extended XYZ trajectories (``trajectory.xyz``), as OVITO and ASE read them.
+
+Per frame: the particle count; a comment line with ``Lattice``, ``Origin``, ``pbc``,
+``Properties`` (``species:S:1:pos:R:3:velo:R:3:...``, one entry per trajectory field),
+``Step``, ``Time`` and ``units``; then one line per particle, in tag order, in the input's
+units. Positions are as stored (in ``[lo, lo + L)`` after each list rebuild).
+"""
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..state.fields import FIELDS
+
+_NAMES = {"positions": "pos", "velocities": "velo", "masses": "mass", "tags": "id",
+          "forces": "forces"}
+_SKIP = {"typeid"}
+
+
+def _columns(state):
+    cols = []
+    for name in state.field_names():
+        spec = FIELDS[name]
+        if not spec.trajectory or name in _SKIP:
+            continue
+        width = int(np.prod(spec.shape)) if spec.shape else 1
+        kind = "R" if spec.dtype == np.float64 else "I"
+        cols.append((name, _NAMES.get(name, name), kind, width, spec.units))
+    return cols
+
+
+class XYZWriter:
+    """Append extended-XYZ frames to ``path``.
+
+    Parameters
+    ----------
+    path : path-like
+    units : UnitSystem
+    append_after : int, optional
+        Continue an existing file; frames after this step are dropped first (resume).
+    """
+
+    def __init__(self, path, units, append_after: int | None = None):
+        self.path = Path(path)
+        self.units = units
+        if append_after is not None and self.path.exists():
+            truncate_after(self.path, append_after)
+            self._file = open(self.path, "a", encoding="utf-8")
+        else:
+            self._file = open(self.path, "w", encoding="utf-8")
+
+    def write(self, sim) -> None:
+        """Append the current frame of ``sim`` and flush."""
+        s, u, box = sim.state, self.units, sim.box
+        order = np.argsort(s.tags, kind="stable")
+        cols = _columns(s)
+        L = u.from_internal(box.L, "length")
+        lo = u.from_internal(box.lo_array, "length")
+        props = "species:S:1:" + ":".join(f"{short}:{k}:{w}" for _, short, k, w, _ in cols)
+        pbc = " ".join("T" if p else "F" for p in box.periodic)
+        head = (f'Lattice="{L[0]!r} 0.0 0.0 0.0 {L[1]!r} 0.0 0.0 0.0 {L[2]!r}" '
+                f'Origin="{lo[0]!r} {lo[1]!r} {lo[2]!r}" pbc="{pbc}" Properties={props} '
+                f"Step={sim.step} Time={u.from_internal(sim.time, 'time')!r} units={u.name}")
+        blocks = [np.asarray(s.type_names, dtype=object)[s.typeid[order]].reshape(-1, 1)]
+        for name, _, kind, width, dim in cols:
+            a = getattr(s, name)[order].reshape(s.n, width)
+            if kind == "R":
+                a = u.from_internal(a, dim)
+            blocks.append(a.astype(object))
+        table = np.hstack(blocks)
+        lines = [" ".join(str(x) if not isinstance(x, float) else repr(x) for x in row)
+                 for row in table]
+        self._file.write(f"{s.n}\n{head}\n" + "\n".join(lines) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self._file.close()
+
+
+def frame_steps(path) -> list:
+    """``[(start, end, step), ...]`` byte ranges and steps of the complete frames of ``path``."""
+    out = []
+    with open(path, "rb") as f:
+        while True:
+            start = f.tell()
+            first = f.readline()
+            if not first.strip():
+                return out
+            try:
+                n = int(first)
+            except ValueError:
+                return out
+            comment = f.readline().decode(errors="replace")
+            step = next((int(t[5:]) for t in comment.split() if t.startswith("Step=")), -1)
+            for _ in range(n):
+                line = f.readline()
+                if not line.endswith(b"\n"):
+                    return out  # a torn last frame
+            out.append((start, f.tell(), step))
+
+
+def truncate_after(path, step: int) -> None:
+    """Keep the complete frames with ``Step <= step``; drop the rest (and a torn tail)."""
+    frames = frame_steps(path)
+    cut = next((start for start, _, s in frames if s > step), frames[-1][1] if frames else 0)
+    if cut < os.path.getsize(path):
+        with open(path, "r+b") as f:
+            f.truncate(cut)
