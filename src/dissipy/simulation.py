@@ -120,8 +120,8 @@ class Simulation:
         self.virial_has_thermostat = with_th
 
     def restore_state(self, state: State, step: int, reference, noise_step: int | None = None,
-                      capacity: int = 0, potential_energy: float = 0.0, laplacian: float = 0.0,
-                      virial=None, virial_has_thermostat: bool = False) -> None:
+                      capacity: int = 0, potential_energy: float = 0.0, virial=None,
+                      virial_has_thermostat: bool = False) -> None:
         """Continue from saved data: install ``state`` as stored, ``step``, and the list.
 
         ``state`` (rows in the saved order, ``state.forces`` the forces carried between
@@ -141,7 +141,6 @@ class Simulation:
         self.nlist.restore(state, self.box, reference, capacity)
         self.inv_mass = 1.0 / state.masses
         self.potential_energy = float(potential_energy)
-        self.laplacian = float(laplacian)
         if virial is not None:
             self.virial = np.array(virial, dtype=np.float64).reshape(2, 6)
         self.virial_has_thermostat = bool(virial_has_thermostat)

@@ -27,7 +27,7 @@ from .units import UnitSystem
 
 
 def convert(value, kind: str, units: UnitSystem):
-    """A parameter value of ``kind`` (a dimension, ``dim[]``, bool, int, str, path) in internal units."""
+    """``value`` of ``kind`` (a dimension, ``dim[]``, bool, int, str, path) in internal units."""
     if kind in ("bool", "int", "str", "path") or value is None:
         return value
     if kind.endswith("[]"):
@@ -164,4 +164,6 @@ def build_simulation(cfg, state=None, box=None) -> Simulation:
         return Simulation(state, box, forces=forces, integrator=integrator, seed=seed,
                           skin=units.to_internal(cfg.neighbor.skin, "length"))
     except (InputError, SimulationError) as exc:
-        raise ConfigError([Problem("", str(exc))], cfg.source) from None
+        where = "system.box" if "cut-off" in str(exc) else "system" if isinstance(
+            exc, SimulationError) else ""
+        raise ConfigError([Problem(where, str(exc))], cfg.source) from None

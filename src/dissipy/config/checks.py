@@ -53,8 +53,11 @@ def _coverage(where, entries, names, problems, how):
                                 f'types = ["{a}", "{b}"] (or ["*", "*"] for every pair)'))
 
 
-def check_config(cfg, base_dir: str = ".") -> list:
-    """Problems that involve several keys of ``cfg``; an empty list if none."""
+def check_config(cfg, base_dir: str = ".", check_files: bool = True) -> list:
+    """Problems that involve several keys of ``cfg``; an empty list if none.
+
+    ``check_files=False`` skips the existence of ``system.fill.path`` (resumed runs).
+    """
     problems = []
     sysc = cfg.system
     names = list(sysc.types)
@@ -67,7 +70,7 @@ def check_config(cfg, base_dir: str = ".") -> list:
     fill = sysc.fill
     if isinstance(fill, FileFill):
         path = fill.path if os.path.isabs(fill.path) else os.path.join(base_dir, fill.path)
-        if not os.path.isfile(path):
+        if check_files and not os.path.isfile(path):
             problems.append(Problem("system.fill.path", f"no such file ({os.path.abspath(path)})",
                                     fill.path))
     else:

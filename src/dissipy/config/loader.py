@@ -109,14 +109,14 @@ def apply_overrides(data: dict, overrides) -> list:
     return problems
 
 
-def validate(data: dict, source: str = "<string>", base_dir: str = "."):
+def validate(data: dict, source: str = "<string>", base_dir: str = ".", check_files: bool = True):
     """Validate plain data against the schema, then the cross-checks; raise or return config."""
     model = config_model()
     try:
         cfg = model.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(problems_from_validation(exc, model), source) from None
-    problems = check_config(cfg, base_dir)
+    problems = check_config(cfg, base_dir, check_files)
     if problems:
         raise ConfigError(problems, source)
     _absolute_paths(cfg, base_dir)
@@ -139,13 +139,14 @@ def _absolute_paths(cfg, base_dir):
                     setattr(e, name, fix(getattr(e, name)))
 
 
-def load_text(text: str, source: str = "<string>", overrides=(), base_dir: str = "."):
+def load_text(text: str, source: str = "<string>", overrides=(), base_dir: str = ".",
+              check_files: bool = True):
     """Parse, override and validate TOML ``text``; raise :class:`ConfigError` on any problem."""
     data = read_toml(text, source)
     problems = apply_overrides(data, overrides)
     if problems:
         raise ConfigError(problems, source)
-    return validate(data, source, base_dir)
+    return validate(data, source, base_dir, check_files)
 
 
 def load_file(path, overrides=()):

@@ -13,7 +13,7 @@ rules live in one place. ``docs/input.md`` documents every key.
 """
 
 import functools
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Literal, Union
 
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, create_model,
                       field_validator)

@@ -1,4 +1,4 @@
-"""Outputs and checkpoints: thermo CSV, GSD and extended-XYZ trajectories, g(r), HDF5 checkpoints."""
+"""Outputs and checkpoints: thermo CSV, GSD and XYZ trajectories, g(r), HDF5 checkpoints."""
 
 from .checkpoint import Checkpoint, read_checkpoint, write_checkpoint
 from .gsd_writer import GSDWriter

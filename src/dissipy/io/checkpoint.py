@@ -8,7 +8,7 @@ Layout of ``checkpoint.h5`` (format ``"dissipy-checkpoint"``, version 1)::
     /state/<field>    every field of dissipy.state.fields.FIELDS on the state whose
                       ``checkpoint`` flag is set, in the current row order (internal units)
     /neighbor         reference (N, 3): positions of the last list build; attrs capacity, builds
-    /simulation       virial (2, 6); attrs potential_energy, laplacian, virial_has_thermostat
+    /simulation       virial (2, 6); attrs potential_energy, virial_has_thermostat
     /integrator       arrays of ``integrator.state_dict()`` where an integrator has one
     /extra/<name>     writer state (e.g. the g(r) accumulator), arrays and attrs
 
@@ -53,7 +53,6 @@ class Checkpoint:
     capacity: int
     input_text: str
     potential_energy: float = 0.0
-    laplacian: float = 0.0
     virial: np.ndarray = field(default_factory=lambda: np.zeros((2, 6)))
     virial_has_thermostat: bool = False
     integrator: dict = field(default_factory=dict)
@@ -96,10 +95,21 @@ def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None 
     extra : dict, optional
         ``{name: {"arrays": {...}, "attrs": {...}}}`` of writer state.
     """
-    import numba
-
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
+    try:
+        _write(tmp, sim, input_text, units, extra)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+    return path
+
+
+def _write(tmp, sim, input_text, units, extra):
+    import numba
+
     s = sim.state
     with h5py.File(tmp, "w") as f:
         f.attrs.update({
@@ -121,7 +131,6 @@ def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None 
         sm = f.create_group("simulation")
         sm.create_dataset("virial", data=sim.virial)
         sm.attrs.update({"potential_energy": float(sim.potential_energy),
-                         "laplacian": float(sim.laplacian),
                          "virial_has_thermostat": bool(sim.virial_has_thermostat)})
         ig = f.create_group("integrator")
         if hasattr(sim.integrator, "state_dict"):
@@ -138,9 +147,6 @@ def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None 
             os.fsync(f.id.get_vfd_handle())
         except (OSError, ValueError, TypeError):  # a driver without a plain descriptor
             pass
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-    return path
 
 
 def read_checkpoint(path) -> Checkpoint:
@@ -168,8 +174,7 @@ def read_checkpoint(path) -> Checkpoint:
             box=Box(**json.loads(a["box"])), fields=fields,
             reference=f["neighbor"]["reference"][()],
             capacity=int(f["neighbor"].attrs["capacity"]), input_text=str(a["input"]),
-            potential_energy=float(sm.attrs["potential_energy"]),
-            laplacian=float(sm.attrs["laplacian"]), virial=sm["virial"][()],
+            potential_energy=float(sm.attrs["potential_energy"]), virial=sm["virial"][()],
             virial_has_thermostat=bool(sm.attrs["virial_has_thermostat"]),
             integrator=json.loads(a["integrator"]),
             integrator_state={k: f["integrator"][k][()] for k in f["integrator"]},
@@ -182,7 +187,7 @@ def restore(sim, ck: Checkpoint) -> None:
     """Continue ``sim`` (built from the same input) from checkpoint ``ck``."""
     sim.restore_state(ck.state(), ck.step, ck.reference, noise_step=ck.noise_step,
                       capacity=ck.capacity, potential_energy=ck.potential_energy,
-                      laplacian=ck.laplacian, virial=ck.virial,
+                      virial=ck.virial,
                       virial_has_thermostat=ck.virial_has_thermostat)
     if ck.integrator_state and hasattr(sim.integrator, "load_state_dict"):
         sim.integrator.load_state_dict(ck.integrator_state)

@@ -37,15 +37,17 @@ def prepare_new(path, overwrite: bool = False, source: str = "output") -> Path:
                                    str(path))], source)
     found = previous_results(path)
     if found and not overwrite:
-        raise ConfigError([Problem("output.directory", f"holds a previous run ({', '.join(found)}); "
-                                   "choose another --output, continue it with --resume, or "
-                                   "pass --overwrite to replace it", str(path))], source)
+        raise ConfigError([Problem("output.directory",
+                                   f"holds a previous run ({', '.join(found)}); choose another "
+                                   "--output, continue it with --resume, or pass --overwrite "
+                                   "to replace it", str(path))], source)
     try:
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=path, prefix=".dissipy-write-test-"):
             pass
     except OSError as exc:
-        raise ConfigError([Problem("output.directory", f"cannot write there ({exc.strerror or exc})",
+        why = exc.strerror or exc
+        raise ConfigError([Problem("output.directory", f"cannot write there ({why})",
                                    str(path))], source) from None
     for name in found:
         os.remove(path / name)

@@ -57,12 +57,14 @@ def read_gsd_state(path, frame: int, type_names, units: UnitSystem, periodic=(Tr
         return units.to_internal(np.asarray(x, float), dim)
 
     pos = conv(np.asarray(p.position, float) + 0.5 * lengths + lo, "length")
-    box = Box(tuple(conv(lengths, "length")), periodic=tuple(periodic), lo=tuple(conv(lo, "length")))
+    box = Box(tuple(conv(lengths, "length")), periodic=tuple(periodic),
+              lo=tuple(conv(lo, "length")))
     typeid = _type_map(list(p.types), list(type_names), path)[np.asarray(p.typeid)]
     extra = {}
     for name, spec in FIELDS.items():
-        key = spec.gsd_name[len("log/"):] if spec.gsd_name and spec.gsd_name.startswith("log/") else None
-        if key and key in log and name not in ("forces",):
+        name_in_file = spec.gsd_name or ""
+        key = name_in_file[len("log/"):] if name_in_file.startswith("log/") else None
+        if key and key in log and name != "forces":
             extra[name] = conv(log[key], spec.units) if spec.dtype == np.float64 else log[key]
     tags = extra.pop("tags", None)
     state = State(pos, conv(p.velocity, "velocity"), conv(p.mass, "mass"), typeid,

@@ -3,8 +3,8 @@
 Format: a comment line recording the dissipy version and the unit system (``# ...``), one
 header row naming each column with its unit (``T_kin [K]``), then one row per output step,
 flushed as it is written (a run that stops leaves a readable file). Read it with
-``numpy.genfromtxt(path, delimiter=",", names=True, comments="#")`` or
-``pandas.read_csv(path, comment="#")``, or :func:`read_thermo`.
+:func:`read_thermo`, ``pandas.read_csv(path, comment="#")`` or
+``numpy.genfromtxt(path, delimiter=",", names=True, skip_header=1)``.
 """
 
 import json

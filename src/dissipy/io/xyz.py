@@ -55,13 +55,13 @@ class XYZWriter:
         s, u, box = sim.state, self.units, sim.box
         order = np.argsort(s.tags, kind="stable")
         cols = _columns(s)
-        L = u.from_internal(box.L, "length")
-        lo = u.from_internal(box.lo_array, "length")
+        L = [float(x) for x in u.from_internal(box.L, "length")]
+        lo = [float(x) for x in u.from_internal(box.lo_array, "length")]
         props = "species:S:1:" + ":".join(f"{short}:{k}:{w}" for _, short, k, w, _ in cols)
         pbc = " ".join("T" if p else "F" for p in box.periodic)
         head = (f'Lattice="{L[0]!r} 0.0 0.0 0.0 {L[1]!r} 0.0 0.0 0.0 {L[2]!r}" '
                 f'Origin="{lo[0]!r} {lo[1]!r} {lo[2]!r}" pbc="{pbc}" Properties={props} '
-                f"Step={sim.step} Time={u.from_internal(sim.time, 'time')!r} units={u.name}")
+                f"Step={sim.step} Time={float(u.from_internal(sim.time, 'time'))!r} units={u.name}")
         blocks = [np.asarray(s.type_names, dtype=object)[s.typeid[order]].reshape(-1, 1)]
         for name, _, kind, width, dim in cols:
             a = getattr(s, name)[order].reshape(s.n, width)

@@ -10,26 +10,29 @@ import numba as nb
 import numpy as np
 
 
-def cell_grid(lengths, r_list):
-    """Number of cells per axis: as many as fit with edge >= ``r_list`` (at least one)."""
-    return np.maximum(1, np.floor(np.asarray(lengths) / r_list).astype(np.int64))
+def cell_grid(lengths, r_list, subdivision=1):
+    """Number of cells per axis: as many as fit with edge >= ``r_list / subdivision``."""
+    return np.maximum(1, np.floor(np.asarray(lengths) * subdivision / r_list).astype(np.int64))
 
 
-def stencil_table(ncell, periodic, lengths):
+def stencil_table(ncell, periodic, lengths, reach=1):
     """Neighbour cells of every cell.
 
     Returns ``(table, shift, offsets, half)``. ``table[c]`` lists the cells whose particles may
     pair with those of cell ``c`` (``-1`` padding). When every axis has at least three cells,
-    ``half`` is True: the table holds the cell itself plus the 13 "forward" neighbours, so each
+    ``half`` is True: the table holds the cell itself plus the "forward" neighbours (13 for
+    ``reach = 1``), so each
     unordered pair of cells appears once, ``offsets[k]`` is the cell offset of column ``k`` and
     ``shift[c, k]`` the periodic image shift to add to the neighbour's positions (so no
     minimum-image test is needed). Otherwise (small boxes) it holds every distinct neighbour
-    cell, the list keeps only pairs ``j > i`` and uses the minimum image.
+    cell, the list keeps only pairs ``j > i`` and uses the minimum image. ``reach`` is the
+    number of cells spanned by the list radius (cells of edge ``r_list / reach``).
     """
     ncell = np.asarray(ncell, dtype=np.int64)
     lengths = np.asarray(lengths, dtype=np.float64)
-    half = bool(np.all(ncell >= 3))
-    offsets = [(dx, dy, dz) for dz in (-1, 0, 1) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
+    half = bool(np.all(ncell >= 2 * reach + 1))
+    span = range(-reach, reach + 1)
+    offsets = [(dx, dy, dz) for dz in span for dy in span for dx in span]
     if half:
         offsets = [(0, 0, 0)] + [o for o in offsets
                                  if o[2] > 0 or (o[2] == 0 and o[1] > 0)
@@ -45,7 +48,7 @@ def stencil_table(ncell, periodic, lengths):
         valid = np.ones(len(coords), bool)
         for d in range(3):
             if periodic[d]:
-                wrapped = nb_coords[:, d] // ncell[d]  # -1, 0 or +1
+                wrapped = nb_coords[:, d] // ncell[d]  # -1, 0 or +1 in half mode
                 shift[index, k, d] = wrapped * lengths[d]
                 nb_coords[:, d] %= ncell[d]
             else:

@@ -48,19 +48,25 @@ def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half,
                 cj = stencil[ci, s]
                 if cj < 0:
                     continue
+                ox = offsets[s, 0]
+                oy = offsets[s, 1]
+                oz = offsets[s, 2]
+                # distance from the particle to the neighbour cell, per axis
                 gx = 0.0
                 gy = 0.0
                 gz = 0.0
-                if offsets[s, 0] == 1:
-                    gx = csx - ux
-                elif offsets[s, 0] == -1:
-                    gx = ux
-                if offsets[s, 1] == 1:
-                    gy = csy - uy
-                elif offsets[s, 1] == -1:
-                    gy = uy
-                if offsets[s, 2] == 1:
-                    gz = csz - uz
+                if ox > 0:
+                    gx = ox * csx - ux
+                elif ox < 0:
+                    gx = (-ox - 1) * csx + ux
+                if oy > 0:
+                    gy = oy * csy - uy
+                elif oy < 0:
+                    gy = (-oy - 1) * csy + uy
+                if oz > 0:
+                    gz = oz * csz - uz
+                elif oz < 0:
+                    gz = (-oz - 1) * csz + uz
                 if gx * gx + gy * gy + gz * gz >= r_list_sq:
                     continue
                 sx = xi - shift[ci, s, 0]
@@ -113,6 +119,10 @@ def max_displacement_sq(pos, ref):
     return best
 
 
+#: cells of edge ``r_list / CELL_SUBDIVISION``: smaller cells, fewer distance tests
+CELL_SUBDIVISION = 1
+
+
 class NeighborList:
     """Half Verlet list with automatic rebuild.
 
@@ -141,8 +151,9 @@ class NeighborList:
     def _grid_for(self, box):
         key = (box.lengths, box.periodic)
         if self._grid is None or self._grid[0] != key:
-            ncell = cell_grid(box.lengths, self.r_list)
-            stencil, shift, offsets, half = stencil_table(ncell, box.periodic, box.lengths)
+            ncell = cell_grid(box.lengths, self.r_list, CELL_SUBDIVISION)
+            stencil, shift, offsets, half = stencil_table(ncell, box.periodic, box.lengths,
+                                                          CELL_SUBDIVISION)
             self._grid = (key, ncell, stencil, shift, offsets, half)
         return self._grid[1:]
 
@@ -188,31 +199,27 @@ class NeighborList:
         return perm
 
     def restore(self, state, box, reference, capacity: int = 0):
-        """Rebuild ``nbr``/``count`` as they were when ``reference`` was taken; no sort, no wrap.
+        """Rebuild the list as it was when ``reference`` was taken; ``state`` keeps its rows.
 
         For continuing from a checkpoint: ``reference`` are the positions of the last build
-        (``self.reference``), in the current row order. The rows of ``state`` are not permuted
-        and its positions are not wrapped, so the list (and the pair order within it) is the
-        one the uninterrupted run had. Raises :class:`InputError` if ``reference`` is not in
-        the (cell, tag) order a build leaves.
+        (``self.reference``), in the current row order. The list is rebuilt by :meth:`build`
+        on those positions (which it leaves in place: they are wrapped and in (cell, tag)
+        order already), then the current positions and images are put back; rows are not
+        permuted and positions not wrapped, so the list (and the pair order within it) is
+        the one the uninterrupted run had. Raises :class:`InputError` if ``reference`` is
+        not in the order a build leaves.
         """
         ref = np.ascontiguousarray(reference, dtype=np.float64)
-        n = state.n
-        if ref.shape != (n, 3):
-            raise InputError(f"neighbour-list reference: shape {ref.shape}, expected {(n, 3)}")
-        ncell, stencil, half = self._grid_for(box)
-        perm, cell_start, sorted_cell = sort_by_cell(ref, state.tags, box.lo_array, box.L, ncell)
-        if not np.array_equal(perm, np.arange(n)):
+        if ref.shape != state.positions.shape:
+            raise InputError(f"neighbour-list reference: shape {ref.shape}, expected "
+                             f"{state.positions.shape}")
+        positions, image, builds = state.positions, state.image, self.builds
+        state.positions, state.image = ref.copy(), image.copy()
+        self.capacity = max(int(capacity), self.capacity)
+        perm = self.build(state, box)
+        if not np.array_equal(perm, np.arange(state.n)):
+            state.permute(np.argsort(perm))  # put the rows back before refusing
+        state.positions, state.image, self.builds = positions, image, builds
+        if not np.array_equal(perm, np.arange(state.n)):
             raise InputError("neighbour-list reference positions are not in the row order of "
                              "the last build; the checkpoint is inconsistent")
-        self.capacity = max(int(capacity), self.capacity, 8)
-        while True:
-            if self.nbr.shape != (n, self.capacity):
-                self.nbr = np.zeros((n, self.capacity), np.int32)
-                self.count = np.zeros(n, np.int32)
-            largest = build_half_list(ref, sorted_cell, cell_start, stencil, half, box.L,
-                                      box.periodic_array, self.r_list ** 2, self.nbr, self.count)
-            if largest <= self.capacity:
-                break
-            self.capacity = int(largest * 1.2) + 4
-        self.reference = ref.copy()

@@ -1,0 +1,1 @@
+"""The ``dissipy`` command line (see :mod:`dissipy.cli.main`)."""

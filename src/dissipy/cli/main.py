@@ -1,0 +1,132 @@
+"""The ``dissipy`` command: ``run``, ``validate``, ``plot`` and ``--version``.
+
+Exit codes: 0 success; 1 the simulation failed (NaN, lost particle, exploding temperature);
+2 the input or the command line is wrong (nothing was written); 130/143 interrupted by
+SIGINT/SIGTERM (a checkpoint was written; continue with ``dissipy run --resume DIR``).
+"""
+
+import argparse
+import sys
+from importlib import resources
+from pathlib import Path
+
+from .. import __version__
+from ..errors import InputError
+
+EXAMPLE = "groot_warren.toml"
+
+
+def _parser():
+    p = argparse.ArgumentParser(
+        prog="dissipy", description="Dissipative particle dynamics from an input file.",
+        epilog="Input keys: docs/input.md. Exit codes: 0 ok, 1 run failed, 2 bad input, "
+               "130/143 interrupted (resume with --resume DIR).")
+    p.add_argument("--version", action="version", version=f"dissipy {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    def add_set(q):
+        q.add_argument("--set", dest="overrides", action="append", default=[],
+                       metavar="KEY.PATH=VALUE",
+                       help="override one input key (repeatable), e.g. --set run.steps=1000 "
+                            "--set pair.soft[0].a=30; VALUE is read as TOML")
+
+    r = sub.add_parser("run", help="run an input file (no file: a bundled example)")
+    r.add_argument("input", nargs="?", help=f"TOML input file (default: the bundled {EXAMPLE})")
+    add_set(r)
+    r.add_argument("--output", "-o", metavar="DIR",
+                   help="output directory (default: output.directory, or out/<input name>)")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace the results of a previous run in the output directory")
+    r.add_argument("--resume", metavar="DIR",
+                   help="continue the run in DIR from its checkpoint (to run.steps)")
+    r.add_argument("--quiet", "-q", action="store_true", help="no progress output")
+
+    v = sub.add_parser("validate", help="check an input file without running it")
+    v.add_argument("input")
+    add_set(v)
+
+    pl = sub.add_parser("plot", help="plot thermo.csv (and g(r)) of an output directory to PNG")
+    pl.add_argument("directory", metavar="DIR")
+    pl.add_argument("--columns", help="comma-separated thermo columns (default: all)")
+    return p
+
+
+def _error(text: str) -> int:
+    print(f"dissipy: error: {text}", file=sys.stderr)
+    return 2
+
+
+def _run(args) -> int:
+    from .. import runner
+    from ..config import load_file
+    from .progress import choose
+
+    progress = choose(args.quiet)
+    if args.resume:
+        if args.input or args.output or args.overwrite:
+            return _error("--resume DIR continues the run in DIR: give no INPUT, --output "
+                          "or --overwrite with it")
+        result = runner.resume(args.resume, args.overrides, progress)
+    else:
+        if args.input is None:
+            ref = resources.files("dissipy") / "examples_data" / EXAMPLE
+            with resources.as_file(ref) as path:
+                if not args.quiet:
+                    print(f"dissipy: no input given, running the bundled example {EXAMPLE} "
+                          f"({path})", file=sys.stderr)
+                cfg = load_file(path, args.overrides)
+        else:
+            cfg = load_file(args.input, args.overrides)
+        result = runner.start(cfg, args.output, args.overwrite, progress)
+    for note in result.notes:
+        print(note, file=sys.stderr)
+    if result.exit_code == 0:
+        if not args.quiet:
+            print(result.message)
+    else:
+        print(f"dissipy: {result.message}", file=sys.stderr)
+    return result.exit_code
+
+
+def _validate(args) -> int:
+    from ..config import build_simulation, load_file
+
+    cfg = load_file(args.input, args.overrides)
+    sim = build_simulation(cfg)
+    print(f"{args.input}: valid: {sim.state.n} particles of types {sim.state.type_names}, "
+          f"{cfg.dynamics.integrator} with timestep {cfg.dynamics.timestep}, {cfg.run.steps} "
+          f"steps, units = {cfg.units!r}")
+    return 0
+
+
+def _plot(args) -> int:
+    from .plot import plot_directory
+
+    columns = args.columns.split(",") if args.columns else None
+    for path in plot_directory(Path(args.directory), columns):
+        print(f"wrote {path}")
+    return 0
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``dissipy`` command; returns the exit code."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, usage errors
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    commands = {"run": _run, "validate": _validate, "plot": _plot}
+    try:
+        return commands[args.command](args)
+    except InputError as exc:  # ConfigError included: every problem, one screen
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        print("dissipy: stopped by a second interrupt; no checkpoint written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

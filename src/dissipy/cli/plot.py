@@ -1,0 +1,78 @@
+"""``dissipy plot DIR``: PNG plots of ``thermo.csv`` (and ``rdf.csv`` when g(r) was sampled).
+
+Uses matplotlib's Agg canvas directly (no pyplot, no display needed).
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..config.errors import ConfigError, Problem
+from ..io import outdir as od
+from ..io.thermo_csv import read_thermo
+
+
+def _figure(nplots, ncols=3):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    ncols = min(ncols, nplots)
+    nrows = math.ceil(nplots / ncols)
+    fig = Figure(figsize=(4.0 * ncols, 2.8 * nrows), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, [fig.add_subplot(nrows, ncols, k + 1) for k in range(nplots)]
+
+
+def plot_thermo(path, out, columns=None) -> Path:
+    """Each thermo column against time, one panel per column, into PNG ``out``."""
+    names, units, rows = read_thermo(path)
+    if not rows:
+        raise ConfigError([Problem("thermo.csv", "has no rows to plot", str(path))], str(path))
+    data = np.array(rows)
+    x_name = "time" if "time" in names else "step"
+    ix = names.index(x_name)
+    if columns is None:  # every column with data (pressure_all is NaN for splitting schemes)
+        wanted = [c for k, c in enumerate(names)
+                  if c not in ("step", "time") and np.isfinite(data[:, k]).any()]
+    else:
+        wanted = list(columns)
+    unknown = [c for c in wanted if c not in names]
+    if unknown:
+        raise ConfigError([Problem("--columns", f"unknown column(s); {path} has "
+                                   f"{', '.join(names)}", ",".join(unknown))], str(path))
+    fig, axes = _figure(len(wanted))
+    for ax, c in zip(axes, wanted):
+        k = names.index(c)
+        ax.plot(data[:, ix], data[:, k], lw=1.0)
+        ax.set_xlabel(f"{x_name} [{units[ix]}]")
+        ax.set_ylabel(f"{c} [{units[k]}]")
+    fig.savefig(out, dpi=100)
+    return Path(out)
+
+
+def plot_rdf(path, out) -> Path:
+    """g(r) with its standard error band into PNG ``out``."""
+    names, units, rows = read_thermo(path)
+    data = np.array(rows)
+    fig, (ax,) = _figure(1)
+    ax.plot(data[:, 0], data[:, 1], lw=1.2)
+    if data.shape[1] > 2 and np.isfinite(data[:, 2]).any():
+        ax.fill_between(data[:, 0], data[:, 1] - data[:, 2], data[:, 1] + data[:, 2], alpha=0.3)
+    ax.axhline(1.0, color="grey", lw=0.5)
+    ax.set_xlabel(f"r [{units[0]}]")
+    ax.set_ylabel("g(r)")
+    fig.savefig(out, dpi=100)
+    return Path(out)
+
+
+def plot_directory(directory, columns=None) -> list:
+    """Plot what the output directory holds; returns the PNG paths written."""
+    d = Path(directory)
+    if not (d / od.THERMO).is_file():
+        raise ConfigError([Problem("DIR", f"no {od.THERMO} here; give the output directory of "
+                                   "a run", str(d))], "dissipy plot")
+    written = [plot_thermo(d / od.THERMO, d / "thermo.png", columns)]
+    if (d / od.RDF).is_file():
+        written.append(plot_rdf(d / od.RDF, d / "rdf.png"))
+    return written

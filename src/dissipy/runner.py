@@ -1,0 +1,397 @@
+"""Run a simulation as users do: outputs every N steps, checkpoints, signals, failures.
+
+Order of one run (``start`` for a new run, ``resume`` to continue one)::
+
+    validate the input, build the Simulation          # nothing written yet
+    prepare the output directory                       # refuses a previous run's directory
+    write input.resolved.toml; outputs at the first step (new runs only)
+    until run.steps:
+        advance to the next step where something is due
+        health checks (NaN, lost particle, T_kin > run.max_temperature)
+        thermo row, trajectory frame(s), g(r) sample, checkpoint -- each when due
+    final outputs and checkpoint
+
+SIGINT and SIGTERM (handled here only, while a run is in progress) finish the current step,
+write the outputs and a checkpoint, and end with exit code 130 or 143; a second signal stops at
+once. A failure stops the run with the step, what happened and what to try (exit code 1); the
+files written so far stay readable and the last good checkpoint is kept.
+"""
+
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .analysis.thermo import kinetic_temperature
+from .config import build_simulation, load_file, load_text
+from .config.errors import ConfigError, Problem
+from .config.loader import dumps_resolved, parse_override
+from .config.units import UnitSystem
+from .errors import SimulationError
+from .io import outdir as od
+from .io.checkpoint import read_checkpoint, restore, write_checkpoint
+from .io.gsd_writer import GSDWriter
+from .io.rdf_writer import RDFSampler
+from .io.thermo_csv import ThermoWriter
+from .io.xyz import XYZWriter
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+_NEVER = 2**62
+
+
+@dataclass
+class RunResult:
+    """How a run ended: ``exit_code`` (0, 1 failure, 130/143 signal), a message, the step."""
+
+    exit_code: int
+    message: str
+    step: int
+    directory: Path
+    notes: list = field(default_factory=list)
+
+
+class _Stop(Exception):
+    """Raised from the per-step callback when a signal asked the run to stop."""
+
+
+class NullProgress:
+    """Progress reporting that says nothing (the interface the runner calls)."""
+
+    interval = None
+
+    def start(self, total: int, done: int, n_particles: int) -> None:
+        """A run of ``total`` steps begins, ``done`` of them already made."""
+
+    def update(self, done: int) -> None:
+        """``done`` steps are made."""
+
+    def close(self) -> None:
+        """The run ended."""
+
+
+def _hint(exc: SimulationError) -> str:
+    text = str(exc)
+    if "left the box" in text:
+        return ("a smaller dynamics.timestep, softer interactions near the walls, or a "
+                "periodic axis (system.periodic)")
+    if "temperature" in text:
+        return ("a smaller dynamics.timestep, a relaxed starting configuration (e.g. a lattice, "
+                "or a short run with soft forces first), or a higher run.max_temperature if "
+                "this heating is expected")
+    return ("a smaller dynamics.timestep, checking the pair parameters (overlapping particles "
+            "with a steep potential), or starting from a lattice (system.fill.method = "
+            '"lattice")')
+
+
+class Runner:
+    """Drive ``sim`` to ``cfg.run.steps``, writing outputs into ``directory``.
+
+    Parameters
+    ----------
+    sim : Simulation
+        Built from ``cfg`` (and restored from a checkpoint when resuming).
+    cfg : validated input
+    directory : path-like
+        The output directory (prepared by the caller).
+    resumed : Checkpoint, optional
+        The checkpoint ``sim`` continues from; outputs are appended after its step.
+    progress : object, optional
+        ``start``/``update``/``close`` and ``interval`` as :class:`NullProgress`.
+    """
+
+    def __init__(self, sim, cfg, directory, resumed=None, progress=None):
+        self.sim = sim
+        self.cfg = cfg
+        self.directory = Path(directory)
+        self.units = UnitSystem(cfg.units)
+        self.resumed = resumed
+        self.progress = progress or NullProgress()
+        out = cfg.output
+        self.every = {"thermo": out.thermo.every, "trajectory": out.trajectory.every,
+                      "xyz": out.xyz.every, "rdf": out.rdf.every,
+                      "checkpoint": out.checkpoint.every, "check": cfg.run.check_every}
+        self.max_temperature = self._max_temperature()
+        self.rdf_r_max = self._rdf_r_max()
+        self.input_text = dumps_resolved(cfg)
+        self.writers = {}
+        self.rdf = None
+        self.last = {}
+        self.last_checkpoint = resumed.step if resumed is not None else None
+        self._signal = None
+
+    # ------------------------------------------------------------------------------ setup
+    def _max_temperature(self) -> float:
+        u = self.units
+        if self.cfg.run.max_temperature is not None:
+            return u.to_internal(self.cfg.run.max_temperature, "temperature")
+        target = self.cfg.dynamics.temperature or getattr(self.cfg.system.fill, "temperature",
+                                                          None)
+        if target:
+            return 10.0 * u.to_internal(target, "temperature")
+        t0 = kinetic_temperature(self.sim.state, self.sim.integrator.conserves_momentum)
+        return 10.0 * t0 if t0 > 0 else float("inf")
+
+    def _rdf_r_max(self):
+        rdf = self.cfg.output.rdf
+        if not rdf.every:
+            return None
+        limit = self.sim.box.max_cutoff()
+        if rdf.r_max is None:
+            return min(3.0 * self.sim.r_cut, 0.99 * limit)
+        r = self.units.to_internal(rdf.r_max, "length")
+        if r >= limit:
+            raise ConfigError([Problem("output.rdf.r_max", f"must be below half the shortest "
+                                       f"periodic box edge "
+                                       f"({self.units.from_internal(limit, 'length'):g})",
+                                       rdf.r_max)], self.cfg.source)
+        return r
+
+    def _open(self):
+        d = self.directory
+        after = self.resumed.step if self.resumed is not None else None
+        tmp = d / (od.RESOLVED + ".tmp")
+        tmp.write_text(self.input_text, encoding="utf-8")
+        tmp.replace(d / od.RESOLVED)
+        kinds = {"thermo": (ThermoWriter, od.THERMO), "trajectory": (GSDWriter, od.TRAJECTORY),
+                 "xyz": (XYZWriter, od.XYZ)}
+        for name, (cls, fname) in kinds.items():
+            if self.every[name]:
+                self.writers[name] = cls(d / fname, self.units, append_after=after)
+        if self.rdf_r_max is not None:
+            pair = self.cfg.output.rdf.types
+            self.rdf = RDFSampler(d / od.RDF, self.units, self.rdf_r_max,
+                                  self.cfg.output.rdf.bins, tuple(pair) if pair else None)
+            if self.resumed is not None and "rdf" in self.resumed.extra:
+                self.rdf.load_state_dict(self.resumed.extra["rdf"])
+
+    # ------------------------------------------------------------------------- the loop
+    def _due(self, name, step) -> bool:
+        e = self.every[name]
+        return bool(e) and step % e == 0
+
+    def _next_event(self, end) -> int:
+        s = self.sim.step
+        targets = [end] + [(s // e + 1) * e for e in self.every.values() if e]
+        if self.progress.interval:
+            targets.append(s + self.progress.interval)
+        return min(targets)
+
+    def _poll(self, sim):
+        if self._signal is not None:
+            raise _Stop
+
+    def _health(self):
+        sim = self.sim
+        sim.check_finite()
+        box = sim.box
+        pos = sim.state.positions
+        for d in range(3):
+            if not box.periodic[d]:
+                out = (pos[:, d] < box.lo[d]) | (pos[:, d] > box.hi[d])
+                if out.any():
+                    k = int(np.flatnonzero(out)[0])
+                    raise SimulationError(
+                        f"{int(out.sum())} particle(s) left the box along non-periodic axis "
+                        f"{'xyz'[d]} (first: tag {int(sim.state.tags[k])} at "
+                        f"{pos[k].tolist()})", sim.step)
+        t = kinetic_temperature(sim.state, sim.integrator.conserves_momentum)
+        if t > self.max_temperature:
+            u = self.units
+            raise SimulationError(
+                f"the kinetic temperature exploded: T_kin = "
+                f"{u.from_internal(t, 'temperature'):.6g} {u.label('temperature')} > "
+                f"run.max_temperature = {u.from_internal(self.max_temperature, 'temperature'):.6g}",
+                sim.step)
+
+    def _write(self, name):
+        sim = self.sim
+        if self.last.get(name) == sim.step:
+            return
+        if name == "thermo":
+            self.writers[name].write(sim.thermo())
+        elif name == "rdf":
+            self.rdf.sample(sim)
+        else:
+            self.writers[name].write(sim)
+        self.last[name] = sim.step
+
+    def _outputs(self, final=False):
+        s = self.sim.step
+        for name in ("thermo", "trajectory", "xyz", "rdf"):
+            active = self.rdf is not None if name == "rdf" else name in self.writers
+            if active and (self._due(name, s) or (final and name != "rdf")):
+                self._write(name)
+        if self._due("checkpoint", s) or final:
+            self._checkpoint()
+
+    def _checkpoint(self):
+        if self.rdf is not None:
+            self.rdf.write()
+        extra = {"rdf": self.rdf.state_dict()} if self.rdf is not None else {}
+        write_checkpoint(self.directory / od.CHECKPOINT, self.sim, self.input_text,
+                         self.units.name, extra)
+        self.last_checkpoint = self.sim.step
+
+    def _install_signals(self):
+        if threading.current_thread() is not threading.main_thread():
+            return {}
+
+        def handler(signum, frame):
+            if self._signal is not None:
+                raise KeyboardInterrupt
+            self._signal = signum
+
+        return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def run(self) -> RunResult:
+        """Run to ``cfg.run.steps``; returns how it ended (never raises for a failed run)."""
+        sim = self.sim
+        end = self.cfg.run.steps
+        self._open()
+        previous = self._install_signals()
+        sim.callbacks.append(self._poll)
+        t0 = time.perf_counter()
+        first = sim.step
+        try:
+            if self.resumed is None:
+                self._health()
+                self._outputs()
+                if self.last_checkpoint is None:
+                    self._checkpoint()  # a good checkpoint exists from the first step on
+            self.progress.start(end, first, sim.state.n)
+            while sim.step < end:
+                sim.run(self._next_event(end) - sim.step, check_every=_NEVER)
+                s = sim.step
+                if any(self._due(k, s) for k in self.every) or s == end:
+                    self._health()
+                self._outputs(final=s == end)
+                self.progress.update(s)
+            if sim.step == first == end:
+                self._outputs(final=True)
+            self.progress.close()
+            return RunResult(EXIT_OK, self._done_message(first, time.perf_counter() - t0),
+                             sim.step, self.directory)
+        except _Stop:
+            self.progress.close()
+            try:
+                self._health()  # never checkpoint a broken state
+            except SimulationError as exc:
+                return RunResult(EXIT_FAILED, self._failure_message(exc, sim.step), sim.step,
+                                 self.directory)
+            self._outputs(final=True)
+            name = signal.Signals(self._signal).name
+            return RunResult(128 + int(self._signal),
+                             f"interrupted by {name} at step {sim.step}; outputs and "
+                             f"checkpoint written to {self.directory}\n"
+                             f"continue with: dissipy run --resume {self.directory}",
+                             sim.step, self.directory)
+        except SimulationError as exc:
+            self.progress.close()
+            step = exc.step if exc.step is not None else sim.step
+            if "thermo" in self.writers and self.last.get("thermo") != sim.step:
+                try:
+                    self._write("thermo")  # the failing step, for diagnosis
+                except Exception:  # noqa: BLE001 - the state may be unusable
+                    pass
+            return RunResult(EXIT_FAILED, self._failure_message(exc, step), step,
+                             self.directory)
+        finally:
+            if self._poll in sim.callbacks:
+                sim.callbacks.remove(self._poll)
+            for s, h in previous.items():
+                signal.signal(s, h)
+            for w in self.writers.values():
+                w.close()
+
+    # ------------------------------------------------------------------------- messages
+    def _done_message(self, first, seconds) -> str:
+        steps = self.sim.step - first
+        rate = steps * self.sim.state.n / seconds if seconds > 0 else float("inf")
+        return (f"done: {steps} steps in {seconds:.3g} s ({rate:.3g} particle-steps/s); "
+                f"results in {self.directory}")
+
+    def _failure_message(self, exc, step) -> str:
+        d = self.directory
+        kept = ", ".join(n for n in od.RESULT_FILES[:6] if (d / n).exists() and n != od.CHECKPOINT)
+        ck = (f"the last good checkpoint is {d / od.CHECKPOINT} (step {self.last_checkpoint})"
+              if self.last_checkpoint is not None else
+              "no checkpoint was written before the failure (see output.checkpoint.every)")
+        text = str(exc)
+        prefix = f"step {step}: "
+        text = text[len(prefix):] if text.startswith(prefix) else text
+        return (f"run failed at step {step}: {text}\n"
+                f"what to try: {_hint(exc)}\n"
+                f"files written so far ({kept}) are complete up to the failure; {ck}")
+
+
+# ---------------------------------------------------------------------------- entry points
+def default_directory(cfg) -> Path:
+    """``output.directory``, or ``out/<input file name>``."""
+    if cfg.output.directory:
+        return Path(cfg.output.directory)
+    return Path("out") / Path(cfg.source).stem
+
+
+def start(cfg, directory=None, overwrite: bool = False, progress=None) -> RunResult:
+    """Build and run a validated input; :class:`ConfigError` before anything is written."""
+    sim = build_simulation(cfg)
+    directory = Path(directory) if directory is not None else default_directory(cfg)
+    runner = Runner(sim, cfg, directory, progress=progress)
+    od.prepare_new(directory, overwrite, cfg.source)
+    return runner.run()
+
+
+def run_file(path, overrides=(), directory=None, overwrite=False, progress=None) -> RunResult:
+    """Load, validate, build and run an input file (the Python side of ``dissipy run``)."""
+    return start(load_file(path, overrides), directory, overwrite, progress)
+
+
+RESUMABLE = ("run", "output")
+
+
+def resume(directory, overrides=(), progress=None) -> RunResult:
+    """Continue the run in ``directory`` from its checkpoint, to ``run.steps``.
+
+    Only ``run.*`` and ``output.*`` keys may be overridden (e.g. ``run.steps`` to extend the
+    run); the physics is the checkpoint's.
+    """
+    directory = od.check_resume(directory)
+    ckpath = directory / od.CHECKPOINT
+    source = f"{ckpath} (saved input)"
+    problems = []
+    for text in overrides:
+        try:
+            keys, _ = parse_override(text)
+        except ValueError:
+            continue  # reported by the loader
+        if keys[0] not in RESUMABLE or keys[:2] == ["output", "directory"]:
+            problems.append(Problem("--set", "a resumed run continues the checkpoint's physics; "
+                                    "only run.* and output.* (not output.directory) may change",
+                                    text))
+    if problems:
+        raise ConfigError(problems, source)
+    try:
+        ck = read_checkpoint(ckpath)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is an input problem
+        raise ConfigError([Problem("--resume", str(exc))], source) from None
+    cfg = load_text(ck.input_text, source, overrides, check_files=False)
+    notes = []
+    import numba
+
+    if ck.threads and ck.threads != numba.get_num_threads():
+        notes.append(f"note: the checkpoint was written with {ck.threads} threads and this run "
+                     f"uses {numba.get_num_threads()}; the continuation is exact only on the "
+                     "same thread count")
+    if ck.step >= cfg.run.steps:
+        return RunResult(EXIT_OK, f"nothing to do: the run in {directory} is at step {ck.step} "
+                         f"and run.steps = {cfg.run.steps}; extend it with --set "
+                         f"run.steps={ck.step + max(cfg.run.steps, 1)}", ck.step, directory,
+                         notes)
+    sim = build_simulation(cfg, state=ck.state(), box=ck.box)
+    restore(sim, ck)
+    result = Runner(sim, cfg, directory, resumed=ck, progress=progress).run()
+    result.notes = notes + result.notes
+    return result

@@ -1,0 +1,145 @@
+"""Signals, failures and --resume: valid checkpoints, readable outputs, exact continuation."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gsd.hoomd
+import numpy as np
+
+from dissipy import runner
+from dissipy.config import build_simulation, load_file
+from dissipy.io import outdir
+from dissipy.io.checkpoint import read_checkpoint
+from dissipy.io.thermo_csv import read_thermo
+
+ROOT = Path(__file__).resolve().parents[2]
+GROOT = ROOT / "examples" / "groot_warren.toml"
+LJ = ROOT / "examples" / "langevin_lj.toml"
+EVERY = ["output.thermo.every=5", "output.trajectory.every=10", "output.checkpoint.every=10",
+         "run.check_every=5"]
+
+
+def _runner_with_hook(path, directory, overrides, hook):
+    cfg = load_file(path, overrides)
+    sim = build_simulation(cfg)
+    r = runner.Runner(sim, cfg, directory)
+    outdir.prepare_new(directory)
+    sim.callbacks.append(hook)
+    return r, sim
+
+
+def _same_state(a, b):
+    ca, cb = read_checkpoint(a), read_checkpoint(b)
+    assert ca.step == cb.step
+    return all(np.array_equal(ca.fields[k], cb.fields[k]) for k in ("positions", "velocities"))
+
+
+def test_sigint_writes_a_checkpoint_and_resume_is_exact(tmp_path):
+    ref = runner.run_file(GROOT, ["run.steps=60"] + EVERY, tmp_path / "ref")
+    assert ref.exit_code == 0
+
+    def hook(sim):
+        if sim.step == 27:
+            signal.raise_signal(signal.SIGINT)
+
+    r, sim = _runner_with_hook(GROOT, tmp_path / "run", ["run.steps=60"] + EVERY, hook)
+    handlers = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    result = r.run()
+    assert result.exit_code == 130 and result.step == 27
+    assert "SIGINT at step 27" in result.message and "--resume" in result.message
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == handlers
+    assert read_checkpoint(tmp_path / "run" / "checkpoint.h5").step == 27
+    assert read_thermo(tmp_path / "run" / "thermo.csv")[2][-1][0] == 27
+    done = runner.resume(tmp_path / "run")
+    assert done.exit_code == 0 and done.step == 60
+    assert _same_state(tmp_path / "ref" / "checkpoint.h5", tmp_path / "run" / "checkpoint.h5")
+    steps = [row[0] for row in read_thermo(tmp_path / "run" / "thermo.csv")[2]]
+    assert steps == sorted(set(steps)) and steps[-1] == 60
+    with gsd.hoomd.open(tmp_path / "run" / "trajectory.gsd") as t:
+        frames = [f.configuration.step for f in t]
+    assert frames == [0, 10, 20, 27, 30, 40, 50, 60]
+    ref_rows = read_thermo(tmp_path / "ref" / "thermo.csv")[2]
+    rows = [r for r in read_thermo(tmp_path / "run" / "thermo.csv")[2] if r[0] != 27]
+    np.testing.assert_array_equal(np.array(rows), np.array(ref_rows))  # NaN-aware
+    assert ((tmp_path / "run" / "rdf.csv").read_text()
+            == (tmp_path / "ref" / "rdf.csv").read_text())
+
+
+def test_resume_after_a_crash_drops_outputs_past_the_checkpoint(tmp_path):
+    assert runner.run_file(GROOT, ["run.steps=30"] + EVERY, tmp_path / "a").exit_code == 0
+    ck = tmp_path / "a" / "checkpoint.h5"
+    # pretend the run died after step 20: rewind the checkpoint by replaying to 20
+    assert runner.run_file(GROOT, ["run.steps=20"] + EVERY, tmp_path / "b").exit_code == 0
+    os.replace(tmp_path / "b" / "checkpoint.h5", ck)
+    result = runner.resume(tmp_path / "a", ["run.steps=40"])
+    assert result.exit_code == 0
+    steps = [row[0] for row in read_thermo(tmp_path / "a" / "thermo.csv")[2]]
+    assert steps == list(range(0, 45, 5))
+    with gsd.hoomd.open(tmp_path / "a" / "trajectory.gsd") as t:
+        assert [f.configuration.step for f in t] == [0, 10, 20, 30, 40]
+
+
+def test_sigterm_from_another_process(tmp_path):
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "dissipy.cli.main", "run", str(LJ), "-o",
+                             str(out), "-q", "--set", "run.steps=1000000",
+                             "--set", "output.thermo.every=20"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    thermo = out / "thermo.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if thermo.exists() and len(thermo.read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "interrupted by SIGTERM" in err
+    ck = read_checkpoint(out / "checkpoint.h5")
+    assert ck.step > 0 and read_thermo(thermo)[2][-1][0] == ck.step
+    result = runner.resume(out, [f"run.steps={ck.step + 10}"])
+    assert result.exit_code == 0 and result.step == ck.step + 10
+
+
+def test_nan_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path):
+    def hook(sim):
+        if sim.step == 23:
+            sim.state.velocities[3, 1] = np.nan
+
+    r, _ = _runner_with_hook(GROOT, tmp_path / "o", ["run.steps=60"] + EVERY, hook)
+    result = r.run()
+    assert result.exit_code == 1
+    assert "step 25" in result.message and "NaN" in result.message
+    assert "what to try" in result.message and "step 20" in result.message
+    assert read_checkpoint(tmp_path / "o" / "checkpoint.h5").step == 20
+    steps = [row[0] for row in read_thermo(tmp_path / "o" / "thermo.csv")[2]]
+    assert steps[-1] == 25
+    with gsd.hoomd.open(tmp_path / "o" / "trajectory.gsd") as t:
+        assert [f.configuration.step for f in t] == [0, 10, 20]
+
+
+def test_exploding_temperature_and_lost_particles_from_the_command_line(cli, tmp_path):
+    code, _, err = cli("run", LJ, "-o", tmp_path / "a", "-q", "--set",
+                       'system.fill={method = "random", n = 256}', "--set", "run.check_every=2")
+    assert code == 1 and "run failed at step" in err
+    assert "temperature" in err or "NaN" in err
+    assert "what to try" in err and "Traceback" not in err
+    code, _, err = cli("run", GROOT, "-o", tmp_path / "b", "-q", "--set",
+                       "system.periodic=[true, true, false]", "--set", "run.check_every=1")
+    assert code == 1 and "left the box" in err
+
+
+def test_resume_rules(cli, tmp_path):
+    assert cli("run", GROOT, "-o", tmp_path / "o", "-q", "--set", "run.steps=10")[0] == 0
+    code, _, err = cli("run", "--resume", tmp_path / "o", "--set", "dynamics.timestep=0.01")
+    assert code == 2 and "only run.* and output.*" in err
+    code, out, _ = cli("run", "--resume", tmp_path / "o")
+    assert code == 0 and "nothing to do" in out
+    code, out, err = cli("run", "--resume", tmp_path / "o", "-q", "--set", "run.steps=20")
+    assert code == 0, err
+    assert read_checkpoint(tmp_path / "o" / "checkpoint.h5").step == 20
+    assert "steps = 20" in (tmp_path / "o" / "input.resolved.toml").read_text()
