@@ -105,7 +105,11 @@ def main(argv=None):
     seconds = time.perf_counter() - start
 
     thermo = sim.thermo()
+    held = sum(getattr(sim.state, f).nbytes for f in sim.state.field_names())
+    held += sim.nlist.nbr.nbytes + sim.nlist.count.nbytes + sim.nlist.reference.nbytes
+    held += sim.inv_mass.nbytes
     record.update(
+        array_bytes_per_particle=held / args.n,
         atom_steps_per_s=args.n * args.steps / seconds,
         peak_rss_bytes=_peak_rss_bytes(),
         steps=args.steps,

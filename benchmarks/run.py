@@ -157,7 +157,7 @@ def print_table(results, baseline):
     for r in results:
         by_key.setdefault((r["scheme"], r["n"], r["threads"]), {})[r["code"]] = r
     header = (f"{'scheme':<9}{'N':>7}{'thr':>4}{'dissipy/s':>11}{'LAMMPS/s':>11}{'ratio':>7}"
-              f"{'dissipy MiB':>12}{'B/particle':>11}{'LAMMPS MiB':>11}")
+              f"{'dissipy MiB':>12}{'B/particle':>11}{'arrays B/p':>11}{'LAMMPS MiB':>11}")
     print(header + "\n" + "-" * len(header))
     for (scheme, n, threads), codes in by_key.items():
         d, lmp = codes.get("dissipy", {}), codes.get("lammps", {})
@@ -166,6 +166,7 @@ def print_table(results, baseline):
         print(f"{scheme:<9}{n:>7}{threads:>4}{_fmt(rd, 'rate'):>11}{_fmt(rl, 'rate'):>11}"
               f"{ratio:>7}{_fmt(d.get('peak_rss_bytes'), 'mib'):>12}"
               f"{_fmt(d.get('bytes_per_particle'), 'int'):>11}"
+              f"{_fmt(d.get('array_bytes_per_particle'), 'int'):>11}"
               f"{_fmt(lmp.get('peak_rss_bytes'), 'mib'):>11}")
     print("\nSpeeds: atom-steps/s, best of repeats; ratio = dissipy / LAMMPS; thr = numba threads\n"
           "(dissipy) = MPI ranks (LAMMPS); MiB: peak RSS (LAMMPS: summed over ranks).")
@@ -175,6 +176,15 @@ def print_table(results, baseline):
               "is the peak RSS of a bare\n`import dissipy` process measured in this invocation. "
               "It lacks what numba/LLVM take to load\nthe kernels, which dominates at small N: "
               "read B/particle at the largest N.")
+    print("arrays B/p: bytes held by the state, neighbour list and derived arrays per particle.")
+    for code in ("dissipy", "lammps"):
+        for scheme in sorted({r["scheme"] for r in results}):
+            pts = sorted((r["n"], r["peak_rss_bytes"]) for r in results
+                         if r["code"] == code and r["scheme"] == scheme and r.get("peak_rss_bytes"))
+            if len(pts) >= 2 and pts[-1][0] > pts[0][0]:
+                slope = (pts[-1][1] - pts[0][1]) / (pts[-1][0] - pts[0][0])
+                print(f"{code} {scheme}: peak RSS grows by {slope:.0f} B per particle "
+                      f"between N = {pts[0][0]} and N = {pts[-1][0]}")
     for r in results:
         if r.get("status"):
             print(f"\n{r['code']} {r['scheme']} N={r['n']} threads={r['threads']}: "

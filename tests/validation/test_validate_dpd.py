@@ -3,7 +3,7 @@
 Slow tier: every test is marked ``validate`` and deselected by default (``addopts`` in
 pyproject.toml); run with ``pytest -m validate tests/validation`` (add ``-s`` to see the
 measured figures, which are also attached to each test with ``record_property``). About
-1-2 minutes on 2 cores.
+2-3 minutes on 2 cores.
 
 System: the Groot--Warren standard fluid, rho = 3, a = 25, gamma = 4.5 (sigma = 3), kT = 1,
 r_c = 1, m = 1, N = 3000 (L = 10), skin 0.4, as in shared/reference/LAMMPS_BASELINE.md.
@@ -106,13 +106,21 @@ def shardlow_runs():
 
 
 @pytest.fixture(scope="module")
-def velocity_verlet_run():
+def verlet_runs():
+    """Velocity Verlet at dt = 0.04 (200 time units) and 0.01 (100), Groot-Warren lam = 0.65
+    at dt = 0.04 (100): {name: {key: (mean, SE)}}."""
     box, state, soft = standard_fluid(seed=2)
-    sim = dp.Simulation(state, box, forces=[soft],
-                        integrator=dp.dynamics.VelocityVerlet(timestep=0.04,
-                                                              thermostat=thermostat()),
-                        seed=200)
-    return stats(sample(sim, 5.0, 200.0))
+    runs = {}
+    for k, (name, dt, t_sample) in enumerate([("vv", 0.04, 200.0), ("vv", 0.01, 100.0),
+                                              ("gw", 0.04, 100.0)]):
+        if name == "vv":
+            integ = dp.dynamics.VelocityVerlet(timestep=dt, thermostat=thermostat())
+        else:
+            integ = dp.dynamics.GrootWarren(timestep=dt, thermostat=thermostat(), lam=0.65)
+        sim = dp.Simulation(state, box, forces=[soft], integrator=integ, seed=200 + k)
+        runs[f"{name}{dt}"] = stats(sample(sim, 5.0 if k == 0 else 2.0, t_sample))
+        state = sim.state.copy()
+    return runs
 
 
 def test_standard_fluid_pressure(shardlow_runs, record_property):
@@ -177,25 +185,37 @@ def test_shardlow_configurational_temperature_converges_as_dt_goes_to_zero(shard
     assert abs(t[2] - 1.0) < 0.01
 
 
-def test_velocity_verlet_overheats(velocity_verlet_run, shardlow_runs, record_property):
+def test_velocity_verlet_overheats(verlet_runs, shardlow_runs, record_property):
     """Velocity Verlet (DPD force at the half-step velocity) at dt = 0.04 runs hot.
 
-    LAMMPS ``pair dpd`` + ``fix nve`` (the same scheme): T_kin = 1.0270, total-virial pressure
-    23.838. Asserted: T_kin > 1 + 3 SE, and hotter than Shardlow at the same dt.
+    LAMMPS ``pair dpd`` + ``fix nve`` (the same scheme): T_kin = 1.0270 at dt = 0.04 and
+    1.0044 at 0.01; total-virial pressure 23.838 and 23.686. Asserted: T_kin > 1 + 3 SE at
+    dt = 0.04 and hotter than Shardlow there; agreement with the LAMMPS figures; Groot and
+    Warren's lam = 0.65 runs much closer to kT than lam = 1/2 at dt = 0.04.
     """
-    t, se = velocity_verlet_run["T_kin"]
-    p_all, se_p = velocity_verlet_run["pressure_all"]
-    report(record_property, "vv_dt0.04_T_kin", f"{t:.4f} +- {se:.4f} "
-           f"(LAMMPS {LAMMPS['vv_T_kin'][0.04]})")
-    report(record_property, "vv_dt0.04_pressure_all", f"{p_all:.4f} +- {se_p:.4f} "
-           f"(LAMMPS {LAMMPS['vv_pressure_all'][0.04]})")
-    report(record_property, "vv_dt0.04_T_conf", "{:.4f} +- {:.4f}".format(
-        *velocity_verlet_run["T_conf"]))
+    vv = verlet_runs["vv0.04"]
+    t, se = vv["T_kin"]
+    for dt in (0.04, 0.01):
+        run = verlet_runs[f"vv{dt}"]
+        report(record_property, f"vv_dt{dt}_T_kin", "{:.4f} +- {:.4f}".format(*run["T_kin"])
+               + f" (LAMMPS {LAMMPS['vv_T_kin'][dt]})")
+        report(record_property, f"vv_dt{dt}_pressure_all",
+               "{:.4f} +- {:.4f}".format(*run["pressure_all"])
+               + f" (LAMMPS {LAMMPS['vv_pressure_all'][dt]})")
+        report(record_property, f"vv_dt{dt}_T_conf", "{:.4f} +- {:.4f}".format(*run["T_conf"]))
+        t_dt, se_dt = run["T_kin"]
+        p_all, se_p = run["pressure_all"]
+        assert abs(t_dt - LAMMPS["vv_T_kin"][dt]) < N_SE * np.sqrt(2.0) * se_dt
+        assert abs(p_all - LAMMPS["vv_pressure_all"][dt]) < N_SE * np.sqrt(2.0) * se_p
+    report(record_property, "vv_dt0.04_overheating", f"{t - 1.0:+.4f} ({(t - 1.0) / se:.0f} SE)")
     assert t > 1.0 + 3.0 * se
     t_s, se_s = shardlow_runs[0.04]["T_kin"]
     assert t - t_s > N_SE * np.hypot(se, se_s)
-    assert abs(t - LAMMPS["vv_T_kin"][0.04]) < N_SE * np.sqrt(2.0) * se
-    assert abs(p_all - LAMMPS["vv_pressure_all"][0.04]) < N_SE * np.sqrt(2.0) * se_p
+    t_gw, se_gw = verlet_runs["gw0.04"]["T_kin"]
+    report(record_property, "gw_lam0.65_dt0.04_T_kin", f"{t_gw:.4f} +- {se_gw:.4f}")
+    report(record_property, "gw_lam0.65_dt0.04_T_conf",
+           "{:.4f} +- {:.4f}".format(*verlet_runs["gw0.04"]["T_conf"]))
+    assert t - t_gw > N_SE * np.hypot(se, se_gw)
 
 
 # ----------------------------------------------------------------------------- Langevin

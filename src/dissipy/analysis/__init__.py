@@ -1,6 +1,8 @@
 """Observables: temperatures, pressure, energies, momentum, radial distribution function."""
 
-from . import thermo
+from . import rdf, thermo
+from .rdf import RDFAccumulator, radial_distribution
 from .thermo import configurational_temperature, kinetic_temperature
 
-__all__ = ["thermo", "kinetic_temperature", "configurational_temperature"]
+__all__ = ["thermo", "rdf", "kinetic_temperature", "configurational_temperature",
+           "radial_distribution", "RDFAccumulator"]

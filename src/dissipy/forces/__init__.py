@@ -2,11 +2,11 @@
 
 from .pair import PairForce, pair_style, pair_styles
 from .parameters import TypePairParameters
-from .styles.exp6 import *  # noqa: F401,F403  (registers Exp6 when defined)
+from .styles.exp6 import Exp6
 from .styles.lj import LennardJones
 from .styles.soft import SoftRepulsion
-from .styles.table import *  # noqa: F401,F403  (registers TabulatedPair when defined)
+from .styles.table import TabulatedPair, read_lammps_table
 from .thermostat import DPDThermostat
 
-__all__ = ["PairForce", "TypePairParameters", "SoftRepulsion", "LennardJones", "DPDThermostat",
-           "pair_style", "pair_styles"]
+__all__ = ["PairForce", "TypePairParameters", "SoftRepulsion", "LennardJones", "Exp6",
+           "TabulatedPair", "read_lammps_table", "DPDThermostat", "pair_style", "pair_styles"]

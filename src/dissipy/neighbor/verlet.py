@@ -18,91 +18,108 @@ from ..state.geometry import box_scalars, min_image, wrap_positions
 from .cells import cell_grid, sort_by_cell, stencil_table
 
 
-@nb.njit(cache=True, parallel=True)
-def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L,
-                    periodic, ncell, r_list_sq, nbr, count):
-    """Fill ``nbr``/``count``; return the largest count needed (may exceed capacity).
+@nb.njit(cache=True, inline="always")
+def _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L, periodic,
+               ncell, r_list_sq, nbr):
+    """Fill row ``i`` of ``nbr``; return the number of partners found (may exceed capacity).
 
     Half mode: for each stencil cell, the periodic image shift is constant, neighbour cells
     farther than ``r_list`` from the particle are skipped, and the candidate loop is
     branch-free (the entry is always written, the count advances only for a hit).
     """
-    n = pos.shape[0]
     capacity = nbr.shape[1]
     lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     csx = L[0] / ncell[0]
     csy = L[1] / ncell[1]
     csz = L[2] / ncell[2]
-    for i in nb.prange(n):
-        ci = sorted_cell[i]
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        c = 0
-        if half:
-            # position inside its own cell, for the cell-distance pruning
-            ux = (xi - lo[0]) - (ci % ncell[0]) * csx
-            uy = (yi - lo[1]) - ((ci // ncell[0]) % ncell[1]) * csy
-            uz = (zi - lo[2]) - (ci // (ncell[0] * ncell[1])) * csz
-            for s in range(stencil.shape[1]):
-                cj = stencil[ci, s]
-                if cj < 0:
-                    continue
-                ox = offsets[s, 0]
-                oy = offsets[s, 1]
-                oz = offsets[s, 2]
-                # distance from the particle to the neighbour cell, per axis
-                gx = 0.0
-                gy = 0.0
-                gz = 0.0
-                if ox > 0:
-                    gx = ox * csx - ux
-                elif ox < 0:
-                    gx = (-ox - 1) * csx + ux
-                if oy > 0:
-                    gy = oy * csy - uy
-                elif oy < 0:
-                    gy = (-oy - 1) * csy + uy
-                if oz > 0:
-                    gz = oz * csz - uz
-                elif oz < 0:
-                    gz = (-oz - 1) * csz + uz
-                if gx * gx + gy * gy + gz * gz >= r_list_sq:
-                    continue
-                sx = xi - shift[ci, s, 0]
-                sy = yi - shift[ci, s, 1]
-                sz = zi - shift[ci, s, 2]
-                start = cell_start[cj]
-                if cj == ci:
-                    start = i + 1
-                for j in range(start, cell_start[cj + 1]):
-                    dx = sx - pos[j, 0]
-                    dy = sy - pos[j, 1]
-                    dz = sz - pos[j, 2]
-                    if c < capacity:
-                        nbr[i, c] = j
-                    c += dx * dx + dy * dy + dz * dz < r_list_sq
-        else:
-            for s in range(stencil.shape[1]):
-                cj = stencil[ci, s]
-                if cj < 0:
-                    continue
-                start = cell_start[cj]
-                if start <= i:
-                    start = i + 1
-                for j in range(start, cell_start[cj + 1]):
-                    dx = min_image(xi - pos[j, 0], lx, hx)
-                    dy = min_image(yi - pos[j, 1], ly, hy)
-                    dz = min_image(zi - pos[j, 2], lz, hz)
-                    if c < capacity:
-                        nbr[i, c] = j
-                    c += dx * dx + dy * dy + dz * dz < r_list_sq
-        count[i] = c
-    largest = 0
-    for i in range(n):
-        if count[i] > largest:
-            largest = count[i]
-    return largest
+    ci = sorted_cell[i]
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    c = 0
+    if half:
+        # position inside its own cell, for the cell-distance pruning
+        ux = (xi - lo[0]) - (ci % ncell[0]) * csx
+        uy = (yi - lo[1]) - ((ci // ncell[0]) % ncell[1]) * csy
+        uz = (zi - lo[2]) - (ci // (ncell[0] * ncell[1])) * csz
+        for s in range(stencil.shape[1]):
+            cj = stencil[ci, s]
+            if cj < 0:
+                continue
+            ox = offsets[s, 0]
+            oy = offsets[s, 1]
+            oz = offsets[s, 2]
+            # distance from the particle to the neighbour cell, per axis
+            gx = 0.0
+            gy = 0.0
+            gz = 0.0
+            if ox > 0:
+                gx = ox * csx - ux
+            elif ox < 0:
+                gx = (-ox - 1) * csx + ux
+            if oy > 0:
+                gy = oy * csy - uy
+            elif oy < 0:
+                gy = (-oy - 1) * csy + uy
+            if oz > 0:
+                gz = oz * csz - uz
+            elif oz < 0:
+                gz = (-oz - 1) * csz + uz
+            if gx * gx + gy * gy + gz * gz >= r_list_sq:
+                continue
+            sx = xi - shift[ci, s, 0]
+            sy = yi - shift[ci, s, 1]
+            sz = zi - shift[ci, s, 2]
+            start = cell_start[cj]
+            if cj == ci:
+                start = i + 1
+            for j in range(start, cell_start[cj + 1]):
+                dx = sx - pos[j, 0]
+                dy = sy - pos[j, 1]
+                dz = sz - pos[j, 2]
+                if c < capacity:
+                    nbr[i, c] = j
+                c += dx * dx + dy * dy + dz * dz < r_list_sq
+    else:
+        for s in range(stencil.shape[1]):
+            cj = stencil[ci, s]
+            if cj < 0:
+                continue
+            start = cell_start[cj]
+            if start <= i:
+                start = i + 1
+            for j in range(start, cell_start[cj + 1]):
+                dx = min_image(xi - pos[j, 0], lx, hx)
+                dy = min_image(yi - pos[j, 1], ly, hy)
+                dz = min_image(zi - pos[j, 2], lz, hz)
+                if c < capacity:
+                    nbr[i, c] = j
+                c += dx * dx + dy * dy + dz * dz < r_list_sq
+    return c
+
+
+@nb.njit(cache=True, parallel=True)
+def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L,
+                    periodic, ncell, r_list_sq, nbr, count):
+    """Fill ``nbr``/``count`` in parallel over rows; return the largest count needed."""
+    for i in nb.prange(pos.shape[0]):
+        count[i] = _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half,
+                              lo, L, periodic, ncell, r_list_sq, nbr)
+    return count.max() if count.shape[0] else 0
+
+
+@nb.njit(cache=True)
+def build_half_list_serial(pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L,
+                           periodic, ncell, r_list_sq, nbr, count):
+    """Serial :func:`build_half_list` (small systems, where starting threads costs more)."""
+    for i in range(pos.shape[0]):
+        count[i] = _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half,
+                              lo, L, periodic, ncell, r_list_sq, nbr)
+    return count.max() if count.shape[0] else 0
+
+
+#: below this many particles the list is built serially
+PARALLEL_BUILD_MIN = 20000
 
 
 @nb.njit(cache=True)
@@ -185,11 +202,12 @@ class NeighborList:
             if self.nbr.shape != (n, self.capacity):
                 self.nbr = np.zeros((n, self.capacity), np.int32)
                 self.count = np.zeros(n, np.int32)
-            largest = build_half_list(state.positions, sorted_cell, cell_start, stencil, shift,
-                                      offsets, half, box.lo_array, box.L, box.periodic_array,
-                                      ncell, self.r_list ** 2, self.nbr, self.count)
+            build = build_half_list if n >= PARALLEL_BUILD_MIN else build_half_list_serial
+            largest = build(state.positions, sorted_cell, cell_start, stencil, shift, offsets,
+                            half, box.lo_array, box.L, box.periodic_array, ncell,
+                            self.r_list ** 2, self.nbr, self.count)
             if largest <= self.capacity:
-                if largest < self.capacity // 2:  # shrink after a dense start
+                if largest < 0.6 * self.capacity:  # shrink after a dense start
                     self.capacity = int(largest * 1.3) + 4
                     self.nbr = np.ascontiguousarray(self.nbr[:, :self.capacity])
                 break

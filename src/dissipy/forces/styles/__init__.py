@@ -1,0 +1,1 @@
+"""Conservative pair styles, one file each (evaluator kernel + PairForce subclass)."""
