@@ -125,7 +125,7 @@ DPD_SCHEMES = {
 
 # ------------------------------------------------------------------- isolated DPD pairs
 def sweep_isolated_pairs(scheme, gamma, dt, n_pairs, n_steps, r=0.25, masses=(1.0, 3.0),
-                         kT=1.3, gamma_perp=0.0, noise="gaussian", seed=3):
+                         kT=1.3, gamma_perp=0.0, noise="gaussian", exponent=1.0, seed=3):
     """Run ``fd_sweep`` alone (positions frozen) on ``n_pairs`` disjoint pairs.
 
     Pair ``k`` is rows ``2k`` (mass ``masses[0]``) and ``2k+1`` (``masses[1]``) at distance
@@ -138,7 +138,8 @@ def sweep_isolated_pairs(scheme, gamma, dt, n_pairs, n_steps, r=0.25, masses=(1.
     change of ``w`` over the run.
     """
     th = dp.forces.DPDThermostat(kT=kT, noise=noise)
-    th.params[("A", "A")] = dict(gamma=gamma, gamma_perp=gamma_perp, r_cut=1.0)
+    th.params[("A", "A")] = dict(gamma=gamma, gamma_perp=gamma_perp, r_cut=1.0,
+                                 exponent=exponent)
     th_params = th.compile(["A"])
     rng = np.random.default_rng(seed)
     n = 2 * n_pairs

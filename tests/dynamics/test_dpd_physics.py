@@ -156,8 +156,10 @@ def test_total_momentum_conserved_velocity_verlet_nve():
 def equilibrated_modest_fluid():
     """Soft fluid at rho = 1.5 (N = 324), thermalised by 20 time units of Shardlow at kT = 1.
 
-    Starting the NVE runs from an equilibrated state matters: a structure still relaxing makes
-    a net flux of pairs through r_c, which biases the kink errors described below.
+    Starting the NVE runs from an equilibrated state matters: from a start thermalised for
+    only 2 time units one trial drifted steadily for ~40 time units (|rate| = 11 SE),
+    presumably because a structure still relaxing makes a net flux of pairs through r_c,
+    which biases the kink errors described below.
     """
     box, state, soft = soft_fluid(L=6.0, density=1.5, state_seed=5)
     sim = dp.Simulation(state, box, forces=[soft],
@@ -196,8 +198,9 @@ def test_energy_without_friction_shows_only_verlet_error(equilibrated_modest_flu
       jumps at r_c, so each pair crossing r_c leaves an O(dt^2) energy error of random sign:
       the energy performs a slow unbiased random walk (its diffusion constant falls ~16x per
       halving of dt), which is why the error of the slope comes from the increments, not from
-      an ordinary least-squares fit of E(t) (which flagged 4-7 of 16 equilibrated seeds as
-      "drifting" at > 3 SE, where the increment estimate flagged none).
+      an ordinary least-squares fit of E(t) (in trials with 16 equilibrated seeds per density
+      the OLS error flagged 4-7 as "drifting" at > 3 SE, the increment error none; over 12
+      seeds of this set-up the largest |rate| / SE was 3.3).
     """
     box, state, soft = equilibrated_modest_fluid
     t1, e1 = _energy_series(box, state, soft, name, 0.01, 2000)
@@ -216,31 +219,37 @@ def test_energy_without_friction_shows_only_verlet_error(equilibrated_modest_flu
 
 
 # ------------------------------------------------------------- isolated pairs, frozen positions
-PAIR_CASES = [  # (scheme, gamma dt, gamma_perp / gamma, noise)
-    (SHARDLOW_S1, 0.1, 0.0, "gaussian"),
-    (SHARDLOW_S1, 1.0, 0.0, "gaussian"),
-    (SHARDLOW_S1, 10.0, 0.0, "gaussian"),
-    (SHARDLOW_S1, 1.0, 1.0, "uniform"),
-    (SHARDLOW_S1, 10.0, 0.5, "gaussian"),
-    (EXACT_OU, 0.1, 0.0, "gaussian"),
-    (EXACT_OU, 1.0, 0.0, "gaussian"),
-    (EXACT_OU, 10.0, 0.0, "gaussian"),
-    (EXACT_OU, 10.0, 0.5, "gaussian"),
+PAIR_CASES = [  # (scheme, gamma dt, gamma_perp / gamma, noise, weight exponent s)
+    (SHARDLOW_S1, 0.1, 0.0, "gaussian", 1.0),
+    (SHARDLOW_S1, 1.0, 0.0, "gaussian", 1.0),
+    (SHARDLOW_S1, 10.0, 0.0, "gaussian", 1.0),
+    (SHARDLOW_S1, 1.0, 1.0, "uniform", 1.0),
+    (SHARDLOW_S1, 10.0, 0.5, "gaussian", 1.0),
+    (SHARDLOW_S1, 1.0, 0.5, "gaussian", 0.5),
+    (EXACT_OU, 0.1, 0.0, "gaussian", 1.0),
+    (EXACT_OU, 1.0, 0.0, "gaussian", 1.0),
+    (EXACT_OU, 10.0, 0.0, "gaussian", 1.0),
+    (EXACT_OU, 10.0, 0.5, "gaussian", 1.0),
+    (EXACT_OU, 1.0, 0.5, "uniform", 0.5),
 ]
 
 
-@pytest.mark.parametrize("scheme, gamma_dt, perp, noise", PAIR_CASES)
-def test_isolated_pair_keeps_equipartition(scheme, gamma_dt, perp, noise):
+@pytest.mark.parametrize("scheme, gamma_dt, perp, noise, exponent", PAIR_CASES)
+def test_isolated_pair_keeps_equipartition(scheme, gamma_dt, perp, noise, exponent):
     """<mu u^2> = kT (and <mu |w|^2> = 2 kT with gamma_perp) for gamma dt up to 10.
 
-    m_i = 1, m_j = 3 (mu = 3/4), kT = 1.3, chi = 0.75, so a dt = 0.075 ... 7.5. 4000 pairs x 100
-    steps; SE from 20 groups of 200 independent pairs (SE ~ 0.002-0.008). Without gamma_perp
-    the perpendicular relative velocity must not change at all.
+    m_i = 1, m_j = 3 (mu = 3/4), kT = 1.3, r = 0.25 (chi = 0.75 for s = 1), so
+    a dt = gamma chi^2 (1/m_i + 1/m_j) dt = 0.075 ... 7.5. 4000 pairs x 100 steps; SE from 20
+    groups of 200 independent pairs (SE ~ 0.002-0.008). Without gamma_perp the perpendicular
+    relative velocity must not change at all. The stationary variance does not depend on
+    the weight chi as long as friction (chi^2) and noise (chi) use the same one: s = 0.5
+    checks that pairing.
     """
     dt = 0.04
     gamma = gamma_dt / dt
     u2, w2, w_changed = sweep_isolated_pairs(scheme, gamma, dt, 4000, 100,
-                                             gamma_perp=perp * gamma, noise=noise)
+                                             gamma_perp=perp * gamma, noise=noise,
+                                             exponent=exponent)
     mean, se = pair_mean(u2)
     assert se < 0.01
     assert abs(mean - 1.0) < N_SE * se, f"<mu u^2>/kT = {mean:.4f} +- {se:.4f}"
@@ -272,12 +281,38 @@ def test_euler_maruyama_pair_step_is_biased_negative_control():
     assert abs(mean_s1 - biased) > 20 * se_s1
 
 
+# ------------------------------------------------------------------ DPD thermostat in a fluid
+@pytest.mark.parametrize("scheme", list(DPD_SCHEMES))
+def test_dpd_thermostat_holds_kT_in_a_small_fluid(scheme):
+    """<T_kin> = kT (3N - 3 degrees of freedom) at dt = 0.01, N = 375, gamma = 4.5.
+
+    A smoke test of the thermostat inside a fluid (the precise figures are in the validation
+    tier): at dt = 0.01 the known discretisation biases are <= 0.5 % (velocity Verlet +0.4 %,
+    Shardlow +0.05 %), below 1 SE here. 40 time units sampled every 0.05, 10 blocks of 4 time
+    units; SE ~ 0.6 % (the kinetic temperature of DPD decorrelates in ~0.5 time unit), so it
+    detects errors above ~2.5 % (a wrong sigma-gamma relation or noise scaling with dt).
+    """
+    box, state, soft = soft_fluid(L=5.0, state_seed=4)
+    sim = dp.Simulation(state, box, forces=[soft],
+                        integrator=DPD_SCHEMES[scheme](0.01, dpd_thermostat()), seed=21)
+    sim.run(200)
+    samples = []
+    for _ in range(800):
+        sim.run(5)
+        samples.append(sim.thermo()["T_kin"])
+    mean, se = block_average(samples, 10)
+    assert se < 0.01
+    assert abs(mean - 1.0) < N_SE * se, f"{scheme} <T_kin> = {mean:.4f} +- {se:.4f}"
+
+
 # -------------------------------------------------------------------- Langevin equipartition
 def test_langevin_baoab_equipartition():
     """<T_kin> = kT (3N degrees of freedom) for a soft fluid, N = 375, dt = 0.01, gamma = 5.
 
-    BAOAB's full-step kinetic temperature has an O(dt^2) deficit (about dt^2 <omega^2>/4, 0.1 %
-    here; 1.5 % at dt = 0.04, see the validation tier), below the SE at this dt. 20 time units
+    BAOAB's full-step kinetic temperature has an O(dt^2) deficit, measured ~9.4 dt^2 in the
+    validation tier, close to the harmonic-mode value dt^2 <omega^2>/4 with
+    <omega^2> = <lap U>/(3 N m) = 40 for this fluid: 0.1 % here (1.5 % at dt = 0.04), below
+    the SE. 20 time units
     of samples every 0.05, 10 blocks of 2 time units (velocity relaxation m/gamma = 0.2).
     """
     box, state, soft = soft_fluid(L=5.0, state_seed=2)

@@ -8,7 +8,7 @@ measured figures, which are also attached to each test with ``record_property``)
 System: the Groot--Warren standard fluid, rho = 3, a = 25, gamma = 4.5 (sigma = 3), kT = 1,
 r_c = 1, m = 1, N = 3000 (L = 10), skin 0.4, as in shared/reference/LAMMPS_BASELINE.md.
 
-Error bars: block averages (:func:`helpers.block_average`) over 20 blocks of 10-20 time units
+Error bars: block averages (:func:`helpers.block_average`) over 20 blocks of 5-20 time units
 (correlation times of T_kin, T_conf and p are ~0.1 time unit). Checks are at 4 standard
 errors (SE). A LAMMPS figure is a measurement too; the baseline gives no error bars, so where
 we compare with one we assume its SE equals ours (same N, similar run length) and allow
@@ -223,9 +223,10 @@ def test_langevin_baoab_equipartition_standard_fluid(record_property):
     """BAOAB on the soft fluid (N = 3000, gamma = 4.5): <T_kin> -> kT, O(dt^2) below it.
 
     BAOAB's kinetic temperature at full steps is known to carry an O(dt^2) deficit (for a
-    harmonic mode of frequency omega, exactly kT (1 - omega^2 dt^2 / 4)). Measured at
+    harmonic mode of frequency omega, exactly kT (1 - omega^2 dt^2 / 4); for this fluid
+    <omega^2> = <lap U>/(3 N m) = 40, i.e. c ~ -10, and we measured c = -9.4). Measured at
     dt = 0.04, 0.02, 0.01 (100 time units each); the fit T_kin = T0 + c dt^2 must give
-    T0 = kT within 4 SE, and at dt = 0.01 T_kin = kT within 4 SE + the fitted c dt^2.
+    T0 = kT within 4 SE, and T_kin(0.01) must match 1 + c dt^2 within 4 SE.
     """
     box, state, soft = standard_fluid(seed=3)
     dts = np.array([0.04, 0.02, 0.01])
