@@ -7,7 +7,19 @@ The fluid is the one of ``LAMMPS_BASELINE.md``: ``units lj``, density 3, a = 25,
 filled with ``create_atoms random`` and velocities drawn at T = 1. Two integrators:
 
 * ``"vv"``: ``pair_style dpd`` + ``fix nve`` (Groot-Warren velocity Verlet, lambda = 1/2);
-* ``"shardlow"``: ``pair_style dpd/fdt`` + ``fix shardlow`` + ``fix nve``.
+* ``"shardlow"``: ``pair_style dpd/fdt`` + ``fix shardlow`` + ``fix nve``;
+* ``"dpde"`` (DPD with energy conservation): ``atom_style dpd``, ``pair_style
+  dpd/fdt/energy`` (sigma = 3, kappa = 1) + ``fix shardlow`` + ``fix nve`` + ``fix eos/cv``
+  (C_v = 10), internal temperature ``set group all dpd/theta 1.0`` (T_kin = 1 as well).
+
+DPDE energy drift
+-----------------
+For ``"dpde"`` the timed run prints, every K steps (``thermo_every``), the total energy
+``E = ke + pe + sum(uCond) + sum(uMech)`` (``compute dpd``: elements 1 and 2 are the sums of
+uCond and uMech; ``thermo_modify norm no``, so totals, not per-atom values). The relative
+drift per step is the least-squares slope of ``E(step) / |E(0)|`` over those samples, with
+its standard error (``drift.fit_drift``). The thermo output is part of the loop time (one
+``pe`` tally and one reduction every K steps: negligible).
 
 After a short equilibration run, a second ``run`` is timed. The time is LAMMPS's own
 ``Loop time of X on P procs for S steps with N atoms`` line from the log of that second run,
@@ -39,6 +51,11 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+try:
+    from drift import fit_drift
+except ImportError:  # imported as part of a package rather than from benchmarks/
+    from .drift import fit_drift
 
 GNU_TIME = "/usr/bin/time"
 _LOOP_RE = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
@@ -127,13 +144,18 @@ def lammps_available():
     return done.returncode == 0 and "LAMMPS" in done.stdout
 
 
-def lammps_input(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, equil_steps=50):
+DPDE_DEFAULTS = {"kappa": 1.0, "cv": 10.0, "theta": 1.0}
+
+
+def lammps_input(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, equil_steps=50,
+                 thermo_every=20, kappa=1.0, cv=10.0, theta=1.0):
     """Return the LAMMPS input script for the standard DPD fluid.
 
     Parameters
     ----------
-    scheme : {"vv", "shardlow"}
-        Velocity Verlet with ``pair_style dpd``, or ``fix shardlow`` with ``pair_style dpd/fdt``.
+    scheme : {"vv", "shardlow", "dpde"}
+        Velocity Verlet with ``pair_style dpd``, ``fix shardlow`` with ``pair_style dpd/fdt``,
+        or DPDE: ``fix shardlow`` with ``pair_style dpd/fdt/energy`` and ``fix eos/cv``.
     n : int
         Number of particles; the box side is ``(n / 3) ** (1 / 3)`` (density 3).
     steps : int
@@ -145,6 +167,11 @@ def lammps_input(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, equil_steps=50
         ``seed``, ``seed + 1`` and ``seed + 2``.
     equil_steps : int
         Steps of the untimed first run.
+    thermo_every : int
+        ``"dpde"`` only: thermo (total energy) interval of the timed run.
+    kappa, cv, theta : float
+        ``"dpde"`` only: heat conductivity parameter of ``pair_coeff``, the heat capacity of
+        ``fix eos/cv`` and the initial internal temperature.
 
     Returns
     -------
@@ -156,9 +183,36 @@ def lammps_input(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, equil_steps=50
     elif scheme == "shardlow":
         pair = f"pair_style dpd/fdt 1.0 1.0 {seed + 2}\npair_coeff 1 1 25.0 3.0 1.0\n"
         fixes = "fix ssa all shardlow\nfix integrate all nve\n"
+    elif scheme == "dpde":
+        pair = (f"pair_style dpd/fdt/energy 1.0 {seed + 2}\n"
+                f"pair_coeff 1 1 25.0 3.0 {kappa!r} 1.0\n")
+        fixes = f"fix ssa all shardlow\nfix integrate all nve\nfix eos all eos/cv {cv!r}\n"
     else:
-        raise ValueError(f"unknown scheme {scheme!r}: use 'vv' or 'shardlow'")
+        raise ValueError(f"unknown scheme {scheme!r}: use 'vv', 'shardlow' or 'dpde'")
     side = (n / 3.0) ** (1.0 / 3.0)
+    if scheme == "dpde":
+        return (
+            "units lj\natom_style dpd\nboundary p p p\n"
+            "comm_modify vel yes\nnewton on\n"
+            f"region box block 0 {side:.15g} 0 {side:.15g} 0 {side:.15g}\n"
+            "create_box 1 box\n"
+            f"create_atoms 1 random {n} {seed} NULL\n"
+            "mass 1 1.0\n"
+            f"velocity all create 1.0 {seed + 1} dist gaussian mom yes loop geom\n"
+            f"set group all dpd/theta {theta!r}\n"
+            f"{pair}"
+            f"neighbor {skin!r} bin\nneigh_modify every 1 delay 0 check yes\n"
+            f"timestep {dt!r}\n"
+            f"{fixes}"
+            "compute dpdU all dpd\n"
+            "variable etot equal ke+pe+c_dpdU[1]+c_dpdU[2]\n"
+            "thermo_style custom step temp press ke pe c_dpdU[1] c_dpdU[2] c_dpdU[4] v_etot\n"
+            "thermo_modify norm no format float %.15g\n"
+            f"thermo {max(equil_steps, 1)}\n"
+            f"run {equil_steps}\n"
+            f"thermo {max(int(thermo_every), 1)}\n"
+            f"run {steps}\n"
+        )
     return (
         "units lj\natom_style atomic\nboundary p p p\n"
         "comm_modify vel yes\nnewton on\n"
@@ -190,6 +244,45 @@ def _parse_log(text):
             float(mems[-1]) if mems else None, float(thermo[-1]) if thermo else None)
 
 
+def _parse_thermo(text):
+    """Return the thermo rows of the last run in a log: a list of ``{column: float}``."""
+    last_run = text.rsplit("Per MPI rank memory allocation", 1)[-1]
+    lines = last_run.split("Loop time of", 1)[0].splitlines()
+    header, rows = None, []
+    for line in lines:
+        words = line.split()
+        if words and words[0] == "Step":
+            header, rows = words, []
+        elif header and len(words) == len(header):
+            try:
+                rows.append(dict(zip(header, map(float, words))))
+            except ValueError:
+                pass
+    return rows
+
+
+def dpde_figures(text):
+    """Return the energy-drift figures of a ``"dpde"`` log (the timed run's thermo rows).
+
+    Returns
+    -------
+    dict
+        `drift.fit_drift` of ``v_etot`` against ``Step``, plus ``T_kin`` and
+        ``theta_harmonic`` (harmonic mean of the internal temperatures, ``compute dpd``
+        element 4) at the end of the run, and their means over the run's samples.
+    """
+    rows = _parse_thermo(text)
+    if not rows or "v_etot" not in rows[0]:
+        raise RuntimeError("no total-energy thermo rows in the last LAMMPS run:\n" + text[-2000:])
+    fig = fit_drift([r["Step"] for r in rows], [r["v_etot"] for r in rows])
+    fig.update(T_kin=rows[-1]["Temp"], theta_harmonic=rows[-1]["c_dpdU[4]"],
+               T_kin_mean=sum(r["Temp"] for r in rows) / len(rows),
+               theta_harmonic_mean=sum(r["c_dpdU[4]"] for r in rows) / len(rows),
+               pressure_conservative_mean=sum(r["Press"] for r in rows) / len(rows),
+               E_internal_initial=rows[0]["c_dpdU[1]"] + rows[0]["c_dpdU[2]"])
+    return fig
+
+
 def _wait(proc, timeout):
     """Reap `proc` (killing its process group after `timeout` s); return its ``os.wait4`` rusage."""
     deadline = time.monotonic() + timeout
@@ -206,12 +299,12 @@ def _wait(proc, timeout):
 
 
 def run_lammps(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, ranks=1, workdir=None,
-               equil_steps=50, timeout=3600):
+               equil_steps=50, timeout=3600, thermo_every=20, dpde=None):
     """Run one timed LAMMPS case and return its figures.
 
     Parameters
     ----------
-    scheme : {"vv", "shardlow"}
+    scheme : {"vv", "shardlow", "dpde"}
         Integration scheme, see `lammps_input`.
     n, steps : int
         Number of particles and number of timed steps.
@@ -227,6 +320,10 @@ def run_lammps(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, ranks=1, workdir
         Untimed steps run before the timed run.
     timeout : float
         Seconds after which the LAMMPS run is killed.
+    thermo_every : int
+        ``"dpde"`` only: total-energy sampling interval (steps) of the timed run.
+    dpde : dict, optional
+        ``"dpde"`` only: ``kappa``, ``cv``, ``theta`` overriding `DPDE_DEFAULTS`.
 
     Returns
     -------
@@ -234,6 +331,9 @@ def run_lammps(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, ranks=1, workdir
         ``code`` ("lammps"), ``scheme``, ``n``, ``threads`` (= ranks), ``atom_steps_per_s``,
         ``peak_rss_bytes``, ``steps``, ``loop_seconds``, plus ``memory_source``,
         ``lammps_reported_bytes`` and ``T_kin`` (temperature at the end of the timed run).
+        For ``"dpde"`` also the figures of `dpde_figures` (``E_drift_per_step`` and its
+        ``E_drift_per_step_stderr``, ...), ``equil_steps``, ``drift_sample_every`` and the
+        DPDE parameters.
 
     Raises
     ------
@@ -256,7 +356,10 @@ def run_lammps(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, ranks=1, workdir
         infile, logfile = work / "in.dpd", work / "log.lammps"
         for old in work.glob("rss.*"):
             old.unlink()
-        infile.write_text(lammps_input(scheme, n, steps, dt, skin, seed, equil_steps))
+        extra = {}
+        if scheme == "dpde":
+            extra = dict(DPDE_DEFAULTS, **(dpde or {}), thermo_every=thermo_every)
+        infile.write_text(lammps_input(scheme, n, steps, dt, skin, seed, equil_steps, **extra))
         lmp_args = argv + ["-in", str(infile), "-log", str(logfile), "-screen", "none"]
         timed = os.path.exists(GNU_TIME)
         if timed:  # each rank under GNU time, writing its own peak RSS (kB) to rss.<rank>
@@ -281,7 +384,7 @@ def run_lammps(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, ranks=1, workdir
             source = "time-per-rank"
         else:
             peak, source = usage.ru_maxrss * 1024, "wait4-largest-process"
-        return {
+        record = {
             "code": "lammps", "scheme": scheme, "n": n, "threads": ranks,
             "atom_steps_per_s": atoms * done_steps / seconds,
             "peak_rss_bytes": peak, "steps": done_steps, "loop_seconds": seconds,
@@ -289,6 +392,11 @@ def run_lammps(scheme, n, steps, dt=0.04, skin=0.4, seed=12345, ranks=1, workdir
             "lammps_reported_bytes": mbytes * ranks * 2**20 if mbytes is not None else None,
             "T_kin": temp,
         }
+        if scheme == "dpde":
+            record.update(dpde_figures(log), equil_steps=equil_steps,
+                          drift_sample_every=extra["thermo_every"],
+                          dpde_params={k: extra[k] for k in DPDE_DEFAULTS})
+        return record
     finally:
         if own_dir:
             shutil.rmtree(work, ignore_errors=True)

@@ -20,12 +20,32 @@ these machines are noisy: repeats differ by up to 1.7x. The best repeat of each 
 Speeds are atom-steps per second (N x steps / seconds). Without ``--steps``, each case gets
 about ``--seconds`` (10) of LAMMPS one-core run time, estimated from LAMMPS_BASELINE.md.
 
+DPDE (``--dpde``, or ``--schemes dpde_shardlow dpde_metropolis dpde_ser``)
+--------------------------------------------------------------------------
+DPD with energy conservation on the same fluid (sigma = 3, kappa = 1, C_v = 10, T_kin =
+T_int = 1 at the start; default N = 3000 and 24000). The LAMMPS peer of all three dissipy
+schemes is ``lammps_peer`` scheme ``"dpde"`` (``dpd/fdt/energy`` + ``fix shardlow`` +
+``fix eos/cv``): it runs once per (N, threads, repeat), interleaved with the first DPDE
+scheme, and that record is reused as the peer row of the other DPDE schemes
+(``peer_reused_from`` in the JSON). Both codes first run ``--dpde-equil`` (250) untimed
+steps, so the relaxation of the random start is over; each DPDE case runs at least
+``--dpde-min-steps`` (1000) timed steps, enough to resolve small drifts. During the timed
+run the total energy (kinetic + potential + internal) is sampled every K = 20 steps
+(``--sample-every``), and ``E_drift_per_step`` is the least-squares slope of E / |E(0)|
+per step, with ``E_drift_per_step_stderr`` (``drift.py``). LAMMPS's thermo output is inside
+its loop time; dissipy's sampling calls are timed separately and left out of its speed
+(``atom_steps_per_s_incl_sampling`` has them). The dissipy record also gets
+``E_drift_ratio_lammps_over_dissipy`` = |LAMMPS drift| / |dissipy drift| and
+``E_drift_ratio_lower_bound`` (both drifts moved two standard errors against the ratio).
+
 Examples
 --------
     python benchmarks/run.py                        # N = 3000 24000 98304, vv and shardlow
     python benchmarks/run.py --quick                # N = 3000, few steps
     python benchmarks/run.py --threads 1 2 --repeats 3 --json results.json
     python benchmarks/run.py --quick --only lammps --threads 1 2
+    python benchmarks/run.py --dpde --repeats 2      # the three DPDE schemes, N = 3000 24000
+    python benchmarks/run.py --schemes dpde_shardlow --n 3000 --only lammps
 
 The exit status is 1 if any case failed (the table and JSON are written all the same).
 """
@@ -37,17 +57,33 @@ import sys
 import time
 from pathlib import Path
 
+import drift
 import lammps_peer
 
 CASE_SCRIPT = Path(__file__).resolve().parent / "dissipy_case.py"
-LAMMPS_RATE_GUESS = {"vv": 7e5, "shardlow": 3.5e5}  # one core, atom-steps/s, for step counts
+# one core, atom-steps/s, for step counts ("dpde": this machine, about 1.7x the baseline's)
+LAMMPS_RATE_GUESS = {"vv": 7e5, "shardlow": 3.5e5, "dpde": 4e5}
 QUICK_STEPS = 200
 PRIME_N = 375  # 5^3 x 3: a box of side 5
+BASE_SCHEMES = ("vv", "shardlow")
+DPDE_SCHEMES = ("dpde_shardlow", "dpde_metropolis", "dpde_ser")
+DEFAULT_N = {"base": [3000, 24000, 98304], "dpde": [3000, 24000]}
 
 
-def default_steps(scheme, n, seconds=10.0):
-    """Return a step count giving about `seconds` of one-core LAMMPS time (50 to 20000)."""
-    return int(min(20000, max(50, round(seconds * LAMMPS_RATE_GUESS[scheme] / n))))
+def is_dpde(scheme):
+    """Tell whether `scheme` is one of the DPDE schemes."""
+    return scheme in DPDE_SCHEMES
+
+
+def peer_scheme(scheme):
+    """Return the ``lammps_peer`` scheme that is the peer of dissipy's `scheme`."""
+    return "dpde" if is_dpde(scheme) else scheme
+
+
+def default_steps(scheme, n, seconds=10.0, min_steps=50):
+    """Return a step count giving about `seconds` of one-core LAMMPS time (min_steps to 20000)."""
+    rate = LAMMPS_RATE_GUESS[peer_scheme(scheme)]
+    return int(min(20000, max(min_steps, round(seconds * rate / n))))
 
 
 def _tail(text, lines=12):
@@ -55,7 +91,7 @@ def _tail(text, lines=12):
     return "\n".join([line for line in text.strip().splitlines() if line.strip()][-lines:])
 
 
-def run_dissipy(scheme, n, steps, threads, args, warmup=20, baseline=False):
+def run_dissipy(scheme, n, steps, threads, args, warmup=20, baseline=False, sample_every=None):
     """Run ``dissipy_case.py`` in a subprocess and return its JSON record.
 
     Parameters
@@ -70,6 +106,8 @@ def run_dissipy(scheme, n, steps, threads, args, warmup=20, baseline=False):
         Untimed steps before the timed ones.
     baseline : bool
         Only import dissipy (``--baseline``).
+    sample_every : int, optional
+        DPDE schemes: total-energy sampling interval (``--sample-every``).
 
     Returns
     -------
@@ -85,6 +123,8 @@ def run_dissipy(scheme, n, steps, threads, args, warmup=20, baseline=False):
            "--skin", str(args.skin), "--seed", str(args.seed), "--warmup", str(warmup)]
     if baseline:
         cmd.append("--baseline")
+    if sample_every is not None:
+        cmd += ["--sample-every", str(sample_every)]
     try:
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout)
     except subprocess.TimeoutExpired:
@@ -97,10 +137,24 @@ def run_dissipy(scheme, n, steps, threads, args, warmup=20, baseline=False):
 
 
 def run_one(code, scheme, n, steps, threads, args):
-    """Run one repeat of one case for `code`; return its record, marked failed on error."""
+    """Run one repeat of one case for `code`; return its record, marked failed on error.
+
+    For a DPDE scheme LAMMPS runs its ``"dpde"`` peer; the record is labelled with the dissipy
+    scheme (``lammps_scheme`` keeps ``"dpde"``).
+    """
+    dpde = is_dpde(scheme)
+    every = drift.sample_every(steps, args.sample_every) if dpde else None
     try:
         if code == "dissipy":
+            if dpde:
+                return run_dissipy(scheme, n, steps, threads, args, warmup=args.dpde_equil,
+                                   sample_every=every)
             return run_dissipy(scheme, n, steps, threads, args)
+        if dpde:
+            record = lammps_peer.run_lammps("dpde", n, steps, dt=args.dt, skin=args.skin,
+                                            seed=args.seed, ranks=threads, timeout=args.timeout,
+                                            equil_steps=args.dpde_equil, thermo_every=every)
+            return dict(record, scheme=scheme, lammps_scheme="dpde")
         return lammps_peer.run_lammps(scheme, n, steps, dt=args.dt, skin=args.skin,
                                       seed=args.seed, ranks=threads, timeout=args.timeout)
     except Exception as error:  # a failed case is reported, never fatal
@@ -144,6 +198,8 @@ def _indent(text):
 def _fmt(value, kind):
     if value is None:
         return "-"
+    if kind == "drift":
+        return f"{value:+.2e}".replace("e-0", "e-").replace("e+0", "e")
     if kind == "rate":
         return f"{value:.2e}".replace("e+0", "e")
     if kind == "mib":
@@ -156,14 +212,14 @@ def print_table(results, baseline):
     by_key = {}
     for r in results:
         by_key.setdefault((r["scheme"], r["n"], r["threads"]), {})[r["code"]] = r
-    header = (f"{'scheme':<9}{'N':>7}{'thr':>4}{'dissipy/s':>11}{'LAMMPS/s':>11}{'ratio':>7}"
+    header = (f"{'scheme':<16}{'N':>7}{'thr':>4}{'dissipy/s':>11}{'LAMMPS/s':>11}{'ratio':>7}"
               f"{'dissipy MiB':>12}{'B/particle':>11}{'arrays B/p':>11}{'LAMMPS MiB':>11}")
     print(header + "\n" + "-" * len(header))
     for (scheme, n, threads), codes in by_key.items():
         d, lmp = codes.get("dissipy", {}), codes.get("lammps", {})
         rd, rl = d.get("atom_steps_per_s"), lmp.get("atom_steps_per_s")
         ratio = f"{rd / rl:.2f}" if rd and rl else "-"
-        print(f"{scheme:<9}{n:>7}{threads:>4}{_fmt(rd, 'rate'):>11}{_fmt(rl, 'rate'):>11}"
+        print(f"{scheme:<16}{n:>7}{threads:>4}{_fmt(rd, 'rate'):>11}{_fmt(rl, 'rate'):>11}"
               f"{ratio:>7}{_fmt(d.get('peak_rss_bytes'), 'mib'):>12}"
               f"{_fmt(d.get('bytes_per_particle'), 'int'):>11}"
               f"{_fmt(d.get('array_bytes_per_particle'), 'int'):>11}"
@@ -185,17 +241,58 @@ def print_table(results, baseline):
                 slope = (pts[-1][1] - pts[0][1]) / (pts[-1][0] - pts[0][0])
                 print(f"{code} {scheme}: peak RSS grows by {slope:.0f} B per particle "
                       f"between N = {pts[0][0]} and N = {pts[-1][0]}")
+    print_dpde_table(by_key)
     for r in results:
         if r.get("status"):
             print(f"\n{r['code']} {r['scheme']} N={r['n']} threads={r['threads']}: "
                   f"{r['status']}\n{_indent(r['error'])}")
 
 
+def _drift_text(record):
+    d, se = record.get("E_drift_per_step"), record.get("E_drift_per_step_stderr")
+    return "-" if d is None else f"{_fmt(d, 'drift')} +- {se:.1e}".replace("e-0", "e-")
+
+
+def print_dpde_table(by_key):
+    """Print the speed and relative energy drift per step of the DPDE cases, if any."""
+    rows = [(key, codes) for key, codes in by_key.items() if is_dpde(key[0])]
+    if not rows:
+        return
+    header = (f"{'DPDE scheme':<16}{'N':>7}{'thr':>4}{'dissipy/s':>11}{'LAMMPS/s':>11}"
+              f"{'ratio':>7}{'dissipy drift/step':>22}{'LAMMPS drift/step':>22}"
+              f"{'L/d drift':>11}{'>=':>8}")
+    print("\n" + header + "\n" + "-" * len(header))
+    for (scheme, n, threads), codes in rows:
+        d, lmp = codes.get("dissipy", {}), codes.get("lammps", {})
+        rd, rl = d.get("atom_steps_per_s"), lmp.get("atom_steps_per_s")
+        ratio = f"{rd / rl:.2f}" if rd and rl else "-"
+        dr, lo = d.get("E_drift_ratio_lammps_over_dissipy"), d.get("E_drift_ratio_lower_bound")
+        print(f"{scheme:<16}{n:>7}{threads:>4}{_fmt(rd, 'rate'):>11}{_fmt(rl, 'rate'):>11}"
+              f"{ratio:>7}{_drift_text(d):>22}{_drift_text(lmp):>22}"
+              f"{(f'{dr:.3g}' if dr is not None else '-'):>11}"
+              f"{(f'{lo:.3g}' if lo is not None else '-'):>8}")
+    print("drift/step: slope of E_total(step) / |E_total(0)| (kinetic + potential + internal), "
+          "least squares\nover the timed run, +- one standard error; L/d drift = |LAMMPS| / "
+          "|dissipy|, >= its lower bound\n(two standard errors each way). LAMMPS peer of every "
+          "DPDE scheme: dpd/fdt/energy + fix shardlow\n+ fix eos/cv (one run per N, threads and "
+          "repeat, reused across the DPDE schemes).")
+
+
 def parse_args(argv=None):
     """Parse the command line."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--n", type=int, nargs="+", default=[3000, 24000, 98304])
-    p.add_argument("--schemes", nargs="+", choices=["vv", "shardlow"], default=["vv", "shardlow"])
+    p.add_argument("--n", type=int, nargs="+",
+                   help="particle numbers (default 3000 24000 98304; DPDE: 3000 24000)")
+    p.add_argument("--schemes", nargs="+", choices=[*BASE_SCHEMES, *DPDE_SCHEMES],
+                   help="default: vv shardlow (or the DPDE ones with --dpde)")
+    p.add_argument("--dpde", action="store_true",
+                   help="add dpde_shardlow dpde_metropolis dpde_ser to --schemes (default none)")
+    p.add_argument("--dpde-equil", type=int, default=250,
+                   help="DPDE: untimed equilibration steps of both codes (default 250)")
+    p.add_argument("--dpde-min-steps", type=int, default=1000,
+                   help="DPDE: fewest timed steps without --steps (default 1000)")
+    p.add_argument("--sample-every", type=int, default=20,
+                   help="DPDE: total-energy sampling interval in steps (default 20)")
     p.add_argument("--threads", type=int, nargs="+", default=[1],
                    help="numba threads for dissipy = MPI ranks for LAMMPS (list)")
     p.add_argument("--steps", type=int, help="timed steps per case (default: ~--seconds each)")
@@ -211,10 +308,39 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--timeout", type=float, default=1800.0, help="seconds per run")
     args = p.parse_args(argv)
+    if args.schemes is None:
+        args.schemes = [] if args.dpde else list(BASE_SCHEMES)
+    if args.dpde:
+        args.schemes += [s for s in DPDE_SCHEMES if s not in args.schemes]
     if args.quick:
         args.n = [3000]
         args.steps = args.steps or QUICK_STEPS
     return args
+
+
+def case_sizes(scheme, args):
+    """Return the particle numbers of `scheme`: ``--n``, else its default list."""
+    return args.n or DEFAULT_N["dpde" if is_dpde(scheme) else "base"]
+
+
+def case_steps(scheme, n, args):
+    """Return the timed steps of a case: ``--steps``, else about ``--seconds`` of LAMMPS."""
+    if args.steps:
+        return args.steps
+    return default_steps(scheme, n, args.seconds,
+                         min_steps=args.dpde_min_steps if is_dpde(scheme) else 50)
+
+
+def add_drift_ratios(results):
+    """Give each dissipy DPDE record the drift ratio to its LAMMPS peer (in place)."""
+    peers = {(r["scheme"], r["n"], r["threads"]): r for r in results if r["code"] == "lammps"}
+    for r in results:
+        peer = peers.get((r["scheme"], r["n"], r["threads"]))
+        if r["code"] != "dissipy" or not is_dpde(r["scheme"]) or peer is None:
+            continue
+        ratio, lower = drift.drift_ratio(peer, r)  # JSON has no inf: None instead
+        r["E_drift_ratio_lammps_over_dissipy"] = None if ratio == float("inf") else ratio
+        r["E_drift_ratio_lower_bound"] = None if lower == float("inf") else lower
 
 
 def main(argv=None):
@@ -229,15 +355,27 @@ def main(argv=None):
     if "dissipy" in codes:
         baseline = prepare_dissipy(args.schemes, min(args.threads), args)
 
-    cases = [(s, n, t) for s in args.schemes for n in args.n for t in args.threads]
+    cases = [(s, n, t) for s in args.schemes for n in case_sizes(s, args) for t in args.threads]
     results = []
+    shared_peer = {}  # (n, threads, steps) -> [(first DPDE scheme, LAMMPS "dpde" record), ...]
     for i, (scheme, n, threads) in enumerate(cases, 1):
-        steps = args.steps or default_steps(scheme, n, args.seconds)
+        steps = case_steps(scheme, n, args)
         runs = {code: [] for code in codes}
         for rep in range(args.repeats):
             for code in codes:  # interleaved, so drifts in machine speed hit both codes
                 start = time.perf_counter()
+                reuse = shared_peer.setdefault((n, threads, steps), []) if (
+                    code == "lammps" and is_dpde(scheme)) else None
+                if reuse is not None and len(reuse) > rep:
+                    first, record = reuse[rep]
+                    runs[code].append(dict(record, scheme=scheme, peer_reused_from=first))
+                    print(f"[{i}/{len(cases)}] {code:<7} {scheme:<8} N={n:<6} threads={threads} "
+                          f"rep {rep + 1}/{args.repeats}: the \"dpde\" run of {first} reused",
+                          file=sys.stderr, flush=True)
+                    continue
                 record = run_one(code, scheme, n, steps, threads, args)
+                if reuse is not None:
+                    reuse.append((scheme, record))
                 runs[code].append(record)
                 rate = record.get("atom_steps_per_s")
                 outcome = f"{_fmt(rate, 'rate')} atom-steps/s" if rate else record["status"]
@@ -251,6 +389,7 @@ def main(argv=None):
                 record["bytes_per_particle"] = (record["peak_rss_bytes"] - baseline) / n
             results.append(record)
 
+    add_drift_ratios(results)
     print()
     print_table(results, baseline)
     if args.json:

@@ -70,6 +70,9 @@ __all__ = [
     "STREAM_METROPOLIS",
     "STREAM_SER",
     "STREAM_INIT",
+    "STREAM_DPDE_MECH",
+    "STREAM_DPDE_COND",
+    "STREAM_DPDE_ACCEPT",
     "MAX_TAG",
     "philox4x32_10",
     "uint32_to_open_unit",
@@ -92,12 +95,19 @@ STREAM_DPD_FORCE = 1
 STREAM_SHARDLOW = 2
 STREAM_PETERS = 3
 STREAM_LANGEVIN = 4
-STREAM_CONDUCTION = 5
-STREAM_METROPOLIS = 6
-STREAM_SER = 7
+STREAM_CONDUCTION = 5   # reserved (unused): DPDE kernels draw from the STREAM_DPDE_* below
+STREAM_METROPOLIS = 6   # reserved (unused)
+STREAM_SER = 7          # reserved (unused)
 STREAM_INIT = 8
 STREAM_SHARDLOW_SECOND_HALF = 9
 STREAM_PETERS_SECOND_HALF = 10
+#: DPDE mechanical pair noise (along e_ij, plus the perpendicular vector on
+#: ``STREAM_DPDE_MECH | PERP_STREAM_FLAG``): SSA, Metropolized and SER sweeps, DPDE force loop
+STREAM_DPDE_MECH = 11
+#: DPDE thermal-conduction pair noise; antisymmetric, oriented to act on the lower tag
+STREAM_DPDE_COND = 12
+#: uniforms of the Metropolis acceptance tests (word 0: mechanical move, word 1: conduction)
+STREAM_DPDE_ACCEPT = 13
 
 #: Largest admissible global particle tag (``2**32 - 2``); see the module docstring.
 MAX_TAG = 0xFFFFFFFE

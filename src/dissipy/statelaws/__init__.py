@@ -1,0 +1,21 @@
+"""Microscopic state laws of DPDE mesoparticles: entropy s(eps), temperature T(eps) = 1/s'(eps).
+
+One law per particle type (:class:`StateLaws`), compiled into dense arrays that the kernels
+evaluate through :mod:`.dispatch`: :class:`IdealLaw` (``T = eps / C_v``),
+:class:`TabulatedLaw` (monotone cubic interpolation of a table ``eps(T)``) and
+:class:`BoseEinsteinLaw` (quantum harmonic modes plus classical rotations).
+"""
+
+from .base import StateLaw, StateLaws
+from .bose_einstein import BoseEinsteinLaw, wavenumber_to_energy
+from .ideal import IdealLaw
+from .tabulated import TabulatedLaw
+
+__all__ = [
+           "BoseEinsteinLaw",
+           "IdealLaw",
+           "StateLaw",
+           "StateLaws",
+           "TabulatedLaw",
+           "wavenumber_to_energy",
+]
