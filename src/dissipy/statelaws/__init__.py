@@ -11,11 +11,5 @@ from .bose_einstein import BoseEinsteinLaw, wavenumber_to_energy
 from .ideal import IdealLaw
 from .tabulated import TabulatedLaw
 
-__all__ = [
-           "BoseEinsteinLaw",
-           "IdealLaw",
-           "StateLaw",
-           "StateLaws",
-           "TabulatedLaw",
-           "wavenumber_to_energy",
-]
+__all__ = ["BoseEinsteinLaw", "IdealLaw", "StateLaw", "StateLaws", "TabulatedLaw",
+           "wavenumber_to_energy"]

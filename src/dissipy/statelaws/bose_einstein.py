@@ -5,7 +5,7 @@ entries are degenerate modes) and ``r`` classical rotational degrees of freedom.
 ``x_k = E_k / T`` (k_B = 1)::
 
     eps(T) = sum_k E_k / (exp(x_k) - 1) + (r / 2) T
-    C_v(T) = sum_k x_k^2 e^{x_k} / (e^{x_k} - 1)^2 + r / 2  [= sum_k (x_k / 2 / sinh(x_k / 2))^2 + r/2]
+    C_v(T) = sum_k x_k^2 e^{x_k} / (e^{x_k} - 1)^2 + r/2 = sum_k (x_k / 2 / sinh(x_k / 2))^2 + r/2
     s(T)   = sum_k [x_k / (e^{x_k} - 1) - ln(1 - e^{-x_k})] + (r / 2) ln T,     s(eps) = s(T(eps))
 
 The zero-point energy ``sum_k E_k / 2`` is excluded (``eps -> 0`` as ``T -> 0``). ``C_v`` tends
@@ -51,6 +51,8 @@ BOSE_EINSTEIN = 2
 
 #: nodes of the inversion table per decade of temperature
 NODES_PER_DECADE = 10
+#: widest temperature_range accepted (the table has NODES_PER_DECADE nodes per decade)
+MAX_DECADES = 60
 #: tolerance on ln eps at the ends of the range (rounding of eps(T_min), eps(T_max))
 _LOG_SLACK = 1e-13
 #: Newton stops when |step in ln T| <= _Y_TOL * max(1, |ln T|)
@@ -212,7 +214,7 @@ def _positive_array(name, values):
     bad = np.flatnonzero(~(np.isfinite(a) & (a > 0.0)))
     if bad.size:
         k = int(bad[0])
-        raise InputError(f"{name}[{k}] = {a[k]!r}: must be a finite real number > 0")
+        raise InputError(f"{name}[{k}] = {float(a[k])!r}: must be a finite real number > 0")
     return a
 
 
@@ -259,8 +261,11 @@ class BoseEinsteinLaw(StateLaw):
         distinct, counts = np.unique(self.mode_energies, return_counts=True)
         self._modes = distinct
         self._degeneracy = counts.astype(float)
-        decades = math.log10(t_hi / t_lo)
-        n = max(2, math.ceil(NODES_PER_DECADE * decades) + 1)
+        decades = math.log10(t_hi) - math.log10(t_lo)
+        if decades > MAX_DECADES:
+            raise InputError(f"BoseEinsteinLaw.temperature_range = {self.temperature_range!r}: "
+                             f"too wide ({decades:.3g} decades; at most {MAX_DECADES}); narrow it")
+        n = max(2, math.ceil(NODES_PER_DECADE * decades - 1e-9) + 1)
         y = np.linspace(math.log(t_lo), math.log(t_hi), n)
         with np.errstate(all="ignore"):
             log_e, _ = self._log_energy_and_slope(y)
@@ -317,9 +322,9 @@ class BoseEinsteinLaw(StateLaw):
         bad = ~((t >= lo * (1 - 1e-15)) & (t <= hi * (1 + 1e-15)))
         if bad.any():
             raise InputError(
-                f"BoseEinsteinLaw.{method}: T = {t[bad].flat[0]!r} lies outside "
-                f"temperature_range = ({lo!r}, {hi!r}) ({int(bad.sum())} value(s)); widen "
-                "temperature_range")
+                f"BoseEinsteinLaw.{method}: T = {float(t[bad].flat[0])!r} lies outside "
+                f"temperature_range = ({lo!r}, {hi!r}) ({int(bad.sum())} value(s)); "
+                "widen temperature_range")
         return t
 
     def _check_eps(self, method, eps):
@@ -332,9 +337,10 @@ class BoseEinsteinLaw(StateLaw):
         if not ok.all():
             bad = e[~ok].flat[0]
             raise InputError(
-                f"BoseEinsteinLaw.{method}: eps = {bad!r} lies outside [eps(T_min), eps(T_max)]"
-                f" = [{math.exp(lo_l)!r}, {math.exp(hi_l)!r}] (temperature_range = "
-                f"{self.temperature_range!r}; {int((~ok).sum())} value(s)); the law does not "
+                f"BoseEinsteinLaw.{method}: eps = {float(bad)!r} lies outside "
+                f"[eps(T_min), eps(T_max)] = [{math.exp(lo_l)!r}, {math.exp(hi_l)!r}] "
+                f"(temperature_range = {self.temperature_range!r}; {int((~ok).sum())} "
+                "value(s)); the law does not "
                 "extrapolate: widen temperature_range")
         return e, le
 

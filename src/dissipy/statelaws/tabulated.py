@@ -12,9 +12,12 @@ Between two nodes, with ``h = T_{i+1} - T_i`` and ``u = (T - T_i) / h`` in ``[0,
 the given ``C_v`` at the nodes, or else the PCHIP slopes of Fritsch & Butland (the weighted
 harmonic mean of the neighbouring secants, as ``scipy.interpolate.PchipInterpolator``), which
 make the interpolant monotone with no overshoot (Fritsch & Carlson, SIAM J. Numer. Anal. 17,
-238, 1980). ``eps(T)`` is therefore strictly increasing and its inverse ``T(eps)`` is well
-defined: the kernel locates ``eps`` among the nodes by bisection and solves the cubic for ``u``
-by Newton's method, safeguarded by bisection inside ``[0, 1]``.
+238, 1980); where the three-point end formula gives a slope <= 0 (a strongly curved end), a
+tenth of the end secant is used instead, so that ``C_v > 0`` at every node. ``eps(T)`` is
+therefore increasing and its inverse ``T(eps)`` is well defined: the kernel locates ``eps``
+among the nodes by bisection and solves the cubic for ``u`` by Newton's method, safeguarded by
+bisection inside the bracket (``rtsafe``), down to steps of ``1e-15`` in ``u``; the result is
+as accurate as the conditioning ``ulp(eps) / C_v`` allows.
 
 The entropy is the exact integral of the interpolant, so ``ds/deps = 1/T`` holds exactly for
 the interpolated law (no second interpolation)::
@@ -204,7 +207,7 @@ def _as_column(name, values):
     bad = np.flatnonzero(~np.isfinite(a))
     if bad.size:
         k = int(bad[0])
-        raise InputError(f"{name}[{k}] = {a[k]!r}: expected a finite real number")
+        raise InputError(f"{name}[{k}] = {float(a[k])!r}: expected a finite real number")
     return a
 
 
@@ -222,6 +225,9 @@ class TabulatedLaw(StateLaw):
         the interpolant is exact for cubic ``eps(T)`` (error ``O(h^4)`` instead of
         ``O(h^3)``), but it must keep ``eps(T)`` increasing on every interval, or an
         :class:`~dissipy.errors.InputError` names the interval.
+
+    source : str, optional
+        Where the table came from (a file name), for messages and :meth:`to_dict`.
 
     Notes
     -----
@@ -241,7 +247,7 @@ class TabulatedLaw(StateLaw):
         if t.size < 2:
             raise InputError(f"{label}: a table needs at least 2 rows, got {t.size}")
         if t[0] <= 0.0:
-            raise InputError(f"{label}.temperature[0] = {t[0]!r}: temperatures must be > 0 "
+            raise InputError(f"{label}.temperature[0] = {float(t[0])!r}: temperatures must be > 0 "
                              "(the entropy integral of C_v / T diverges at T = 0)")
         for name, col in (("temperature", t), ("energy", e)):
             bad = np.flatnonzero(np.diff(col) <= 0.0)
@@ -249,8 +255,8 @@ class TabulatedLaw(StateLaw):
                 k = int(bad[0]) + 1
                 what = ("strictly increasing" if name == "temperature" else
                         "strictly increasing with temperature (eps(T) must have C_v > 0)")
-                raise InputError(f"{label}.{name}[{k}] = {col[k]!r} <= {name}[{k - 1}] = "
-                                 f"{col[k - 1]!r} (row {k}): must be {what}")
+                raise InputError(f"{label}.{name}[{k}] = {float(col[k])!r} <= {name}[{k - 1}] = "
+                                 f"{float(col[k - 1])!r} (row {k}): must be {what}")
         if heat_capacity is None:
             m = _pchip_slopes(t, e)
             self._given_cv = False
@@ -262,7 +268,7 @@ class TabulatedLaw(StateLaw):
             bad = np.flatnonzero(m <= 0.0)
             if bad.size:
                 k = int(bad[0])
-                raise InputError(f"{label}.heat_capacity[{k}] = {m[k]!r}: must be > 0")
+                raise InputError(f"{label}.heat_capacity[{k}] = {float(m[k])!r}: must be > 0")
             self._given_cv = True
             self._check_monotone(label, t, e, m)
         self.source = None if source is None else str(source)
@@ -290,10 +296,11 @@ class TabulatedLaw(StateLaw):
         if bad.size:
             k = int(bad[0])
             raise InputError(
-                f"{label}.heat_capacity[{k}] = {m[k]!r}, [{k + 1}] = {m[k + 1]!r} (rows {k} and "
-                f"{k + 1}) are inconsistent with the secant (eps[{k + 1}] - eps[{k}]) / "
-                f"(T[{k + 1}] - T[{k}]) = {(e[k + 1] - e[k]) / h[k]!r}: the Hermite "
-                "interpolant would decrease there; refine the table or omit heat_capacity")
+                f"{label}.heat_capacity[{k}] = {float(m[k])!r}, [{k + 1}] = "
+                f"{float(m[k + 1])!r} (rows {k} and {k + 1}) are inconsistent with the secant "
+                f"(eps[{k + 1}] - eps[{k}]) / (T[{k + 1}] - T[{k}]) = "
+                f"{float((e[k + 1] - e[k]) / h[k])!r}: the Hermite interpolant would decrease "
+                "there; refine the table or omit heat_capacity")
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -359,8 +366,8 @@ class TabulatedLaw(StateLaw):
         if bad.any():
             first = x[bad].flat[0]
             raise InputError(
-                f"TabulatedLaw.{method}: {symbol} = {first!r} lies outside the table "
-                f"[{lo!r}, {hi!r}] ({int(bad.sum())} value(s)); the law does not "
+                f"TabulatedLaw.{method}: {symbol} = {float(first)!r} lies outside the table "
+                f"[{float(lo)!r}, {float(hi)!r}] ({int(bad.sum())} value(s)); the law does not "
                 "extrapolate: extend the table")
         return x
 
@@ -404,7 +411,9 @@ class TabulatedLaw(StateLaw):
         """``eps(T)`` [energy]; :class:`InputError` outside ``[T_0, T_{n-1}]``."""
         t = self._check("energy", "T", temperature, self._t[0], self._t[-1])
         i, u = self._interval_t(t)
-        return self._e[i] + u * (self._c1[i] + u * (self._c2[i] + u * self._c3[i]))
+        e = self._e[i] + u * (self._c1[i] + u * (self._c2[i] + u * self._c3[i]))
+        # the interpolant is monotone: keep rounding from stepping over the next node
+        return np.clip(e, self._e[i], self._e[i + 1])
 
     def heat_capacity(self, temperature):
         """``C_v(T) = d eps / dT`` [k_B]; :class:`InputError` outside the table."""
@@ -471,7 +480,7 @@ def _interval_entropy_np(t0, h, c1, c2, c3, w):
     rem = a0 - alpha
     exact = r * w * (alpha + 0.5 * beta * w) + rem * np.log1p(r * w)
     total = np.zeros_like(w)
-    for x, wt in zip(_GL_X, _GL_W):
+    for x, wt in zip(_GL_X, _GL_W, strict=True):
         u = 0.5 * w * (1.0 + x)
         total += wt * (a0 + u * (a1 + u * a2)) / (1.0 + r * u)
     quad = 0.5 * w * r * total
