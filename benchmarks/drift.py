@@ -34,8 +34,15 @@ def fit_drift(steps, energies):
         ``E_drift_per_step`` (slope of ``E / |E(0)|`` per step), ``E_drift_per_step_stderr``
         (autocorrelation-corrected), ``E_drift_per_step_stderr_ols`` (plain least squares),
         ``E_drift_residual_rho`` (lag-1 autocorrelation of the residuals),
-        ``E_total_initial``, ``E_total_final``, ``drift_samples``, ``drift_steps_spanned``.
-        The drift figures are None with fewer than 3 samples (or a zero E(0)).
+        ``E_total_initial``, ``E_total_final``, ``drift_samples``, ``drift_steps_spanned``
+        and ``E_samples`` (the ``[step, E]`` pairs, for later analysis). The drift figures
+        are None with fewer than 3 samples (or a zero E(0)).
+
+    Notes
+    -----
+    The standard error describes the drift of this one run. Across independent runs the
+    drift varies more: with LAMMPS at N = 3000 (six seeds, 1333 steps each) the spread of
+    the drift was about twice this standard error.
     """
     steps = [float(s) for s in steps]
     energies = [float(e) for e in energies]
@@ -44,7 +51,8 @@ def fit_drift(steps, energies):
            "E_drift_per_step_stderr_ols": None, "E_drift_residual_rho": None,
            "E_total_initial": energies[0] if n else None,
            "E_total_final": energies[-1] if n else None,
-           "drift_samples": n, "drift_steps_spanned": (steps[-1] - steps[0]) if n else 0}
+           "drift_samples": n, "drift_steps_spanned": (steps[-1] - steps[0]) if n else 0,
+           "E_samples": [[s, e] for s, e in zip(steps, energies)]}
     if n < 3 or energies[0] == 0.0 or not all(math.isfinite(e) for e in energies):
         return out
     e0 = abs(energies[0])
