@@ -8,7 +8,10 @@ Contract of :meth:`Simulation.run` (one iteration per step)::
 
 Everything is validated in the constructor, before any kernel runs: types known to the
 state, every type pair set, cut-offs below half the box, a seed when the dynamics is
-stochastic.
+stochastic. The integrator takes part through three hooks (see
+:class:`dissipy.dynamics.Integrator`): ``attach`` (compile and validate its own parameters,
+e.g. the DPD thermostat, or the DPDE parameters, state laws and internal energies),
+``cutoffs`` (for the neighbour list) and ``initial_forces``.
 """
 
 import numpy as np
@@ -17,6 +20,7 @@ from . import validation as v
 from .analysis import thermo as thermo_mod
 from .errors import InputError, SimulationError
 from .forces.pair import PairForce
+from .forces.thermostat import NTHERMO
 from .neighbor.verlet import NeighborList
 from .state.box import Box
 from .state.state import State
@@ -73,12 +77,15 @@ class Simulation:
         tables = [f.tables() for f in self.forces if hasattr(f, "tables")]
         self.tables = next((t for f, t in zip(self.forces, tables) if f.name == "table"),
                            np.zeros((1, 2, 2)))
-        th = integrator.thermostat
-        self.thermostat_params = th.compile(names) if th is not None else np.zeros((nt, nt, 6))
+        # the integrator compiles its own interactions (DPD thermostat into
+        # thermostat_params; DPDE parameters and state laws) and gives their cut-offs
+        self.thermostat_params = np.zeros((nt, nt, NTHERMO))
+        integrator.attach(self)
+        own_cut = np.asarray(integrator.cutoffs(self), dtype=np.float64)
         cutoffs = [float(self.pair_params[..., 0].max()) if self.forces else 0.0,
-                   float(self.thermostat_params[..., 0].max())]
+                   float(own_cut.max())]
         self.r_cut = max(cutoffs)
-        per_pair = [self.thermostat_params[..., 0]] + [p[..., 0] for p in self.pair_params]
+        per_pair = [own_cut] + [p[..., 0] for p in self.pair_params]
         self.cut_sq = np.max(np.stack(per_pair), axis=0) ** 2
         if self.r_cut <= 0:
             raise InputError("no interaction: give at least one pair force or a thermostat")
@@ -95,7 +102,7 @@ class Simulation:
         self.callbacks = []
         self._noise_step = 0  # forces computed during step n use the noise of time level n + 1
         self.update_neighbors(force=True)
-        self.compute_forces(self.state.velocities, with_thermostat=integrator.thermostat_in_force)
+        integrator.initial_forces(self)
 
     # ----------------------------------------------------------------- steps used by integrators
     def update_neighbors(self, force: bool = False) -> bool:

@@ -14,6 +14,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+GROOT = ROOT / "examples" / "groot_warren.toml"
+LJ = ROOT / "examples" / "langevin_lj.toml"
 FAST = ["--set", "run.steps=30", "--set", "output.thermo.every=10",
         "--set", "output.trajectory.every=10", "--set", "output.checkpoint.every=10",
         "--set", "output.xyz.every=10", "--set", "output.rdf.every=10"]
@@ -53,7 +55,7 @@ def test_no_argument_runs_the_bundled_example(cli, tmp_path, monkeypatch):
 
 
 def test_set_overrides_reach_the_resolved_input(cli, tmp_path):
-    code, _, err = cli("run", EXAMPLES[0], "-o", tmp_path / "o", "-q", "--set", "run.steps=4",
+    code, _, err = cli("run", GROOT, "-o", tmp_path / "o", "-q", "--set", "run.steps=4",
                        "--set", "pair.soft[0].a=30", "--set", "title=changed")
     assert code == 0, err
     text = (tmp_path / "o" / "input.resolved.toml").read_text()
@@ -61,7 +63,7 @@ def test_set_overrides_reach_the_resolved_input(cli, tmp_path):
 
 
 def test_a_previous_run_is_not_overwritten_without_overwrite(cli, tmp_path):
-    args = ("run", EXAMPLES[0], "-o", tmp_path / "o", "-q", "--set", "run.steps=3")
+    args = ("run", GROOT, "-o", tmp_path / "o", "-q", "--set", "run.steps=3")
     assert cli(*args)[0] == 0
     before = (tmp_path / "o" / "thermo.csv").read_bytes()
     code, _, err = cli(*args[:-1], "run.steps=5")
@@ -73,18 +75,18 @@ def test_a_previous_run_is_not_overwritten_without_overwrite(cli, tmp_path):
 
 
 def test_validate(cli):
-    code, out, _ = cli("validate", EXAMPLES[0])
+    code, out, _ = cli("validate", GROOT)
     assert code == 0 and "valid: 375 particles" in out
-    code, _, err = cli("validate", EXAMPLES[0], "--set", "dynamics.timestep=0")
+    code, _, err = cli("validate", GROOT, "--set", "dynamics.timestep=0")
     assert code == 2 and "dynamics.timestep = 0" in err
 
 
 def test_progress_lines_when_stderr_is_not_a_terminal(cli, tmp_path):
-    code, _, err = cli("run", EXAMPLES[0], "-o", tmp_path / "o", "--set", "run.steps=20")
+    code, _, err = cli("run", GROOT, "-o", tmp_path / "o", "--set", "run.steps=20")
     assert code == 0
     lines = [line for line in err.splitlines() if line.startswith("step ")]
     assert 5 <= len(lines) <= 11 and "steps/s" in lines[0] and "s left" in lines[0]
-    code, _, err = cli("run", EXAMPLES[0], "-o", tmp_path / "q", "-q", "--set", "run.steps=20")
+    code, _, err = cli("run", GROOT, "-o", tmp_path / "q", "-q", "--set", "run.steps=20")
     assert err == ""
 
 
@@ -93,7 +95,7 @@ def test_version_and_a_run_as_a_subprocess(tmp_path):
 
     done = subprocess.run(["dissipy", "--version"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and done.stdout.strip() == f"dissipy {dissipy.__version__}"
-    done = subprocess.run(["dissipy", "run", str(EXAMPLES[-1]), "-o", str(tmp_path / "o"),
+    done = subprocess.run(["dissipy", "run", str(LJ), "-o", str(tmp_path / "o"),
                            "--set", "run.steps=20"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
@@ -126,7 +128,7 @@ def test_the_file_builds_what_the_python_api_builds():
     import dissipy as dp
     from dissipy.config import build_simulation, load_file
 
-    sim = build_simulation(load_file(EXAMPLES[0]))
+    sim = build_simulation(load_file(GROOT))
     box = dp.Box.cubic(5.0)
     state = dp.random_state(box, density=3.0, types=["A"], masses=[1.0], temperature=1.0,
                             seed=42)

@@ -8,7 +8,7 @@ import pytest
 import dissipy as dp
 from dissipy.config import ConfigError, load_file, load_text
 from dissipy.config.loader import apply_overrides, dumps_resolved, parse_override, resolved_data
-from dissipy.config.schema import DYNAMICS_MODELS, pair_parameter_kinds
+from dissipy.config.schema import DYNAMICS_MODELS, System, pair_parameter_kinds
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
@@ -113,9 +113,13 @@ def test_malformed_toml_reports_the_line():
 
 def test_every_integrator_parameter_is_reachable_from_the_file():
     common = {"timestep", "thermostat", "kT"}
+    assert set(DYNAMICS_MODELS) == set(dp.dynamics.INTEGRATORS)  # DPDE included
     for name, cls in dp.dynamics.INTEGRATORS.items():
         model = DYNAMICS_MODELS[name]
         params = set(inspect.signature(cls).parameters) - common
+        if "laws" in params:  # DPDE: the state laws are per type, [system.state_law.<type>]
+            assert "state_law" in System.model_fields
+            params.discard("laws")
         assert params <= set(model.model_fields), (name, params - set(model.model_fields))
 
 

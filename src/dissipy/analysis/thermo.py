@@ -10,10 +10,28 @@
   forces of the last force evaluation, which exist only for schemes that put the thermostat
   in the force (velocity Verlet, Groot–Warren); it is NaN otherwise. In both, the kinetic
   part uses the current velocities.
+
+DPDE (the state has ``internal_energy`` and the integrator has state ``laws``), with
+``T_i = 1/s_i'(eps_i)`` (:func:`internal_temperatures`):
+
+* ``T_int = (N^-1 sum_i 1/T_i)^-1``, the harmonic estimator of the lecture (equal to the
+  temperature in equilibrium), and ``T_int_mean = N^-1 sum_i T_i`` (for the ideal law
+  ``s = C ln eps`` it is ``(1 + 1/C) T`` in equilibrium);
+* ``E_int = sum_i eps_i``; ``E_total`` then includes ``E_int``; ``E_drift = (E_total -
+  E_0) / |E_0|`` (relative, ``E_0`` at step 0);
+* ``rejected`` and ``negative_moves``: cumulative numbers of rejected pair moves and of
+  moves that would have made an internal energy ``<= 0`` (mechanical + conduction);
+  ``rejection_rate`` (all moves), ``rejection_rate_mech``, ``rejection_rate_cond``
+  (cumulative fractions, NaN before any move);
+* with the energy projection on: ``E_projection`` (energy put into the internal energies
+  at the last step, i.e. minus its Verlet error) and ``E_projection_sum`` (since step 0).
 """
 
 import numpy as np
 
+from ..errors import InputError
+from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
+                                CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED)
 from ..forces.driver import pair_forces
 
 
@@ -47,7 +65,8 @@ def thermo_quantities(sim) -> dict:
 
     Keys: ``step``, ``time``, ``T_kin``, ``T_conf``, ``pressure`` (conservative virial),
     ``pressure_all`` (all pair forces, NaN for splitting schemes), ``P_xx`` ... ``P_yz``
-    (conservative), ``E_pot``, ``E_kin``, ``E_total``, ``p_x``, ``p_y``, ``p_z`` (total momentum).
+    (conservative), ``E_pot``, ``E_kin``, ``E_total``, ``p_x``, ``p_y``, ``p_z`` (total momentum),
+    and for DPDE the columns of :func:`dpde_quantities`.
     """
     s = sim.state
     volume = sim.box.volume
@@ -69,4 +88,51 @@ def thermo_quantities(sim) -> dict:
     out.update({"E_pot": float(sim.potential_energy), "E_kin": e_kin,
                 "E_total": float(sim.potential_energy) + e_kin,
                 "p_x": float(momentum[0]), "p_y": float(momentum[1]), "p_z": float(momentum[2])})
+    if is_dpde(sim):
+        out.update(dpde_quantities(sim, out["E_total"]))
+    return out
+
+
+def is_dpde(sim) -> bool:
+    """Whether ``sim`` runs DPDE: internal energies in the state and laws in the integrator."""
+    return hasattr(sim.state, "internal_energy") and getattr(sim.integrator, "laws", None) is not None
+
+
+def internal_temperatures(sim) -> np.ndarray:
+    """Internal temperature ``T_i = 1/s_i'(eps_i)`` of every particle [energy], row order.
+
+    NaN where the internal energy lies outside its state law's domain. For the trajectory
+    writer (``T_i`` beside ``state.internal_energy``).
+    """
+    if not is_dpde(sim):
+        raise InputError("internal_temperatures: the simulation does not run DPDE (it needs "
+                         "state.internal_energy and a DPDE integrator with state laws)")
+    return 1.0 / sim.integrator.inverse_temperatures(sim.state)
+
+
+def _rate(rejected, moves) -> float:
+    return float(rejected) / float(moves) if moves else float("nan")
+
+
+def dpde_quantities(sim, e_mech: float) -> dict:
+    """DPDE thermo columns (module docstring); ``e_mech = E_pot + E_kin``."""
+    integ = sim.integrator
+    b = integ.inverse_temperatures(sim.state)
+    e_int = float(sim.state.internal_energy.sum())
+    e_total = e_mech + e_int
+    e0 = integ.energy_reference
+    c = integ.counters
+    moves = c[CNT_MECH_MOVES] + c[CNT_COND_MOVES]
+    rejected = c[CNT_MECH_REJECTED] + c[CNT_COND_REJECTED]
+    out = {"T_int": float(1.0 / b.mean()), "T_int_mean": float((1.0 / b).mean()),
+           "E_int": e_int, "E_total": e_total,
+           "E_drift": (e_total - e0) / abs(e0) if e0 else float("nan"),
+           "rejected": int(rejected),
+           "negative_moves": int(c[CNT_MECH_NEGATIVE] + c[CNT_COND_NEGATIVE]),
+           "rejection_rate": _rate(rejected, moves),
+           "rejection_rate_mech": _rate(c[CNT_MECH_REJECTED], c[CNT_MECH_MOVES]),
+           "rejection_rate_cond": _rate(c[CNT_COND_REJECTED], c[CNT_COND_MOVES])}
+    if getattr(integ, "projection", False):
+        out["E_projection"] = float(integ.projection_last)
+        out["E_projection_sum"] = float(integ.projection_sum)
     return out

@@ -1,5 +1,9 @@
 """``dissipy plot DIR``: PNG plots of ``thermo.csv`` (and ``rdf.csv`` when g(r) was sampled).
 
+DPDE runs (``thermo.csv`` with ``T_int``) also get ``temperatures.png``: ``T_kin``,
+``T_int`` (harmonic estimator) and ``T_int_mean`` against time on one axis, so that the
+relaxation of a two-temperature start shows as curves that meet.
+
 Uses matplotlib's Agg canvas directly (no pyplot, no display needed).
 """
 
@@ -51,6 +55,35 @@ def plot_thermo(path, out, columns=None) -> Path:
     return Path(out)
 
 
+#: the curves of temperatures.png, in drawing order, with their legend labels
+TEMPERATURE_CURVES = (("T_kin", "T_kin (kinetic)"),
+                      ("T_int", "T_int (internal, harmonic mean of T_i)"),
+                      ("T_int_mean", "T_int_mean (arithmetic mean of T_i)"))
+
+
+def plot_temperatures(path, out) -> Path | None:
+    """``T_kin``, ``T_int`` and ``T_int_mean`` against time on one axis into PNG ``out``.
+
+    Returns ``None`` (nothing written) when the file has no ``T_int`` column (not DPDE).
+    """
+    names, units, rows = read_thermo(path)
+    if "T_int" not in names or not rows:
+        return None
+    data = np.array(rows)
+    x_name = "time" if "time" in names else "step"
+    ix = names.index(x_name)
+    fig, (ax,) = _figure(1)
+    fig.set_size_inches(6.0, 4.0)
+    for c, label in TEMPERATURE_CURVES:
+        if c in names:
+            ax.plot(data[:, ix], data[:, names.index(c)], lw=1.2, label=label)
+    ax.set_xlabel(f"{x_name} [{units[ix]}]")
+    ax.set_ylabel(f"temperature [{units[names.index('T_int')]}]")
+    ax.legend(frameon=False)
+    fig.savefig(out, dpi=100)
+    return Path(out)
+
+
 def plot_rdf(path, out) -> Path:
     """g(r) with its standard error band into PNG ``out``."""
     names, units, rows = read_thermo(path)
@@ -73,6 +106,9 @@ def plot_directory(directory, columns=None) -> list:
         raise ConfigError([Problem("DIR", f"no {od.THERMO} here; give the output directory of "
                                    "a run", str(d))], "dissipy plot")
     written = [plot_thermo(d / od.THERMO, d / "thermo.png", columns)]
+    temperatures = plot_temperatures(d / od.THERMO, d / "temperatures.png")
+    if temperatures is not None:
+        written.append(temperatures)
     if (d / od.RDF).is_file():
         written.append(plot_rdf(d / od.RDF, d / "rdf.png"))
     return written

@@ -7,31 +7,57 @@ user would create (``dp.Box``, ``dp.random_state``, ``dp.forces.pair_style(name)
 same features. Errors raised by the objects' own checks (:class:`~dissipy.InputError`) are
 collected with the key they came from and raised together as a
 :class:`~dissipy.config.errors.ConfigError`.
+
+DPDE inputs (``dynamics.integrator = "dpde_*"``) also build the state laws
+(``dp.statelaws.StateLaws`` of ``IdealLaw``, ``TabulatedLaw``, ``BoseEinsteinLaw``), the
+``dp.forces.DPDEThermostat`` and the initial internal energies
+(``dp.set_internal_temperature``). Random draws of the fill that are not the positions and
+velocities (the Langevin noise of ``equilibrate_steps``, the velocities redrawn after it, the
+canonical internal energies) use seeds derived from the fill seed by
+:func:`derived_seed`, so that they are independent of the position draws.
 """
 
 import inspect
+import math
 
 import numpy as np
 
-from ..dynamics import INTEGRATORS
+from ..dynamics import INTEGRATORS, LangevinBAOAB
 from ..errors import InputError, SimulationError
-from ..forces import DPDThermostat, pair_style
+from ..forces import DPDEThermostat, DPDThermostat, pair_style
 from ..simulation import Simulation
 from ..state.box import Box
-from ..state.builders import lattice_state, maxwell_boltzmann, random_state
+from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
+                              set_internal_temperature)
+from ..statelaws import BoseEinsteinLaw, IdealLaw, StateLaws, TabulatedLaw
 from .checks import expand_types
 from .errors import ConfigError, Problem
-from .schema import (THERMOSTAT_PARAMETER_KINDS, FileFill, LangevinDynamics, LatticeFill,
-                     given_parameters, pair_entries, pair_parameter_kinds)
-from .units import UnitSystem
+from .schema import (DPDE_THERMOSTAT_PARAMETER_KINDS, THERMOSTAT_PARAMETER_KINDS, FileFill,
+                     IdealLawInput, LangevinDynamics, LatticeFill, TabulatedLawInput,
+                     given_parameters, is_dpde, pair_entries, pair_parameter_kinds)
+from .units import SYSTEMS, UnitSystem
+
+#: streams of :func:`derived_seed`
+SEED_EQUILIBRATE, SEED_VELOCITIES, SEED_INTERNAL = 1, 2, 3
+#: friction of the fill's Langevin equilibration: m / (EQUILIBRATE_RELAXATION_STEPS dt)
+EQUILIBRATE_RELAXATION_STEPS = 25
+
+
+def derived_seed(seed: int, stream: int) -> int:
+    """A seed in [0, 2**32) for draw ``stream`` of the fill, independent of ``seed``'s own draws."""
+    ss = np.random.SeedSequence([int(seed), int(stream)])
+    return int(ss.generate_state(1, np.uint32)[0])
 
 
 def convert(value, kind: str, units: UnitSystem):
-    """``value`` of ``kind`` (a dimension, ``dim[]``, bool, int, str, path) in internal units."""
+    """``value`` of ``kind`` (a dimension, ``sqrt(dim)``, ``dim[]``, bool, int, str, path) in
+    internal units."""
     if kind in ("bool", "int", "str", "path") or value is None:
         return value
     if kind.endswith("[]"):
-        return [units.to_internal(float(x), kind[:-2]) for x in value]
+        return [convert(float(x), kind[:-2], units) for x in value]
+    if kind.startswith("sqrt(") and kind.endswith(")"):
+        return float(value) * math.sqrt(units.factor(kind[5:-1]))
     return units.to_internal(float(value), kind)
 
 
@@ -53,8 +79,26 @@ def _seed_and_temperature(cfg, fill, units):
     return seed, None if t is None else units.to_internal(t, "temperature")
 
 
-def build_state(cfg, units: UnitSystem):
-    """``(State, Box)`` filled as ``cfg.system.fill`` says."""
+def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True):
+    """``(State, Box)`` filled as ``cfg.system.fill`` says.
+
+    For a DPDE input the state also gets its internal energies (``laws``: the
+    :class:`~dissipy.statelaws.StateLaws` of the input, built here when not given;
+    ``internal=False`` skips this). Raises :class:`InputError`, or :class:`ConfigError` naming
+    the key for the DPDE and equilibration parts.
+    """
+    state, box = _fill(cfg, units)
+    if internal and is_dpde(cfg):
+        if laws is None:
+            problems = []
+            laws = build_laws(cfg, units, problems)
+            if problems:
+                raise ConfigError(problems, cfg.source)
+        set_internal_energies(cfg, state, laws, units)
+    return state, box
+
+
+def _fill(cfg, units):
     from ..io.readers import read_checkpoint_state, read_gsd_state
 
     s = cfg.system
@@ -83,9 +127,139 @@ def build_state(cfg, units: UnitSystem):
     common = dict(types=names, fractions=fractions, masses=_masses(cfg, units), temperature=t,
                   seed=seed)
     if isinstance(fill, LatticeFill):
-        return lattice_state(box, fill.cells, fill.lattice, **common), box
-    density = None if fill.density is None else units.to_internal(fill.density, "1/length^3")
-    return random_state(box, n=fill.n, density=density, **common), box
+        state = lattice_state(box, fill.cells, fill.lattice, **common)
+    else:
+        density = None if fill.density is None else units.to_internal(fill.density,
+                                                                       "1/length^3")
+        state = random_state(box, n=fill.n, density=density, **common)
+    if fill.equilibrate_steps:
+        state = equilibrate(cfg, state, box, units, seed, t)
+    return state, box
+
+
+def equilibrate(cfg, state, box, units, seed, temperature):
+    """Relax ``state``'s positions by ``system.fill.equilibrate_steps`` Langevin steps.
+
+    BAOAB at ``temperature`` [internal] with the input's pair forces, its timestep and skin,
+    friction ``m / (25 dt)`` per type (velocities relax in 25 steps whatever the units); then
+    the velocities are redrawn from Maxwell–Boltzmann at ``temperature`` (in tag order, drift
+    removed), the forces zeroed and the image counters reset, so the run starts from relaxed
+    positions with a fresh velocity draw.
+    """
+    problems = []
+    forces = build_forces(cfg, units, problems)
+    if problems:
+        raise ConfigError(problems, cfg.source)
+    names = list(cfg.system.types)
+    dt = units.to_internal(cfg.dynamics.timestep, "time")
+    gamma = {t: m / (EQUILIBRATE_RELAXATION_STEPS * dt)
+             for t, m in zip(names, _masses(cfg, units))}
+    where = "system.fill.equilibrate_steps"
+    try:
+        sim = Simulation(state, box, forces=forces,
+                         integrator=LangevinBAOAB(dt, kT=temperature, gamma=gamma),
+                         seed=derived_seed(seed, SEED_EQUILIBRATE),
+                         skin=units.to_internal(cfg.neighbor.skin, "length"))
+        sim.run(cfg.system.fill.equilibrate_steps)
+    except (InputError, SimulationError) as exc:
+        raise ConfigError([Problem(where, f"the equilibration of the initial positions "
+                                   f"failed: {exc}")], cfg.source) from None
+    s = sim.state
+    order = np.argsort(s.tags, kind="stable")
+    rng = np.random.Generator(np.random.Philox(derived_seed(seed, SEED_VELOCITIES)))
+    s.velocities[order] = maxwell_boltzmann(s.masses[order], temperature, rng)
+    s.forces[:] = 0.0
+    s.image[:] = 0
+    return s
+
+
+# ----------------------------------------------------------------------------------- DPDE
+def _build_law(spec, units: UnitSystem):
+    """One :class:`~dissipy.statelaws.StateLaw` of a ``[system.state_law.<type>]`` table."""
+    if isinstance(spec, IdealLawInput):
+        return IdealLaw(spec.heat_capacity)
+    if isinstance(spec, TabulatedLawInput):
+        if spec.file is None:
+            return TabulatedLaw(convert(spec.temperature, "temperature[]", units),
+                                convert(spec.energy, "energy[]", units), spec.heat_capacity)
+        law = TabulatedLaw.from_file(spec.file)  # parsed and checked in the file's units
+        if units.reduced:
+            return law
+        d = law.to_dict()
+        return TabulatedLaw(convert(d["temperature"], "temperature[]", units),
+                            convert(d["energy"], "energy[]", units), d["heat_capacity"],
+                            source=spec.file)
+    t_range = (None if spec.temperature_range is None
+               else tuple(convert(spec.temperature_range, "temperature[]", units)))
+    if spec.wavenumbers is None:
+        return BoseEinsteinLaw(convert(spec.mode_energies, "energy[]", units),
+                               rotational_dof=spec.rotational_dof, temperature_range=t_range)
+    if units.reduced:  # refused by the cross-checks; kept for direct callers
+        raise InputError("wavenumbers need units = \"real\" or \"metal\"; in reduced units "
+                         "give mode_energies")
+    # E_k = h c nu_k in the user's energy unit (per mole for kcal/mol), which is the internal
+    # energy unit of real and metal (units.py: energies need no conversion there)
+    return BoseEinsteinLaw.from_wavenumbers(spec.wavenumbers,
+                                            energy_unit=SYSTEMS[units.name]["energy"][0],
+                                            rotational_dof=spec.rotational_dof,
+                                            temperature_range=t_range)
+
+
+def build_laws(cfg, units: UnitSystem, problems: list):
+    """The :class:`~dissipy.statelaws.StateLaws` of ``system.state_law`` (None on problems)."""
+    specs = cfg.system.state_law or {}
+    laws = {}
+    for t, spec in specs.items():
+        try:
+            laws[t] = _build_law(spec, units)
+        except InputError as exc:
+            problems.append(Problem(f"system.state_law.{t}", str(exc)))
+    if not specs or len(laws) != len(specs):
+        return None
+    try:
+        return StateLaws(laws)
+    except InputError as exc:
+        problems.append(Problem("system.state_law", str(exc)))
+        return None
+
+
+def set_internal_energies(cfg, state, laws, units: UnitSystem) -> None:
+    """``state.internal_energy`` from ``system.fill.internal_temperature`` (DPDE).
+
+    Default temperature: for a file fill the file's internal energies when it has them, else
+    the external start temperature (``system.fill.temperature``, else
+    ``dynamics.temperature``). ``internal_distribution = "canonical"`` draws each ``eps_i``
+    from its canonical law (seed derived from the fill seed), ``"equal"`` sets every
+    ``T_i`` to the temperature.
+    """
+    fill = cfg.system.fill
+    where = "system.fill.internal_temperature"
+    t_int = fill.internal_temperature
+    if t_int is None:
+        if isinstance(fill, FileFill) and hasattr(state, "internal_energy"):
+            return
+        t_int = fill.temperature if fill.temperature is not None else cfg.dynamics.temperature
+        if t_int is None:
+            raise ConfigError([Problem(where, "missing: the initial internal temperature of "
+                                       "DPDE (the file holds no internal energies, and neither "
+                                       "system.fill.temperature nor dynamics.temperature is "
+                                       "set)")], cfg.source)
+    if isinstance(t_int, dict):
+        t = {k: units.to_internal(float(x), "temperature") for k, x in t_int.items()}
+    else:
+        t = units.to_internal(float(t_int), "temperature")
+    seed = None
+    if fill.internal_distribution == "canonical":
+        base = fill.seed if fill.seed is not None else cfg.dynamics.seed
+        if base is None:
+            raise ConfigError([Problem("system.fill.seed", "missing: a seed for the canonical "
+                                       "internal energies (or set dynamics.seed, or "
+                                       "internal_distribution = \"equal\")")], cfg.source)
+        seed = derived_seed(base, SEED_INTERNAL)
+    try:
+        set_internal_temperature(state, laws, t, seed=seed)
+    except InputError as exc:
+        raise ConfigError([Problem(where, str(exc), t_int)], cfg.source) from None
 
 
 def _set_pairs(obj, where, entries, names, kinds, units, problems):
@@ -110,14 +284,26 @@ def build_forces(cfg, units: UnitSystem, problems: list) -> list:
     return forces
 
 
-def build_integrator(cfg, units: UnitSystem, problems: list):
-    """The integrator (with its DPD thermostat, if any) of ``cfg.dynamics``."""
+def build_integrator(cfg, units: UnitSystem, problems: list, laws=None):
+    """The integrator (with its DPD or DPDE thermostat, if any) of ``cfg.dynamics``.
+
+    ``laws``: the state laws of a DPDE input (built here when not given).
+    """
     dyn = cfg.dynamics
     names = list(cfg.system.types)
     cls = INTEGRATORS[dyn.integrator]
     kw = {"timestep": units.to_internal(dyn.timestep, "time")}
     kT = None if dyn.temperature is None else units.to_internal(dyn.temperature, "temperature")
-    if isinstance(dyn, LangevinDynamics):
+    if is_dpde(cfg):
+        thermostat = DPDEThermostat(types=names, noise=dyn.noise)
+        _set_pairs(thermostat, "dynamics.thermostat", dyn.thermostat, names,
+                   DPDE_THERMOSTAT_PARAMETER_KINDS, units, problems)
+        if laws is None:
+            laws = build_laws(cfg, units, problems)
+        if laws is None:
+            return None
+        kw.update(thermostat=thermostat, laws=laws, projection=dyn.projection)
+    elif isinstance(dyn, LangevinDynamics):
         g = dyn.gamma
         kw.update(kT=kT, noise=dyn.noise,
                   gamma=({t: units.to_internal(x, "mass/time") for t, x in g.items()}
@@ -143,6 +329,9 @@ def build_integrator(cfg, units: UnitSystem, problems: list):
 def build_simulation(cfg, state=None, box=None) -> Simulation:
     """A ready :class:`~dissipy.Simulation` for ``cfg``; ``state``/``box`` replace the fill.
 
+    A given ``state`` is used as it is (a resumed run: for DPDE it holds its internal
+    energies already).
+
     Raises
     ------
     ConfigError
@@ -150,13 +339,17 @@ def build_simulation(cfg, state=None, box=None) -> Simulation:
     """
     units = UnitSystem(cfg.units)
     problems = []
+    laws = build_laws(cfg, units, problems) if is_dpde(cfg) else None
     if state is None:
         try:
-            state, box = build_state(cfg, units)
+            state, box = build_state(cfg, units, laws=laws, internal=laws is not None)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
         except InputError as exc:
             problems.append(Problem("system", str(exc)))
     forces = build_forces(cfg, units, problems)
-    integrator = build_integrator(cfg, units, problems)
+    dpde_failed = is_dpde(cfg) and laws is None  # its problems are already listed
+    integrator = None if dpde_failed else build_integrator(cfg, units, problems, laws=laws)
     if problems:
         raise ConfigError(problems, cfg.source)
     seed = cfg.dynamics.seed

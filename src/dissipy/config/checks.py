@@ -9,7 +9,8 @@ import os
 from itertools import combinations_with_replacement
 
 from .errors import Problem
-from .schema import FileFill, LangevinDynamics, RandomFill, pair_entries
+from .schema import (DPDE_INTEGRATOR_NAMES, BoseEinsteinLawInput, FileFill, LangevinDynamics,
+                     RandomFill, TabulatedLawInput, is_dpde, pair_entries)
 
 WILDCARD = "*"
 
@@ -107,8 +108,22 @@ def check_config(cfg, base_dir: str = ".", check_files: bool = True) -> list:
     if not entries and not thermostat:
         problems.append(Problem("pair", "no interaction: give at least one [[pair.<style>]] "
                                 "entry or a [[dynamics.thermostat]]"))
+    if not isinstance(fill, FileFill) and fill.equilibrate_steps:
+        if not entries:
+            problems.append(Problem("system.fill.equilibrate_steps", "relaxes the positions "
+                                    "under the pair forces: give at least one [[pair.<style>]]"))
+        t = fill.temperature if fill.temperature is not None else dyn.temperature
+        if t is not None and t <= 0:
+            problems.append(Problem("system.fill.temperature", "must be > 0 with "
+                                    "system.fill.equilibrate_steps (Langevin dynamics at it)", t))
+    dpde = is_dpde(cfg)
+    if dpde:
+        _check_dpde(cfg, base_dir, check_files, problems)
+    else:
+        _not_dpde(cfg, problems)
     if stochastic:
-        for key in ("seed", "temperature"):
+        # DPDE has no thermostat temperature (the friction follows from the internal ones)
+        for key in ("seed",) if dpde else ("seed", "temperature"):
             if getattr(dyn, key) is None:
                 what = "an integer in [0, 4294967295]" if key == "seed" else "[temperature]"
                 problems.append(Problem(f"dynamics.{key}", f"missing: required by the stochastic "
@@ -127,3 +142,95 @@ def check_config(cfg, base_dir: str = ".", check_files: bool = True) -> list:
             if not isinstance(sel, str) or sel == WILDCARD:
                 problems.append(Problem(f"output.rdf.types[{k}]", "expected one type name", sel))
     return problems
+
+
+# --------------------------------------------------------------------------------------- DPDE
+def _not_dpde(cfg, problems):
+    """DPDE keys given to another integrator."""
+    what = (f"is used only by the DPDE integrators ({', '.join(DPDE_INTEGRATOR_NAMES)}); "
+            f"dynamics.integrator is {cfg.dynamics.integrator!r}")
+    if cfg.system.state_law:
+        problems.append(Problem("system.state_law", what))
+    if cfg.system.fill.internal_temperature is not None:
+        problems.append(Problem("system.fill.internal_temperature", what))
+
+
+def _per_type_table(where, table, names, problems, what):
+    for t in table:
+        if t not in names:
+            problems.append(Problem(f"{where}.{t}", f"unknown particle type; system.types is "
+                                    f"{names}"))
+    for t in names:
+        if t not in table:
+            problems.append(Problem(f"{where}.{t}", f"missing: {what}"))
+
+
+def _check_dpde(cfg, base_dir, check_files, problems):
+    """State laws, internal temperatures and noise of a DPDE input."""
+    sysc, dyn = cfg.system, cfg.dynamics
+    names = list(sysc.types)
+    laws = sysc.state_law or {}
+    example = '[system.state_law.{t}] with law = "ideal" and heat_capacity = 10'
+    if not laws:
+        problems.append(Problem("system.state_law", f"missing: the DPDE integrator "
+                                f"{dyn.integrator!r} needs a state law for every particle type, "
+                                f"e.g. {example.format(t=names[0])}"))
+    else:
+        for t in laws:
+            if t not in names:
+                problems.append(Problem(f"system.state_law.{t}", f"unknown particle type; "
+                                        f"system.types is {names}"))
+        for t in names:
+            if t not in laws:
+                problems.append(Problem(f"system.state_law.{t}", "missing: DPDE needs a state "
+                                        f"law for every particle type, e.g. {example.format(t=t)}"))
+    for t, law in laws.items():
+        where = f"system.state_law.{t}"
+        if isinstance(law, TabulatedLawInput):
+            arrays = law.temperature is not None or law.energy is not None
+            if arrays == (law.file is not None):
+                problems.append(Problem(where, "give either temperature and energy (arrays) or "
+                                        "file (columns T eps [C_v]), not both"
+                                        if arrays else "missing: temperature and energy "
+                                        "(arrays), or file (columns T eps [C_v])"))
+            elif arrays and (law.temperature is None or law.energy is None):
+                key = "energy" if law.energy is None else "temperature"
+                problems.append(Problem(f"{where}.{key}", "missing: a tabulated law needs both "
+                                        "temperature and energy"))
+            elif arrays and len(law.temperature) != len(law.energy):
+                problems.append(Problem(f"{where}.energy", f"has {len(law.energy)} values but "
+                                        f"temperature has {len(law.temperature)}"))
+            if law.file is not None and law.heat_capacity is not None:
+                problems.append(Problem(f"{where}.heat_capacity", "not with file (give C_v as "
+                                        "the file's third column)"))
+            if law.file is not None and check_files:
+                path = law.file if os.path.isabs(law.file) else os.path.join(base_dir, law.file)
+                if not os.path.isfile(path):
+                    problems.append(Problem(f"{where}.file", f"no such file "
+                                            f"({os.path.abspath(path)})", law.file))
+        elif isinstance(law, BoseEinsteinLawInput):
+            if (law.mode_energies is None) == (law.wavenumbers is None):
+                problems.append(Problem(where, "give exactly one of mode_energies [energy] or "
+                                        "wavenumbers [cm^-1]"))
+            elif law.wavenumbers is not None and cfg.units == "reduced":
+                problems.append(Problem(f"{where}.wavenumbers", "wavenumbers [cm^-1] need a "
+                                        "physical energy unit, and units = \"reduced\" has "
+                                        "none: give mode_energies (hbar omega_k in the "
+                                        "reduced energy unit) instead, or use units = "
+                                        "\"real\" or \"metal\""))
+            tr = law.temperature_range
+            if tr is not None and not tr[1] > tr[0]:
+                problems.append(Problem(f"{where}.temperature_range", "must be [T_min, T_max] "
+                                        "with T_min < T_max", tr))
+    fill = sysc.fill
+    if isinstance(fill.internal_temperature, dict):
+        _per_type_table("system.fill.internal_temperature", fill.internal_temperature, names,
+                        problems, "an internal temperature for every type (or one number)")
+    if (not isinstance(fill, FileFill) and fill.internal_temperature is None
+            and fill.temperature is not None and fill.temperature <= 0):
+        problems.append(Problem("system.fill.internal_temperature", "missing: the external "
+                                "temperature (system.fill.temperature = 0) cannot be the "
+                                "internal one; give a temperature > 0"))
+    if dyn.integrator == "dpde_metropolis" and dyn.noise != "gaussian":
+        problems.append(Problem("dynamics.noise", "the Metropolis test of 'dpde_metropolis' "
+                                "needs Gaussian noise; use noise = \"gaussian\"", dyn.noise))

@@ -131,6 +131,9 @@ def _absolute_paths(cfg, base_dir):
 
     if isinstance(cfg.system.fill, FileFill):
         cfg.system.fill.path = fix(cfg.system.fill.path)
+    for law in (cfg.system.state_law or {}).values():
+        if getattr(law, "file", None):
+            law.file = fix(law.file)
     for style, entries in pair_entries(cfg).items():
         kinds = pair_parameter_kinds(style)
         for e in entries:

@@ -5,6 +5,13 @@ Every model forbids unknown keys and is strict (a string is not a number, ``1`` 
 of the file's ``units`` (see :mod:`dissipy.config.units` and ``docs/units.md``); they are
 converted only when the API objects are built (:mod:`dissipy.config.build`).
 
+DPD with energy conservation (the ``dpde_*`` integrators) adds a state law per particle type
+(``[system.state_law.<type>]``, a table tagged by ``law``), the initial internal temperature
+(``system.fill.internal_temperature``) and DPDE pair parameters in ``[[dynamics.thermostat]]``
+(``sigma``, ``sigma_perp``, ``kappa``, ``r_cut``, ``exponent``: the keys of
+:class:`dissipy.forces.DPDEThermostat`; the friction follows from ``sigma`` and the internal
+temperatures, so there is no ``gamma``).
+
 The ``pair`` section is generated from the pair-style registry: one array of tables per
 registered style (``[[pair.soft]]``, ``[[pair.lj]]``, ...), whose keys are the style's
 ``param_spec`` plus ``types``. Each value is type-checked here (from
@@ -19,6 +26,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr
                       field_validator)
 
 from ..dynamics import INTEGRATORS
+from ..dynamics.dpde import DPDE_INTEGRATORS
 from ..errors import InputError
 from ..forces import pair_style, pair_styles
 from ..forces.parameters import REQUIRED
@@ -39,6 +47,15 @@ PAIR_PARAMETER_KINDS = {
 #: dimension of every thermostat pair parameter
 THERMOSTAT_PARAMETER_KINDS = {"gamma": "mass/time", "gamma_perp": "mass/time", "r_cut": "length",
                               "exponent": "1"}
+
+#: dimension of every DPDE pair parameter (``sqrt(...)``: the square root of that dimension;
+#: sigma^2 = 2 gamma k_B T is a friction times an energy)
+DPDE_THERMOSTAT_PARAMETER_KINDS = {"sigma": "sqrt(mass*energy/time)",
+                                   "sigma_perp": "sqrt(mass*energy/time)",
+                                   "kappa": "energy^2/time", "r_cut": "length", "exponent": "1"}
+
+#: the integrators of DPD with energy conservation (they need state laws, internal energies)
+DPDE_INTEGRATOR_NAMES = tuple(cls.name for cls in DPDE_INTEGRATORS)
 
 NONSTOCHASTIC_OK = ("velocity_verlet", "groot_warren")
 
@@ -70,10 +87,26 @@ TypePair = Annotated[list[TypeSelector], Field(min_length=2, max_length=2)]
 
 
 # ------------------------------------------------------------------------------------ system
+PerType = Union[PosReal, dict[str, PosReal]]
+# DPDE only, the initial internal energies (dp.set_internal_temperature):
+#   internal_temperature [temperature], one value or one per type; default the external start
+#     temperature (fill.temperature, else dynamics.temperature; for a file fill, the file's
+#     internal energies when it has them)
+#   internal_distribution "canonical": independent draws from each particle's canonical law
+#     at that temperature (as velocities are drawn from Maxwell-Boltzmann); "equal": every
+#     T_i equal to it (LAMMPS set dpd/theta)
+InternalDistribution = Literal["canonical", "equal"]
+
+
 class _DrawnFill(Strict):
     fractions: dict[str, NonNegReal] | None = None  # per type, summing to 1; default equal
     temperature: NonNegReal | None = None           # [temperature]; default dynamics.temperature
     seed: Seed | None = None                        # default dynamics.seed
+    # steps of Langevin dynamics (BAOAB, friction m/(25 dt), at `temperature`, with the pair
+    # forces) that relax the drawn positions before the run; velocities are then redrawn
+    equilibrate_steps: NonNegInt = 0
+    internal_temperature: PerType | None = None     # DPDE (above)
+    internal_distribution: InternalDistribution = "canonical"
 
 
 class RandomFill(_DrawnFill):
@@ -100,9 +133,49 @@ class FileFill(Strict):
     frame: int = -1                      # GSD frame (negative: from the end)
     temperature: NonNegReal | None = None  # draw new velocities at this temperature
     seed: Seed | None = None
+    internal_temperature: PerType | None = None     # DPDE (above)
+    internal_distribution: InternalDistribution = "canonical"
 
 
 Fill = Annotated[Union[RandomFill, LatticeFill, FileFill], Field(discriminator="method")]
+
+
+class IdealLawInput(Strict):
+    """``T = eps / C_v`` (:class:`dissipy.statelaws.IdealLaw`)."""
+
+    law: Literal["ideal"]
+    heat_capacity: PosReal               # C_v [k_B]
+
+
+class TabulatedLawInput(Strict):
+    """``eps(T)`` at nodes, monotone cubic interpolation (:class:`~dissipy.statelaws.TabulatedLaw`).
+
+    Give ``temperature`` and ``energy`` (and optionally ``heat_capacity``), or ``file``.
+    """
+
+    law: Literal["tabulated"]
+    temperature: Annotated[list[PosReal], Field(min_length=2)] | None = None  # [temperature]
+    energy: Annotated[list[Real], Field(min_length=2)] | None = None          # [energy]
+    heat_capacity: list[PosReal] | None = None   # C_v at the nodes [k_B]; default PCHIP slopes
+    file: str | None = None              # columns T [temperature], eps [energy] (, C_v [k_B])
+
+
+class BoseEinsteinLawInput(Strict):
+    """Quantum modes plus classical rotations (:class:`~dissipy.statelaws.BoseEinsteinLaw`).
+
+    Give ``mode_energies`` or (in real/metal units) ``wavenumbers``.
+    """
+
+    law: Literal["bose_einstein"]
+    mode_energies: Annotated[list[PosReal], Field(min_length=1)] | None = None  # [energy]
+    wavenumbers: Annotated[list[PosReal], Field(min_length=1)] | None = None    # [cm^-1]
+    rotational_dof: NonNegReal = 0.0     # classical rotational degrees of freedom (C_v += r/2)
+    # (T_min, T_max) [temperature]; default (1e-3 min E_k, 1e3 max E_k)
+    temperature_range: Annotated[list[PosReal], Field(min_length=2, max_length=2)] | None = None
+
+
+StateLawInput = Annotated[Union[IdealLawInput, TabulatedLawInput, BoseEinsteinLawInput],
+                          Field(discriminator="law")]
 
 
 class System(Strict):
@@ -114,6 +187,7 @@ class System(Strict):
     types: Annotated[list[TypeName], Field(min_length=1)]
     masses: dict[str, PosReal] = {}      # [mass]; default 1 for each type
     fill: Fill
+    state_law: dict[str, StateLawInput] | None = None  # DPDE: one law per type
 
 
 # ---------------------------------------------------------------------------------- dynamics
@@ -167,6 +241,48 @@ class PetersDynamics(_DPDDynamics):
     splitting: Literal["lie", "strang"] = "lie"
 
 
+class DPDEThermostatPair(Strict):
+    """DPDE friction, noise and heat conduction for some type pairs (``DPDEThermostat``)."""
+
+    types: TypePair
+    sigma: NonNegReal                    # [sqrt(mass*energy/time)] (force time^1/2)
+    sigma_perp: NonNegReal | None = None  # same units; default 0
+    kappa: NonNegReal | None = None      # [energy^2/time]; default 0 (no heat conduction)
+    r_cut: PosReal | None = None         # [length]; default 1 (reduced) — give it in real/metal
+    exponent: PosReal | None = None      # weight exponent s; default 1
+
+
+class _DPDEDynamics(_Dynamics):
+    # dynamics.temperature is not used by the dynamics (the friction follows from sigma and
+    # the internal temperatures); it is only the default start temperature of the fill
+    thermostat: Annotated[list[DPDEThermostatPair], Field(min_length=1)]
+    projection: bool = False             # rescale eps_i each step so that E_total = E_0
+
+
+class DPDEShardlowDynamics(_DPDEDynamics):
+    """DPDE, Shardlow-like splitting (Verlet, then a sequential energy-conserving sweep)."""
+
+    integrator: Literal["dpde_shardlow"]
+
+
+class DPDEMetropolisDynamics(_DPDEDynamics):
+    """DPDE, Metropolized pair moves (never a negative internal energy; Gaussian noise)."""
+
+    integrator: Literal["dpde_metropolis"]
+
+
+class DPDESERDynamics(_DPDEDynamics):
+    """DPDE, splitting with energy reinjection (all pairs at once)."""
+
+    integrator: Literal["dpde_ser"]
+
+
+class DPDEVerletDynamics(_DPDEDynamics):
+    """DPDE, velocity Verlet with d eps/dt integrated explicitly (a reference)."""
+
+    integrator: Literal["dpde_verlet"]
+
+
 class LangevinDynamics(_Dynamics):
     """Langevin BAOAB."""
 
@@ -176,8 +292,11 @@ class LangevinDynamics(_Dynamics):
 
 DYNAMICS_MODELS = {"velocity_verlet": VelocityVerletDynamics, "groot_warren": GrootWarrenDynamics,
                    "shardlow": ShardlowDynamics, "peters": PetersDynamics,
-                   "langevin": LangevinDynamics}
+                   "langevin": LangevinDynamics, "dpde_shardlow": DPDEShardlowDynamics,
+                   "dpde_metropolis": DPDEMetropolisDynamics, "dpde_ser": DPDESERDynamics,
+                   "dpde_verlet": DPDEVerletDynamics}
 assert set(DYNAMICS_MODELS) == set(INTEGRATORS), "schema out of step with dynamics.INTEGRATORS"
+assert set(DPDE_INTEGRATOR_NAMES) <= set(DYNAMICS_MODELS)
 
 Dynamics = Annotated[Union[tuple(DYNAMICS_MODELS.values())], Field(discriminator="integrator")]
 
@@ -257,6 +376,11 @@ class ConfigBase(Strict):
 
 
 # ------------------------------------------------------------------------------ pair section
+def is_dpde(cfg) -> bool:
+    """Whether the input runs one of the DPDE integrators."""
+    return cfg.dynamics.integrator in DPDE_INTEGRATOR_NAMES
+
+
 def pair_parameter_kinds(style: str) -> dict:
     """Kind of each parameter of pair style ``style`` (see :data:`PAIR_PARAMETER_KINDS`)."""
     cls = pair_style(style)

@@ -19,17 +19,36 @@ import numpy as np
 from .. import validation as v
 from ..errors import InputError
 from ..forces.sweep import EXACT_OU, SHARDLOW_S1, fd_sweep
-from ..forces.thermostat import DPDThermostat
+from ..forces.thermostat import TH_RCUT, DPDThermostat
 from .steps import drift, kick, ou_velocities, predicted_velocities
 
 
 class Integrator:
-    """Base class: holds the timestep and, for DPD schemes, the thermostat."""
+    """Base class: holds the timestep and, for DPD schemes, the thermostat.
+
+    Hooks the :class:`~dissipy.Simulation` constructor calls, in this order:
+    ``attach(sim)`` (compile and validate the integrator's own parameters against the
+    state), ``cutoffs(sim)`` (the ``(nt, nt)`` cut-offs of the interactions the integrator
+    owns, for the neighbour list), then, once the list is built, ``initial_forces(sim)``.
+    """
 
     name = ""
     stochastic = False
     conserves_momentum = True
     thermostat_in_force = False
+
+    def attach(self, sim) -> None:
+        """Compile the DPD thermostat (if any) into ``sim.thermostat_params``."""
+        if self.thermostat is not None:
+            sim.thermostat_params = self.thermostat.compile(sim.state.type_names)
+
+    def cutoffs(self, sim) -> np.ndarray:
+        """``(nt, nt)`` cut-offs of the thermostat (zeros without one) [length]."""
+        return sim.thermostat_params[..., TH_RCUT]
+
+    def initial_forces(self, sim) -> None:
+        """Forces at step 0 (with the DPD forces when the scheme puts them in the force)."""
+        sim.compute_forces(sim.state.velocities, with_thermostat=self.thermostat_in_force)
 
     def __init__(self, timestep: float, thermostat: DPDThermostat | None = None):
         self.timestep = v.positive_real(f"{type(self).__name__}.timestep", timestep)
@@ -276,3 +295,4 @@ class LangevinBAOAB(Integrator):
 
 INTEGRATORS = {cls.name: cls for cls in (VelocityVerlet, GrootWarren, Shardlow, PetersOU,
                                          LangevinBAOAB)}
+"""Integrators by name; :mod:`dissipy.dynamics` adds the DPDE ones (:mod:`.dpde`)."""

@@ -1,7 +1,9 @@
 """Elementary steps that integrators are composed of (kernels over state arrays).
 
 ``kick``: ``v += h F / m``; ``drift``: ``q += h v``; ``ou_velocities``: the exact
-Ornstein–Uhlenbeck step of Langevin dynamics ``dv = -(gamma/m) v dt + sqrt(2 gamma kT)/m dW``.
+Ornstein–Uhlenbeck step of Langevin dynamics ``dv = -(gamma/m) v dt + sqrt(2 gamma kT)/m dW``;
+``advance``: ``x += h rate`` (DPDE internal energies); ``inverse_temperatures``: ``1/T_i`` of
+every particle through the state laws.
 """
 
 import math
@@ -9,6 +11,7 @@ import math
 import numba as nb
 
 from ..random.philox import STREAM_LANGEVIN, particle_noise
+from ..statelaws.dispatch import inverse_temperature
 
 
 @nb.njit(cache=True)
@@ -53,3 +56,30 @@ def ou_velocities(vel, inv_mass, tags, gamma, kT, h, seed, step, gaussian):
         vel[i, 0] = a * vel[i, 0] + s * g0
         vel[i, 1] = a * vel[i, 1] + s * g1
         vel[i, 2] = a * vel[i, 2] + s * g2
+
+
+@nb.njit(cache=True)
+def advance(x, rate, h):
+    """``x_i += h rate_i`` (explicit update of a scalar per-particle field)."""
+    for i in range(x.shape[0]):
+        x[i] += h * rate[i]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def inverse_temperatures(eps, typeid, law_kind, law_row, law_table, out):
+    """``out_i = 1/T_i = s_i'(eps_i)`` through the state-law dispatch (NaN where invalid).
+
+    Returns the number of particles whose ``1/T`` is not finite and positive, and the row of
+    the first one (-1 if none).
+    """
+    bad = 0
+    first = -1
+    for i in range(eps.shape[0]):
+        t = typeid[i]
+        b = inverse_temperature(law_kind[t], law_row[t], law_table[t], eps[i])
+        out[i] = b
+        if not (b > 0.0 and b < math.inf):
+            bad += 1
+            if first < 0:
+                first = i
+    return bad, first

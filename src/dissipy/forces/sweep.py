@@ -1,27 +1,49 @@
 """Sequential pairwise fluctuation/dissipation sweep over a half neighbour list.
 
 Pairs are visited in list order (row ``i`` ascending, then its listed partners); each pair
-sees the velocities already updated by the pairs before it. Because rows are sorted by
-(cell, tag) at every list rebuild (:mod:`dissipy.neighbor.cells`), this order depends only on
-positions and tags, not on how the user stored the particles. The noise of a pair is keyed on
-(seed, stream, step) and counted by its tags (convention: :mod:`dissipy.random.dpd_noise`).
+sees the velocities (and, for DPDE, the internal energies) already updated by the pairs
+before it. Because rows are sorted by (cell, tag) at every list rebuild
+(:mod:`dissipy.neighbor.cells`), this order depends only on positions and tags, not on how
+the user stored the particles. The noise of a pair is keyed on (seed, stream, step) and
+counted by its tags (convention: :mod:`dissipy.random.dpd_noise`).
 
-Schemes (pair updates in :mod:`.fd_pair`): ``SHARDLOW_S1`` and ``EXACT_OU`` (Peters).
+One loop driver (:func:`_sweep_factory`'s loop) serves isothermal DPD and DPDE ("DPD, DPDE and SDPD
+differ in evaluators and state fields, not in loops"); the scheme id selects the pair
+evaluator at compile time:
+
+* ``SHARDLOW_S1``, ``EXACT_OU`` (isothermal DPD; :mod:`.fd_pair`), entry :func:`fd_sweep`;
+* ``DPDE_SSA``, ``DPDE_METROPOLIS`` (DPDE; :mod:`.dpde_pair`), entry :func:`dpde_sweep`.
+  Per pair, in this order: thermal conduction (if ``kappa > 0``), then the mechanical
+  move; ``1/T`` of both partners is evaluated from their *current* internal energies
+  (the composition of the elementary pair dynamics; LAMMPS freezes theta over the sweep
+  instead). Counters (:data:`dissipy.forces.dpde_pair.NCOUNTERS`) accumulate attempted,
+  rejected and would-be-negative moves; the kernel never raises.
 """
 
 import math
 
 import numba as nb
 
+import numpy as np
+
 from ..random.dpd_noise import dpd_pair_noise
-from ..random.philox import (STREAM_PETERS, STREAM_PETERS_SECOND_HALF, STREAM_SHARDLOW,
-                             STREAM_SHARDLOW_SECOND_HALF)
+from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_MECH,
+                             STREAM_PETERS, STREAM_PETERS_SECOND_HALF, STREAM_SHARDLOW,
+                             STREAM_SHARDLOW_SECOND_HALF, pair_uniforms)
+from ..random.ziggurat import pair_noise_fast
 from ..state.geometry import box_scalars, min_image
+from ..statelaws.base import NLAW, NTABLE_COLUMNS
+from ..statelaws.dispatch import inverse_temperature
+from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CNT_FIRST_TAG,
+                        CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED,
+                        NCOUNTERS, conduction_pair, metropolis_conduction_pair,
+                        metropolis_mech_pair, ssa_mech_pair, valid_inverse_temperature)
+from .dpde_thermostat import DE_ALPHA, DE_KAPPA, DE_SIGMA, DE_SIGMA_PERP
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
-SHARDLOW_S1, EXACT_OU = 0, 1
+SHARDLOW_S1, EXACT_OU, DPDE_SSA, DPDE_METROPOLIS = 0, 1, 2, 3
 
 
 @nb.njit(cache=True, inline="always")
@@ -40,8 +62,9 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
     ``second_half`` (the second half-sweep of a symmetric splitting) it is the matching
     ``*_SECOND_HALF`` stream, so the two half-sweeps of a step draw independent numbers.
 
-    Dispatches to :func:`_sweep` inlined with compile-time constants (scheme, whether any
-    pair has a perpendicular friction), so those tests fold away in the pair loop.
+    Dispatches to the loop of :func:`_sweep_factory` specialised on compile-time constants
+    (scheme, whether any pair has a perpendicular friction), so those tests fold away in the
+    pair loop.
     """
     with_perp = False
     for a in range(th.shape[0]):
@@ -52,106 +75,289 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
         stream = STREAM_SHARDLOW_SECOND_HALF if second_half else STREAM_SHARDLOW
     else:
         stream = STREAM_PETERS_SECOND_HALF if second_half else STREAM_PETERS
+    # DPDE arrays are not used by the DPD schemes (their code folds away)
+    eps = np.zeros(1)
+    law_kind = np.zeros(1, np.int64)
+    law_row = np.zeros((1, NLAW))
+    law_table = np.zeros((1, 2, NTABLE_COLUMNS))
+    counters = np.zeros(NCOUNTERS, np.int64)
     if scheme == SHARDLOW_S1:
         if with_perp:
-            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, stream, SHARDLOW_S1, True)
+            _SWEEP_S1_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
+                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
+                           law_table, counters)
         else:
-            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, stream, SHARDLOW_S1, False)
+            _SWEEP_S1(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
+                      counters)
     else:
         if with_perp:
-            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, stream, EXACT_OU, True)
+            _SWEEP_OU_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
+                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
+                           law_table, counters)
         else:
-            _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                   step, gaussian, stream, EXACT_OU, False)
+            _SWEEP_OU(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
+                      counters)
 
 
-@nb.njit(cache=True, inline="always")
-def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed, step,
-           gaussian, stream, scheme, with_perp):
-    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
-    n = pos.shape[0]
-    for i in range(n):
-        ti = typeid[i]
-        xi_ = pos[i, 0]
-        yi_ = pos[i, 1]
-        zi_ = pos[i, 2]
-        mi = inv_mass[i]
-        tag_i = tags[i]
-        # v_i stays in registers while row i's pairs are processed (no pair of row i touches
-        # another row's v_i, since j != i)
-        vix = vel[i, 0]
-        viy = vel[i, 1]
-        viz = vel[i, 2]
-        for c in range(count[i]):
-            j = nbr[i, c]
-            tj = typeid[j]
-            rct = th[ti, tj, TH_RCUT]
-            dx = min_image(xi_ - pos[j, 0], lx, hx)
-            dy = min_image(yi_ - pos[j, 1], ly, hy)
-            dz = min_image(zi_ - pos[j, 2], lz, hz)
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rct * rct:
-                continue
-            r = math.sqrt(r2)
-            chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
-            inv_r = 1.0 / r
-            ex = dx * inv_r
-            ey = dy * inv_r
-            ez = dz * inv_r
-            mj = inv_mass[j]
-            mu_inv = mi + mj
-            vx = vix - vel[j, 0]
-            vy = viy - vel[j, 1]
-            vz = viz - vel[j, 2]
-            u = ex * vx + ey * vy + ez * vz
-            gperp = th[ti, tj, TH_GAMMA_PERP] if with_perp else 0.0
-            xi, x1, x2, x3 = dpd_pair_noise(seed, stream, step, tag_i, tags[j], gaussian,
-                                            gperp > 0.0)
-            dp = _impulse(scheme, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
-                          chi, dt, xi)
-            px = dp * ex
-            py = dp * ey
-            pz = dp * ez
-            if gperp > 0.0:
-                # perpendicular plane: the update is linear and isotropic there, so apply it
-                # along a = w/|w| (w: in-plane relative velocity) and b = e x a, with the
-                # in-plane noise projected on them (each N(0, 1), independent)
-                wx = vx - u * ex
-                wy = vy - u * ey
-                wz = vz - u * ez
-                xe = x1 * ex + x2 * ey + x3 * ez
-                nx = x1 - xe * ex
-                ny = x2 - xe * ey
-                nz = x3 - xe * ez
-                wn = math.sqrt(wx * wx + wy * wy + wz * wz)
-                if wn > 0.0:
-                    ax, ay, az = wx / wn, wy / wn, wz / wn
-                else:  # any unit vector in the plane
-                    an = math.sqrt(ex * ex + ey * ey)
-                    if an == 0.0:
-                        ax, ay, az = 1.0, 0.0, 0.0
+@nb.njit(cache=True, error_model="numpy")
+def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+               law_row, law_table, dt, seed, step, gaussian, scheme, counters):
+    """One DPDE fluctuation/dissipation (+ conduction) sweep of length ``dt``, in pair order.
+
+    Parameters
+    ----------
+    de : (nt, nt, NDPDE) float64
+        :meth:`dissipy.forces.DPDEThermostat.compile` rows.
+    eps : (N,) float64
+        Internal energies [energy], updated in place.
+    law_kind, law_row, law_table
+        :meth:`dissipy.statelaws.StateLaws.compile` arrays (per type).
+    scheme : int
+        ``DPDE_SSA`` or ``DPDE_METROPOLIS``.
+    counters : (NCOUNTERS,) int64
+        Accumulated in place (layout :mod:`dissipy.forces.dpde_pair`).
+
+    Noise: the mechanical move draws ``dpd_pair_noise`` on ``STREAM_DPDE_MECH``; conduction
+    ``pair_noise_fast`` on ``STREAM_DPDE_COND``, taken as acting on the particle with the
+    lower tag (antisymmetric); the Metropolis uniforms are words 0 (mechanical) and 1
+    (conduction) of ``pair_uniforms`` on ``STREAM_DPDE_ACCEPT``. All at level ``step``.
+
+    SSA (not Metropolized): a move that would make an internal energy ``<= 0`` is not
+    applied and is counted (``CNT_*_NEGATIVE``); the caller stops the run. Metropolized: such
+    a move is rejected and counted, and the run goes on.
+    """
+    with_perp = False
+    for a in range(de.shape[0]):
+        for b in range(de.shape[1]):
+            if de[a, b, DE_SIGMA_PERP] > 0.0:
+                with_perp = True
+    if scheme == DPDE_SSA:
+        _SWEEP_SSA(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0, dt, seed,
+                   step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind, law_row,
+                   law_table, counters)
+    else:
+        _SWEEP_METROPOLIS(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0,
+                          dt, seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind,
+                          law_row, law_table, counters)
+
+
+def _sweep_factory(SCHEME, PERP=False):
+    """The pair loop of every sweep, specialised on the constants ``SCHEME`` and ``PERP``.
+
+    ``SCHEME`` and (DPD only) ``PERP`` (whether some pair has a perpendicular friction) are
+    closure constants, so numba removes the branches of the other schemes before typing
+    (dead-branch pruning of constant conditions, which runs before the pair evaluators are
+    inlined): each specialisation holds only its own pair update. The isothermal DPD ones
+    carry no DPDE code, so their compile time and machine code are those of a DPD-only
+    loop. The DPDE specialisations read the perpendicular flag from the ``with_perp``
+    argument. ``th`` holds DPD thermostat rows (``TH_*``) for the DPD schemes and DPDE rows
+    (``DE_*``, the same slots for r_cut, sigma, sigma_perp and the exponent) for DPDE.
+    The returned loop is inlined into its callers, which numba caches.
+    """
+
+    @nb.njit(inline="always")
+    def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+               step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table, counters):
+        lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+        n = pos.shape[0]
+        # DPDE counters, kept in registers
+        n_mech = n_mech_rej = n_mech_neg = n_cond = n_cond_rej = n_cond_neg = n_invalid = 0
+        first_tag = counters[CNT_FIRST_TAG]
+        for i in range(n):
+            ti = typeid[i]
+            xi_ = pos[i, 0]
+            yi_ = pos[i, 1]
+            zi_ = pos[i, 2]
+            mi = inv_mass[i]
+            tag_i = tags[i]
+            # v_i (and eps_i) stay in registers while row i's pairs are processed (no pair of
+            # row i touches another row's v_i, since j != i)
+            vix = vel[i, 0]
+            viy = vel[i, 1]
+            viz = vel[i, 2]
+            eps_i = 0.0
+            if SCHEME >= DPDE_SSA:
+                eps_i = eps[i]
+            for c in range(count[i]):
+                j = nbr[i, c]
+                tj = typeid[j]
+                rct = th[ti, tj, TH_RCUT]
+                dx = min_image(xi_ - pos[j, 0], lx, hx)
+                dy = min_image(yi_ - pos[j, 1], ly, hy)
+                dz = min_image(zi_ - pos[j, 2], lz, hz)
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= rct * rct:
+                    continue
+                r = math.sqrt(r2)
+                chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
+                inv_r = 1.0 / r
+                ex = dx * inv_r
+                ey = dy * inv_r
+                ez = dz * inv_r
+                mj = inv_mass[j]
+                mu_inv = mi + mj
+                vx = vix - vel[j, 0]
+                vy = viy - vel[j, 1]
+                vz = viz - vel[j, 2]
+                if SCHEME >= DPDE_SSA:
+                    # ---------------------------------------------------------------- DPDE pair
+                    eps_j = eps[j]
+                    b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps_i)
+                    b_j = inverse_temperature(law_kind[tj], law_row[tj], law_table[tj], eps_j)
+                    if not (valid_inverse_temperature(b_i) and valid_inverse_temperature(b_j)):
+                        n_invalid += 1
+                        if first_tag < 0:
+                            first_tag = tag_i if not valid_inverse_temperature(b_i) else tags[j]
+                        continue
+                    if SCHEME == DPDE_METROPOLIS:
+                        u_mech, u_cond, _, _ = pair_uniforms(seed, STREAM_DPDE_ACCEPT, step, tag_i,
+                                                             tags[j])
                     else:
-                        ax, ay, az = ey / an, -ex / an, 0.0
-                bx = ey * az - ez * ay
-                by = ez * ax - ex * az
-                bz = ex * ay - ey * ax
-                na = nx * ax + ny * ay + nz * az
-                nb_ = nx * bx + ny * by + nz * bz
-                gp = th[ti, tj, TH_SIGMA_PERP]
-                da = _impulse(scheme, wn, mu_inv, gperp, gp, kT, chi, dt, na)
-                db = _impulse(scheme, 0.0, mu_inv, gperp, gp, kT, chi, dt, nb_)
-                px += da * ax + db * bx
-                py += da * ay + db * by
-                pz += da * az + db * bz
-            vix += px * mi
-            viy += py * mi
-            viz += pz * mi
-            vel[j, 0] -= px * mj
-            vel[j, 1] -= py * mj
-            vel[j, 2] -= pz * mj
-        vel[i, 0] = vix
-        vel[i, 1] = viy
-        vel[i, 2] = viz
+                        u_mech = u_cond = 0.5
+                    kappa = th[ti, tj, DE_KAPPA]
+                    if kappa > 0.0:
+                        # conduction: zeta acts on the lower tag (antisymmetric noise)
+                        zeta = pair_noise_fast(seed, STREAM_DPDE_COND, step, tag_i, tags[j],
+                                               gaussian)
+                        if tag_i > tags[j]:
+                            zeta = -zeta
+                        n_cond += 1
+                        alpha = th[ti, tj, DE_ALPHA]
+                        if SCHEME == DPDE_SSA:
+                            d = conduction_pair(kappa, alpha, chi, dt, b_i, b_j, zeta)
+                            if eps_i + d > 0.0 and eps_j - d > 0.0:
+                                eps_i += d
+                                eps_j -= d
+                                b_i = inverse_temperature(law_kind[ti], law_row[ti],
+                                                          law_table[ti], eps_i)
+                                b_j = inverse_temperature(law_kind[tj], law_row[tj],
+                                                          law_table[tj], eps_j)
+                            else:
+                                n_cond_neg += 1
+                                if first_tag < 0:
+                                    first_tag = tag_i if eps_i + d <= 0.0 else tags[j]
+                        else:
+                            d, ok, neg, c_i, c_j = metropolis_conduction_pair(
+                                kappa, alpha, chi, dt, eps_i, eps_j, b_i, b_j, law_kind[ti],
+                                law_row[ti], law_table[ti], law_kind[tj], law_row[tj],
+                                law_table[tj], zeta, u_cond)
+                            if ok:
+                                eps_i += d
+                                eps_j -= d
+                                b_i = c_i
+                                b_j = c_j
+                            else:
+                                n_cond_rej += 1
+                                if neg:
+                                    n_cond_neg += 1
+                    sigma = th[ti, tj, DE_SIGMA]
+                    sperp = th[ti, tj, DE_SIGMA_PERP]
+                    if sigma > 0.0 or sperp > 0.0:
+                        g, x1, x2, x3 = dpd_pair_noise(seed, stream, step, tag_i, tags[j],
+                                                       gaussian, with_perp and sperp > 0.0)
+                        n_mech += 1
+                        apply = True
+                        if SCHEME == DPDE_SSA:
+                            px, py, pz, de_ = ssa_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma,
+                                                            sperp, b_i, b_j, chi, dt, g, x1, x2,
+                                                            x3)
+                            if not (eps_i + de_ > 0.0 and eps_j + de_ > 0.0):
+                                apply = False
+                                n_mech_neg += 1
+                                if first_tag < 0:
+                                    first_tag = tag_i if not eps_i + de_ > 0.0 else tags[j]
+                        else:
+                            px, py, pz, de_, ok, neg, _, _ = metropolis_mech_pair(
+                                vx, vy, vz, ex, ey, ez, mu_inv, sigma, sperp, chi, dt, eps_i,
+                                eps_j, b_i, b_j, law_kind[ti], law_row[ti], law_table[ti],
+                                law_kind[tj], law_row[tj], law_table[tj], g, x1, x2, x3,
+                                u_mech)
+                            if not ok:
+                                apply = False
+                                n_mech_rej += 1
+                                if neg:
+                                    n_mech_neg += 1
+                        if apply:
+                            vix += px * mi
+                            viy += py * mi
+                            viz += pz * mi
+                            vel[j, 0] -= px * mj
+                            vel[j, 1] -= py * mj
+                            vel[j, 2] -= pz * mj
+                            eps_i += de_
+                            eps_j += de_
+                    eps[j] = eps_j
+                    continue
+                # ------------------------------------------------------- isothermal DPD pair
+                u = ex * vx + ey * vy + ez * vz
+                gperp = th[ti, tj, TH_GAMMA_PERP] if PERP else 0.0
+                xi, x1, x2, x3 = dpd_pair_noise(seed, stream, step, tag_i, tags[j], gaussian,
+                                                gperp > 0.0)
+                dp = _impulse(SCHEME, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
+                              chi, dt, xi)
+                px = dp * ex
+                py = dp * ey
+                pz = dp * ez
+                if gperp > 0.0:
+                    # perpendicular plane: the update is linear and isotropic there, so apply it
+                    # along a = w/|w| (w: in-plane relative velocity) and b = e x a, with the
+                    # in-plane noise projected on them (each N(0, 1), independent)
+                    wx = vx - u * ex
+                    wy = vy - u * ey
+                    wz = vz - u * ez
+                    xe = x1 * ex + x2 * ey + x3 * ez
+                    nx = x1 - xe * ex
+                    ny = x2 - xe * ey
+                    nz = x3 - xe * ez
+                    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+                    if wn > 0.0:
+                        ax, ay, az = wx / wn, wy / wn, wz / wn
+                    else:  # any unit vector in the plane
+                        an = math.sqrt(ex * ex + ey * ey)
+                        if an == 0.0:
+                            ax, ay, az = 1.0, 0.0, 0.0
+                        else:
+                            ax, ay, az = ey / an, -ex / an, 0.0
+                    bx = ey * az - ez * ay
+                    by = ez * ax - ex * az
+                    bz = ex * ay - ey * ax
+                    na = nx * ax + ny * ay + nz * az
+                    nb_ = nx * bx + ny * by + nz * bz
+                    gp = th[ti, tj, TH_SIGMA_PERP]
+                    da = _impulse(SCHEME, wn, mu_inv, gperp, gp, kT, chi, dt, na)
+                    db = _impulse(SCHEME, 0.0, mu_inv, gperp, gp, kT, chi, dt, nb_)
+                    px += da * ax + db * bx
+                    py += da * ay + db * by
+                    pz += da * az + db * bz
+                vix += px * mi
+                viy += py * mi
+                viz += pz * mi
+                vel[j, 0] -= px * mj
+                vel[j, 1] -= py * mj
+                vel[j, 2] -= pz * mj
+            vel[i, 0] = vix
+            vel[i, 1] = viy
+            vel[i, 2] = viz
+            if SCHEME >= DPDE_SSA:
+                eps[i] = eps_i
+        if SCHEME >= DPDE_SSA:
+            counters[CNT_MECH_MOVES] += n_mech
+            counters[CNT_MECH_REJECTED] += n_mech_rej
+            counters[CNT_MECH_NEGATIVE] += n_mech_neg
+            counters[CNT_COND_MOVES] += n_cond
+            counters[CNT_COND_REJECTED] += n_cond_rej
+            counters[CNT_COND_NEGATIVE] += n_cond_neg
+            counters[CNT_INVALID] += n_invalid
+            counters[CNT_FIRST_TAG] = first_tag
+
+    return _sweep
+
+
+_SWEEP_S1 = _sweep_factory(SHARDLOW_S1, False)
+_SWEEP_S1_PERP = _sweep_factory(SHARDLOW_S1, True)
+_SWEEP_OU = _sweep_factory(EXACT_OU, False)
+_SWEEP_OU_PERP = _sweep_factory(EXACT_OU, True)
+_SWEEP_SSA = _sweep_factory(DPDE_SSA)
+_SWEEP_METROPOLIS = _sweep_factory(DPDE_METROPOLIS)

@@ -12,11 +12,25 @@ Layout of ``checkpoint.h5`` (format ``"dissipy-checkpoint"``, version 1)::
     /integrator       arrays of ``integrator.state_dict()`` where an integrator has one
     /extra/<name>     writer state (e.g. the g(r) accumulator), arrays and attrs
 
-The integrators of :mod:`dissipy.dynamics` keep nothing between steps except
+The DPD integrators of :mod:`dissipy.dynamics` keep nothing between steps except
 ``state.forces`` (Groot–Warren's predicted velocities are scratch, rewritten before use), so
 with the state, the step, the seed (the noise is keyed on seed and step) and the list this is
-the whole dynamical state. Files are written to ``<name>.tmp`` and renamed over the old one
-(:func:`os.replace`), so a checkpoint on disk is always complete.
+the whole dynamical state. The DPDE integrators (:mod:`dissipy.dynamics.dpde`) also carry
+
+* ``state.internal_energy`` (and, for ``dpde_verlet``, ``state.internal_energy_rate``, the
+  ``d eps/dt`` of the last force evaluation): state fields, saved under ``/state``;
+* their pair-move counters (rejected and would-be-negative moves, cumulative), the reference
+  total energy ``E_0`` of step 0 (for ``E_drift``) and the projection sums: the arrays of
+  ``integrator.state_dict()`` (``counters``, ``energy_reference``, ``projection``), saved
+  under ``/integrator`` and given back by ``integrator.load_state_dict`` after the state is
+  restored (so the ``E_0`` a resumed simulation computes when it is built is replaced by the
+  saved one).
+
+Their compiled parameters and state laws are rebuilt from the saved input; the per-step
+scratch arrays (the SER work arrays) are rewritten before use.
+
+Files are written to ``<name>.tmp`` and renamed over the old one (:func:`os.replace`), so a
+checkpoint on disk is always complete.
 """
 
 import json
@@ -184,7 +198,20 @@ def read_checkpoint(path) -> Checkpoint:
 
 
 def restore(sim, ck: Checkpoint) -> None:
-    """Continue ``sim`` (built from the same input) from checkpoint ``ck``."""
+    """Continue ``sim`` (built from the same input) from checkpoint ``ck``.
+
+    Raises :class:`InputError` when the checkpoint lacks what the integrator carries between
+    steps (the internal energies or the integrator state of a DPDE run).
+    """
+    integ = sim.integrator
+    if getattr(integ, "laws", None) is not None and "internal_energy" not in ck.fields:
+        raise InputError("the checkpoint has no internal energies: it was not written by a "
+                         f"DPDE run, and {type(integ).__name__} cannot continue it")
+    if hasattr(integ, "state_dict"):
+        missing = sorted(set(integ.state_dict()) - set(ck.integrator_state))
+        if missing:
+            raise InputError(f"the checkpoint lacks the integrator state {missing} of "
+                             f"{type(integ).__name__}: the run cannot continue exactly")
     sim.restore_state(ck.state(), ck.step, ck.reference, noise_step=ck.noise_step,
                       capacity=ck.capacity, potential_energy=ck.potential_energy,
                       virial=ck.virial,

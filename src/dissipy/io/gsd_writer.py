@@ -10,6 +10,10 @@ although dissipy reorders its rows), in the input's units:
 * every other trajectory field of :data:`dissipy.state.fields.FIELDS` present on the state
   under its ``log/particles/...`` name (tags, forces, internal energy, density, ...), written
   in every frame;
+* DPDE (:func:`dissipy.analysis.thermo.is_dpde`): the internal temperature
+  ``T_i = 1/s_i'(eps_i)`` of every particle under ``log/particles/internal_temperature``
+  [temperature], computed from the state laws at write time (beside
+  ``log/particles/internal_energy``), in every frame;
 * ``log/dissipy/units`` (the unit system as JSON bytes), ``log/dissipy/box_lo`` and
   ``log/dissipy/time``.
 
@@ -23,9 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.thermo import internal_temperatures, is_dpde
 from ..state.fields import FIELDS
 
 _STANDARD = {"positions", "velocities", "masses", "typeid", "image"}
+#: GSD name of the per-particle internal temperature of DPDE (derived, not a state field)
+INTERNAL_TEMPERATURE = "log/particles/internal_temperature"
 
 
 def _frame(sim, units):
@@ -63,6 +70,9 @@ def _frame(sim, units):
         if spec.dtype == np.float64:
             value = units.from_internal(value, spec.units)
         f.log[spec.gsd_name[len("log/"):]] = np.ascontiguousarray(value)
+    if is_dpde(sim):
+        t_i = units.from_internal(internal_temperatures(sim)[order], "temperature")
+        f.log[INTERNAL_TEMPERATURE[len("log/"):]] = np.ascontiguousarray(t_i)
     f.log["dissipy/units"] = np.frombuffer(json.dumps(units.describe()).encode(), np.uint8)
     f.log["dissipy/box_lo"] = units.from_internal(lo, "length")
     f.log["dissipy/time"] = np.array([units.from_internal(sim.time, "time")])

@@ -11,12 +11,21 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
+
 from .. import __version__
 
 #: dimension of the columns of :func:`dissipy.analysis.thermo.thermo_quantities`
 COLUMN_DIMENSIONS = {"step": "1", "time": "time", "T_kin": "temperature",
                      "T_conf": "temperature", "pressure": "pressure", "pressure_all": "pressure",
-                     "E_pot": "energy", "E_kin": "energy", "E_total": "energy"}
+                     "E_pot": "energy", "E_kin": "energy", "E_total": "energy",
+                     # DPDE (dissipy.analysis.thermo.dpde_quantities)
+                     "T_int": "temperature", "T_int_mean": "temperature", "E_int": "energy",
+                     "E_drift": "1",  # relative drift of E_total, (E - E_0) / |E_0|
+                     "rejected": "1", "negative_moves": "1",  # cumulative counts
+                     "rejection_rate": "1", "rejection_rate_mech": "1",
+                     "rejection_rate_cond": "1",
+                     "E_projection": "energy", "E_projection_sum": "energy"}
 
 
 def column_dimension(name: str) -> str:
@@ -118,8 +127,11 @@ class ThermoWriter:
         cells = []
         for c in self.columns:
             x = row.get(c, float("nan"))
-            if c != "step":
-                x = self.units.from_internal(float(x), column_dimension(c))
+            dim = column_dimension(c)
+            if isinstance(x, (int, np.integer)) and not isinstance(x, bool) and dim == "1":
+                x = int(x)  # step and counts (DPDE rejected moves) stay integers
+            else:
+                x = self.units.from_internal(float(x), dim)
             cells.append(_format(x))
         self._file.write(",".join(cells) + "\n")
         self._file.flush()

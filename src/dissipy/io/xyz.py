@@ -3,7 +3,9 @@
 Per frame: the particle count; a comment line with ``Lattice``, ``Origin``, ``pbc``,
 ``Properties`` (``species:S:1:pos:R:3:velo:R:3:...``, one entry per trajectory field),
 ``Step``, ``Time`` and ``units``; then one line per particle, in tag order, in the input's
-units. Positions are as stored (in ``[lo, lo + L)`` after each list rebuild).
+units. Positions are as stored (in ``[lo, lo + L)`` after each list rebuild). DPDE runs add
+``internal_temperature:R:1`` (``T_i`` from the state laws, computed at write time) after
+``internal_energy``.
 """
 
 import os
@@ -11,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.thermo import internal_temperatures, is_dpde
 from ..state.fields import FIELDS
 
 _NAMES = {"positions": "pos", "velocities": "velo", "masses": "mass", "tags": "id",
@@ -18,7 +21,11 @@ _NAMES = {"positions": "pos", "velocities": "velo", "masses": "mass", "tags": "i
 _SKIP = {"typeid"}
 
 
-def _columns(state):
+#: the derived per-particle column of DPDE runs (not a state field)
+INTERNAL_TEMPERATURE = "internal_temperature"
+
+
+def _columns(state, dpde=False):
     cols = []
     for name in state.field_names():
         spec = FIELDS[name]
@@ -27,6 +34,8 @@ def _columns(state):
         width = int(np.prod(spec.shape)) if spec.shape else 1
         kind = "R" if spec.dtype == np.float64 else "I"
         cols.append((name, _NAMES.get(name, name), kind, width, spec.units))
+        if dpde and name == "internal_energy":
+            cols.append((INTERNAL_TEMPERATURE, INTERNAL_TEMPERATURE, "R", 1, "temperature"))
     return cols
 
 
@@ -54,7 +63,9 @@ class XYZWriter:
         """Append the current frame of ``sim`` and flush."""
         s, u, box = sim.state, self.units, sim.box
         order = np.argsort(s.tags, kind="stable")
-        cols = _columns(s)
+        dpde = is_dpde(sim)
+        cols = _columns(s, dpde)
+        derived = {INTERNAL_TEMPERATURE: internal_temperatures(sim)} if dpde else {}
         L = [float(x) for x in u.from_internal(box.L, "length")]
         lo = [float(x) for x in u.from_internal(box.lo_array, "length")]
         props = "species:S:1:" + ":".join(f"{short}:{k}:{w}" for _, short, k, w, _ in cols)
@@ -64,7 +75,7 @@ class XYZWriter:
                 f"Step={sim.step} Time={float(u.from_internal(sim.time, 'time'))!r} units={u.name}")
         blocks = [np.asarray(s.type_names, dtype=object)[s.typeid[order]].reshape(-1, 1)]
         for name, _, kind, width, dim in cols:
-            a = getattr(s, name)[order].reshape(s.n, width)
+            a = (derived[name] if name in derived else getattr(s, name))[order].reshape(s.n, width)
             if kind == "R":
                 a = u.from_internal(a, dim)
             blocks.append(a.astype(object))

@@ -126,3 +126,109 @@ def state_from_arrays(positions, velocities=None, masses=1.0, typeid=None, type_
     if typeid is None:
         typeid = np.zeros(n, np.int32)
     return State(pos, velocities, masses, typeid, type_names, **fields)
+
+
+def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
+    """Give every particle the internal energy of internal temperature ``temperature`` (DPDE).
+
+    Two choices, as in the two ways DPDE runs are started:
+
+    * ``seed=None`` (default): deterministic, ``eps_i = eps_law(T_int)`` so that every
+      ``T_i = T_int`` exactly (LAMMPS ``set ... dpd/theta``). This is not the internal
+      equilibrium distribution: the spread of ``eps_i`` builds up during the run (for the
+      ideal law the equilibrium mean is ``(C + 1) k_B T``, not ``C k_B T``).
+    * ``seed=int``: independent draws from the canonical law of one particle's internal
+      energy, ``p(eps) ∝ exp(s(eps) - eps / k_B T_int)`` (the lecture's
+      ``exp(-beta f_i(eps))``). For :class:`~dissipy.statelaws.IdealLaw` (``s = C ln eps``)
+      this is ``Gamma(shape C + 1, scale k_B T_int)``, drawn exactly; other laws are sampled
+      by inverting the cumulative distribution tabulated on a fine grid (40 000 points up to
+      ``eps(T) + 40 T (sqrt(C_v) + 1)``, inside the law's ``temperature_range``). Draws are
+      made in tag order, so the result does not depend on the storage order.
+
+    A two-temperature start (lecture: "initialise internal and external degrees of freedom at
+    different temperatures") is ``random_state(..., temperature=T_ext)`` followed by this
+    with ``T_int``.
+
+    Parameters
+    ----------
+    state : State
+        Modified in place: ``state.internal_energy`` is created or overwritten.
+    laws : StateLaws
+        A law for every type of the state.
+    temperature : float or dict
+        ``T_int`` [energy, k_B = 1], one value or one per type name.
+    seed : int, optional
+        See above.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``state.internal_energy``.
+    """
+    from ..statelaws import IdealLaw, StateLaws
+
+    if not isinstance(laws, StateLaws):
+        raise InputError(f"laws: expected dissipy.statelaws.StateLaws, got {type(laws).__name__}")
+    laws.compile(state.type_names)  # every type has a law, no unknown type
+    if isinstance(temperature, dict):
+        unknown = set(temperature) - set(state.type_names)
+        missing = set(state.type_names) - set(temperature)
+        if unknown or missing:
+            raise InputError(f"temperature: need one value per type {state.type_names} "
+                             f"(unknown {sorted(unknown)}, missing {sorted(missing)})")
+        per_type = {t: v.positive_real(f"temperature[{t!r}]", x) for t, x in temperature.items()}
+    else:
+        t = v.positive_real("temperature", temperature)
+        per_type = {name: t for name in state.type_names}
+    eps = np.empty(state.n)
+    if seed is None:
+        for k, name in enumerate(state.type_names):
+            sel = state.typeid == k
+            eps[sel] = laws.laws[name].energy(np.full(int(sel.sum()), per_type[name]))
+    else:
+        rng = np.random.Generator(np.random.Philox(v.seed("seed", seed)))
+        order = np.argsort(state.tags, kind="stable")
+        tid = state.typeid[order]
+        drawn = np.empty(state.n)
+        for k, name in enumerate(state.type_names):
+            sel = tid == k
+            count = int(sel.sum())
+            law, t = laws.laws[name], per_type[name]
+            if isinstance(law, IdealLaw):
+                c_v = float(np.asarray(law.heat_capacity(t)))  # constant for the ideal law
+                drawn[sel] = rng.gamma(c_v + 1.0, t, size=count)
+            else:
+                drawn[sel] = _canonical_draws(law, t, rng.random(count))
+        eps[order] = drawn
+    temps = laws.per_particle(state, "temperature", eps)
+    if not (np.all(np.isfinite(eps)) and np.all(eps > 0) and np.all(np.isfinite(temps))
+            and np.all(temps > 0)):
+        bad = int(np.flatnonzero(~(np.isfinite(temps) & (temps > 0) & (eps > 0)))[0])
+        raise InputError(f"set_internal_temperature: the state law of type "
+                         f"{state.type_names[state.typeid[bad]]!r} gives an invalid internal "
+                         f"energy {eps[bad]!r} at T = {per_type[state.type_names[state.typeid[bad]]]}")
+    state.internal_energy = eps
+    return state.internal_energy
+
+
+def _canonical_draws(law, temperature, uniforms, points=40001):
+    """Inverse-CDF draws from ``p(eps) ∝ exp(s(eps) - eps/T)`` on a grid (any state law)."""
+    mean = float(np.asarray(law.energy(temperature)))
+    cv = float(np.asarray(law.heat_capacity(temperature)))
+    hi = mean + 40.0 * temperature * (np.sqrt(max(cv, 1.0)) + 1.0)
+    lo = hi * 1e-12
+    t_range = getattr(law, "temperature_range", None)   # laws valid on a finite range
+    if t_range is not None:
+        lo = max(lo, float(np.asarray(law.energy(t_range[0]))))
+        hi = min(hi, float(np.asarray(law.energy(t_range[1]))))
+    mid = max(lo, min(hi * 1e-3, mean * 1e-2))
+    grid = np.unique(np.concatenate([np.geomspace(lo, mid, points // 10),
+                                     np.linspace(mid, hi, points)]))
+    grid = grid[(grid >= lo) & (grid <= hi)]
+    with np.errstate(all="ignore"):
+        logw = np.asarray(law.entropy(grid), dtype=float) - grid / temperature
+    logw[~np.isfinite(logw)] = -np.inf
+    w = np.exp(logw - logw.max())
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
+    cdf /= cdf[-1]
+    return np.interp(uniforms, cdf, grid)

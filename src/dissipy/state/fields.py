@@ -57,6 +57,9 @@ CORE_FIELDS = (
 OPTIONAL_FIELDS = (
     FieldSpec("internal_energy", np.float64, (), True, True,
               "log/particles/internal_energy", "energy"),
+    # d eps/dt of the last DPDE force evaluation, carried between steps by the
+    # velocity-Verlet DPDE scheme (as state.forces is); checkpointed, not a trajectory field
+    FieldSpec("internal_energy_rate", np.float64, (), False, True, None, "energy/time"),
     FieldSpec("density", np.float64, (), True, True, "log/particles/density", "mass/length^3"),
     FieldSpec("progress", np.float64, (), True, True, "log/particles/progress", "1"),
 )

@@ -1,0 +1,164 @@
+"""SER: the DPDE fluctuation/dissipation step with energy reinjection, all pairs at once.
+
+Homman, Maillet, Roussel and Stoltz, J. Chem. Phys. 144, 024112 (2016). Unlike the
+sequential sweeps of :mod:`.sweep`, every pair sees the same velocities ``v~`` (those after
+the Verlet step) and the same internal temperatures, so the pairs are independent and the
+step could run in parallel (it runs serially here, in list order, like the force loop)::
+
+    b_i   = 1/T_i(eps_i)                                   # pass 0, per particle
+    f_ij  = [-gamma_ij chi^2 (e.v~_ij) dt + sigma chi sqrt(dt) G_ij] e_ij (+ perpendicular)
+    dp_i  = sum_j f_ij                                     # pass 1 (f_ji = -f_ij)
+    eps_i -= 1/2 sum_j f_ij . (v~_ij + dp_i/(2 m_i) - dp_j/(2 m_j))     # pass 2
+    eps_i += sum_j [kappa chi^2 (b_i - b_j) dt + sqrt(2 kappa dt) chi zeta_ij]   # conduction
+    p_i   = p~_i + dp_i                                    # then both applied
+
+Pass 2 recomputes ``f_ij`` from the same noise (counter-based: a pure function of the seed,
+step and tags) instead of storing per-pair arrays. Summed over particles the reinjected
+energy is ``-sum_pairs f_ij . (v~_ij + dp_i/2m_i - dp_j/2m_j) = -(KE' - KE~)`` exactly
+(``KE' - KE~ = sum_i dp_i . v~_i + |dp_i|^2 / 2 m_i``), so the step conserves the total
+energy and momentum to round-off; the scheme as a whole conserves energy up to the Verlet
+error. Internal energies may become negative (no Metropolis test): they are counted
+(``CNT_MECH_NEGATIVE``) and the caller stops the run.
+
+Noise: ``dpd_pair_noise`` on ``STREAM_DPDE_MECH`` and the conduction noise on
+``STREAM_DPDE_COND`` (oriented to act on the lower tag), at level ``step``.
+"""
+
+import math
+
+import numba as nb
+
+from ..random.dpd_noise import dpd_pair_noise
+from ..random.philox import STREAM_DPDE_COND, STREAM_DPDE_MECH
+from ..random.ziggurat import pair_noise_fast
+from ..state.geometry import box_scalars, min_image
+from ..statelaws.dispatch import inverse_temperature
+from .dpde_pair import (CNT_COND_MOVES, CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES,
+                        CNT_MECH_NEGATIVE, conduction_pair, ser_pair_impulse,
+                        valid_inverse_temperature)
+from .dpde_thermostat import DE_ALPHA, DE_EXPONENT, DE_KAPPA, DE_RCUT, DE_SIGMA, DE_SIGMA_PERP
+from .thermostat import weight
+
+
+@nb.njit(cache=True, inline="always")
+def _ser_pass(second, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, dt, seed,
+              step, gaussian, with_perp, beta, dp, deps):
+    """Pass 1 (``second`` False): accumulate ``dp``; pass 2: accumulate ``deps``.
+
+    Returns the number of mechanical and conduction pair moves.
+    """
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+    n_mech = 0
+    n_cond = 0
+    for i in range(pos.shape[0]):
+        ti = typeid[i]
+        mi = inv_mass[i]
+        tag_i = tags[i]
+        b_i = beta[i]
+        for c in range(count[i]):
+            j = nbr[i, c]
+            tj = typeid[j]
+            rct = de[ti, tj, DE_RCUT]
+            dx = min_image(pos[i, 0] - pos[j, 0], lx, hx)
+            dy = min_image(pos[i, 1] - pos[j, 1], ly, hy)
+            dz = min_image(pos[i, 2] - pos[j, 2], lz, hz)
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= rct * rct:
+                continue
+            r = math.sqrt(r2)
+            chi = weight(r, rct, de[ti, tj, DE_EXPONENT])
+            ex = dx / r
+            ey = dy / r
+            ez = dz / r
+            vx = vel[i, 0] - vel[j, 0]
+            vy = vel[i, 1] - vel[j, 1]
+            vz = vel[i, 2] - vel[j, 2]
+            sigma = de[ti, tj, DE_SIGMA]
+            sperp = de[ti, tj, DE_SIGMA_PERP]
+            if sigma > 0.0 or sperp > 0.0:
+                g, x1, x2, x3 = dpd_pair_noise(seed, STREAM_DPDE_MECH, step, tag_i, tags[j],
+                                               gaussian, with_perp and sperp > 0.0)
+                fx, fy, fz = ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sperp, b_i,
+                                              beta[j], chi, dt, g, x1, x2, x3)
+                n_mech += 1
+                if not second:
+                    dp[i, 0] += fx
+                    dp[i, 1] += fy
+                    dp[i, 2] += fz
+                    dp[j, 0] -= fx
+                    dp[j, 1] -= fy
+                    dp[j, 2] -= fz
+                else:
+                    mj = inv_mass[j]
+                    # -1/2 f_ij . (v~_ij + dp_i/(2 m_i) - dp_j/(2 m_j)) to each partner
+                    h = -0.5 * (fx * (vx + 0.5 * (dp[i, 0] * mi - dp[j, 0] * mj))
+                                + fy * (vy + 0.5 * (dp[i, 1] * mi - dp[j, 1] * mj))
+                                + fz * (vz + 0.5 * (dp[i, 2] * mi - dp[j, 2] * mj)))
+                    deps[i] += h
+                    deps[j] += h
+            kappa = de[ti, tj, DE_KAPPA]
+            if second and kappa > 0.0:
+                zeta = pair_noise_fast(seed, STREAM_DPDE_COND, step, tag_i, tags[j], gaussian)
+                if tag_i > tags[j]:
+                    zeta = -zeta
+                d = conduction_pair(kappa, de[ti, tj, DE_ALPHA], chi, dt, b_i, beta[j], zeta)
+                deps[i] += d
+                deps[j] -= d
+                n_cond += 1
+    return n_mech, n_cond
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ser_step(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+             law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters):
+    """One SER fluctuation/dissipation step of length ``dt`` (module docstring).
+
+    ``vel`` and ``eps`` are updated in place; ``beta`` (N,), ``dp`` (N, 3) and ``deps`` (N,)
+    are work arrays (overwritten). If an internal temperature is invalid before the step,
+    nothing is changed and ``CNT_INVALID`` counts the particles; internal energies that end
+    ``<= 0`` are counted in ``CNT_MECH_NEGATIVE`` (``CNT_FIRST_TAG``: the first one's tag).
+    """
+    n = pos.shape[0]
+    invalid = 0
+    first = -1
+    for i in range(n):
+        ti = typeid[i]
+        beta[i] = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps[i])
+        if not valid_inverse_temperature(beta[i]):
+            invalid += 1
+            if first < 0:
+                first = tags[i]
+        dp[i, 0] = 0.0
+        dp[i, 1] = 0.0
+        dp[i, 2] = 0.0
+        deps[i] = 0.0
+    if invalid:
+        counters[CNT_INVALID] += invalid
+        if counters[CNT_FIRST_TAG] < 0:
+            counters[CNT_FIRST_TAG] = first
+        return
+    with_perp = False
+    for a in range(de.shape[0]):
+        for b in range(de.shape[1]):
+            if de[a, b, DE_SIGMA_PERP] > 0.0:
+                with_perp = True
+    n_mech, _ = _ser_pass(False, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
+                          de, dt, seed, step, gaussian, with_perp, beta, dp, deps)
+    _, n_cond = _ser_pass(True, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
+                          de, dt, seed, step, gaussian, with_perp, beta, dp, deps)
+    negative = 0
+    for i in range(n):
+        mi = inv_mass[i]
+        vel[i, 0] += dp[i, 0] * mi
+        vel[i, 1] += dp[i, 1] * mi
+        vel[i, 2] += dp[i, 2] * mi
+        eps[i] += deps[i]
+        if not eps[i] > 0.0:
+            negative += 1
+            if first < 0:
+                first = tags[i]
+    counters[CNT_MECH_MOVES] += n_mech
+    counters[CNT_COND_MOVES] += n_cond
+    counters[CNT_MECH_NEGATIVE] += negative
+    if negative and counters[CNT_FIRST_TAG] < 0:
+        counters[CNT_FIRST_TAG] = first
