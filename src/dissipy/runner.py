@@ -127,10 +127,14 @@ class Runner:
         u = self.units
         if self.cfg.run.max_temperature is not None:
             return u.to_internal(self.cfg.run.max_temperature, "temperature")
-        target = self.cfg.dynamics.temperature or getattr(self.cfg.system.fill, "temperature",
-                                                          None)
-        if target:
-            return 10.0 * u.to_internal(target, "temperature")
+        targets = [self.cfg.dynamics.temperature,
+                   getattr(self.cfg.system.fill, "temperature", None)]
+        internal = getattr(self.cfg.system.fill, "internal_temperature", None)
+        # a DPDE start may be hotter inside than outside: the limit covers both
+        targets += list(internal.values()) if isinstance(internal, dict) else [internal]
+        targets = [t for t in targets if t]
+        if targets:
+            return 10.0 * u.to_internal(max(targets), "temperature")
         t0 = kinetic_temperature(self.sim.state, self.sim.integrator.conserves_momentum)
         return 10.0 * t0 if t0 > 0 else float("inf")
 
