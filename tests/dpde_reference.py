@@ -233,7 +233,8 @@ def reference_sweep(snap, box, th, laws, dt, scheme, step, seed=SEED):
                 eps[i], eps[j] = e1, e2
             else:
                 c1, c2 = _b(li, e1), _b(lj, e2)
-                g_r = (eps[i] - e1 - kap * chi ** 2 * (c1 - c2) * dt) / (chi * math.sqrt(2 * kap * dt))
+                g_r = ((eps[i] - e1 - kap * chi ** 2 * (c1 - c2) * dt)
+                       / (chi * math.sqrt(2 * kap * dt)))
                 log_a = (_s(li, e1) + _s(lj, e2) - _s(li, eps[i]) - _s(lj, eps[j])
                          + 0.5 * cond[k] ** 2 - 0.5 * g_r ** 2)
                 if math.log(unif[k, 1]) < log_a:
@@ -265,7 +266,7 @@ def reference_sweep(snap, box, th, laws, dt, scheme, step, seed=SEED):
                 continue
         else:
             # Stoltz 2017 in the sigma parametrisation: gamma_n = sigma^2 (b1 + b2) / 4
-            def coeff(sig, c1, c2):
+            def coeff(sig, c1, c2, chi=chi, mu=mu):
                 gam = sig ** 2 * (c1 + c2) / 4
                 alpha = math.exp(-gam * chi ** 2 * dt / mu)
                 # 1 - alpha^2 as -expm1(-2 x): the argument is tiny near the cut-off

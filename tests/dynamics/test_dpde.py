@@ -31,8 +31,9 @@ from dissipy.statelaws import IdealLaw, StateLaws
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 from dpde_reference import (DPDE_METROPOLIS, DPDE_SSA, SEED, dpde_fluid,  # noqa: E402
-                            dpde_thermostat, equilibrated_dpde, ideal_laws, isolated_pairs, reference_dpde_forces,
-                            reference_ser, reference_sweep, run_kernel_sweep, snapshot)
+                            dpde_thermostat, equilibrated_dpde, ideal_laws, isolated_pairs,
+                            reference_dpde_forces, reference_ser, reference_sweep,
+                            run_kernel_sweep, snapshot)
 
 SCHEMES = {"shardlow": DPDEShardlow, "metropolis": DPDEMetropolis, "ser": DPDESER,
            "verlet": DPDEVerlet}

@@ -252,7 +252,8 @@ def test_metropolis_conduction_matches_the_literal_formulas(case):
     if e1 <= 0 or e2 <= 0:
         assert got[1:3] == (False, True)
         return
-    g_r = (eps1 - e1 - kappa * chi ** 2 * (2 / e1 - 5 / e2) * dt) / (chi * math.sqrt(2 * kappa * dt))
+    g_r = ((eps1 - e1 - kappa * chi ** 2 * (2 / e1 - 5 / e2) * dt)
+           / (chi * math.sqrt(2 * kappa * dt)))
     log_a = (2 * math.log(e1) + 5 * math.log(e2) - 2 * math.log(eps1) - 5 * math.log(eps2)
              + 0.5 * zeta ** 2 - 0.5 * g_r ** 2)
     assert got[1:3] == (log_u < log_a, False)

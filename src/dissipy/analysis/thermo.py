@@ -95,7 +95,8 @@ def thermo_quantities(sim) -> dict:
 
 def is_dpde(sim) -> bool:
     """Whether ``sim`` runs DPDE: internal energies in the state and laws in the integrator."""
-    return hasattr(sim.state, "internal_energy") and getattr(sim.integrator, "laws", None) is not None
+    return (hasattr(sim.state, "internal_energy")
+            and getattr(sim.integrator, "laws", None) is not None)
 
 
 def internal_temperatures(sim) -> np.ndarray:

@@ -25,7 +25,6 @@ Every scheme counts its pair moves in :attr:`_DPDEIntegrator.counters`
 
 import numpy as np
 
-from .. import validation as v
 from ..errors import InputError, SimulationError
 from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
                                 CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,

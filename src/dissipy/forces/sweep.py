@@ -7,9 +7,9 @@ before it. Because rows are sorted by (cell, tag) at every list rebuild
 the user stored the particles. The noise of a pair is keyed on (seed, stream, step) and
 counted by its tags (convention: :mod:`dissipy.random.dpd_noise`).
 
-One loop driver (:func:`_sweep_factory`'s loop) serves isothermal DPD and DPDE ("DPD, DPDE and SDPD
-differ in evaluators and state fields, not in loops"); the scheme id selects the pair
-evaluator at compile time:
+One loop driver (the loop of :func:`_sweep_factory`) serves isothermal DPD and DPDE ("DPD,
+DPDE and SDPD differ in evaluators and state fields, not in loops"); the scheme id selects
+the pair evaluator at compile time:
 
 * ``SHARDLOW_S1``, ``EXACT_OU`` (isothermal DPD; :mod:`.fd_pair`), entry :func:`fd_sweep`;
 * ``DPDE_SSA``, ``DPDE_METROPOLIS`` (DPDE; :mod:`.dpde_pair`), entry :func:`dpde_sweep`.
@@ -23,7 +23,6 @@ evaluator at compile time:
 import math
 
 import numba as nb
-
 import numpy as np
 
 from ..random.dpd_noise import dpd_pair_noise

@@ -204,9 +204,9 @@ def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
     if not (np.all(np.isfinite(eps)) and np.all(eps > 0) and np.all(np.isfinite(temps))
             and np.all(temps > 0)):
         bad = int(np.flatnonzero(~(np.isfinite(temps) & (temps > 0) & (eps > 0)))[0])
-        raise InputError(f"set_internal_temperature: the state law of type "
-                         f"{state.type_names[state.typeid[bad]]!r} gives an invalid internal "
-                         f"energy {eps[bad]!r} at T = {per_type[state.type_names[state.typeid[bad]]]}")
+        name = state.type_names[state.typeid[bad]]
+        raise InputError(f"set_internal_temperature: the state law of type {name!r} gives an "
+                         f"invalid internal energy {eps[bad]!r} at T = {per_type[name]}")
     state.internal_energy = eps
     return state.internal_energy
 
