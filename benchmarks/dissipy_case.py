@@ -46,7 +46,7 @@ from pathlib import Path
 from drift import fit_drift, sample_every
 
 DPDE_SCHEMES = {"dpde_shardlow": "DPDEShardlow", "dpde_metropolis": "DPDEMetropolis",
-                "dpde_ser": "DPDESER"}
+                "dpde_ser": "DPDESER", "dpde_metropolis_projected": "DPDEMetropolis"}
 DPDE_DEFAULTS = {"kappa": 1.0, "cv": 10.0, "theta": 1.0}  # as lammps_peer.DPDE_DEFAULTS
 
 
@@ -88,8 +88,9 @@ def build_dpde_simulation(dp, scheme, n, dt, skin, seed, kappa=1.0, cv=10.0, the
     ----------
     dp : module
         The imported ``dissipy`` package.
-    scheme : {"dpde_shardlow", "dpde_metropolis", "dpde_ser"}
-        ``dp.dynamics.DPDEShardlow``, ``DPDEMetropolis`` or ``DPDESER``.
+    scheme : {"dpde_shardlow", "dpde_metropolis", "dpde_metropolis_projected", "dpde_ser"}
+        ``dp.dynamics.DPDEShardlow``, ``DPDEMetropolis`` (``_projected``: with the energy
+        projection) or ``DPDESER``.
     n : int
         Number of particles (density 3).
     dt, skin : float
@@ -113,8 +114,9 @@ def build_dpde_simulation(dp, scheme, n, dt, skin, seed, kappa=1.0, cv=10.0, the
     dp.set_internal_temperature(state, laws, theta, seed=seed)
     soft = dp.forces.SoftRepulsion(types=["A"])
     soft.params[("A", "A")] = dict(a=25.0, r_cut=1.0)
-    integrator = getattr(dp.dynamics, DPDE_SCHEMES[scheme])(timestep=dt, thermostat=thermostat,
-                                                            laws=laws)
+    integrator = getattr(dp.dynamics, DPDE_SCHEMES[scheme])(
+        timestep=dt, thermostat=thermostat, laws=laws,
+        projection=scheme.endswith("_projected"))  # energy projection (the recommended set-up)
     return dp.Simulation(state, box, forces=[soft], integrator=integrator, seed=seed, skin=skin)
 
 
