@@ -90,8 +90,15 @@ class Simulation:
         if self.r_cut <= 0:
             raise InputError("no interaction: give at least one pair force or a thermostat")
         if self.r_cut > box.max_cutoff():
-            raise InputError(f"cut-off {self.r_cut} is longer than half the shortest periodic box "
-                             f"edge ({box.max_cutoff()}); use a larger box or a shorter cut-off")
+            sources = [(type(f).__name__, p[..., 0]) for f, p in zip(self.forces, self.pair_params)]
+            sources.append((type(integrator.thermostat).__name__ if integrator.thermostat
+                            else type(integrator).__name__, own_cut))
+            where = next(f"{name}.params[{(names[a], names[b])!r}].r_cut"
+                         for name, cut in sources for a in range(nt) for b in range(a, nt)
+                         if cut[a, b] == self.r_cut)
+            raise InputError(f"{where} = {self.r_cut} is longer than half the shortest periodic "
+                             f"box edge ({box.max_cutoff()}); use a larger box or a shorter "
+                             "cut-off")
         if hasattr(integrator, "gamma_per_particle"):
             integrator.gamma_per_particle(state)  # validates per-type frictions
         self.nlist = NeighborList(self.r_cut, self.skin)
