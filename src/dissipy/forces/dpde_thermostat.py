@@ -93,11 +93,7 @@ class DPDEThermostat:
 
     def compile(self, type_names) -> np.ndarray:
         """Dense symmetric ``(nt, nt, NDPDE)`` kernel rows (layout ``DE_*``)."""
-        values = self.params.compile(type_names)
-        nt = len(type_names)
-        de = np.zeros((nt, nt, NDPDE))
-        for (a, b), p in values.items():
-            i, j = type_names.index(a), type_names.index(b)
+        def pack(p, where):
             row = np.zeros(NDPDE)
             row[DE_RCUT] = p["r_cut"]
             row[DE_KAPPA] = p["kappa"]
@@ -105,9 +101,9 @@ class DPDEThermostat:
             row[DE_SIGMA] = p["sigma"]
             row[DE_SIGMA_PERP] = p["sigma_perp"]
             row[DE_EXPONENT] = p["exponent"]
-            de[i, j] = row
-            de[j, i] = row
-        return de
+            return row
+
+        return self.params.dense(type_names, NDPDE, pack)
 
     def to_dict(self) -> dict:
         """Plain-data description."""

@@ -70,15 +70,7 @@ class PairForce:
 
     def compile(self, type_names):
         """Dense ``(nt, nt, NPARAM)`` parameter array for ``type_names``."""
-        values = self.params.compile(type_names)
-        nt = len(type_names)
-        prm = np.zeros((nt, nt, NPARAM))
-        for (a, b), v in values.items():
-            i, j = type_names.index(a), type_names.index(b)
-            row = self.pack(v, f"{type(self).__name__}.params[{(a, b)!r}]")
-            prm[i, j] = row
-            prm[j, i] = row
-        return prm
+        return self.params.dense(type_names, NPARAM, self.pack)
 
     def to_dict(self) -> dict:
         """Plain-data description."""

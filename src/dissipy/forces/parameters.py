@@ -11,6 +11,8 @@ that every type named exists, and returns one dict of values per unordered pair.
 
 from itertools import product
 
+import numpy as np
+
 from ..errors import InputError
 
 REQUIRED = object()
@@ -109,6 +111,20 @@ class TypePairParameters:
         if missing:
             raise InputError(f"{self._owner}: parameters not set for type pair(s) {missing}; "
                              f"set {self._owner}.params[{missing[0]!r}] = {{...}} or a default")
+        return out
+
+    def dense(self, type_names, width: int, pack) -> np.ndarray:
+        """Dense symmetric ``(nt, nt, width)`` array: ``pack(values, where)`` gives each row.
+
+        The one place where the friendly mapping becomes the kernels' arrays (LAMMPS
+        ``init_one``): every unordered pair is set (or refused by :meth:`compile`) and
+        ``[a, b]`` and ``[b, a]`` hold the same row.
+        """
+        names = list(type_names)
+        out = np.zeros((len(names), len(names), width))
+        for (a, b), values in self.compile(names).items():
+            i, j = names.index(a), names.index(b)
+            out[i, j] = out[j, i] = pack(values, f"{self._owner}.params[{(a, b)!r}]")
         return out
 
     def to_dict(self) -> dict:

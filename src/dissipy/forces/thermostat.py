@@ -71,11 +71,7 @@ class DPDThermostat:
 
     def compile(self, type_names) -> np.ndarray:
         """Dense ``(nt, nt, NTHERMO)`` kernel parameters, with ``sigma`` derived from ``gamma``."""
-        values = self.params.compile(type_names)
-        nt = len(type_names)
-        th = np.zeros((nt, nt, NTHERMO))
-        for (a, b), p in values.items():
-            i, j = type_names.index(a), type_names.index(b)
+        def pack(p, where):
             row = np.zeros(NTHERMO)
             row[TH_RCUT] = p["r_cut"]
             row[TH_GAMMA] = p["gamma"]
@@ -83,9 +79,9 @@ class DPDThermostat:
             row[TH_SIGMA] = np.sqrt(2.0 * p["gamma"] * self.kT)
             row[TH_SIGMA_PERP] = np.sqrt(2.0 * p["gamma_perp"] * self.kT)
             row[TH_EXPONENT] = p["exponent"]
-            th[i, j] = row
-            th[j, i] = row
-        return th
+            return row
+
+        return self.params.dense(type_names, NTHERMO, pack)
 
     def to_dict(self) -> dict:
         """Plain-data description."""
