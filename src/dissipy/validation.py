@@ -5,6 +5,8 @@ message names the field, the value received and what would be valid.
 """
 
 import math
+
+import numpy as np
 from collections.abc import Iterable
 
 from .errors import InputError
@@ -68,3 +70,27 @@ def one_of(name: str, value, allowed: Iterable):
     if value not in allowed:
         raise InputError(f"{name} = {value!r}: must be one of {', '.join(map(repr, allowed))}")
     return value
+
+
+def real_vector(name: str, values, positive: bool = False, allow_scalar: bool = False,
+                hint: str = "") -> np.ndarray:
+    """Return ``values`` as a non-empty 1-D float array of finite (optionally > 0) numbers.
+
+    The error names the first bad entry (``name[k] = value``); ``hint`` is appended to the
+    shape error.
+    """
+    try:
+        a = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {values!r}: expected a list of real numbers") from None
+    if allow_scalar and a.ndim == 0:
+        a = a.reshape(1)
+    if a.ndim != 1 or a.size == 0:
+        raise InputError(f"{name}: expected a non-empty 1-D list, got shape {a.shape}{hint}")
+    ok = np.isfinite(a) & (a > 0.0) if positive else np.isfinite(a)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        k = int(bad[0])
+        need = "a finite real number > 0" if positive else "a finite real number"
+        raise InputError(f"{name}[{k}] = {float(a[k])!r}: must be {need}")
+    return a

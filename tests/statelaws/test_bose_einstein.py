@@ -8,7 +8,6 @@ High-T limit: per mode ``C_v = (x/2 / sinh(x/2))^2 = 1 - x^2/12 + O(x^4)`` with 
 import json
 import math
 
-import numba as nb
 import numpy as np
 import pytest
 
@@ -23,35 +22,9 @@ from dissipy.statelaws import (
 )
 from dissipy.statelaws.base import NLAW, NTABLE_COLUMNS
 from dissipy.statelaws.bose_einstein import BOSE_EINSTEIN
+from law_kernels import kernel_eval, kernel_prange  # tests/statelaws/law_kernels.py
 
 MODES = [1.0, 2.0, 2.0, 5.0]  # a doubly degenerate mode included
-
-
-@nb.njit
-def _kernel_eval(kind, row, table, eps):
-    n = eps.shape[0]
-    t = np.empty(n)
-    beta = np.empty(n)
-    s = np.empty(n)
-    for i in range(n):
-        t[i] = dispatch.temperature(kind, row, table, eps[i])
-        beta[i] = dispatch.inverse_temperature(kind, row, table, eps[i])
-        s[i] = dispatch.entropy(kind, row, table, eps[i])
-    return t, beta, s
-
-
-@nb.njit(parallel=True)
-def _kernel_prange(kinds, rows, tables, typeid, eps):
-    n = eps.shape[0]
-    t = np.empty(n)
-    beta = np.empty(n)
-    s = np.empty(n)
-    for i in nb.prange(n):
-        k = typeid[i]
-        t[i] = dispatch.temperature(kinds[k], rows[k], tables[k], eps[i])
-        beta[i] = dispatch.inverse_temperature(kinds[k], rows[k], tables[k], eps[i])
-        s[i] = dispatch.entropy(kinds[k], rows[k], tables[k], eps[i])
-    return t, beta, s
 
 
 @pytest.fixture(scope="module", params=[0.0, 3.0], ids=["modes", "modes+rot3"])
@@ -101,9 +74,9 @@ def test_entropy_derivative_is_inverse_temperature(law):
     fd = (law.entropy(eps + d) - law.entropy(eps - d)) / (2 * d)
     np.testing.assert_allclose(fd, 1.0 / t, rtol=1e-6)
     row, table = law.pack()
-    _, kbeta, _ = _kernel_eval(law.kind, row, table, eps)
-    _, _, sp = _kernel_eval(law.kind, row, table, eps + d)
-    _, _, sm = _kernel_eval(law.kind, row, table, eps - d)
+    _, kbeta, _ = kernel_eval(law.kind, row, table, eps)
+    _, _, sp = kernel_eval(law.kind, row, table, eps + d)
+    _, _, sm = kernel_eval(law.kind, row, table, eps - d)
     np.testing.assert_allclose((sp - sm) / (2 * d), kbeta, rtol=1e-6)
     np.testing.assert_allclose(kbeta, 1.0 / t, rtol=1e-12)
 
@@ -124,7 +97,7 @@ def test_round_trip_over_six_decades(law):
     eps = law.energy(t)
     assert np.all(eps > 0.0)
     assert np.abs(law.temperature(eps) / t - 1.0).max() < 1e-10
-    kt, kbeta, ks = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, kbeta, ks = kernel_eval(law.kind, *law.pack(), eps)
     assert np.abs(kt / t - 1.0).max() < 1e-10
     assert np.abs(kbeta * t - 1.0).max() < 1e-10
     np.testing.assert_allclose(ks, law.entropy_at_temperature(t), rtol=1e-12, atol=1e-12)
@@ -139,7 +112,7 @@ def test_round_trip_default_range_with_many_modes():
     lo, hi = law.temperature_range
     t = np.geomspace(lo, hi, 2001)
     eps = law.energy(t)
-    kt, _, _ = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, _, _ = kernel_eval(law.kind, *law.pack(), eps)
     assert np.abs(kt / t - 1.0).max() < 1e-10
     assert np.abs(law.temperature(eps) / t - 1.0).max() < 1e-10
     # ends of the range: accepted to rounding, given back as the end temperatures
@@ -150,7 +123,7 @@ def test_outside_range_nan_in_kernel_and_error_in_python():
     law = BoseEinsteinLaw(MODES, rotational_dof=3, temperature_range=(0.01, 100.0))
     e_lo, e_hi = law.energy(0.01), law.energy(100.0)
     bad = np.array([e_lo * (1 - 1e-9), e_hi * (1 + 1e-9), 0.0, -1.0, math.nan, math.inf])
-    kt, kbeta, ks = _kernel_eval(law.kind, *law.pack(), bad)
+    kt, kbeta, ks = kernel_eval(law.kind, *law.pack(), bad)
     assert np.isnan(kt).all() and np.isnan(kbeta).all() and np.isnan(ks).all()
     for method in ("temperature", "entropy"):
         with pytest.raises(InputError, match=rf"{method}: eps = .* lies outside \[eps\(T_min\)"):
@@ -166,7 +139,7 @@ def test_no_rotation_tiny_energies_are_inverted():
     law = BoseEinsteinLaw([1.0])  # default range: T from 1e-3
     eps = np.array([1e-300, 1e-200, 1e-100, 1e-10])
     t_ref = 1.0 / np.log1p(1.0 / eps)  # single mode: T = E / ln(1 + E/eps)
-    kt, _, _ = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, _, _ = kernel_eval(law.kind, *law.pack(), eps)
     np.testing.assert_allclose(kt, t_ref, rtol=1e-13)
     np.testing.assert_allclose(law.temperature(eps), t_ref, rtol=1e-13)
 
@@ -254,7 +227,7 @@ def test_callable_from_prange_loop_with_mixed_laws():
     eps = np.select([typeid == 0, typeid == 1],
                     [rng.uniform(0.1, 10.0, n), rng.uniform(*tab.energy_range, n)],
                     be.energy(np.exp(rng.uniform(np.log(1e-2), np.log(1e3), n))))
-    t, beta, s = _kernel_prange(kinds, rows, tables, typeid, eps)
+    t, beta, s = kernel_prange(kinds, rows, tables, typeid, eps)
     for k, lw in enumerate((laws.laws["A"], tab, be)):
         sel = typeid == k
         assert sel.sum() > 900
@@ -262,6 +235,6 @@ def test_callable_from_prange_loop_with_mixed_laws():
         np.testing.assert_allclose(s[sel], lw.entropy(eps[sel]), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(beta * t, 1.0, rtol=1e-15)
     # an out-of-range energy gives NaN in the parallel loop too
-    t, _, _ = _kernel_prange(kinds, rows, tables, np.array([2, 1, 0]),
+    t, _, _ = kernel_prange(kinds, rows, tables, np.array([2, 1, 0]),
                              np.array([be.energy(1e3) * 2, 1e6, -1.0]))
     assert np.isnan(t).all()

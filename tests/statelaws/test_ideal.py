@@ -2,7 +2,6 @@
 
 import math
 
-import numba as nb
 import numpy as np
 import pytest
 
@@ -10,19 +9,7 @@ from dissipy.errors import InputError
 from dissipy.statelaws import IdealLaw, StateLaws, dispatch
 from dissipy.statelaws.base import NLAW, NTABLE_COLUMNS
 from dissipy.statelaws.ideal import IDEAL
-
-
-@nb.njit
-def _kernel_eval(kind, row, table, eps):
-    n = eps.shape[0]
-    t = np.empty(n)
-    beta = np.empty(n)
-    s = np.empty(n)
-    for i in range(n):
-        t[i] = dispatch.temperature(kind, row, table, eps[i])
-        beta[i] = dispatch.inverse_temperature(kind, row, table, eps[i])
-        s[i] = dispatch.entropy(kind, row, table, eps[i])
-    return t, beta, s
+from law_kernels import kernel_eval  # tests/statelaws/law_kernels.py
 
 
 @pytest.mark.parametrize("cv", [0.5, 1.0, 10.0, 250.0])
@@ -30,7 +17,7 @@ def test_kernel_matches_numpy(cv):
     law = IdealLaw(heat_capacity=cv)
     row, table = law.pack()
     eps = np.logspace(-6, 6, 97)
-    t, beta, s = _kernel_eval(law.kind, row, table, eps)
+    t, beta, s = kernel_eval(law.kind, row, table, eps)
     np.testing.assert_allclose(t, law.temperature(eps), rtol=1e-15)
     np.testing.assert_allclose(beta, 1.0 / law.temperature(eps), rtol=1e-15)
     np.testing.assert_allclose(s, law.entropy(eps), rtol=1e-14, atol=1e-14)
@@ -41,7 +28,7 @@ def test_kernel_matches_numpy(cv):
 def test_nan_for_nonpositive_energy():
     law = IdealLaw(heat_capacity=3.0)
     row, table = law.pack()
-    t, beta, s = _kernel_eval(law.kind, row, table, np.array([0.0, -1e-300, -2.0, math.nan]))
+    t, beta, s = kernel_eval(law.kind, row, table, np.array([0.0, -1e-300, -2.0, math.nan]))
     assert np.isnan(t).all() and np.isnan(beta).all() and np.isnan(s).all()
 
 
@@ -71,5 +58,5 @@ def test_state_laws_compile_pads_tables():
 def test_unknown_kind_gives_nan():
     row = np.zeros(NLAW)
     table = np.zeros((2, NTABLE_COLUMNS))
-    t, beta, s = _kernel_eval(99, row, table, np.array([1.0]))
+    t, beta, s = kernel_eval(99, row, table, np.array([1.0]))
     assert np.isnan(t[0]) and np.isnan(beta[0]) and np.isnan(s[0])

@@ -12,7 +12,6 @@ exactly and the error of a smooth law is ``O(h^4)`` (``O(h^3)`` with PCHIP slope
 import json
 import math
 
-import numba as nb
 import numpy as np
 import pytest
 
@@ -20,6 +19,7 @@ from dissipy.errors import InputError
 from dissipy.statelaws import BoseEinsteinLaw, TabulatedLaw, dispatch
 from dissipy.statelaws.base import NLAW, NTABLE_COLUMNS
 from dissipy.statelaws.tabulated import TABULATED
+from law_kernels import kernel_eval, kernel_prange  # tests/statelaws/law_kernels.py
 
 A, B = 2.0, 0.5
 T_NODES = np.linspace(0.5, 5.0, 31)
@@ -37,33 +37,6 @@ def quad_cv(t):
 def quad_entropy(t):
     """``int C_v / T dT`` with ``s(T_0) = 0``."""
     return A * np.log(t / T_NODES[0]) + 2.0 * B * (t - T_NODES[0])
-
-
-@nb.njit
-def _kernel_eval(kind, row, table, eps):
-    n = eps.shape[0]
-    t = np.empty(n)
-    beta = np.empty(n)
-    s = np.empty(n)
-    for i in range(n):
-        t[i] = dispatch.temperature(kind, row, table, eps[i])
-        beta[i] = dispatch.inverse_temperature(kind, row, table, eps[i])
-        s[i] = dispatch.entropy(kind, row, table, eps[i])
-    return t, beta, s
-
-
-@nb.njit(parallel=True)
-def _kernel_prange(kinds, rows, tables, typeid, eps):
-    n = eps.shape[0]
-    t = np.empty(n)
-    beta = np.empty(n)
-    s = np.empty(n)
-    for i in nb.prange(n):
-        k = typeid[i]
-        t[i] = dispatch.temperature(kinds[k], rows[k], tables[k], eps[i])
-        beta[i] = dispatch.inverse_temperature(kinds[k], rows[k], tables[k], eps[i])
-        s[i] = dispatch.entropy(kinds[k], rows[k], tables[k], eps[i])
-    return t, beta, s
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +62,7 @@ def test_pchip_reproduces_smooth_law_within_spacing_bounds(pchip_law):
     # s: |ds| <= int |dC_v| / T dT <= 2 dm ln(T_max / T_0), plus the T(eps) error times 1/T
     tol_s = 2.0 * dm * math.log(T_NODES[-1] / T_NODES[0]) + tol_eps / A / T_NODES[0]
     assert np.abs(law.entropy(eps) - quad_entropy(t)).max() <= tol_s
-    kt, kbeta, ks = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, kbeta, ks = kernel_eval(law.kind, *law.pack(), eps)
     assert np.abs(kt - t).max() <= tol_eps / A
     assert np.abs(ks - quad_entropy(t)).max() <= tol_s
     np.testing.assert_allclose(kbeta * kt, 1.0, rtol=1e-15)
@@ -103,7 +76,7 @@ def test_exact_heat_capacity_reproduces_quadratic_to_rounding():
     np.testing.assert_allclose(law.heat_capacity(t), quad_cv(t), rtol=1e-12)
     np.testing.assert_allclose(law.temperature(eps), t, rtol=1e-13)
     np.testing.assert_allclose(law.entropy(eps), quad_entropy(t), rtol=1e-12, atol=1e-13)
-    kt, _, ks = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, _, ks = kernel_eval(law.kind, *law.pack(), eps)
     np.testing.assert_allclose(kt, t, rtol=1e-13)
     np.testing.assert_allclose(ks, quad_entropy(t), rtol=1e-12, atol=1e-13)
 
@@ -130,13 +103,13 @@ def test_entropy_is_the_integral_of_inverse_temperature(pchip_law):
     row, table = law.pack()
     eps = np.linspace(law.energy_range[0] + 1e-3, law.energy_range[1] - 1e-3, 157)
     d = 1e-5
-    _, beta, _ = _kernel_eval(law.kind, row, table, eps)
-    _, _, sp = _kernel_eval(law.kind, row, table, eps + d)
-    _, _, sm = _kernel_eval(law.kind, row, table, eps - d)
+    _, beta, _ = kernel_eval(law.kind, row, table, eps)
+    _, _, sp = kernel_eval(law.kind, row, table, eps + d)
+    _, _, sm = kernel_eval(law.kind, row, table, eps - d)
     np.testing.assert_allclose((sp - sm) / (2 * d), beta, rtol=1e-8)
     e_nodes = quad_energy(T_NODES)
-    _, _, s_nodes = _kernel_eval(law.kind, row, table, e_nodes)
-    _, _, s_left = _kernel_eval(law.kind, row, table, e_nodes[1:] - 1e-13)
+    _, _, s_nodes = kernel_eval(law.kind, row, table, e_nodes)
+    _, _, s_left = kernel_eval(law.kind, row, table, e_nodes[1:] - 1e-13)
     np.testing.assert_allclose(s_nodes, table[:, 2], rtol=1e-15, atol=1e-15)
     np.testing.assert_allclose(s_left, s_nodes[1:], atol=1e-11)
 
@@ -148,7 +121,7 @@ def test_entropy_quadrature_and_closed_form_branches_agree():
     t = np.geomspace(nodes[0], nodes[-1], 400)
     s_ref = A * np.log(t / nodes[0]) + 2 * B * (t - nodes[0])
     np.testing.assert_allclose(law.entropy_at_temperature(t), s_ref, rtol=1e-13, atol=1e-13)
-    _, _, ks = _kernel_eval(law.kind, *law.pack(), quad_energy(t))
+    _, _, ks = kernel_eval(law.kind, *law.pack(), quad_energy(t))
     np.testing.assert_allclose(ks, s_ref, rtol=1e-12, atol=1e-12)
 
 
@@ -165,7 +138,7 @@ def test_no_overshoot_at_a_kink():
     assert np.all(e >= e_nodes[i]) and np.all(e <= e_nodes[i + 1])
     # the inverse is monotone too, in the kernel and in Python
     eps = np.linspace(e_nodes[0], e_nodes[-1], 3001)
-    kt, _, ks = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, _, ks = kernel_eval(law.kind, *law.pack(), eps)
     assert np.all(np.diff(kt) > 0.0) and np.all(np.diff(ks) > 0.0)
     np.testing.assert_allclose(law.temperature(eps), kt, rtol=1e-14)
 
@@ -176,11 +149,11 @@ def test_round_trip_at_nodes_and_between(pchip_law):
     t = fine_grid()
     eps = law.energy(t)
     np.testing.assert_allclose(law.temperature(eps), t, rtol=1e-12, atol=0)
-    kt, kbeta, _ = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, kbeta, _ = kernel_eval(law.kind, *law.pack(), eps)
     np.testing.assert_allclose(kt, t, rtol=1e-12, atol=0)
     np.testing.assert_allclose(1.0 / kbeta, t, rtol=1e-12, atol=0)
     # exactly at the nodes: exactly the node temperatures
-    kt_nodes, _, _ = _kernel_eval(law.kind, *law.pack(), quad_energy(T_NODES))
+    kt_nodes, _, _ = kernel_eval(law.kind, *law.pack(), quad_energy(T_NODES))
     np.testing.assert_array_equal(kt_nodes, T_NODES)
     np.testing.assert_array_equal(law.energy(T_NODES), quad_energy(T_NODES))
 
@@ -188,7 +161,7 @@ def test_round_trip_at_nodes_and_between(pchip_law):
 def test_kernel_matches_numpy(pchip_law):
     law = pchip_law
     eps = np.linspace(*law.energy_range, 777)
-    kt, _, ks = _kernel_eval(law.kind, *law.pack(), eps)
+    kt, _, ks = kernel_eval(law.kind, *law.pack(), eps)
     np.testing.assert_allclose(kt, law.temperature(eps), rtol=1e-14)
     np.testing.assert_allclose(ks, law.entropy(eps), rtol=1e-13, atol=1e-14)
 
@@ -198,9 +171,9 @@ def test_outside_the_table_nan_in_kernel(pchip_law):
     law = pchip_law
     lo, hi = law.energy_range
     bad = np.array([lo * (1 - 1e-12), hi * (1 + 1e-12), 0.0, -1.0, math.nan, math.inf])
-    kt, kbeta, ks = _kernel_eval(law.kind, *law.pack(), bad)
+    kt, kbeta, ks = kernel_eval(law.kind, *law.pack(), bad)
     assert np.isnan(kt).all() and np.isnan(kbeta).all() and np.isnan(ks).all()
-    kt, _, _ = _kernel_eval(law.kind, *law.pack(), np.array([lo, hi]))
+    kt, _, _ = kernel_eval(law.kind, *law.pack(), np.array([lo, hi]))
     np.testing.assert_array_equal(kt, T_NODES[[0, -1]])
 
 
@@ -304,7 +277,7 @@ def test_callable_from_prange_loop(pchip_law):
                    rng.uniform(*pchip_law.energy_range, n))
     eps[:3] = [0.5, 1e3, math.nan]  # outside for B (or NaN)
     typeid[:3] = 1
-    t, beta, s = _kernel_prange(kinds, rows, tables, typeid, eps)
+    t, beta, s = kernel_prange(kinds, rows, tables, typeid, eps)
     assert np.isnan(t[:3]).all() and np.isnan(beta[:3]).all() and np.isnan(s[:3]).all()
     a, b = typeid == 0, (typeid == 1) & np.isfinite(t)
     assert b.sum() > 900

@@ -257,6 +257,7 @@ class LangevinBAOAB(Integrator):
         else:
             self.gamma = v.nonnegative_real("LangevinBAOAB.gamma", gamma)
         self.noise = v.one_of("LangevinBAOAB.noise", noise, ("gaussian", "uniform"))
+        self._gamma_rows = None  # ((list, build count, n), friction per row)
 
     def gamma_per_particle(self, state) -> np.ndarray:
         """Friction of every particle [mass/time]."""
@@ -278,7 +279,11 @@ class LangevinBAOAB(Integrator):
         dt = self.timestep
         kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
         drift(s.positions, s.velocities, 0.5 * dt)
-        gamma = self.gamma_per_particle(s) if isinstance(self.gamma, dict) else np.full(s.n, self.gamma)
+        # per-type frictions follow the rows, which a neighbour-list rebuild may reorder
+        key = (id(sim.nlist), sim.nlist.builds, s.n)
+        if self._gamma_rows is None or self._gamma_rows[0] != key:
+            self._gamma_rows = (key, self.gamma_per_particle(s))
+        gamma = self._gamma_rows[1]
         ou_velocities(s.velocities, sim.inv_mass, s.tags, gamma, self.kT, dt, sim.seed, sim.step,
                       self.noise == "gaussian")
         drift(s.positions, s.velocities, 0.5 * dt)

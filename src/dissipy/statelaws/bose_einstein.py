@@ -202,20 +202,8 @@ def wavenumber_to_energy(wavenumbers_cm, energy_unit="kcal/mol"):
 
 
 def _positive_array(name, values):
-    try:
-        a = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} = {values!r}: expected a list of real numbers") from None
-    if a.ndim == 0:
-        a = a.reshape(1)
-    if a.ndim != 1 or a.size == 0:
-        raise InputError(f"{name}: expected a non-empty 1-D list, got shape {a.shape} (for "
-                         "classical degrees of freedom only, use IdealLaw)")
-    bad = np.flatnonzero(~(np.isfinite(a) & (a > 0.0)))
-    if bad.size:
-        k = int(bad[0])
-        raise InputError(f"{name}[{k}] = {float(a[k])!r}: must be a finite real number > 0")
-    return a
+    return v.real_vector(name, values, positive=True, allow_scalar=True,
+                         hint=" (for classical degrees of freedom only, use IdealLaw)")
 
 
 class BoseEinsteinLaw(StateLaw):

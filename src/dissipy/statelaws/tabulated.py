@@ -42,6 +42,7 @@ import os
 import numba as nb
 import numpy as np
 
+from .. import validation as v
 from ..errors import InputError
 from .base import NLAW, NTABLE_COLUMNS, StateLaw
 
@@ -198,17 +199,7 @@ def _pchip_slopes(t, e):
 
 
 def _as_column(name, values):
-    try:
-        a = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a 1-D array of real numbers") from None
-    if a.ndim != 1:
-        raise InputError(f"{name}: expected a 1-D array, got shape {a.shape}")
-    bad = np.flatnonzero(~np.isfinite(a))
-    if bad.size:
-        k = int(bad[0])
-        raise InputError(f"{name}[{k}] = {float(a[k])!r}: expected a finite real number")
-    return a
+    return v.real_vector(name, values)
 
 
 class TabulatedLaw(StateLaw):
