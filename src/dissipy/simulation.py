@@ -41,10 +41,14 @@ class Simulation:
         Random seed; required when the integrator is stochastic.
     skin : float
         Verlet-list skin [length].
+    topology : dissipy.molecules.Topology, optional
+        Bonds and angles of a molecular system (fine-grained reference engine); the state
+        then holds ``molecule`` ids, pair forces act between sites of different molecules
+        only and the bonded forces are added to every force evaluation.
     """
 
     def __init__(self, state: State, box: Box, forces=(), integrator=None, seed=None,
-                 skin: float = 0.4):
+                 skin: float = 0.4, topology=None):
         if not isinstance(state, State):
             raise InputError(f"state: expected a dissipy State, got {type(state).__name__}")
         if not isinstance(box, Box):
@@ -101,7 +105,17 @@ class Simulation:
                              "cut-off")
         if hasattr(integrator, "gamma_per_particle"):
             integrator.gamma_per_particle(state)  # validates per-type frictions
-        self.nlist = NeighborList(self.r_cut, self.skin)
+        self.topology = topology
+        self.bonded = None
+        if topology is not None:
+            from .molecules.topology import Topology
+            if not isinstance(topology, Topology):
+                raise InputError(f"topology: expected a dissipy.molecules.Topology, got "
+                                 f"{type(topology).__name__}")
+            self.bonded = topology.compile(state)
+        self.row_of_tag = np.zeros(0, np.int64)
+        self.nlist = NeighborList(self.r_cut, self.skin,
+                                  exclude_same_molecule=topology is not None)
         self.potential_energy = 0.0
         self.virial = np.zeros((2, 6))
         self.virial_has_thermostat = False
@@ -117,8 +131,15 @@ class Simulation:
         if not force and not self.nlist.needs_rebuild(self.state):
             return False
         self.nlist.build(self.state, self.box, self.step)
-        self.inv_mass = 1.0 / self.state.masses
+        self._rows_changed()
         return True
+
+    def _rows_changed(self):
+        self.inv_mass = 1.0 / self.state.masses
+        if self.bonded is not None:
+            tags = self.state.tags
+            self.row_of_tag = np.full(int(tags.max()) + 1, -1, np.int64)
+            self.row_of_tag[tags] = np.arange(self.state.n)
 
     def compute_forces(self, velocities, with_thermostat: bool):
         """Pair forces into ``state.forces``; the thermostat part uses ``velocities``."""
@@ -132,6 +153,25 @@ class Simulation:
             self._noise_step, th.gaussian if th is not None else True, False, s.forces,
             self.virial)
         self.virial_has_thermostat = with_th
+        if self.bonded is not None:
+            self.potential_energy += self.bonded_forces(s.forces)
+
+    def bonded_forces(self, forces) -> float:
+        """Add the bonds' and angles' forces to ``forces``; return their energy.
+
+        Their virial is added to both rows of ``self.virial`` (conservative and all forces).
+        """
+        from .molecules.bonded import harmonic_angles, harmonic_bonds
+        s, b = self.state, self.bonded
+        w = np.zeros(6)
+        energy = harmonic_bonds(s.positions, self.box.L, self.box.periodic_array,
+                                self.row_of_tag, b["bonds"], b["bond_type"], b["bond_params"],
+                                forces, w)
+        energy += harmonic_angles(s.positions, self.box.L, self.box.periodic_array,
+                                  self.row_of_tag, b["angles"], b["angle_type"],
+                                  b["angle_params"], forces, w)
+        self.virial += w
+        return float(energy)
 
     def restore_state(self, state: State, step: int, reference, noise_step: int | None = None,
                       capacity: int = 0, potential_energy: float = 0.0, virial=None,
@@ -153,7 +193,7 @@ class Simulation:
         self.step = v.integer("step", step, minimum=0)
         self._noise_step = self.step if noise_step is None else int(noise_step)
         self.nlist.restore(state, self.box, reference, capacity)
-        self.inv_mass = 1.0 / state.masses
+        self._rows_changed()
         self.potential_energy = float(potential_energy)
         if virial is not None:
             self.virial = np.array(virial, dtype=np.float64).reshape(2, 6)

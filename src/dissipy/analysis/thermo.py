@@ -77,7 +77,9 @@ def thermo_quantities(sim) -> dict:
         "step": sim.step,
         "time": sim.time,
         "T_kin": kinetic_temperature(s, sim.integrator.conserves_momentum),
-        "T_conf": configurational_temperature(sim),
+        # the bonded terms of molecular systems have no Laplacian here: T_conf is not defined
+        "T_conf": (configurational_temperature(sim) if getattr(sim, "bonded", None) is None
+                   else float("nan")),
         "pressure": float(p_cons[:3].mean()),
         "pressure_all": (float(((kin + sim.virial[1]) / volume)[:3].mean())
                          if sim.virial_has_thermostat else float("nan")),

@@ -133,19 +133,23 @@ def _fill(cfg, units):
                                                                        "1/length^3")
         state = random_state(box, n=fill.n, density=density, **common)
     if fill.equilibrate_steps:
-        state = equilibrate(cfg, state, box, units, seed, t)
+        t_eq = (t if fill.equilibrate_temperature is None
+                else units.to_internal(fill.equilibrate_temperature, "temperature"))
+        state = equilibrate(cfg, state, box, units, seed, t_eq, t)
     return state, box
 
 
-def equilibrate(cfg, state, box, units, seed, temperature):
+def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=None):
     """Relax ``state``'s positions by ``system.fill.equilibrate_steps`` Langevin steps.
 
     BAOAB at ``temperature`` [internal] with the input's pair forces, its timestep and skin,
     friction ``m / (25 dt)`` per type (velocities relax in 25 steps whatever the units); then
-    the velocities are redrawn from Maxwell–Boltzmann at ``temperature`` (in tag order, drift
-    removed), the forces zeroed and the image counters reset, so the run starts from relaxed
-    positions with a fresh velocity draw.
+    the velocities are redrawn from Maxwell–Boltzmann at ``velocity_temperature`` (default
+    ``temperature``; in tag order, drift removed), the forces zeroed and the image counters
+    reset, so the run starts from relaxed positions with a fresh velocity draw.
     """
+    if velocity_temperature is None:
+        velocity_temperature = temperature
     problems = []
     forces = build_forces(cfg, units, problems)
     if problems:
@@ -167,7 +171,7 @@ def equilibrate(cfg, state, box, units, seed, temperature):
     s = sim.state
     order = np.argsort(s.tags, kind="stable")
     rng = np.random.Generator(np.random.Philox(derived_seed(seed, SEED_VELOCITIES)))
-    s.velocities[order] = maxwell_boltzmann(s.masses[order], temperature, rng)
+    s.velocities[order] = maxwell_boltzmann(s.masses[order], velocity_temperature, rng)
     s.forces[:] = 0.0
     s.image[:] = 0
     return s

@@ -105,6 +105,10 @@ class _DrawnFill(Strict):
     # steps of Langevin dynamics (BAOAB, friction m/(25 dt), at `temperature`, with the pair
     # forces) that relax the drawn positions before the run; velocities are then redrawn
     equilibrate_steps: NonNegInt = 0
+    # temperature of that Langevin relaxation [temperature]; default `temperature` (e.g. the
+    # internal temperature of a two-temperature DPDE start, so that the configuration is
+    # equilibrated as a molecular reference equilibrated at T_int and then given T_ext is)
+    equilibrate_temperature: PosReal | None = None
     internal_temperature: PerType | None = None     # DPDE (above)
     internal_distribution: InternalDistribution = "canonical"
 

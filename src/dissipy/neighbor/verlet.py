@@ -123,6 +123,28 @@ PARALLEL_BUILD_MIN = 20000
 
 
 @nb.njit(cache=True)
+def remove_same_molecule(nbr, count, molecule):
+    """Drop the pairs of sites of one molecule from the list, keeping the order of the rest.
+
+    Intramolecular interactions of the fine-grained engine are the bonded terms only
+    (:mod:`dissipy.molecules`), as LAMMPS ``special_bonds lj 0 0 0`` for small molecules.
+    Returns the number of pairs removed.
+    """
+    removed = 0
+    for i in range(count.shape[0]):
+        c = 0
+        mi = molecule[i]
+        for k in range(count[i]):
+            j = nbr[i, k]
+            if molecule[j] != mi:
+                nbr[i, c] = j
+                c += 1
+        removed += count[i] - c
+        count[i] = c
+    return removed
+
+
+@nb.njit(cache=True)
 def max_displacement_sq(pos, ref):
     """Largest squared displacement since the reference positions."""
     best = 0.0
@@ -150,9 +172,12 @@ class NeighborList:
     skin : float
         Extra radius [length]; the list is rebuilt when a particle has moved more than
         ``skin / 2`` since the last build.
+    exclude_same_molecule : bool
+        Leave out pairs of sites with the same ``state.molecule`` id
+        (:func:`remove_same_molecule`).
     """
 
-    def __init__(self, r_cut: float, skin: float = 0.4):
+    def __init__(self, r_cut: float, skin: float = 0.4, exclude_same_molecule: bool = False):
         if not skin >= 0:
             raise InputError(f"skin = {skin!r}: must be >= 0")
         self.r_cut = float(r_cut)
@@ -164,6 +189,7 @@ class NeighborList:
         self.reference = None
         self.builds = 0
         self._grid = None
+        self.exclude_same_molecule = bool(exclude_same_molecule)
 
     def _grid_for(self, box):
         key = (box.lengths, box.periodic)
@@ -212,6 +238,8 @@ class NeighborList:
                     self.nbr = np.ascontiguousarray(self.nbr[:, :self.capacity])
                 break
             self.capacity = int(largest * 1.2) + 4
+        if self.exclude_same_molecule:
+            remove_same_molecule(self.nbr, self.count, state.molecule)
         self.reference = state.positions.copy()
         self.builds += 1
         return perm

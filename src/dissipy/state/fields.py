@@ -62,6 +62,9 @@ OPTIONAL_FIELDS = (
     FieldSpec("internal_energy_rate", np.float64, (), False, True, None, "energy/time"),
     FieldSpec("density", np.float64, (), True, True, "log/particles/density", "mass/length^3"),
     FieldSpec("progress", np.float64, (), True, True, "log/particles/progress", "1"),
+    # molecule id of each site (fine-grained reference engine, dissipy.molecules); pairs of
+    # sites of the same molecule are left out of the neighbour list
+    FieldSpec("molecule", np.int64, (), True, True, "log/particles/molecule", "1"),
 )
 
 FIELDS = {f.name: f for f in CORE_FIELDS + OPTIONAL_FIELDS}
