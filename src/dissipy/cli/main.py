@@ -1,4 +1,4 @@
-"""The ``dissipy`` command: ``run``, ``validate``, ``plot`` and ``--version``.
+"""The ``dissipy`` command: ``run``, ``validate``, ``plot``, ``parametrize`` and ``--version``.
 
 Exit codes: 0 success; 1 the simulation failed (NaN, lost particle, exploding temperature);
 2 the input or the command line is wrong (nothing was written); 130/143 interrupted by
@@ -48,6 +48,20 @@ def _parser():
     pl = sub.add_parser("plot", help="plot thermo.csv (and g(r)) of an output directory to PNG")
     pl.add_argument("directory", metavar="DIR")
     pl.add_argument("--columns", help="comma-separated thermo columns (default: all)")
+
+    pa = sub.add_parser("parametrize",
+                        help="fit a DPDE model to a fine-grained molecular reference and write "
+                             "its input (docs/parametrize.md)")
+    pa.add_argument("input", help="TOML parametrization input, e.g. "
+                                  "examples/parametrize_small.toml")
+    add_set(pa)
+    pa.add_argument("--output", "-o", metavar="DIR",
+                    help="output directory (default: out/<input name>)")
+    pa.add_argument("--overwrite", action="store_true",
+                    help="replace a previous parametrization in the output directory")
+    pa.add_argument("--no-check", dest="check", action="store_false",
+                    help="do not run the written DPDE input as a check")
+    pa.add_argument("--quiet", "-q", action="store_true", help="no progress output")
     return p
 
 
@@ -108,6 +122,23 @@ def _plot(args) -> int:
     return 0
 
 
+def _parametrize(args) -> int:
+    from ..parametrize.command import parametrize
+
+    def log(text):
+        if not args.quiet:
+            print(text, file=sys.stderr, flush=True)
+
+    from ..errors import SimulationError
+
+    try:
+        parametrize(args.input, args.output, args.overwrite, args.overrides, log, args.check)
+    except SimulationError as exc:
+        print(f"dissipy: a parametrization run failed: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv=None) -> int:
     """Entry point of the ``dissipy`` command; returns the exit code."""
     parser = _parser()
@@ -118,7 +149,7 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    commands = {"run": _run, "validate": _validate, "plot": _plot}
+    commands = {"run": _run, "validate": _validate, "plot": _plot, "parametrize": _parametrize}
     try:
         return commands[args.command](args)
     except InputError as exc:  # ConfigError included: every problem, one screen

@@ -1,0 +1,252 @@
+"""Figures (PNG) and the Markdown summary of a parametrization (``dissipy parametrize``).
+
+Files written into the output directory:
+
+``state_law.png``
+    Internal energy per molecule ``eps(T)``: the classical law the reference samples
+    (``C_int T``) and, given ``hbar``, the Bose-Einstein law of the molecule's modes.
+``potential.png``
+    Fitted centre-of-mass pair force with its block standard error, the potential, and the
+    histogram of sampled pair distances.
+``sigma_relaxation.png``
+    ``T_ext - T_int`` of the reference (replicas and mean) and of DPDE at the fitted sigma,
+    with the fitted exponentials; beside it ``tau(sigma)`` of the DPDE runs and the target.
+``kappa_relaxation.png``
+    The same for the internal-temperature difference between two halves and ``kappa``.
+``check.png``
+    The relaxation of the written input run by ``dissipy run``, against the reference.
+``report.md``
+    Every fitted parameter with its uncertainty, and how it was obtained.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from ..molecules import modes as modes_mod
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _mean_curve(curves):
+    return curves[0].time, np.mean([c.difference for c in curves], axis=0)
+
+
+def plot_state_law(result, cfg, path):
+    plt = _plt()
+    t = np.linspace(0.02, 2.5, 200) * max(cfg.reference.temperature, cfg.sigma.T_ext)
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    ax.plot(t, modes_mod.classical_energy(result.modes, t), label="classical (reference engine)")
+    if cfg.state_law.hbar is not None:
+        ax.plot(t, modes_mod.quantum_energy(result.modes, cfg.state_law.hbar, t),
+                label=f"Bose-Einstein, hbar = {cfg.state_law.hbar:g}")
+    ax.axvspan(min(cfg.sigma.T_int, cfg.reference.temperature),
+               max(cfg.sigma.T_ext, cfg.reference.temperature), color="0.9",
+               label="temperatures of the runs")
+    ax.set_xlabel("k_B T")
+    ax.set_ylabel("internal energy per molecule")
+    ax.legend()
+    ax.set_title("State law of the internal degrees of freedom")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_potential(result, path):
+    plt = _plt()
+    fm = result.force_match
+    r = np.linspace(fm.r_lo, fm.r_max, 300)
+    fig, axes = plt.subplots(3, 1, figsize=(5.5, 8), sharex=True)
+    f, e = fm.force(r), fm.force_error(r)
+    axes[0].plot(r, f, label="fitted F(r)")
+    axes[0].fill_between(r, f - 2 * e, f + 2 * e, alpha=0.3, label="2 block std. errors")
+    axes[0].axhline(0, color="0.5", lw=0.5)
+    axes[0].set_ylabel("force")
+    axes[0].legend()
+    u = fm.potential(r)
+    axes[1].plot(r, u)
+    axes[1].axhline(0, color="0.5", lw=0.5)
+    axes[1].set_ylabel("U(r)")
+    lo, hi = np.percentile(u, [2, 100])
+    axes[1].set_ylim(min(lo, -0.1), hi)
+    counts, edges = fm.histogram, fm.histogram_edges
+    axes[2].bar(0.5 * (edges[1:] + edges[:-1]), counts, width=np.diff(edges), color="0.6")
+    axes[2].set_ylabel("pairs sampled")
+    axes[2].set_xlabel("centre-of-mass distance r")
+    axes[0].set_title(f"Force matching: residual {fm.residual:.3f}, {fm.n_frames} frames")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _relaxation_panel(ax, ref_curves, ref_fit, dpde_curves, ylabel, t_min=0.0):
+    for c in ref_curves:
+        ax.plot(c.time, c.difference, color="C0", alpha=0.25, lw=0.7)
+    t, d = _mean_curve(ref_curves)
+    ax.plot(t, d, color="C0", label="reference (mean of replicas)")
+    if ref_fit is not None:
+        ax.plot(t, ref_fit.model(t), "C0--", label=f"fit tau = {ref_fit.tau:.3g} +- "
+                f"{ref_fit.tau_error:.2g}")
+    if dpde_curves:
+        t2, d2 = _mean_curve(dpde_curves)
+        ax.plot(t2, d2, color="C1", label="DPDE at the fitted parameters")
+    if t_min > 0:
+        ax.axvline(t_min, color="0.5", ls=":", label="fit starts")
+    ax.axhline(0, color="0.5", lw=0.5)
+    ax.set_xlabel("time")
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+
+
+def _calibration_panel(ax, calib, target, target_error, xlabel):
+    if not calib.points:
+        ax.text(0.5, 0.5, f"{xlabel} not determined", ha="center", transform=ax.transAxes)
+        return
+    pts = np.array(calib.points, dtype=float)
+    ax.errorbar(pts[:, 0], pts[:, 1], yerr=pts[:, 2], fmt="o", label="DPDE runs")
+    x = np.linspace(max(pts[:, 0].min() * 0.8, 0.0), pts[:, 0].max() * 1.2 + 1e-12, 100)
+    ax.plot(x, calib.curve(x), label="model")
+    ax.axhspan(target - target_error, target + target_error, color="C0", alpha=0.2,
+               label="reference tau")
+    if calib.determined:
+        ax.axvspan(calib.value - calib.error, calib.value + calib.error, color="C1",
+                   alpha=0.2, label=f"{xlabel} = {calib.value:.3g} +- {calib.error:.2g}")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("relaxation time")
+    ax.legend(fontsize=8)
+
+
+def plot_sigma(result, path):
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    _relaxation_panel(axes[0], result.sigma_reference, result.sigma_reference_fit,
+                      result.sigma_dpde, "T_ext - T_int")
+    _calibration_panel(axes[1], result.sigma, result.sigma_reference_fit.tau,
+                       result.sigma_reference_fit.tau_error, "sigma")
+    axes[0].set_title("External/internal relaxation")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_kappa(result, path):
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    fit = result.kappa_reference_fit
+    _relaxation_panel(axes[0], result.kappa_reference, fit, result.kappa_dpde,
+                      "T_int(left) - T_int(right)", fit.t_min if fit is not None else 0.0)
+    _calibration_panel(axes[1], result.kappa, result.kappa.target_tau,
+                       result.kappa.target_error, "kappa")
+    axes[0].set_title("Internal-temperature difference between halves")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_check(result, time, diff, fit, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    t, d = _mean_curve(result.sigma_reference)
+    ax.plot(t, d, label="reference (mean)")
+    ax.plot(time, diff, label="dissipy run dpde_input.toml")
+    ax.plot(time, fit.model(time), "--", label=f"fit tau = {fit.tau:.3g} +- {fit.tau_error:.2g}")
+    ax.axhline(0, color="0.5", lw=0.5)
+    ax.set_xlabel("time")
+    ax.set_ylabel("T_ext - T_int")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _pm(value, error, digits=4):
+    return f"{value:.{digits}g} ± {error:.2g}"
+
+
+def markdown(cfg, result, summary: dict, files: dict, table: str = "cg_potential.table") -> str:
+    """The text of ``report.md``."""
+    fm = result.force_match
+    lines = [f"# {cfg.title}", "",
+             f"Input: `{cfg.source}`. Reduced units of the fine-grained model (k_B = 1).", "",
+             "| parameter | value | how |", "|---|---|---|",
+             f"| mass M | {result.mass:g} | sum of the {cfg.molecule.sites.__len__()} site "
+             "masses |",
+             f"| vibrational angular frequencies | "
+             f"{', '.join(f'{w:.4g}' for w in result.modes.frequencies)} | normal modes of the "
+             "mass-weighted Hessian (rigid motions projected out) |",
+             f"| C_int (classical) | {result.heat_capacity:g} k_B | "
+             f"{result.modes.n_vibrational} modes + {result.modes.rotational_dof} rotations / 2 |",
+             f"| DPDE state law | `{summary['state_law']}` | "
+             + ("ideal, C = C_int - 1 so that <eps> = C_int T in equilibrium |"
+                if cfg.state_law.mesoscale == "classical" else "Bose-Einstein of the modes |"),
+             f"| pair potential | table `{table}`, r_cut = {fm.r_max:g} | "
+             f"force matching, {fm.n_frames} frames, relative residual {fm.residual:.3f} |",
+             f"| tau of T_ext - T_int (reference) | "
+             f"{_pm(result.sigma_reference_fit.tau, result.sigma_reference_fit.tau_error)} | "
+             f"{len(result.sigma_reference)} replicas, exponential fit, jackknife error |",
+             f"| sigma | {_pm(result.sigma.value, result.sigma.error)} | tau(sigma) = a "
+             f"sigma^b from {len(result.sigma.points)} DPDE runs |"]
+    if result.kappa is not None:
+        k = result.kappa
+        how = (f"1/tau = 1/tau_0 + c kappa from {len(k.points)} DPDE runs"
+               if k.determined else f"**not determined**: {k.reason}")
+        fit = result.kappa_reference_fit
+        if fit is not None:
+            lines.append(f"| slow tau of the halves' difference (reference) | "
+                         f"{_pm(fit.tau, fit.tau_error)} | fit from t = {fit.t_min:.3g} |")
+        lines.append(f"| kappa | {_pm(k.value, k.error)} | {how} |")
+    else:
+        lines.append("| kappa | 0 | not fitted (kappa.enabled = false) |")
+    lines += ["", "## Check: the written input run by `dissipy run`", ""]
+    chk = summary.get("check", {})
+    if chk:
+        lines.append(f"tau(DPDE run) = {_pm(chk['tau_dpde'], chk['tau_dpde_error'])}, "
+                     f"tau(reference) = {_pm(chk['tau_reference'], chk['tau_reference_error'])}: "
+                     f"difference {chk['difference_in_sigma']:.2f} combined standard errors "
+                     f"({'agrees' if chk['within_2_sigma'] else 'DOES NOT agree'} within 2).")
+    else:
+        lines.append("(not run)")
+    lines += ["", "## Files", ""]
+    lines += [f"* `{name}`: {what}" for what, name in files.items()]
+    lines += ["", "## Caveats", "",
+              "* The DPDE model has one internal energy per molecule and one relaxation time; "
+              "a reference whose internal modes relax on several time scales (rotations fast, "
+              "stiff vibrations slow) is matched in its single-exponential fit only.",
+              "* The potential is the many-body mean force projected on pairs at the "
+              "reference state point (density, temperature); it is not transferable without "
+              "checking.",
+              "* Uncertainties are one standard error from replicas (relaxation times) and "
+              "blocks of frames (force matching), propagated through the fits."]
+    return "\n".join(lines) + "\n"
+
+
+def write_report(cfg, result, summary, outdir, check=None) -> dict:
+    """Write the figures and ``report.md``; returns ``{description: file name}``."""
+    outdir = Path(outdir)
+    files = {"tabulated CG pair potential (LAMMPS pair_style table format)":
+             "cg_potential.table",
+             "DPDE input for dissipy run": "dpde_input.toml",
+             "fitted parameters (JSON)": "results.json"}
+    plot_state_law(result, cfg, outdir / "state_law.png")
+    files["internal energy laws"] = "state_law.png"
+    plot_potential(result, outdir / "potential.png")
+    files["fitted force, potential, pair histogram"] = "potential.png"
+    plot_sigma(result, outdir / "sigma_relaxation.png")
+    files["sigma calibration"] = "sigma_relaxation.png"
+    if result.kappa is not None:
+        plot_kappa(result, outdir / "kappa_relaxation.png")
+        files["kappa calibration"] = "kappa_relaxation.png"
+    if check is not None:
+        plot_check(result, *check, outdir / "check.png")
+        files["relaxation of the written input"] = "check.png"
+        files["output of that run"] = "dpde_run/"
+    files["this summary"] = "report.md"
+    (outdir / "report.md").write_text(markdown(cfg, result, summary, files), encoding="utf-8")
+    return files
