@@ -13,7 +13,9 @@ from dissipy.io.thermo_csv import read_thermo
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+# run inputs (the parametrize_* examples are inputs of `dissipy parametrize`, tested there)
+EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml")
+                  if not p.stem.startswith("parametrize"))
 GROOT = ROOT / "examples" / "groot_warren.toml"
 LJ = ROOT / "examples" / "langevin_lj.toml"
 FAST = ["--set", "run.steps=30", "--set", "output.thermo.every=10",

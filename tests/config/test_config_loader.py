@@ -11,7 +11,9 @@ from dissipy.config.loader import apply_overrides, dumps_resolved, parse_overrid
 from dissipy.config.schema import DYNAMICS_MODELS, System, pair_parameter_kinds
 
 ROOT = Path(__file__).resolve().parents[2]
-EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+# run inputs (the parametrize_* examples are inputs of `dissipy parametrize`, tested there)
+EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml")
+                  if not p.stem.startswith("parametrize"))
 
 MINIMAL = """
 [system]

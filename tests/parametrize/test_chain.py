@@ -27,6 +27,7 @@ TINY = ["reference.n_molecules=64", "reference.density=0.2",
         "sigma.replicas=2", "sigma.dpde_replicas=2", "sigma.max_runs=2",
         "kappa.steps=120", "kappa.sample_every=6", "kappa.equilibrate_steps=200",
         "kappa.replicas=2", "kappa.dpde_replicas=2", "kappa.max_runs=2", "kappa.fit_from=0.0",
+        "dpde.check_replicas=2",
         "dpde.timestep=0.005"]
 
 

@@ -324,6 +324,22 @@ def dpde_input(cfg, result: ChainResult, table_path: Path) -> dict:
     }
 
 
+def final_temperature(curves, tail: float = 0.3) -> tuple:
+    """``(T, error)`` where the two temperatures meet: the mean of ``(T_ext + T_int)/2`` over
+    the last ``tail`` of each replica, error from the spread of the replica means.
+
+    Energy conservation fixes it through the heat capacities, so it checks the state law and
+    the configurational energy of the potential independently of sigma.
+    """
+    means = []
+    for c in curves:
+        k0 = int((1.0 - tail) * len(c.time))
+        means.append(0.5 * (c.series["T_ext"][k0:] + c.series["T_int"][k0:]).mean())
+    means = np.array(means)
+    err = means.std(ddof=1) / math.sqrt(len(means)) if len(means) > 1 else float("nan")
+    return float(means.mean()), float(err)
+
+
 def summary(result: ChainResult) -> dict:
     """Fitted parameters with uncertainties, as plain data (results.json)."""
     out = {
@@ -338,6 +354,8 @@ def summary(result: ChainResult) -> dict:
         "tau_sigma_reference": [result.sigma_reference_fit.tau,
                                 result.sigma_reference_fit.tau_error],
         "sigma": [float(result.sigma.value), float(result.sigma.error)],
+        "final_temperature_reference": list(final_temperature(result.sigma_reference)),
+        "final_temperature_dpde": list(final_temperature(result.sigma_dpde)),
         "sigma_points": [list(map(float, p)) for p in result.sigma.points],
     }
     if result.kappa is not None:
@@ -348,6 +366,8 @@ def summary(result: ChainResult) -> dict:
         out["kappa_determined"] = bool(result.kappa.determined)
         out["kappa_reason"] = result.kappa.reason
         out["kappa_points"] = [list(map(float, p)) for p in result.kappa.points]
+    out["warnings"] = [f"sigma: {w}" for w in result.sigma.warnings] + (
+        [f"kappa: {w}" for w in result.kappa.warnings] if result.kappa is not None else [])
     if result.check:
         out["check"] = result.check
     return json.loads(json.dumps(out, default=float))

@@ -15,10 +15,12 @@ A directory that already holds ``report.md`` or ``dpde_input.toml`` is refused u
 import json
 from pathlib import Path
 
+import numpy as np
+
 from ..config.errors import ConfigError, Problem
 from ..config.toml_writer import dumps
 from . import chain
-from .relaxation import fit_relaxation
+from .relaxation import RelaxationCurve, fit_relaxation
 from .report import write_report
 from .schema import load_parametrize
 
@@ -38,18 +40,31 @@ def _prepare(path: Path, overwrite: bool, source: str) -> Path:
     return path
 
 
-def check_written_input(result, input_path: Path, run_dir: Path, law, n_particles):
-    """Run the written input as ``dissipy run`` does and fit its relaxation time."""
+def check_written_input(input_path: Path, outdir: Path, law, n_particles, replicas: int):
+    """Run the written input as ``dissipy run`` does, ``replicas`` times, and fit its
+    relaxation time.
+
+    The first run uses the input as written (output ``dpde_run/``); the others change only
+    the seeds (``system.fill.seed``, ``dynamics.seed``; outputs ``dpde_run_<k>/``), so the
+    error comes from the spread between independent runs (jackknife), as for the reference.
+    Returns the time grid, the mean curve and the fit.
+    """
     from .. import runner
     from ..config import load_file
 
-    cfg = load_file(input_path)
-    res = runner.start(cfg, run_dir, overwrite=True, progress=None)
-    if res.exit_code != 0:
-        raise RuntimeError(f"the written DPDE input failed to run: {res.message}")
-    time, diff = chain.relaxation_from_thermo(run_dir / "thermo.csv", law, n_particles)
-    fit = fit_relaxation(time, diff)
-    return time, diff, fit
+    curves = []
+    seed = load_file(input_path).dynamics.seed
+    for k in range(replicas):
+        sets = [] if k == 0 else [f"system.fill.seed={seed + 1000 * k}",
+                                  f"dynamics.seed={seed + 1000 * k}"]
+        run_dir = outdir / ("dpde_run" if k == 0 else f"dpde_run_{k}")
+        res = runner.start(load_file(input_path, sets), run_dir, overwrite=True, progress=None)
+        if res.exit_code != 0:
+            raise RuntimeError(f"the written DPDE input failed to run: {res.message}")
+        time, diff = chain.relaxation_from_thermo(run_dir / "thermo.csv", law, n_particles)
+        curves.append(RelaxationCurve(time, diff, label=str(run_dir.name)))
+    fit = fit_relaxation(curves)
+    return curves[0].time, np.mean([c.difference for c in curves], axis=0), fit
 
 
 def parametrize(path, output=None, overwrite: bool = False, overrides=(), log=print,
@@ -73,8 +88,8 @@ def parametrize(path, output=None, overwrite: bool = False, overrides=(), log=pr
     check_data = None
     if check:
         n = cfg.dpde.n_particles or cfg.reference.n_molecules
-        time, diff, fit = check_written_input(result, input_path, outdir / "dpde_run",
-                                              result.law, n)
+        time, diff, fit = check_written_input(input_path, outdir, result.law, n,
+                                              cfg.dpde.check_replicas)
         summary["check"] = chain._compare(fit, result.sigma_reference_fit)
         check_data = (time, diff, fit)
         c = summary["check"]

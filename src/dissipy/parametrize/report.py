@@ -155,7 +155,7 @@ def plot_check(result, time, diff, fit, path):
     fig, ax = plt.subplots(figsize=(5.5, 4))
     t, d = _mean_curve(result.sigma_reference)
     ax.plot(t, d, label="reference (mean)")
-    ax.plot(time, diff, label="dissipy run dpde_input.toml")
+    ax.plot(time, diff, label=f"dissipy run dpde_input.toml (mean of {fit.n_replicas} seeds)")
     ax.plot(time, fit.model(time), "--", label=f"fit tau = {fit.tau:.3g} +- {fit.tau_error:.2g}")
     ax.axhline(0, color="0.5", lw=0.5)
     ax.set_xlabel("time")
@@ -183,7 +183,8 @@ def markdown(cfg, result, summary: dict, files: dict, table: str = "cg_potential
              "mass-weighted Hessian (rigid motions projected out) |",
              f"| C_int (classical) | {result.heat_capacity:g} k_B | "
              f"{result.modes.n_vibrational} modes + {result.modes.rotational_dof} rotations / 2 |",
-             f"| DPDE state law | `{summary['state_law']}` | "
+             f"| DPDE state law | "
+             f"{', '.join(f'{k} = {v}' for k, v in summary['state_law'].items())} | "
              + ("ideal, C = C_int - 1 so that <eps> = C_int T in equilibrium |"
                 if cfg.state_law.mesoscale == "classical" else "Bose-Einstein of the modes |"),
              f"| pair potential | table `{table}`, r_cut = {fm.r_max:g} | "
@@ -192,7 +193,11 @@ def markdown(cfg, result, summary: dict, files: dict, table: str = "cg_potential
              f"{_pm(result.sigma_reference_fit.tau, result.sigma_reference_fit.tau_error)} | "
              f"{len(result.sigma_reference)} replicas, exponential fit, jackknife error |",
              f"| sigma | {_pm(result.sigma.value, result.sigma.error)} | tau(sigma) = a "
-             f"sigma^b from {len(result.sigma.points)} DPDE runs |"]
+             f"sigma^b from {len(result.sigma.points)} DPDE runs |",
+             f"| temperature where T_ext and T_int meet | reference "
+             f"{_pm(*summary['final_temperature_reference'])}, DPDE "
+             f"{_pm(*summary['final_temperature_dpde'])} | mean of the last 30 % of the "
+             "runs; set by the heat capacities (state law and potential), not by sigma |"]
     if result.kappa is not None:
         k = result.kappa
         how = (f"1/tau = 1/tau_0 + c kappa from {len(k.points)} DPDE runs"
@@ -213,6 +218,9 @@ def markdown(cfg, result, summary: dict, files: dict, table: str = "cg_potential
                      f"({'agrees' if chk['within_2_sigma'] else 'DOES NOT agree'} within 2).")
     else:
         lines.append("(not run)")
+    warnings = summary.get("warnings", [])
+    if warnings:
+        lines += ["", "## Warnings", ""] + [f"* {w}" for w in warnings]
     lines += ["", "## Files", ""]
     lines += [f"* `{name}`: {what}" for what, name in files.items()]
     lines += ["", "## Caveats", "",
@@ -246,7 +254,7 @@ def write_report(cfg, result, summary, outdir, check=None) -> dict:
     if check is not None:
         plot_check(result, *check, outdir / "check.png")
         files["relaxation of the written input"] = "check.png"
-        files["output of that run"] = "dpde_run/"
+        files["outputs of those runs (as written, then other seeds)"] = "dpde_run/, dpde_run_<k>/"
     files["this summary"] = "report.md"
     (outdir / "report.md").write_text(markdown(cfg, result, summary, files), encoding="utf-8")
     return files

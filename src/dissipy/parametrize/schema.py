@@ -119,6 +119,7 @@ class DPDESection(Strict):
     n_particles: PosInt | None = None      # default reference.n_molecules
     seed: Seed = 2
     verify_steps: PosInt | None = None     # steps of the written input's run
+    check_replicas: Annotated[int, Field(ge=2)] = 4  # runs of it (seeds changed) for the check
 
 
 class ParametrizeConfig(Strict):
