@@ -54,6 +54,7 @@ from ..simulation import Simulation
 from ..state.box import Box
 from ..state.builders import random_state, set_internal_temperature
 from ..statelaws import IdealLaw, StateLaw, StateLaws
+from ..statelaws.canonical import GRID_POINTS, canonical_weights, energy_grid
 from .relaxation import RelaxationCurve, RelaxationFit, fit_relaxation
 
 #: DPDE integrators a MesoModel may name
@@ -163,7 +164,7 @@ class MesoModel:
 
 # ------------------------------------------------------------- equilibrium temperature
 _GRIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_GRID_POINTS = 40001
+_GRID_POINTS = GRID_POINTS
 
 
 def _energy_grid(law, t_hi: float):
@@ -173,17 +174,7 @@ def _energy_grid(law, t_hi: float):
         return cached[1], cached[2]
     t_range = getattr(law, "temperature_range", None)
     t_top = t_hi if t_range is None else min(t_hi, float(t_range[1]))
-    mean = float(np.asarray(law.energy(t_top)))
-    cv = float(np.asarray(law.heat_capacity(t_top)))
-    hi = mean + 40.0 * t_hi * (math.sqrt(max(cv, 1.0)) + 1.0)
-    lo = hi * 1e-12
-    if t_range is not None:
-        lo = max(lo, float(np.asarray(law.energy(t_range[0]))))
-        hi = min(hi, float(np.asarray(law.energy(t_range[1]))))
-    mid = max(lo, min(hi * 1e-3, mean * 1e-2))
-    grid = np.unique(np.concatenate([np.geomspace(lo, mid, _GRID_POINTS // 10),
-                                     np.linspace(mid, hi, _GRID_POINTS)]))
-    grid = grid[(grid >= lo) & (grid <= hi)]
+    grid = energy_grid(law, t_top, _GRID_POINTS)
     with np.errstate(all="ignore"):
         s = np.asarray(law.entropy(grid), dtype=float)
     try:
@@ -198,9 +189,7 @@ def _trapezoid(y, x):
 
 
 def _canonical_mean(grid, s, t):
-    logw = s - grid / t
-    logw[~np.isfinite(logw)] = -np.inf
-    w = np.exp(logw - logw.max())
+    w = canonical_weights(None, grid, t, entropy=s.copy())
     return _trapezoid(grid * w, grid) / _trapezoid(w, grid)
 
 

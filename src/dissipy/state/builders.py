@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import validation as v
 from ..errors import InputError
+from ..statelaws.canonical import GRID_POINTS, canonical_weights, energy_grid
 from .state import State
 
 
@@ -211,24 +212,10 @@ def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
     return state.internal_energy
 
 
-def _canonical_draws(law, temperature, uniforms, points=40001):
+def _canonical_draws(law, temperature, uniforms, points=GRID_POINTS):
     """Inverse-CDF draws from ``p(eps) ∝ exp(s(eps) - eps/T)`` on a grid (any state law)."""
-    mean = float(np.asarray(law.energy(temperature)))
-    cv = float(np.asarray(law.heat_capacity(temperature)))
-    hi = mean + 40.0 * temperature * (np.sqrt(max(cv, 1.0)) + 1.0)
-    lo = hi * 1e-12
-    t_range = getattr(law, "temperature_range", None)   # laws valid on a finite range
-    if t_range is not None:
-        lo = max(lo, float(np.asarray(law.energy(t_range[0]))))
-        hi = min(hi, float(np.asarray(law.energy(t_range[1]))))
-    mid = max(lo, min(hi * 1e-3, mean * 1e-2))
-    grid = np.unique(np.concatenate([np.geomspace(lo, mid, points // 10),
-                                     np.linspace(mid, hi, points)]))
-    grid = grid[(grid >= lo) & (grid <= hi)]
-    with np.errstate(all="ignore"):
-        logw = np.asarray(law.entropy(grid), dtype=float) - grid / temperature
-    logw[~np.isfinite(logw)] = -np.inf
-    w = np.exp(logw - logw.max())
+    grid = energy_grid(law, temperature, points)
+    w = canonical_weights(law, grid, temperature)
     cdf = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
     cdf /= cdf[-1]
     return np.interp(uniforms, cdf, grid)
