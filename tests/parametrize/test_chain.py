@@ -132,3 +132,32 @@ def test_default_r_min_is_a_nearest_neighbour_quantile():
         np.fill_diagonal(dist, np.inf)
         nearest.append(dist.min(axis=1))
     assert r == pytest.approx(np.median(np.concatenate(nearest)), rel=1e-12)
+
+
+def test_kappa_not_determined_when_the_reference_does_not_relax(tmp_path, monkeypatch):
+    """A reference halves' difference that does not decay (here: pure noise) gives
+    kappa = 0, 'not determined' with the reason, in results.json and report.md; the chain
+    still writes a usable input."""
+    from dissipy.cli.main import main
+    from dissipy.parametrize import reference
+    from dissipy.parametrize.relaxation import RelaxationCurve
+
+    def flat(model, temperature, dT, steps, sample_every, seed, equilibrate_steps):
+        rng = np.random.default_rng(seed)
+        t = np.arange(steps // sample_every + 1) * sample_every * model.timestep
+        d = 0.1 + 0.5 * t / t[-1] + 0.05 * rng.standard_normal(t.size)  # grows
+        return RelaxationCurve(t, d, series={"T_left": 2 + d, "T_right": 2 + 0 * d,
+                                             "T_ext": 2 + 0 * d})
+
+    monkeypatch.setattr(reference, "two_halves", flat)
+    out = tmp_path / "run"
+    args = ["parametrize", str(EXAMPLE), "--output", str(out), "--quiet", "--no-check"]
+    for s in TINY:
+        args += ["--set", s]
+    assert main(args) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["kappa"][0] == 0.0 and results["kappa_determined"] is False
+    assert "no relaxation time" in results["kappa_reason"]
+    assert "not determined" in (out / "report.md").read_text()
+    assert tomllib.loads((out / "dpde_input.toml").read_text())["dynamics"]["thermostat"][0][
+        "kappa"] == 0.0

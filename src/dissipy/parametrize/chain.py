@@ -120,6 +120,15 @@ def default_r_min(eq, quantile: float = NEAREST_QUANTILE) -> float:
     return float(np.quantile(np.concatenate(nearest), quantile))
 
 
+def _stage(what, func, *args, **kw):
+    """``func(*args, **kw)``; an InputError (e.g. a curve that does not relax) names the stage."""
+    try:
+        return func(*args, **kw)
+    except InputError as exc:
+        raise InputError(f"{what}: {exc}; more molecules, replicas or steps in that section "
+                         "would give a resolvable relaxation") from None
+
+
 def _replicas(make, count, seed0):
     return [make(seed0 + 1000 * r) for r in range(count)]
 
@@ -202,7 +211,7 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
     sig_ref = _replicas(lambda seed: ref.two_temperature(
         model, s.T_ext, s.T_int, s.steps, s.sample_every, seed, s.equilibrate_steps),
         s.replicas, r.seed + 11)
-    sig_ref_fit = fit_relaxation(sig_ref)
+    sig_ref_fit = _stage("sigma: the reference T_ext - T_int", fit_relaxation, sig_ref)
     log(f"      tau_ref = {sig_ref_fit.tau:.4g} +- {sig_ref_fit.tau_error:.2g}")
     span = s.steps * r.timestep
     dpde_steps = s.dpde_steps or max(10, int(round(span / d.timestep)))
@@ -218,8 +227,12 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
         log(f"      DPDE sigma = {sigma:.4g}: tau = {fit.tau:.4g} +- {fit.tau_error:.2g}")
         return fit
 
-    sigma = cal.calibrate(sig_ref_fit.tau, sig_ref_fit.tau_error, sigma_run, s.guess,
-                          kind="sigma", max_runs=s.max_runs)
+    sigma = _stage("sigma: the DPDE runs", cal.calibrate, sig_ref_fit.tau,
+                   sig_ref_fit.tau_error, sigma_run, s.guess, kind="sigma",
+                   max_runs=s.max_runs)
+    if not sigma.determined:
+        raise InputError(f"sigma: not determined: {sigma.reason}; change sigma.guess or run "
+                         "more sigma.dpde_replicas")
     log(f"      sigma = {sigma.value:.4g} +- {sigma.error:.2g}")
     sig_dpde = sigma_curves(sigma.value, d.seed + 500)
     result = ChainResult(template.mass, modes, c_int, law, quantum, eq, fm, sig_ref,
@@ -255,9 +268,14 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
             return fit
 
         if kap_ref_fit is not None:
-            kappa = cal.calibrate(kap_ref_fit.tau, kap_ref_fit.tau_error, kappa_run, k.guess,
-                                  kind="kappa", max_runs=k.max_runs)
-        else:
+            try:
+                kappa = cal.calibrate(kap_ref_fit.tau, kap_ref_fit.tau_error, kappa_run,
+                                      k.guess, kind="kappa", max_runs=k.max_runs)
+            except InputError as exc:
+                kap_ref_fit, why = None, (
+                    f"a DPDE two-halves run gave no relaxation time ({exc}); more "
+                    "dpde.n_particles, kappa.dpde_replicas or kappa.steps would resolve it")
+        if kap_ref_fit is None:
             kappa = cal.Calibration(kind="kappa", value=0.0, error=float("nan"),
                                     determined=False, reason=why, points=[], parameters={},
                                     target_tau=float("nan"), target_error=float("nan"))
