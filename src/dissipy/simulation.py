@@ -24,7 +24,7 @@ from .forces.thermostat import NTHERMO
 from .neighbor.verlet import NeighborList
 from .state.box import Box
 from .state.state import State
-from .forces.driver import pair_forces
+from .forces.driver import pair_forces, pair_forces_parallel
 
 
 class Simulation:
@@ -146,12 +146,13 @@ class Simulation:
         s = self.state
         with_th = bool(with_thermostat and self.integrator.thermostat is not None)
         th = self.integrator.thermostat
-        self.potential_energy, _ = pair_forces(
+        kernel = pair_forces_parallel if self.nlist.threaded() else pair_forces
+        self.potential_energy, _ = kernel(
             s.positions, velocities, s.typeid, s.tags, self.box.L, self.box.periodic_array,
             self.nlist.nbr, self.nlist.count, self.cut_sq, self.styles, self.pair_params,
             self.tables, with_th, self.thermostat_params, self.integrator.timestep, self.seed,
             self._noise_step, th.gaussian if th is not None else True, False, s.forces,
-            self.virial)
+            self.virial, self.nlist.schedule)
         self.virial_has_thermostat = with_th
         if self.bonded is not None:
             self.potential_energy += self.bonded_forces(s.forces)

@@ -338,7 +338,9 @@ def _two_particle_forces_by_tag(shift, gamma_perp):
 
 def test_parallel_force_independent_of_list_orientation():
     o1, f1 = _two_particle_forces_by_tag(np.zeros(3), 0.0)
-    o2, f2 = _two_particle_forces_by_tag(np.array([0.0, 0.5, 0.0]), 0.0)
+    # y cells of 8/3 (the colourable 5 x 3 x 4 grid): the shift moves tag 1 (y = 2.6) to a
+    # lower cell than tag 0 (y = 3.0)
+    o2, f2 = _two_particle_forces_by_tag(np.array([0.0, -0.3, 0.0]), 0.0)
     assert o1 != o2  # the translation changes which row owns the pair
     np.testing.assert_allclose(f1, f2, rtol=0, atol=1e-12)
 
@@ -346,6 +348,6 @@ def test_parallel_force_independent_of_list_orientation():
 def test_transverse_force_independent_of_list_orientation():
     """Translating a pair changes which row owns it, but must not change the forces."""
     o1, f1 = _two_particle_forces_by_tag(np.zeros(3), 2.0)
-    o2, f2 = _two_particle_forces_by_tag(np.array([0.0, 0.5, 0.0]), 2.0)
+    o2, f2 = _two_particle_forces_by_tag(np.array([0.0, -0.3, 0.0]), 2.0)
     assert o1 != o2
     np.testing.assert_allclose(f1, f2, rtol=0, atol=1e-12)

@@ -22,7 +22,7 @@ R_LIST = R_CUT + SKIN
 
 BOXES = {
     # name: (Box, n)
-    "many_cells": (dp.Box.cubic(5.6), 400),                       # 4 x 4 x 4 cells
+    "many_cells": (dp.Box.cubic(5.6), 400),                       # 4 x 3 x 4 cells
     "three_cells": (dp.Box.cubic(4.3), 240),                      # exactly 3 per axis
     "two_cells": (dp.Box.cubic(3.0), 80),                         # 2 x 2 x 2 (wrap duplicates)
     "one_cell": (dp.Box.cubic(2.5), 45),                          # a single cell
@@ -44,8 +44,18 @@ def listed_pairs(nl):
 
 
 def expected_cells(positions, box):
-    """Cell index of every row, grid of edge >= r_list (cells.py): ``cx + nx (cy + ny cz)``."""
+    """Cell index of every row, grid of edge >= r_list (cells.py): ``cx + nx (cy + ny cz)``.
+
+    With >= 3 cells on every axis the grid is coloured (``cells.colourable_grid``): a
+    periodic y axis gets a multiple of 3 cells, a periodic z axis a multiple of 2 (of 3 when
+    that would leave fewer than 3), by enlarging the cells.
+    """
     ncell = np.maximum(1, np.floor(np.asarray(box.lengths) / R_LIST).astype(int))
+    if np.all(ncell >= 3):
+        if box.periodic[1]:
+            ncell[1] -= ncell[1] % 3
+        if box.periodic[2]:
+            ncell[2] = ncell[2] - ncell[2] % 2 if ncell[2] >= 4 else ncell[2] - ncell[2] % 3
     k = np.floor((positions - box.lo_array) / box.L * ncell).astype(int)
     k = np.clip(k, 0, ncell - 1)
     return k[:, 0] + ncell[0] * (k[:, 1] + ncell[1] * k[:, 2])

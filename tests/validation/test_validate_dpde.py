@@ -28,6 +28,8 @@ frame) and require p > 1e-3.
 import pathlib
 import sys
 
+import math
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -266,7 +268,10 @@ def test_energy_drift_per_step_of_each_scheme(record_property):
     absorbed = r[-1, 2] / (sim.state.n * 250)
     report(record_property, "shardlow_projection_absorbed_per_particle_step", absorbed)
     assert np.abs(r[:, 1]).max() < 1e-12
-    assert absorbed == pytest.approx(-drift["shardlow"][0], rel=0.5)
+    # the projected run is another trajectory of the same length and system: its heating
+    # rate has about the standard error of the unprojected one, so the two agree within
+    # 3 combined standard errors, sqrt(2) se
+    assert abs(absorbed + drift["shardlow"][0]) < 3.0 * math.sqrt(2.0) * drift["shardlow"][1]
 
 
 def test_metropolis_keeps_internal_energies_positive_from_near_zero(record_property):

@@ -1,4 +1,5 @@
-"""The ``dissipy`` command: ``run``, ``validate``, ``plot``, ``parametrize`` and ``--version``.
+"""The ``dissipy`` command: ``run``, ``validate``, ``plot``, ``parametrize``, ``warmup`` and
+``--version``.
 
 Exit codes: 0 success; 1 the simulation failed (NaN, lost particle, exploding temperature);
 2 the input or the command line is wrong (nothing was written); 130/143 interrupted by
@@ -62,6 +63,11 @@ def _parser():
     pa.add_argument("--no-check", dest="check", action="store_false",
                     help="do not run the written DPDE input as a check")
     pa.add_argument("--quiet", "-q", action="store_true", help="no progress output")
+
+    w = sub.add_parser("warmup",
+                       help="compile (or load from the on-disk cache) every numba kernel, so "
+                            "that the first run starts at once")
+    w.add_argument("--quiet", "-q", action="store_true", help="print only errors")
     return p
 
 
@@ -139,6 +145,12 @@ def _parametrize(args) -> int:
     return 0
 
 
+def _warmup(args) -> int:
+    from .warmup import main as warmup_main
+
+    return warmup_main(quiet=args.quiet)
+
+
 def main(argv=None) -> int:
     """Entry point of the ``dissipy`` command; returns the exit code."""
     parser = _parser()
@@ -149,7 +161,8 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    commands = {"run": _run, "validate": _validate, "plot": _plot, "parametrize": _parametrize}
+    commands = {"run": _run, "validate": _validate, "plot": _plot, "parametrize": _parametrize,
+                "warmup": _warmup}
     try:
         return commands[args.command](args)
     except InputError as exc:  # ConfigError included: every problem, one screen

@@ -30,9 +30,9 @@ from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJE
                                 CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
                                 CNT_MECH_REJECTED, NCOUNTERS)
 from ..forces.dpde_thermostat import DE_RCUT, DPDEThermostat
-from ..forces.driver import pair_forces_dpde
-from ..forces.ser import ser_step
-from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep
+from ..forces.driver import pair_forces_dpde, pair_forces_dpde_parallel
+from ..forces.ser import ser_step, ser_step_parallel
+from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep, dpde_sweep_parallel
 from ..statelaws import StateLaws
 from .integrators import Integrator
 from .steps import advance, drift, inverse_temperatures, kick
@@ -260,11 +260,12 @@ class _DPDESweep(_DPDEIntegrator):
 
     def _sweep(self, sim):
         s = sim.state
-        dpde_sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
-                   sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, self.params,
-                   s.internal_energy, self.law_kind, self.law_row, self.law_table,
-                   self.timestep, sim.seed, sim.step, self.thermostat.gaussian, self.scheme,
-                   self.counters)
+        sweep = dpde_sweep_parallel if sim.nlist.threaded() else dpde_sweep
+        sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+              sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, self.params,
+              s.internal_energy, self.law_kind, self.law_row, self.law_table,
+              self.timestep, sim.seed, sim.step, self.thermostat.gaussian, self.scheme,
+              self.counters, sim.nlist.schedule)
 
     def step(self, sim):
         """One step (see the class docstring for the order)."""
@@ -279,7 +280,7 @@ class DPDEShardlow(_DPDESweep):
     Step order::
 
         verlet                  # v += dt/2 F^C/m ; q += dt v ; neighbours ; F^C ; v += dt/2 F^C/m
-        dpde_sweep(dt)          # each pair in list order, with 1/T_i, 1/T_j of the current eps:
+        dpde_sweep(dt)          # each pair in the list's pair order, with 1/T_i, 1/T_j of the current eps:
             conduction:  d = kappa chi^2 (1/T_i - 1/T_j) dt + sqrt(2 kappa dt) chi zeta_ij
                          eps_i += d ; eps_j -= d
             mechanics:   p = S1 step of the pair dynamics on v_ij with gamma_ij frozen
@@ -307,7 +308,7 @@ class DPDEMetropolis(_DPDESweep):
     Step order::
 
         verlet
-        dpde_sweep(dt)          # each pair in list order:
+        dpde_sweep(dt)          # each pair in the list's pair order:
             conduction:  propose eps_i' = eps_i + d, eps_j' = eps_j - d (as DPDEShardlow);
                          reject if eps' <= 0, else accept with min(1, A_cond)
             mechanics:   propose u' = alpha_n u + sqrt(var_n) G (exact OU at the current
@@ -362,10 +363,12 @@ class DPDESER(_DPDEIntegrator):
         if self._work is None or self._work[0].shape[0] != s.n:
             self._work = (np.empty(s.n), np.empty((s.n, 3)), np.empty(s.n))
         beta, dp, deps = self._work
-        ser_step(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
-                 sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, self.params,
-                 s.internal_energy, self.law_kind, self.law_row, self.law_table, self.timestep,
-                 sim.seed, sim.step, self.thermostat.gaussian, beta, dp, deps, self.counters)
+        ser = ser_step_parallel if sim.nlist.threaded() else ser_step
+        ser(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+            sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, self.params,
+            s.internal_energy, self.law_kind, self.law_row, self.law_table, self.timestep,
+            sim.seed, sim.step, self.thermostat.gaussian, beta, dp, deps, self.counters,
+            sim.nlist.schedule)
         self._finish(sim)
 
 
@@ -401,13 +404,14 @@ class DPDEVerlet(_DPDEIntegrator):
 
     def _forces(self, sim):
         s = sim.state
-        sim.potential_energy, _ = pair_forces_dpde(
+        kernel = pair_forces_dpde_parallel if sim.nlist.threaded() else pair_forces_dpde
+        sim.potential_energy, _ = kernel(
             s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
             sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq, sim.styles,
             sim.pair_params, sim.tables, self.params, s.internal_energy, self.law_kind,
             self.law_row, self.law_table, self.timestep, sim.seed, sim._noise_step,
             self.thermostat.gaussian, s.forces, sim.virial, s.internal_energy_rate,
-            self.counters)
+            self.counters, sim.nlist.schedule)
         sim.virial_has_thermostat = True
 
     def initial_forces(self, sim) -> None:

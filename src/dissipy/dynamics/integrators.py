@@ -10,7 +10,8 @@ Steps used (``sim`` helpers and :mod:`.steps` kernels):
 * ``forces(v)``: conservative forces, plus DPD friction/noise evaluated with velocities ``v``
   when the integrator puts the thermostat in the force;
 * ``fd_sweep(dt)``: the sequential pairwise fluctuation/dissipation sweep
-  (:mod:`dissipy.forces.sweep`);
+  (:mod:`dissipy.forces.sweep`), in the neighbour list's pair order (colour, task, row,
+  partner), on numba threads for large coloured systems (same result);
 * ``O(h)``: the exact Ornstein–Uhlenbeck velocity step of Langevin dynamics.
 """
 
@@ -18,7 +19,7 @@ import numpy as np
 
 from .. import validation as v
 from ..errors import InputError
-from ..forces.sweep import EXACT_OU, SHARDLOW_S1, fd_sweep
+from ..forces.sweep import EXACT_OU, SHARDLOW_S1, fd_sweep, fd_sweep_parallel
 from ..forces.thermostat import TH_RCUT, DPDThermostat
 from .steps import drift, kick, ou_velocities, predicted_velocities
 
@@ -157,10 +158,11 @@ class _SweepThenVerlet(Integrator):
 
     def _sweep(self, sim, h, second_half):
         s = sim.state
-        fd_sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
-                 sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
-                 self.thermostat.kT, h, sim.seed, sim.step, self.thermostat.gaussian,
-                 self.scheme, second_half)
+        sweep = fd_sweep_parallel if sim.nlist.threaded() else fd_sweep
+        sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+              sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
+              self.thermostat.kT, h, sim.seed, sim.step, self.thermostat.gaussian,
+              self.scheme, second_half, sim.nlist.schedule)
 
     def step(self, sim):
         """One step (see the class docstring for the order)."""

@@ -8,7 +8,7 @@ random forces::
     F^D_ij = -gamma chi^2 (e.v_ij) e_ij - gamma_perp chi^2 (I - e e^T) v_ij
     F^R_ij = [sigma chi xi_ij e_ij + sigma_perp chi (I - e e^T) xi_vec_ij] / sqrt(dt)
 
-and accumulates ``F_i += F_ij``, ``F_j -= F_ij`` (serial loop: no race, a fixed order).
+and accumulates ``F_i += F_ij``, ``F_j -= F_ij``.
 For DPDE (:func:`pair_forces_dpde`, a compile-time branch of the same loop body,
 :func:`_pair_loop_factory`) the friction is
 ``gamma_ij = sigma^2 (1/T_i + 1/T_j) / 4`` from the internal energies and the loop also
@@ -17,6 +17,21 @@ and conduction ``kappa chi^2 (1/T_i - 1/T_j) + sqrt(2 kappa) chi zeta_ij / sqrt(
 It also returns the potential energy, the virial tensor ``sum_pairs r_ij (x) F_ij`` of the
 conservative forces and of all forces, and (for the configurational temperature) the sum of
 the Laplacian of the potential energy.
+
+Pair order and threads
+----------------------
+The loop visits the pairs in the order of the list's *schedule*
+(:attr:`dissipy.neighbor.verlet.NeighborList.schedule`): colour by colour, task by task
+within a colour (a task is an x-row of cells), row by row within a task (cell by cell,
+then by tag), listed partner by listed partner within a row. Tasks of one colour share no
+particle (:func:`dissipy.neighbor.cells.cell_colouring`), so :func:`pair_forces_parallel`
+and :func:`pair_forces_dpde_parallel` run them on numba threads (``prange``) with no race,
+and every force, heating rate and virial entry is summed in the same order as in the
+serial :func:`pair_forces` / :func:`pair_forces_dpde`: the result is bit-identical for any
+thread count and for either entry point. The potential energy, the
+virial, the Laplacian and the DPDE counters are accumulated per task and reduced in task
+order afterwards. Without a schedule (``schedule=None``) the loop is one task of all rows
+in row order.
 """
 
 import math
@@ -39,122 +54,31 @@ from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA
 
 
 @nb.njit(cache=True)
-def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
-                styles, prm, tables, with_thermostat, th, dt, seed, step, gaussian,
-                want_laplacian, forces, virial):
-    """Accumulate pair forces into ``forces`` (zeroed here).
-
-    The loop body (:func:`_pair_loop`) is inlined with compile-time constants for the common
-    cases (one soft or one LJ force, with or without the thermostat), so the style dispatch
-    and the thermostat test fold away there; every other combination runs the generic copy.
-    See :func:`_pair_loop` for the parameters.
-    """
-    # DPDE arrays, unused here (the DPDE branch folds away)
-    inv_mass = np.zeros(1)
-    eps = np.zeros(1)
-    law_kind = np.zeros(1, np.int64)
-    law_row = np.zeros((1, NLAW))
-    law_table = np.zeros((1, 2, NTABLE_COLUMNS))
-    deps = np.zeros(1)
-    counters = np.zeros(NCOUNTERS, np.int64)
-    single = styles[0] if styles.shape[0] == 1 else -1
-    if single == SOFT:
-        if with_thermostat:
-            return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                              tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                              virial, SOFT, True, inv_mass, eps, law_kind, law_row,
-                              law_table, deps, counters)
-        return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                          tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                          virial, SOFT, False, inv_mass, eps, law_kind, law_row,
-                          law_table, deps, counters)
-    if single == LJ:
-        if with_thermostat:
-            return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                              tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                              virial, LJ, True, inv_mass, eps, law_kind, law_row,
-                              law_table, deps, counters)
-        return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                          tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                          virial, LJ, False, inv_mass, eps, law_kind, law_row,
-                          law_table, deps, counters)
-    if with_thermostat:
-        return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                          tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                          virial, -1, True, inv_mass, eps, law_kind, law_row,
-                          law_table, deps, counters)
-    return _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                      tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                      virial, -1, False, inv_mass, eps, law_kind, law_row,
-                      law_table, deps, counters)
+def _single_task(n):
+    """The schedule of ``schedule=None``: one task of all ``n`` rows, in row order."""
+    task_cells = np.zeros((1, 2), np.int64)
+    task_cells[0, 1] = 1
+    return np.array([0, n], np.int64), task_cells, np.array([0, 1], np.int64)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                     prm, tables, de, eps, law_kind, law_row, law_table, dt, seed, step,
-                     gaussian, forces, virial, deps, counters):
-    """Conservative + DPDE dissipative/random forces, and the heating rates ``deps``.
-
-    As :func:`pair_forces` with the thermostat on, but ``de`` holds DPDE rows
-    (:meth:`dissipy.forces.DPDEThermostat.compile`), the friction follows from the internal
-    energies ``eps`` through the state laws, and ``deps`` (N,) receives ``d eps_i/dt``
-    (zeroed here). Noise: ``STREAM_DPDE_MECH`` (and ``STREAM_DPDE_COND``, oriented to act on
-    the lower tag) at level ``step``. A pair with an invalid internal temperature is skipped
-    and counted in ``counters[CNT_INVALID]``.
-    """
-    if styles.shape[0] == 1 and styles[0] == SOFT:
-        return _pair_loop_dpde(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                               prm, tables, de, dt, seed, step, gaussian, False, forces, virial,
-                               SOFT, True, inv_mass, eps, law_kind, law_row, law_table, deps,
-                               counters)
-    return _pair_loop_dpde(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                           prm, tables, de, dt, seed, step, gaussian, False, forces, virial, -1,
-                           True, inv_mass, eps, law_kind, law_row, law_table, deps, counters)
-
-
-def _pair_loop_factory(DPDE):
-    """The generic pair loop; ``DPDE`` (closure constant) selects the DPDE thermostat branch.
+def _pair_loop_factory(DPDE, PARALLEL):
+    """The generic pair loop; closure constants select the DPDE branch and the threads.
 
     As a closure constant, ``DPDE`` is known before the pair evaluators are inlined, so the
     branch of the other model is pruned first: the isothermal copies carry no DPDE code (and
     compile as fast as before DPDE existed). ``style_hint`` and ``with_thermostat`` are
-    constants of the inlined call sites, folded as before.
+    constants of the inlined call sites, folded as before. ``PARALLEL`` makes the loop over
+    the tasks of one colour a ``prange`` (the caller is compiled with ``parallel=True``).
     """
 
     @nb.njit(inline="always")
-    def _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                   tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                   style_hint, with_thermostat, inv_mass, eps, law_kind, law_row, law_table,
-                   deps, counters):
-        """Accumulate pair forces into ``forces`` (zeroed here).
-
-        Parameters
-        ----------
-        cut_sq : (nt, nt) float64
-            Square of the largest cut-off of any force (and the thermostat) per type pair;
-            list entries beyond it are skipped at once.
-        styles : (nforces,) int64
-            Style id of each conservative force object.
-        prm : (nforces, nt, nt, NPARAM) float64
-            Parameter rows; ``prm[k, a, b, 0]`` is the cut-off.
-        th : (nt, nt, NTHERMO) float64
-            Thermostat rows (used when ``with_thermostat``); DPDE rows when ``DPDE``.
-        DPDE (closure constant)
-            DPDE friction and noise, heating rates into ``deps`` (``inv_mass``, ``eps`` and the
-            law arrays are read only then).
-        virial : (2, 6) float64
-            Output: ``[conservative, all]`` virial sums ``(xx, yy, zz, xy, xz, yz)``.
-
-        Returns
-        -------
-        energy, laplacian : float
-            Potential energy and, if ``want_laplacian``, ``sum_pairs 2 (U'' + 2 U'/r)`` (3D
-            Laplacian summed over both particles of each pair; 0 otherwise).
-        """
-        n = pos.shape[0]
+    def _rows(lo, hi, pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+              tables, th, dt, seed, step, gaussian, want_laplacian, forces, style_hint,
+              with_thermostat, dpde):
+        """Rows ``lo`` to ``hi - 1`` (one task); returns its partial sums and counters."""
+        inv_mass, eps, law_kind, law_row, law_table, deps, _ = dpde
         nforces = styles.shape[0] if style_hint < 0 else 1
         lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
-        forces[:, :] = 0.0
         energy = 0.0
         laplacian = 0.0
         # conservative virial (c*) and the dissipative + random part (t*), kept in registers
@@ -162,10 +86,8 @@ def _pair_loop_factory(DPDE):
         txx = tyy = tzz = txy = txz = tyz = 0.0
         inv_sqrt_dt = 1.0 / math.sqrt(dt) if with_thermostat else 0.0
         n_invalid = 0
-        first_tag = counters[CNT_FIRST_TAG]
-        if DPDE:
-            deps[:] = 0.0
-        for i in range(n):
+        first_tag = -1
+        for i in range(lo, hi):
             ti = typeid[i]
             xi_ = pos[i, 0]
             yi_ = pos[i, 1]
@@ -292,25 +214,259 @@ def _pair_loop_factory(DPDE):
             forces[i, 2] += fiz
             if DPDE:
                 deps[i] += rate_i
+        return (energy, laplacian, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz,
+                n_invalid, first_tag)
+
+    @nb.njit(inline="always")
+    def _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L, periodic, nbr,
+              count, cut_sq, styles, prm, tables, th, dt, seed, step, gaussian, want_laplacian,
+              forces, style_hint, with_thermostat, dpde):
+        """Run task ``t`` (a range of cells); store its partial sums in row ``t`` of ``part``."""
+        c0 = task_cells[t, 0]
+        c1 = task_cells[t, 1]
+        (e, lap, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz, n_invalid,
+         first_tag) = _rows(cell_start[c0], cell_start[c1], pos, vel, typeid, tags, L, periodic,
+                  nbr, count, cut_sq, styles, prm, tables, th, dt, seed, step, gaussian,
+                  want_laplacian, forces, style_hint, with_thermostat, dpde)
+        part[t, 0] = e
+        part[t, 1] = lap
+        part[t, 2] = cxx
+        part[t, 3] = cyy
+        part[t, 4] = czz
+        part[t, 5] = cxy
+        part[t, 6] = cxz
+        part[t, 7] = cyz
+        part[t, 8] = txx
+        part[t, 9] = tyy
+        part[t, 10] = tzz
+        part[t, 11] = txy
+        part[t, 12] = txz
+        part[t, 13] = tyz
+        ipart[t, 0] = n_invalid
+        ipart[t, 1] = first_tag
+
+    @nb.njit(inline="always")
+    def _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                   tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
+                   style_hint, with_thermostat, dpde, schedule):
+        """Accumulate pair forces into ``forces`` (zeroed here).
+
+        Parameters
+        ----------
+        cut_sq : (nt, nt) float64
+            Square of the largest cut-off of any force (and the thermostat) per type pair;
+            list entries beyond it are skipped at once.
+        styles : (nforces,) int64
+            Style id of each conservative force object.
+        prm : (nforces, nt, nt, NPARAM) float64
+            Parameter rows; ``prm[k, a, b, 0]`` is the cut-off.
+        th : (nt, nt, NTHERMO) float64
+            Thermostat rows (used when ``with_thermostat``); DPDE rows when ``DPDE``.
+        DPDE (closure constant)
+            DPDE friction and noise, heating rates into ``deps``.
+        dpde : tuple
+            ``(inv_mass, eps, law_kind, law_row, law_table, deps, counters)``, read (and
+            ``deps``, ``counters`` written) only when ``DPDE`` (tuples keep the inlined calls
+            under CPython's 30 positional arguments, beyond which numba cannot inline).
+        virial : (2, 6) float64
+            Output: ``[conservative, all]`` virial sums ``(xx, yy, zz, xy, xz, yz)``.
+        schedule : tuple
+            ``(cell_start, task_cells, colour_start)`` int64 arrays of shapes ``(ncells + 1,)``,
+            ``(ntasks, 2)`` (cell range of each task) and ``(ncolours + 1,)``: the pair order
+            (module docstring).
+
+        Returns
+        -------
+        energy, laplacian : float
+            Potential energy and, if ``want_laplacian``, ``sum_pairs 2 (U'' + 2 U'/r)`` (3D
+            Laplacian summed over both particles of each pair; 0 otherwise).
+        """
+        cell_start, task_cells, colour_start = schedule
+        deps = dpde[5]
+        counters = dpde[6]
+        ntask = task_cells.shape[0]
+        forces[:, :] = 0.0
+        if DPDE:
+            deps[:] = 0.0
+        part = np.zeros((ntask, 14))
+        ipart = np.zeros((ntask, 2), np.int64)
+        for col in range(colour_start.shape[0] - 1):
+            if PARALLEL:
+                for t in nb.prange(colour_start[col], colour_start[col + 1]):
+                    _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L,
+                          periodic, nbr, count, cut_sq, styles, prm, tables, th, dt, seed,
+                          step, gaussian, want_laplacian, forces, style_hint, with_thermostat,
+                          dpde)
+            else:
+                for t in range(colour_start[col], colour_start[col + 1]):
+                    _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L,
+                          periodic, nbr, count, cut_sq, styles, prm, tables, th, dt, seed,
+                          step, gaussian, want_laplacian, forces, style_hint, with_thermostat,
+                          dpde)
+        # reduction in task order (the same for any thread count)
+        energy = 0.0
+        laplacian = 0.0
+        tot = np.zeros(12)
+        n_invalid = 0
+        first_tag = counters[CNT_FIRST_TAG]
+        for t in range(ntask):
+            energy += part[t, 0]
+            laplacian += part[t, 1]
+            for k in range(12):
+                tot[k] += part[t, 2 + k]
+            n_invalid += ipart[t, 0]
+            if first_tag < 0:
+                first_tag = ipart[t, 1]
         if DPDE:
             counters[CNT_INVALID] += n_invalid
             counters[CNT_FIRST_TAG] = first_tag
-        virial[0, 0] = cxx
-        virial[0, 1] = cyy
-        virial[0, 2] = czz
-        virial[0, 3] = cxy
-        virial[0, 4] = cxz
-        virial[0, 5] = cyz
-        virial[1, 0] = cxx + txx
-        virial[1, 1] = cyy + tyy
-        virial[1, 2] = czz + tzz
-        virial[1, 3] = cxy + txy
-        virial[1, 4] = cxz + txz
-        virial[1, 5] = cyz + tyz
+        for k in range(6):
+            virial[0, k] = tot[k]
+            virial[1, k] = tot[k] + tot[6 + k]
         return energy, laplacian
 
     return _pair_loop
 
 
-_pair_loop = _pair_loop_factory(False)
-_pair_loop_dpde = _pair_loop_factory(True)
+def _pair_forces_factory(PARALLEL):
+    """The body of :func:`pair_forces` (``PARALLEL``: of :func:`pair_forces_parallel`)."""
+    loop = _pair_loop_factory(False, PARALLEL)
+
+    @nb.njit(inline="always")
+    def body(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+             with_thermostat, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
+             schedule):
+        # DPDE arrays, unused here (the DPDE branch folds away)
+        inv_mass = np.zeros(1)
+        eps = np.zeros(1)
+        law_kind = np.zeros(1, np.int64)
+        law_row = np.zeros((1, NLAW))
+        law_table = np.zeros((1, 2, NTABLE_COLUMNS))
+        deps = np.zeros(1)
+        counters = np.zeros(NCOUNTERS, np.int64)
+        dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)
+        single = styles[0] if styles.shape[0] == 1 else -1
+        if single == SOFT:
+            if with_thermostat:
+                return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                            prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                            virial, SOFT, True, dpde, schedule)
+            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                        tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
+                        SOFT, False, dpde, schedule)
+        if single == LJ:
+            if with_thermostat:
+                return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                            prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                            virial, LJ, True, dpde, schedule)
+            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                        tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
+                        LJ, False, dpde, schedule)
+        if with_thermostat:
+            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                        tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
+                        -1, True, dpde, schedule)
+        return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                    tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial, -1,
+                    False, dpde, schedule)
+
+    return body
+
+
+def _pair_forces_dpde_factory(PARALLEL):
+    """The body of :func:`pair_forces_dpde` (``PARALLEL``: of the threaded entry)."""
+    loop = _pair_loop_factory(True, PARALLEL)
+
+    @nb.njit(inline="always")
+    def body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+             tables, de, eps, law_kind, law_row, law_table, dt, seed, step, gaussian, forces,
+             virial, deps, counters, schedule):
+        dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)
+        if styles.shape[0] == 1 and styles[0] == SOFT:
+            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                        tables, de, dt, seed, step, gaussian, False, forces, virial, SOFT,
+                        True, dpde, schedule)
+        return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                    tables, de, dt, seed, step, gaussian, False, forces, virial, -1, True,
+                    dpde, schedule)
+
+    return body
+
+
+_PAIR_FORCES = _pair_forces_factory(False)
+_PAIR_FORCES_PARALLEL = _pair_forces_factory(True)
+_PAIR_FORCES_DPDE = _pair_forces_dpde_factory(False)
+_PAIR_FORCES_DPDE_PARALLEL = _pair_forces_dpde_factory(True)
+
+
+@nb.njit(cache=True)
+def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+                with_thermostat, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
+                schedule=None):
+    """Accumulate pair forces into ``forces`` (zeroed here).
+
+    The loop body (:func:`_pair_loop_factory`) is inlined with compile-time constants for
+    the common cases (one soft or one LJ force, with or without the thermostat), so the
+    style dispatch and the thermostat test fold away there; every other combination runs
+    the generic copy. ``schedule`` is the list's ``(cell_start, task_cells,
+    colour_start)`` (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`), which sets the
+    pair order (module docstring); ``None``: row order. Serial; :func:`pair_forces_parallel`
+    gives the same bits on threads. See :func:`_pair_loop_factory` for the parameters.
+    """
+    if schedule is None:
+        sched = _single_task(pos.shape[0])
+    else:
+        sched = schedule
+    return _PAIR_FORCES(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                        tables, with_thermostat, th, dt, seed, step, gaussian, want_laplacian,
+                        forces, virial, sched)
+
+
+@nb.njit(cache=True, parallel=True)
+def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                         tables, with_thermostat, th, dt, seed, step, gaussian, want_laplacian,
+                         forces, virial, schedule):
+    """:func:`pair_forces` with the tasks of each colour on numba threads (same result).
+
+    ``schedule`` is required and must come from a coloured grid
+    (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
+    """
+    return _PAIR_FORCES_PARALLEL(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
+                                 styles, prm, tables, with_thermostat, th, dt, seed, step,
+                                 gaussian, want_laplacian, forces, virial, schedule)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                     prm, tables, de, eps, law_kind, law_row, law_table, dt, seed, step,
+                     gaussian, forces, virial, deps, counters, schedule=None):
+    """Conservative + DPDE dissipative/random forces, and the heating rates ``deps``.
+
+    As :func:`pair_forces` with the thermostat on, but ``de`` holds DPDE rows
+    (:meth:`dissipy.forces.DPDEThermostat.compile`), the friction follows from the internal
+    energies ``eps`` through the state laws, and ``deps`` (N,) receives ``d eps_i/dt``
+    (zeroed here). Noise: ``STREAM_DPDE_MECH`` (and ``STREAM_DPDE_COND``, oriented to act on
+    the lower tag) at level ``step``. A pair with an invalid internal temperature is skipped
+    and counted in ``counters[CNT_INVALID]``. ``schedule``: as :func:`pair_forces`.
+    """
+    if schedule is None:
+        sched = _single_task(pos.shape[0])
+    else:
+        sched = schedule
+    return _PAIR_FORCES_DPDE(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq,
+                             styles, prm, tables, de, eps, law_kind, law_row, law_table, dt,
+                             seed, step, gaussian, forces, virial, deps, counters, sched)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def pair_forces_dpde_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
+                              cut_sq, styles, prm, tables, de, eps, law_kind, law_row,
+                              law_table, dt, seed, step, gaussian, forces, virial, deps,
+                              counters, schedule):
+    """:func:`pair_forces_dpde` with the tasks of each colour on numba threads (same result)."""
+    return _PAIR_FORCES_DPDE_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
+                                      count, cut_sq, styles, prm, tables, de, eps, law_kind,
+                                      law_row, law_table, dt, seed, step, gaussian, forces,
+                                      virial, deps, counters, schedule)
+
+

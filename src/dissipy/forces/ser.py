@@ -2,8 +2,10 @@
 
 Homman, Maillet, Roussel and Stoltz, J. Chem. Phys. 144, 024112 (2016). Unlike the
 sequential sweeps of :mod:`.sweep`, every pair sees the same velocities ``v~`` (those after
-the Verlet step) and the same internal temperatures, so the pairs are independent and the
-step could run in parallel (it runs serially here, in list order, like the force loop)::
+the Verlet step) and the same internal temperatures, so the pairs are independent; the
+accumulations of passes 1 and 2 follow the pair order of the list's schedule (colour,
+task, row, partner, as the force loop of :mod:`.driver`), so :func:`ser_step_parallel`
+runs the tasks of a colour on numba threads with the bits of the serial :func:`ser_step`::
 
     b_i   = 1/T_i(eps_i)                                   # pass 0, per particle
     f_ij  = [-gamma_ij chi^2 (e.v~_ij) dt + sigma chi sqrt(dt) G_ij] e_ij (+ perpendicular)
@@ -27,6 +29,7 @@ Noise: ``dpd_pair_noise`` on ``STREAM_DPDE_MECH`` and the conduction noise on
 import math
 
 import numba as nb
+import numpy as np
 
 from ..random.dpd_noise import dpd_pair_noise
 from ..random.philox import STREAM_DPDE_COND, STREAM_DPDE_MECH
@@ -36,21 +39,22 @@ from ..statelaws.dispatch import inverse_temperature
 from .dpde_pair import (CNT_COND_MOVES, CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES,
                         CNT_MECH_NEGATIVE, conduction_pair, ser_pair_impulse,
                         valid_inverse_temperature)
+from .driver import _single_task
 from .dpde_thermostat import DE_ALPHA, DE_EXPONENT, DE_KAPPA, DE_RCUT, DE_SIGMA, DE_SIGMA_PERP
 from .thermostat import weight
 
 
 @nb.njit(cache=True, inline="always")
-def _ser_pass(second, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, dt, seed,
-              step, gaussian, with_perp, beta, dp, deps):
-    """Pass 1 (``second`` False): accumulate ``dp``; pass 2: accumulate ``deps``.
+def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
+              dt, seed, step, gaussian, with_perp, beta, dp, deps):
+    """Rows ``lo..hi-1`` of pass 1 (``second`` False: accumulate ``dp``) or pass 2 (``deps``).
 
     Returns the number of mechanical and conduction pair moves.
     """
     lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     n_mech = 0
     n_cond = 0
-    for i in range(pos.shape[0]):
+    for i in range(lo, hi):
         ti = typeid[i]
         mi = inv_mass[i]
         tag_i = tags[i]
@@ -108,57 +112,117 @@ def _ser_pass(second, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
     return n_mech, n_cond
 
 
+def _ser_factory(PARALLEL):
+    """The body of :func:`ser_step` (``PARALLEL``: of :func:`ser_step_parallel`)."""
+
+    @nb.njit(inline="always")
+    def _ser_pass(second, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, dt,
+                  seed, step, gaussian, with_perp, beta, dp, deps, schedule):
+        """One pass over the tasks, colour by colour; returns its number of pair moves."""
+        cell_start, task_cells, colour_start = schedule
+        ntask = task_cells.shape[0]
+        moves = np.zeros(ntask, np.int64)
+        for col in range(colour_start.shape[0] - 1):
+            if PARALLEL:
+                for t in nb.prange(colour_start[col], colour_start[col + 1]):
+                    n_mech, n_cond = _ser_rows(second, cell_start[task_cells[t, 0]],
+                                               cell_start[task_cells[t, 1]], pos, vel,
+                                               inv_mass, typeid, tags, L, periodic, nbr, count,
+                                               de, dt, seed, step, gaussian, with_perp, beta,
+                                               dp, deps)
+                    moves[t] = n_cond if second else n_mech
+            else:
+                for t in range(colour_start[col], colour_start[col + 1]):
+                    n_mech, n_cond = _ser_rows(second, cell_start[task_cells[t, 0]],
+                                               cell_start[task_cells[t, 1]], pos, vel,
+                                               inv_mass, typeid, tags, L, periodic, nbr, count,
+                                               de, dt, seed, step, gaussian, with_perp, beta,
+                                               dp, deps)
+                    moves[t] = n_cond if second else n_mech
+        return moves.sum()
+
+    @nb.njit(inline="always")
+    def body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+             law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters, schedule):
+        n = pos.shape[0]
+        invalid = 0
+        first = -1
+        for i in range(n):
+            ti = typeid[i]
+            beta[i] = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps[i])
+            if not valid_inverse_temperature(beta[i]):
+                invalid += 1
+                if first < 0:
+                    first = tags[i]
+            dp[i, 0] = 0.0
+            dp[i, 1] = 0.0
+            dp[i, 2] = 0.0
+            deps[i] = 0.0
+        if invalid:
+            counters[CNT_INVALID] += invalid
+            if counters[CNT_FIRST_TAG] < 0:
+                counters[CNT_FIRST_TAG] = first
+            return
+        with_perp = False
+        for a in range(de.shape[0]):
+            for b in range(de.shape[1]):
+                if de[a, b, DE_SIGMA_PERP] > 0.0:
+                    with_perp = True
+        n_mech = _ser_pass(False, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
+                           dt, seed, step, gaussian, with_perp, beta, dp, deps, schedule)
+        n_cond = _ser_pass(True, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
+                           dt, seed, step, gaussian, with_perp, beta, dp, deps, schedule)
+        negative = 0
+        for i in range(n):
+            mi = inv_mass[i]
+            vel[i, 0] += dp[i, 0] * mi
+            vel[i, 1] += dp[i, 1] * mi
+            vel[i, 2] += dp[i, 2] * mi
+            eps[i] += deps[i]
+            if not eps[i] > 0.0:
+                negative += 1
+                if first < 0:
+                    first = tags[i]
+        counters[CNT_MECH_MOVES] += n_mech
+        counters[CNT_COND_MOVES] += n_cond
+        counters[CNT_MECH_NEGATIVE] += negative
+        if negative and counters[CNT_FIRST_TAG] < 0:
+            counters[CNT_FIRST_TAG] = first
+
+    return body
+
+
+_SER = _ser_factory(False)
+_SER_PARALLEL = _ser_factory(True)
+
+
 @nb.njit(cache=True, error_model="numpy")
 def ser_step(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-             law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters):
+             law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters,
+             schedule=None):
     """One SER fluctuation/dissipation step of length ``dt`` (module docstring).
 
     ``vel`` and ``eps`` are updated in place; ``beta`` (N,), ``dp`` (N, 3) and ``deps`` (N,)
     are work arrays (overwritten). If an internal temperature is invalid before the step,
     nothing is changed and ``CNT_INVALID`` counts the particles; internal energies that end
     ``<= 0`` are counted in ``CNT_MECH_NEGATIVE`` (``CNT_FIRST_TAG``: the first one's tag).
+
+    ``schedule``: the list's pair order (:func:`dissipy.forces.sweep.fd_sweep`); ``None``:
+    row order.
     """
-    n = pos.shape[0]
-    invalid = 0
-    first = -1
-    for i in range(n):
-        ti = typeid[i]
-        beta[i] = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps[i])
-        if not valid_inverse_temperature(beta[i]):
-            invalid += 1
-            if first < 0:
-                first = tags[i]
-        dp[i, 0] = 0.0
-        dp[i, 1] = 0.0
-        dp[i, 2] = 0.0
-        deps[i] = 0.0
-    if invalid:
-        counters[CNT_INVALID] += invalid
-        if counters[CNT_FIRST_TAG] < 0:
-            counters[CNT_FIRST_TAG] = first
-        return
-    with_perp = False
-    for a in range(de.shape[0]):
-        for b in range(de.shape[1]):
-            if de[a, b, DE_SIGMA_PERP] > 0.0:
-                with_perp = True
-    n_mech, _ = _ser_pass(False, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
-                          de, dt, seed, step, gaussian, with_perp, beta, dp, deps)
-    _, n_cond = _ser_pass(True, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
-                          de, dt, seed, step, gaussian, with_perp, beta, dp, deps)
-    negative = 0
-    for i in range(n):
-        mi = inv_mass[i]
-        vel[i, 0] += dp[i, 0] * mi
-        vel[i, 1] += dp[i, 1] * mi
-        vel[i, 2] += dp[i, 2] * mi
-        eps[i] += deps[i]
-        if not eps[i] > 0.0:
-            negative += 1
-            if first < 0:
-                first = tags[i]
-    counters[CNT_MECH_MOVES] += n_mech
-    counters[CNT_COND_MOVES] += n_cond
-    counters[CNT_MECH_NEGATIVE] += negative
-    if negative and counters[CNT_FIRST_TAG] < 0:
-        counters[CNT_FIRST_TAG] = first
+    if schedule is None:
+        sched = _single_task(pos.shape[0])
+    else:
+        sched = schedule
+    _SER(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind, law_row,
+         law_table, dt, seed, step, gaussian, beta, dp, deps, counters, sched)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def ser_step_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
+                      law_kind, law_row, law_table, dt, seed, step, gaussian, beta, dp, deps,
+                      counters, schedule):
+    """:func:`ser_step` with the tasks of each colour on numba threads (same result)."""
+    _SER_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+                  law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters,
+                  schedule)

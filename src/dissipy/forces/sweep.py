@@ -1,10 +1,18 @@
 """Sequential pairwise fluctuation/dissipation sweep over a half neighbour list.
 
-Pairs are visited in list order (row ``i`` ascending, then its listed partners); each pair
-sees the velocities (and, for DPDE, the internal energies) already updated by the pairs
-before it. Because rows are sorted by (cell, tag) at every list rebuild
-(:mod:`dissipy.neighbor.cells`), this order depends only on positions and tags, not on how
-the user stored the particles. The noise of a pair is keyed on (seed, stream, step) and
+Pairs are visited in the order of the list's schedule
+(:attr:`dissipy.neighbor.verlet.NeighborList.schedule`): colour by colour, task by task
+within a colour (a task is an x-row of cells, :func:`dissipy.neighbor.cells.cell_colouring`),
+row by row within a task (rows are sorted by (cell, tag)), listed partner by listed partner
+within a row; each pair sees the velocities (and, for DPDE, the internal energies) already
+updated by the pairs before it. This order depends only on positions and tags, not on how
+the user stored the particles, nor on the thread count: the tasks of one colour share no
+particle, so :func:`fd_sweep_parallel` and :func:`dpde_sweep_parallel` run them on numba
+threads (``prange``) and every particle still sees its pair updates in the same order
+(the parallel Shardlow sweep of Larentzos et al., Comput. Phys. Commun. 185, 1987 (2014),
+with the colours of :mod:`dissipy.neighbor.cells`). DPDE counters are accumulated per task
+and reduced in task order. Without a schedule (``schedule=None``) the sweep is one task of
+all rows in row order. The noise of a pair is keyed on (seed, stream, step) and
 counted by its tags (convention: :mod:`dissipy.random.dpd_noise`).
 
 One loop driver (the loop of :func:`_sweep_factory`) serves isothermal DPD and DPDE ("DPD,
@@ -37,6 +45,7 @@ from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CN
                         CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED,
                         NCOUNTERS, conduction_pair, metropolis_conduction_pair,
                         metropolis_mech_pair, ssa_mech_pair, valid_inverse_temperature)
+from .driver import _single_task
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA, DE_SIGMA, DE_SIGMA_PERP
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
@@ -52,97 +61,7 @@ def _impulse(scheme, u, mu_inv, gamma, sigma, kT, chi, dt, xi):
     return exact_ou_impulse(u, mu_inv, gamma, kT, chi, dt, xi)
 
 
-@nb.njit(cache=True)
-def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-             seed, step, gaussian, scheme, second_half=False):
-    """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order.
-
-    The noise stream is ``STREAM_SHARDLOW`` (S1) or ``STREAM_PETERS`` (exact OU); with
-    ``second_half`` (the second half-sweep of a symmetric splitting) it is the matching
-    ``*_SECOND_HALF`` stream, so the two half-sweeps of a step draw independent numbers.
-
-    Dispatches to the loop of :func:`_sweep_factory` specialised on compile-time constants
-    (scheme, whether any pair has a perpendicular friction), so those tests fold away in the
-    pair loop.
-    """
-    with_perp = False
-    for a in range(th.shape[0]):
-        for b in range(th.shape[1]):
-            if th[a, b, TH_GAMMA_PERP] > 0.0:
-                with_perp = True
-    if scheme == SHARDLOW_S1:
-        stream = STREAM_SHARDLOW_SECOND_HALF if second_half else STREAM_SHARDLOW
-    else:
-        stream = STREAM_PETERS_SECOND_HALF if second_half else STREAM_PETERS
-    # DPDE arrays are not used by the DPD schemes (their code folds away)
-    eps = np.zeros(1)
-    law_kind = np.zeros(1, np.int64)
-    law_row = np.zeros((1, NLAW))
-    law_table = np.zeros((1, 2, NTABLE_COLUMNS))
-    counters = np.zeros(NCOUNTERS, np.int64)
-    if scheme == SHARDLOW_S1:
-        if with_perp:
-            _SWEEP_S1_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
-                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
-                           law_table, counters)
-        else:
-            _SWEEP_S1(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
-                      counters)
-    else:
-        if with_perp:
-            _SWEEP_OU_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
-                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
-                           law_table, counters)
-        else:
-            _SWEEP_OU(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
-                      counters)
-
-
-@nb.njit(cache=True, error_model="numpy")
-def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-               law_row, law_table, dt, seed, step, gaussian, scheme, counters):
-    """One DPDE fluctuation/dissipation (+ conduction) sweep of length ``dt``, in pair order.
-
-    Parameters
-    ----------
-    de : (nt, nt, NDPDE) float64
-        :meth:`dissipy.forces.DPDEThermostat.compile` rows.
-    eps : (N,) float64
-        Internal energies [energy], updated in place.
-    law_kind, law_row, law_table
-        :meth:`dissipy.statelaws.StateLaws.compile` arrays (per type).
-    scheme : int
-        ``DPDE_SSA`` or ``DPDE_METROPOLIS``.
-    counters : (NCOUNTERS,) int64
-        Accumulated in place (layout :mod:`dissipy.forces.dpde_pair`).
-
-    Noise: the mechanical move draws ``dpd_pair_noise`` on ``STREAM_DPDE_MECH``; conduction
-    ``pair_noise_fast`` on ``STREAM_DPDE_COND``, taken as acting on the particle with the
-    lower tag (antisymmetric); the Metropolis uniforms are words 0 (mechanical) and 1
-    (conduction) of ``pair_uniforms`` on ``STREAM_DPDE_ACCEPT``. All at level ``step``.
-
-    SSA (not Metropolized): a move that would make an internal energy ``<= 0`` is not
-    applied and is counted (``CNT_*_NEGATIVE``); the caller stops the run. Metropolized: such
-    a move is rejected and counted, and the run goes on.
-    """
-    with_perp = False
-    for a in range(de.shape[0]):
-        for b in range(de.shape[1]):
-            if de[a, b, DE_SIGMA_PERP] > 0.0:
-                with_perp = True
-    if scheme == DPDE_SSA:
-        _SWEEP_SSA(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0, dt, seed,
-                   step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind, law_row,
-                   law_table, counters)
-    else:
-        _SWEEP_METROPOLIS(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0,
-                          dt, seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind,
-                          law_row, law_table, counters)
-
-
-def _sweep_factory(SCHEME, PERP=False):
+def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
     """The pair loop of every sweep, specialised on the constants ``SCHEME`` and ``PERP``.
 
     ``SCHEME`` and (DPD only) ``PERP`` (whether some pair has a perpendicular friction) are
@@ -153,18 +72,20 @@ def _sweep_factory(SCHEME, PERP=False):
     loop. The DPDE specialisations read the perpendicular flag from the ``with_perp``
     argument. ``th`` holds DPD thermostat rows (``TH_*``) for the DPD schemes and DPDE rows
     (``DE_*``, the same slots for r_cut, sigma, sigma_perp and the exponent) for DPDE.
-    The returned loop is inlined into its callers, which numba caches.
+    The returned loop is inlined into its callers, which numba caches. ``PARALLEL`` makes
+    the loop over the tasks of one colour a ``prange`` (callers compiled with
+    ``parallel=True``); the order of the updates of every particle is the same either way.
     """
 
     @nb.njit(inline="always")
-    def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-               step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table, counters):
+    def _rows(lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+              seed, step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table):
+        """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters."""
         lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
-        n = pos.shape[0]
         # DPDE counters, kept in registers
         n_mech = n_mech_rej = n_mech_neg = n_cond = n_cond_rej = n_cond_neg = n_invalid = 0
-        first_tag = counters[CNT_FIRST_TAG]
-        for i in range(n):
+        first_tag = -1
+        for i in range(lo, hi):
             ti = typeid[i]
             xi_ = pos[i, 0]
             yi_ = pos[i, 1]
@@ -341,22 +262,213 @@ def _sweep_factory(SCHEME, PERP=False):
             vel[i, 2] = viz
             if SCHEME >= DPDE_SSA:
                 eps[i] = eps_i
+        return n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid, first_tag
+
+    @nb.njit(inline="always")
+    def _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L, periodic,
+              nbr, count, th, kT, dt, seed, step, gaussian, stream, with_perp, eps, law_kind,
+              law_row, law_table):
+        """Run task ``t`` (a range of cells); store its counters in row ``t`` of ``ipart``."""
+        (n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid,
+         first_tag) = _rows(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]], pos, vel,
+                            inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+                            step, gaussian, stream, with_perp, eps, law_kind, law_row,
+                            law_table)
+        ipart[t, 0] = n_mech
+        ipart[t, 1] = n_mech_rej
+        ipart[t, 2] = n_mech_neg
+        ipart[t, 3] = n_cond
+        ipart[t, 4] = n_cond_rej
+        ipart[t, 5] = n_cond_neg
+        ipart[t, 6] = n_invalid
+        ipart[t, 7] = first_tag
+
+    @nb.njit(inline="always")
+    def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+               step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table, counters,
+               schedule):
+        cell_start, task_cells, colour_start = schedule
+        ntask = task_cells.shape[0]
+        ipart = np.zeros((ntask, 8), np.int64)
+        for col in range(colour_start.shape[0] - 1):
+            if PARALLEL:
+                for t in nb.prange(colour_start[col], colour_start[col + 1]):
+                    _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L,
+                          periodic, nbr, count, th, kT, dt, seed, step, gaussian, stream,
+                          with_perp, eps, law_kind, law_row, law_table)
+            else:
+                for t in range(colour_start[col], colour_start[col + 1]):
+                    _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L,
+                          periodic, nbr, count, th, kT, dt, seed, step, gaussian, stream,
+                          with_perp, eps, law_kind, law_row, law_table)
         if SCHEME >= DPDE_SSA:
-            counters[CNT_MECH_MOVES] += n_mech
-            counters[CNT_MECH_REJECTED] += n_mech_rej
-            counters[CNT_MECH_NEGATIVE] += n_mech_neg
-            counters[CNT_COND_MOVES] += n_cond
-            counters[CNT_COND_REJECTED] += n_cond_rej
-            counters[CNT_COND_NEGATIVE] += n_cond_neg
-            counters[CNT_INVALID] += n_invalid
+            # reduction in task order (the same for any thread count)
+            first_tag = counters[CNT_FIRST_TAG]
+            for t in range(ntask):
+                counters[CNT_MECH_MOVES] += ipart[t, 0]
+                counters[CNT_MECH_REJECTED] += ipart[t, 1]
+                counters[CNT_MECH_NEGATIVE] += ipart[t, 2]
+                counters[CNT_COND_MOVES] += ipart[t, 3]
+                counters[CNT_COND_REJECTED] += ipart[t, 4]
+                counters[CNT_COND_NEGATIVE] += ipart[t, 5]
+                counters[CNT_INVALID] += ipart[t, 6]
+                if first_tag < 0:
+                    first_tag = ipart[t, 7]
             counters[CNT_FIRST_TAG] = first_tag
 
     return _sweep
 
 
-_SWEEP_S1 = _sweep_factory(SHARDLOW_S1, False)
-_SWEEP_S1_PERP = _sweep_factory(SHARDLOW_S1, True)
-_SWEEP_OU = _sweep_factory(EXACT_OU, False)
-_SWEEP_OU_PERP = _sweep_factory(EXACT_OU, True)
-_SWEEP_SSA = _sweep_factory(DPDE_SSA)
-_SWEEP_METROPOLIS = _sweep_factory(DPDE_METROPOLIS)
+def _entry_factory(PARALLEL):
+    """The bodies of the sweep entry points (``PARALLEL``: of the threaded ones)."""
+    SW_S1 = _sweep_factory(SHARDLOW_S1, False, PARALLEL)
+    SW_S1_PERP = _sweep_factory(SHARDLOW_S1, True, PARALLEL)
+    SW_OU = _sweep_factory(EXACT_OU, False, PARALLEL)
+    SW_OU_PERP = _sweep_factory(EXACT_OU, True, PARALLEL)
+    SW_SSA = _sweep_factory(DPDE_SSA, False, PARALLEL)
+    SW_METROPOLIS = _sweep_factory(DPDE_METROPOLIS, False, PARALLEL)
+
+    @nb.njit(inline="always")
+    def fd_body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+                step, gaussian, scheme, second_half, schedule):
+        with_perp = False
+        for a in range(th.shape[0]):
+            for b in range(th.shape[1]):
+                if th[a, b, TH_GAMMA_PERP] > 0.0:
+                    with_perp = True
+        if scheme == SHARDLOW_S1:
+            stream = STREAM_SHARDLOW_SECOND_HALF if second_half else STREAM_SHARDLOW
+        else:
+            stream = STREAM_PETERS_SECOND_HALF if second_half else STREAM_PETERS
+        # DPDE arrays are not used by the DPD schemes (their code folds away)
+        eps = np.zeros(1)
+        law_kind = np.zeros(1, np.int64)
+        law_row = np.zeros((1, NLAW))
+        law_table = np.zeros((1, 2, NTABLE_COLUMNS))
+        counters = np.zeros(NCOUNTERS, np.int64)
+        if scheme == SHARDLOW_S1:
+            if with_perp:
+                SW_S1_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
+                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
+                           law_table, counters, schedule)
+            else:
+                SW_S1(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
+                      counters, schedule)
+        else:
+            if with_perp:
+                SW_OU_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
+                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
+                           law_table, counters, schedule)
+            else:
+                SW_OU(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
+                      counters, schedule)
+
+    @nb.njit(inline="always")
+    def dpde_body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+                  law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule):
+        with_perp = False
+        for a in range(de.shape[0]):
+            for b in range(de.shape[1]):
+                if de[a, b, DE_SIGMA_PERP] > 0.0:
+                    with_perp = True
+        if scheme == DPDE_SSA:
+            SW_SSA(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0, dt, seed,
+                   step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind, law_row,
+                   law_table, counters, schedule)
+        else:
+            SW_METROPOLIS(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0,
+                          dt, seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind,
+                          law_row, law_table, counters, schedule)
+
+    return fd_body, dpde_body
+
+
+_FD_SWEEP, _DPDE_SWEEP = _entry_factory(False)
+_FD_SWEEP_PARALLEL, _DPDE_SWEEP_PARALLEL = _entry_factory(True)
+
+
+@nb.njit(cache=True)
+def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+             seed, step, gaussian, scheme, second_half=False, schedule=None):
+    """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order.
+
+    The noise stream is ``STREAM_SHARDLOW`` (S1) or ``STREAM_PETERS`` (exact OU); with
+    ``second_half`` (the second half-sweep of a symmetric splitting) it is the matching
+    ``*_SECOND_HALF`` stream, so the two half-sweeps of a step draw independent numbers.
+
+    Dispatches to the loop of :func:`_sweep_factory` specialised on compile-time constants
+    (scheme, whether any pair has a perpendicular friction), so those tests fold away in the
+    pair loop.
+
+    ``schedule`` is the list's ``(cell_start, task_cells, colour_start)``
+    (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`): the pair order (module
+    docstring); ``None``: row order. Serial; :func:`fd_sweep_parallel` gives the same bits.
+    """
+    if schedule is None:
+        sched = _single_task(pos.shape[0])
+    else:
+        sched = schedule
+    _FD_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
+              step, gaussian, scheme, second_half, sched)
+
+
+@nb.njit(cache=True, parallel=True)
+def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                      seed, step, gaussian, scheme, second_half, schedule):
+    """:func:`fd_sweep` with the tasks of each colour on numba threads (same result).
+
+    ``schedule`` is required and must come from a coloured grid
+    (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
+    """
+    _FD_SWEEP_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                       seed, step, gaussian, scheme, second_half, schedule)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+               law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule=None):
+    """One DPDE fluctuation/dissipation (+ conduction) sweep of length ``dt``, in pair order.
+
+    Parameters
+    ----------
+    de : (nt, nt, NDPDE) float64
+        :meth:`dissipy.forces.DPDEThermostat.compile` rows.
+    eps : (N,) float64
+        Internal energies [energy], updated in place.
+    law_kind, law_row, law_table
+        :meth:`dissipy.statelaws.StateLaws.compile` arrays (per type).
+    scheme : int
+        ``DPDE_SSA`` or ``DPDE_METROPOLIS``.
+    counters : (NCOUNTERS,) int64
+        Accumulated in place (layout :mod:`dissipy.forces.dpde_pair`).
+
+    Noise: the mechanical move draws ``dpd_pair_noise`` on ``STREAM_DPDE_MECH``; conduction
+    ``pair_noise_fast`` on ``STREAM_DPDE_COND``, taken as acting on the particle with the
+    lower tag (antisymmetric); the Metropolis uniforms are words 0 (mechanical) and 1
+    (conduction) of ``pair_uniforms`` on ``STREAM_DPDE_ACCEPT``. All at level ``step``.
+
+    SSA (not Metropolized): a move that would make an internal energy ``<= 0`` is not
+    applied and is counted (``CNT_*_NEGATIVE``); the caller stops the run. Metropolized: such
+    a move is rejected and counted, and the run goes on.
+
+    ``schedule``: as :func:`fd_sweep`; :func:`dpde_sweep_parallel` gives the same bits on
+    threads.
+    """
+    if schedule is None:
+        sched = _single_task(pos.shape[0])
+    else:
+        sched = schedule
+    _DPDE_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+                law_row, law_table, dt, seed, step, gaussian, scheme, counters, sched)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def dpde_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
+                        law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
+                        counters, schedule):
+    """:func:`dpde_sweep` with the tasks of each colour on numba threads (same result)."""
+    _DPDE_SWEEP_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
+                         law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
+                         counters, schedule)

@@ -4,6 +4,10 @@ Particles are reordered by (cell index, tag) at each neighbour-list rebuild. Thi
 keeps neighbours close in memory, and it makes the storage order canonical: whatever order
 the user's arrays had, after a rebuild the rows are in the same order, so sequential
 pair sweeps (Shardlow) visit pairs in an order that depends on positions and tags only.
+
+The cells are also the unit of parallel work of the pair loops (:func:`cell_colouring`): a
+*task* is all rows of one x-row of cells, and tasks of one colour share no particle, so
+they can run on different threads while the result stays that of one fixed serial order.
 """
 
 import numba as nb
@@ -13,6 +17,79 @@ import numpy as np
 def cell_grid(lengths, r_list, subdivision=1):
     """Number of cells per axis: as many as fit with edge >= ``r_list / subdivision``."""
     return np.maximum(1, np.floor(np.asarray(lengths) * subdivision / r_list).astype(np.int64))
+
+
+def colourable_grid(ncell, periodic, reach=1):
+    """Cell grid made colourable, and the colouring period along y and z.
+
+    Returns ``(ncell, periods)``. When every axis has at least ``2 reach + 1`` cells (the
+    half-stencil mode of :func:`stencil_table`), ``periods = (p_y, p_z)`` with
+    ``p_y = 2 reach + 1`` and ``p_z = reach + 1`` (``2 reach + 1`` where a periodic z axis
+    would otherwise drop below ``2 reach + 1`` cells), and on a *periodic* y or z axis the
+    number of cells is lowered to a multiple of its period (the cells are enlarged, so their
+    edge stays ``>= r_list / reach``; x is never changed). Otherwise the grid is returned
+    unchanged and ``periods`` is None (too small to colour: the pair loops run serially).
+    """
+    ncell = np.asarray(ncell, dtype=np.int64).copy()
+    wide = 2 * reach + 1
+    if not np.all(ncell >= wide):
+        return ncell, None
+    periods = np.array([wide, reach + 1], dtype=np.int64)
+    if periodic[2] and (ncell[2] // periods[1]) * periods[1] < wide:
+        periods[1] = wide
+    for d in (1, 2):
+        if periodic[d]:
+            ncell[d] = (ncell[d] // periods[d - 1]) * periods[d - 1]
+    return ncell, periods
+
+
+def cell_colouring(ncell, periods):
+    """Tasks (x-rows of cells) grouped by colour; same-colour tasks share no particle.
+
+    Returns ``(task_cells, colour_start)``. Task ``t`` is the cell range
+    ``task_cells[t, 0] <= c < task_cells[t, 1]``: the ``n_x`` cells ``(0..n_x-1, b, c)`` of
+    one x-row (a "pencil"), whose rows are contiguous in the (cell, tag) order. The tasks of
+    colour ``k`` are ``colour_start[k] <= t < colour_start[k + 1]``, in increasing cell
+    order; the colour of pencil ``(b, c)`` is ``(b mod p_y) + p_y (c mod p_z)`` with the
+    periods of :func:`colourable_grid` (6 colours for ``reach = 1``). With
+    ``periods = None`` (grid too small) there is a single task holding every cell (the
+    loops then run serially in row order).
+
+    Why two tasks of one colour touch no common particle. The task of a pencil updates the
+    particles ``i`` of its cells and their listed partners ``j``, which lie in the cell of
+    ``i`` or in a cell of the half stencil of :func:`stencil_table` (offsets with
+    ``dz > 0``, or ``dz = 0, dy > 0``, or ``dz = dy = 0, dx > 0``, each in ``[-r, r]``,
+    ``r = reach``). So the touched cells have y in ``b + [-r, r]`` and z in ``c + [0, r]``
+    (modulo the grid size on periodic axes): intervals of width ``w_y = 2r + 1`` and
+    ``w_z = r + 1``. Two distinct pencils of one colour differ along y or z (axis ``d``) by a
+    nonzero multiple of the period ``p >= w`` of that axis. Non-periodic axis: the distance
+    ``>= p >= w`` separates the two intervals. Periodic axis of ``n`` cells: ``p`` divides
+    ``n`` (:func:`colourable_grid`), so the difference modulo ``n`` is ``delta``, a multiple
+    of ``p`` in ``[p, n - p]``; intervals of width ``w`` starting ``delta`` apart overlap
+    modulo ``n`` only if ``delta < w`` or ``n - delta < w``, and both are ``>= p >= w``.
+    The touched sets are disjoint along ``d``, hence disjoint: in one colour each particle
+    is updated by one task at most, and running the tasks of a colour concurrently gives
+    the bits of running them one after the other, in any order.
+
+    (Pencils rather than single cells: 6 colours instead of 18, so 3 times fewer thread
+    barriers per loop, with ``n_y n_z / 6`` tasks per colour.)
+    """
+    ncell = np.asarray(ncell, dtype=np.int64)
+    total = int(np.prod(ncell))
+    if periods is None:
+        return np.array([[0, total]], dtype=np.int64), np.array([0, 1], dtype=np.int64)
+    nx, ny, nz = (int(x) for x in ncell)
+    py, pz = (int(x) for x in periods)
+    b, c = np.meshgrid(np.arange(ny), np.arange(nz), indexing="ij")
+    b, c = b.ravel(), c.ravel()
+    colour = (b % py) + py * (c % pz)
+    first = nx * (b + ny * c)
+    order = np.lexsort((first, colour))
+    task_cells = np.stack([first[order], first[order] + nx], axis=1).astype(np.int64)
+    ncolours = py * pz
+    colour_start = np.zeros(ncolours + 1, np.int64)
+    np.cumsum(np.bincount(colour, minlength=ncolours), out=colour_start[1:])
+    return np.ascontiguousarray(task_cells), colour_start
 
 
 def stencil_table(ncell, periodic, lengths, reach=1):

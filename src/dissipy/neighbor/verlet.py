@@ -8,6 +8,13 @@ largest count it needed, and Python grows the buffer and rebuilds when it overfl
 The list is rebuilt when some particle moved more than half the skin since the last build.
 Each rebuild wraps positions, sorts particles by (cell, tag) (see :mod:`.cells`) and permutes
 every state field accordingly.
+
+The list also carries the *schedule* of the pair loops (:attr:`NeighborList.schedule`):
+``(cell_start, task_cells, colour_start)``, the rows of each cell and the tasks (x-rows of
+cells) grouped by colour (:func:`.cells.cell_colouring`). The pair loops visit pairs colour
+by colour, task by task in a colour, row by row in a task (cell by cell, then by tag),
+partner by partner in a row; the tasks of one colour may run on different threads
+(:meth:`NeighborList.threaded`).
 """
 
 import numba as nb
@@ -15,7 +22,7 @@ import numpy as np
 
 from ..errors import InputError, SimulationError
 from ..state.geometry import box_scalars, min_image, wrap_positions
-from .cells import cell_grid, sort_by_cell, stencil_table
+from .cells import cell_colouring, cell_grid, colourable_grid, sort_by_cell, stencil_table
 
 
 @nb.njit(cache=True, inline="always")
@@ -121,6 +128,10 @@ def build_half_list_serial(pos, sorted_cell, cell_start, stencil, shift, offsets
 #: below this many particles the list is built serially
 PARALLEL_BUILD_MIN = 20000
 
+#: below this many particles the pair loops (forces, sweeps, SER) run serially, in the same
+#: order (so with the same result); tests lower it to exercise the threaded path
+PARALLEL_PAIR_MIN = 8000
+
 
 @nb.njit(cache=True)
 def remove_same_molecule(nbr, count, molecule):
@@ -190,15 +201,34 @@ class NeighborList:
         self.builds = 0
         self._grid = None
         self.exclude_same_molecule = bool(exclude_same_molecule)
+        #: ``(cell_start, task_cells, colour_start)`` of the last build (pair-loop order)
+        self.schedule = None
+        #: whether the grid of the last build could be coloured (else: serial loops only)
+        self.colourable = False
 
     def _grid_for(self, box):
         key = (box.lengths, box.periodic)
         if self._grid is None or self._grid[0] != key:
-            ncell = cell_grid(box.lengths, self.r_list, CELL_SUBDIVISION)
+            ncell, periods = colourable_grid(cell_grid(box.lengths, self.r_list,
+                                                       CELL_SUBDIVISION),
+                                             box.periodic, CELL_SUBDIVISION)
             stencil, shift, offsets, half = stencil_table(ncell, box.periodic, box.lengths,
                                                           CELL_SUBDIVISION)
-            self._grid = (key, ncell, stencil, shift, offsets, half)
-        return self._grid[1:]
+            if not half:
+                periods = None
+            task_cells, colour_start = cell_colouring(ncell, periods)
+            self._grid = (key, ncell, stencil, shift, offsets, half, task_cells,
+                          colour_start, periods is not None)
+        return self._grid[1:6]
+
+    def threaded(self) -> bool:
+        """Whether the pair loops should use the threaded kernels for the current list.
+
+        True when the grid is coloured, the system has at least :data:`PARALLEL_PAIR_MIN`
+        particles and numba has more than one thread. The result does not depend on it.
+        """
+        return (self.colourable and self.count.shape[0] >= PARALLEL_PAIR_MIN
+                and nb.get_num_threads() > 1)
 
     def needs_rebuild(self, state) -> bool:
         """Whether some particle moved more than half the skin since the last build."""
@@ -220,6 +250,8 @@ class NeighborList:
         perm, cell_start, sorted_cell = sort_by_cell(state.positions, state.tags, box.lo_array,
                                                      box.L, ncell)
         state.permute(perm)
+        self.schedule = (cell_start, self._grid[6], self._grid[7])
+        self.colourable = self._grid[8]
         n = state.n
         if self.capacity == 0:
             density = n / box.volume
