@@ -219,3 +219,16 @@ def by_tag(state, array):
 def by_tag_fixture():
     """:func:`by_tag`: compare per-particle arrays across reorderings."""
     return by_tag
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run ``dissipy`` in-process: ``cli(*args) -> (exit_code, stdout, stderr)``."""
+    from dissipy.cli.main import main
+
+    def call(*args):
+        code = main([str(a) for a in args])
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return call

@@ -31,19 +31,6 @@ TINY = ["reference.n_molecules=64", "reference.density=0.2",
         "dpde.timestep=0.005"]
 
 
-@pytest.fixture
-def cli(capsys):
-    """``cli(*args) -> (exit_code, stdout, stderr)``, in-process."""
-    from dissipy.cli.main import main
-
-    def call(*args):
-        code = main([str(a) for a in args])
-        out = capsys.readouterr()
-        return code, out.out, out.err
-
-    return call
-
-
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     from dissipy.cli.main import main
