@@ -148,3 +148,8 @@ def test_kappa_not_determined_when_the_reference_does_not_relax(tmp_path, monkey
     assert "not determined" in (out / "report.md").read_text()
     assert tomllib.loads((out / "dpde_input.toml").read_text())["dynamics"]["thermostat"][0][
         "kappa"] == 0.0
+
+
+def test_run_refuses_a_parametrize_input_with_a_hint(cli, tmp_path):
+    code, _, err = cli("run", EXAMPLE, "--output", tmp_path / "o")
+    assert code == 2 and "dissipy parametrize" in err

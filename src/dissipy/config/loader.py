@@ -111,6 +111,10 @@ def apply_overrides(data: dict, overrides) -> list:
 
 def validate(data: dict, source: str = "<string>", base_dir: str = ".", check_files: bool = True):
     """Validate plain data against the schema, then the cross-checks; raise or return config."""
+    if isinstance(data, dict) and {"molecule", "reference"} <= set(data):
+        raise ConfigError([Problem("", "this is an input of `dissipy parametrize` (it has "
+                                   "[molecule] and [reference]); run `dissipy parametrize "
+                                   f"{source}` instead")], source)
     model = config_model()
     try:
         cfg = model.model_validate(data)
