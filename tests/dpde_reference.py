@@ -20,6 +20,7 @@ import numpy as np
 
 import dissipy as dp
 from dissipy.forces.dpde_pair import CNT_FIRST_TAG, NCOUNTERS
+from dissipy.forces.driver import row_order
 from dissipy.forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep
 from dissipy.random import STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_MECH
 from dissipy.random.dpd_noise import dpd_pair_noise_array
@@ -149,7 +150,8 @@ def run_kernel_sweep(snap, box, th, laws, dt, scheme, step, seed=SEED):
     counters = new_counters()
     dpde_sweep(snap["pos"], vel, 1.0 / snap["masses"], snap["typeid"], snap["tags"], box.L,
                box.periodic_array, snap["nbr"], snap["count"], th.compile(names), eps, kind,
-               row, table, dt, seed, step, th.gaussian, scheme, counters)
+               row, table, dt, seed, step, th.gaussian, scheme, counters,
+               row_order(len(eps)))
     return vel, eps, counters
 
 
@@ -438,7 +440,7 @@ def isolated_pairs(scheme, dt, n_pairs, n_steps, c_v=10.0, eps0=10.0, sigma=3.0,
     for step in range(n_steps):
         dpde_sweep(pos, vel, 1.0 / mass, np.zeros(n, np.int32), np.arange(n, dtype=np.int64),
                    np.full(3, 10.0), np.zeros(3, np.bool_), nbr, count, de, eps, kind, row,
-                   table, dt, seed, step, True, scheme, counters)
+                   table, dt, seed, step, True, scheme, counters, row_order(n))
         if step % observe_every == 0:
             vij = vel[0::2] - vel[1::2]
             u = (vij * e).sum(axis=1)

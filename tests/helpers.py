@@ -16,6 +16,7 @@ Import from a test module with::
 import numpy as np
 
 import dissipy as dp
+from dissipy.forces.driver import row_order
 from dissipy.forces.sweep import fd_sweep
 
 
@@ -170,7 +171,7 @@ def sweep_isolated_pairs(scheme, gamma, dt, n_pairs, n_steps, r=0.25, masses=(1.
     w2 = np.empty((n_steps, n_pairs))
     for step in range(n_steps):
         fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th_params, kT, dt,
-                 seed, step, noise == "gaussian", scheme)
+                 seed, step, noise == "gaussian", scheme, False, row_order(len(tags)))
         vij = vel[0::2] - vel[1::2]
         u = (vij * e).sum(axis=1)
         w = vij - u[:, None] * e

@@ -25,7 +25,7 @@ import pytest
 import dissipy as dp
 from dissipy.analysis.thermo import internal_temperatures
 from dissipy.dynamics import DPDEMetropolis, DPDESER, DPDEShardlow, DPDEVerlet
-from dissipy.forces.driver import pair_forces_dpde
+from dissipy.forces.driver import pair_forces_dpde, row_order
 from dissipy.forces.ser import ser_step
 from dissipy.statelaws import IdealLaw, StateLaws
 
@@ -85,7 +85,7 @@ def test_dpde_force_loop_equals_numpy_reference(case):
                      sim.box.L, sim.box.periodic_array, snap["nbr"], snap["count"], sim.cut_sq,
                      sim.styles, sim.pair_params, sim.tables, it.params, snap["eps"],
                      it.law_kind, it.law_row, it.law_table, 0.04, SEED, 3, True, f, virial,
-                     rate, it.counters)
+                     rate, it.counters, row_order(n))
     f_ref, rate_ref = reference_dpde_forces(snap, sim.box, it.thermostat, it.laws, 0.04, 3,
                                             soft_a=25.0)
     np.testing.assert_allclose(f, f_ref, rtol=0, atol=1e-11)
@@ -103,7 +103,7 @@ def _ser_kernel(snap, sim, th, laws, dt, step):
     ser_step(snap["pos"], vel, 1 / snap["masses"], snap["typeid"], snap["tags"], sim.box.L,
              sim.box.periodic_array, snap["nbr"], snap["count"], th.compile(names), eps, kind,
              row, table, dt, SEED, step, th.gaussian, np.empty(n), np.empty((n, 3)),
-             np.empty(n), counters)
+             np.empty(n), counters, row_order(n))
     return vel, eps, counters
 
 

@@ -23,7 +23,7 @@ import pytest
 import dissipy as dp
 from dissipy.dynamics import DPDEMetropolis, DPDEShardlow, Shardlow
 from dissipy.forces.driver import (pair_forces, pair_forces_dpde, pair_forces_dpde_parallel,
-                                   pair_forces_parallel)
+                                   pair_forces_parallel, row_order)
 from dissipy.forces.dpde_pair import CNT_FIRST_TAG, NCOUNTERS
 from dissipy.forces.ser import ser_step, ser_step_parallel
 from dissipy.forces.sweep import (DPDE_METROPOLIS, DPDE_SSA, EXACT_OU, SHARDLOW_S1, dpde_sweep,
@@ -214,7 +214,7 @@ def test_dpd_sweeps_bitwise_for_any_thread_count(scheme, gamma_perp):
     rows = s.velocities.copy()
     fd_sweep(s.positions, rows, sim.inv_mass, s.typeid, s.tags, sim.box.L,
              sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
-             1.0, 0.04, SEED, 7, True, scheme, False)
+             1.0, 0.04, SEED, 7, True, scheme, False, row_order(s.n))
     assert not np.array_equal(rows, ref)
 
 

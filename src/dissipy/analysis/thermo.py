@@ -49,7 +49,8 @@ def configurational_temperature(sim) -> float:
     _, lap = pair_forces(s.positions, s.velocities, s.typeid, s.tags, sim.box.L,
                          sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
                          sim.styles, sim.pair_params, sim.tables, False, sim.thermostat_params,
-                         sim.integrator.timestep, sim.seed, 0, True, True, f, virial)
+                         sim.integrator.timestep, sim.seed, 0, True, True, f, virial,
+                         sim.nlist.schedule)
     return float(np.einsum("ij,ij->", f, f) / lap) if lap != 0 else float("nan")
 
 

@@ -30,8 +30,8 @@ and every force, heating rate and virial entry is summed in the same order as in
 serial :func:`pair_forces` / :func:`pair_forces_dpde`: the result is bit-identical for any
 thread count and for either entry point. The potential energy, the
 virial, the Laplacian and the DPDE counters are accumulated per task and reduced in task
-order afterwards. Without a schedule (``schedule=None``) the loop is one task of all rows
-in row order.
+order afterwards. Every entry point takes the schedule (one signature per kernel, so one
+compilation); :func:`row_order` is the schedule of plain row order.
 """
 
 import math
@@ -53,12 +53,16 @@ from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA
                          TH_SIGMA_PERP, weight)
 
 
-@nb.njit(cache=True)
-def _single_task(n):
-    """The schedule of ``schedule=None``: one task of all ``n`` rows, in row order."""
+def row_order(n):
+    """The schedule of plain row order: one task (one "cell") of all ``n`` rows, one colour.
+
+    For calling the pair kernels on arrays that do not come from a
+    :class:`~dissipy.neighbor.verlet.NeighborList` (whose :attr:`schedule` they take
+    otherwise). Serial kernels only: the threaded ones need a coloured schedule.
+    """
     task_cells = np.zeros((1, 2), np.int64)
     task_cells[0, 1] = 1
-    return np.array([0, n], np.int64), task_cells, np.array([0, 1], np.int64)
+    return np.array([0, int(n)], np.int64), task_cells, np.array([0, 1], np.int64)
 
 
 def _pair_loop_factory(DPDE, PARALLEL):
@@ -402,7 +406,7 @@ _PAIR_FORCES_DPDE_PARALLEL = _pair_forces_dpde_factory(True)
 @nb.njit(cache=True)
 def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                 with_thermostat, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                schedule=None):
+                schedule):
     """Accumulate pair forces into ``forces`` (zeroed here).
 
     The loop body (:func:`_pair_loop_factory`) is inlined with compile-time constants for
@@ -410,16 +414,13 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
     style dispatch and the thermostat test fold away there; every other combination runs
     the generic copy. ``schedule`` is the list's ``(cell_start, task_cells,
     colour_start)`` (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`), which sets the
-    pair order (module docstring); ``None``: row order. Serial; :func:`pair_forces_parallel`
+    pair order (module docstring); :func:`row_order` for plain row order. Serial;
+    :func:`pair_forces_parallel`
     gives the same bits on threads. See :func:`_pair_loop_factory` for the parameters.
     """
-    if schedule is None:
-        sched = _single_task(pos.shape[0])
-    else:
-        sched = schedule
     return _PAIR_FORCES(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
                         tables, with_thermostat, th, dt, seed, step, gaussian, want_laplacian,
-                        forces, virial, sched)
+                        forces, virial, schedule)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -439,7 +440,7 @@ def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq
 @nb.njit(cache=True, error_model="numpy")
 def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
                      prm, tables, de, eps, law_kind, law_row, law_table, dt, seed, step,
-                     gaussian, forces, virial, deps, counters, schedule=None):
+                     gaussian, forces, virial, deps, counters, schedule):
     """Conservative + DPDE dissipative/random forces, and the heating rates ``deps``.
 
     As :func:`pair_forces` with the thermostat on, but ``de`` holds DPDE rows
@@ -449,13 +450,9 @@ def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, 
     the lower tag) at level ``step``. A pair with an invalid internal temperature is skipped
     and counted in ``counters[CNT_INVALID]``. ``schedule``: as :func:`pair_forces`.
     """
-    if schedule is None:
-        sched = _single_task(pos.shape[0])
-    else:
-        sched = schedule
     return _PAIR_FORCES_DPDE(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq,
                              styles, prm, tables, de, eps, law_kind, law_row, law_table, dt,
-                             seed, step, gaussian, forces, virial, deps, counters, sched)
+                             seed, step, gaussian, forces, virial, deps, counters, schedule)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")

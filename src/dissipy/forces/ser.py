@@ -39,7 +39,6 @@ from ..statelaws.dispatch import inverse_temperature
 from .dpde_pair import (CNT_COND_MOVES, CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES,
                         CNT_MECH_NEGATIVE, conduction_pair, ser_pair_impulse,
                         valid_inverse_temperature)
-from .driver import _single_task
 from .dpde_thermostat import DE_ALPHA, DE_EXPONENT, DE_KAPPA, DE_RCUT, DE_SIGMA, DE_SIGMA_PERP
 from .thermostat import weight
 
@@ -199,7 +198,7 @@ _SER_PARALLEL = _ser_factory(True)
 @nb.njit(cache=True, error_model="numpy")
 def ser_step(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
              law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters,
-             schedule=None):
+             schedule):
     """One SER fluctuation/dissipation step of length ``dt`` (module docstring).
 
     ``vel`` and ``eps`` are updated in place; ``beta`` (N,), ``dp`` (N, 3) and ``deps`` (N,)
@@ -207,15 +206,10 @@ def ser_step(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
     nothing is changed and ``CNT_INVALID`` counts the particles; internal energies that end
     ``<= 0`` are counted in ``CNT_MECH_NEGATIVE`` (``CNT_FIRST_TAG``: the first one's tag).
 
-    ``schedule``: the list's pair order (:func:`dissipy.forces.sweep.fd_sweep`); ``None``:
-    row order.
+    ``schedule``: the list's pair order (:func:`dissipy.forces.sweep.fd_sweep`).
     """
-    if schedule is None:
-        sched = _single_task(pos.shape[0])
-    else:
-        sched = schedule
     _SER(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind, law_row,
-         law_table, dt, seed, step, gaussian, beta, dp, deps, counters, sched)
+         law_table, dt, seed, step, gaussian, beta, dp, deps, counters, schedule)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")

@@ -11,8 +11,8 @@ particle, so :func:`fd_sweep_parallel` and :func:`dpde_sweep_parallel` run them 
 threads (``prange``) and every particle still sees its pair updates in the same order
 (the parallel Shardlow sweep of Larentzos et al., Comput. Phys. Commun. 185, 1987 (2014),
 with the colours of :mod:`dissipy.neighbor.cells`). DPDE counters are accumulated per task
-and reduced in task order. Without a schedule (``schedule=None``) the sweep is one task of
-all rows in row order. The noise of a pair is keyed on (seed, stream, step) and
+and reduced in task order (:func:`dissipy.forces.driver.row_order`: the schedule of plain row
+order). The noise of a pair is keyed on (seed, stream, step) and
 counted by its tags (convention: :mod:`dissipy.random.dpd_noise`).
 
 One loop driver (the loop of :func:`_sweep_factory`) serves isothermal DPD and DPDE ("DPD,
@@ -45,7 +45,6 @@ from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CN
                         CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED,
                         NCOUNTERS, conduction_pair, metropolis_conduction_pair,
                         metropolis_mech_pair, ssa_mech_pair, valid_inverse_temperature)
-from .driver import _single_task
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA, DE_SIGMA, DE_SIGMA_PERP
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
@@ -391,7 +390,7 @@ _FD_SWEEP_PARALLEL, _DPDE_SWEEP_PARALLEL = _entry_factory(True)
 
 @nb.njit(cache=True)
 def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-             seed, step, gaussian, scheme, second_half=False, schedule=None):
+             seed, step, gaussian, scheme, second_half, schedule):
     """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order.
 
     The noise stream is ``STREAM_SHARDLOW`` (S1) or ``STREAM_PETERS`` (exact OU); with
@@ -404,14 +403,10 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
 
     ``schedule`` is the list's ``(cell_start, task_cells, colour_start)``
     (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`): the pair order (module
-    docstring); ``None``: row order. Serial; :func:`fd_sweep_parallel` gives the same bits.
+    docstring). Serial; :func:`fd_sweep_parallel` gives the same bits.
     """
-    if schedule is None:
-        sched = _single_task(pos.shape[0])
-    else:
-        sched = schedule
     _FD_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-              step, gaussian, scheme, second_half, sched)
+              step, gaussian, scheme, second_half, schedule)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -428,7 +423,7 @@ def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
 
 @nb.njit(cache=True, error_model="numpy")
 def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-               law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule=None):
+               law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule):
     """One DPDE fluctuation/dissipation (+ conduction) sweep of length ``dt``, in pair order.
 
     Parameters
@@ -456,12 +451,8 @@ def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, ep
     ``schedule``: as :func:`fd_sweep`; :func:`dpde_sweep_parallel` gives the same bits on
     threads.
     """
-    if schedule is None:
-        sched = _single_task(pos.shape[0])
-    else:
-        sched = schedule
     _DPDE_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-                law_row, law_table, dt, seed, step, gaussian, scheme, counters, sched)
+                law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
