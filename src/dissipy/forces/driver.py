@@ -39,9 +39,9 @@ import math
 import numba as nb
 import numpy as np
 
-from ..random.dpd_noise import dpd_pair_noise
+from ..random.batch import block_noise, pair_blocks
+from ..random.dpd_noise import perp_pair_noise
 from ..random.philox import STREAM_DPD_FORCE, STREAM_DPDE_COND, STREAM_DPDE_MECH
-from ..random.ziggurat import pair_noise_fast
 from ..state.geometry import box_scalars, min_image
 from ..statelaws.base import NLAW, NTABLE_COLUMNS
 from ..statelaws.dispatch import inverse_temperature
@@ -82,6 +82,19 @@ def _pair_loop_factory(DPDE, PARALLEL):
         """Rows ``lo`` to ``hi - 1`` (one task); returns its partial sums and counters."""
         inv_mass, eps, law_kind, law_row, law_table, deps, _ = dpde
         nforces = styles.shape[0] if style_hint < 0 else 1
+        # per-task buffers: the partners within the cut-off of one row and their noise blocks
+        cap = nbr.shape[1]
+        hit_j = np.empty(cap, np.int64)
+        hit_d = np.empty((4, cap))
+        words = np.empty((4, cap), np.uint64)
+        words_cond = np.empty((4, cap if DPDE else 0), np.uint64)
+        any_kappa = False
+        if DPDE and with_thermostat:
+            for a in range(th.shape[0]):
+                for b in range(th.shape[1]):
+                    if th[a, b, DE_KAPPA] > 0.0:
+                        any_kappa = True
+        stream = STREAM_DPDE_MECH if DPDE else STREAM_DPD_FORCE
         lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
         energy = 0.0
         laplacian = 0.0
@@ -107,15 +120,34 @@ def _pair_loop_factory(DPDE, PARALLEL):
             eps_i = 0.0
             if DPDE:
                 eps_i = eps[i]
+            # pass 1 (branch-free): the listed partners within the cut-off, in list order
+            nh = 0
             for c in range(count[i]):
                 j = nbr[i, c]
-                tj = typeid[j]
                 dx = min_image(xi_ - pos[j, 0], lx, hx)
                 dy = min_image(yi_ - pos[j, 1], ly, hy)
                 dz = min_image(zi_ - pos[j, 2], lz, hz)
                 r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= cut_sq[ti, tj]:
-                    continue
+                hit_j[nh] = j
+                hit_d[0, nh] = dx
+                hit_d[1, nh] = dy
+                hit_d[2, nh] = dz
+                hit_d[3, nh] = r2
+                nh += r2 < cut_sq[ti, typeid[j]]
+            # pass 2: their noise blocks at once (SIMD Philox, dissipy.random.batch)
+            if with_thermostat:
+                pair_blocks(seed, stream, step, tag_i, tags, hit_j, nh, words)
+                if any_kappa:
+                    pair_blocks(seed, STREAM_DPDE_COND, step, tag_i, tags, hit_j, nh,
+                                words_cond)
+            # pass 3: the pair forces
+            for h in range(nh):
+                j = hit_j[h]
+                tj = typeid[j]
+                dx = hit_d[0, h]
+                dy = hit_d[1, h]
+                dz = hit_d[2, h]
+                r2 = hit_d[3, h]
                 r = math.sqrt(r2)
                 inv_r = 1.0 / r
                 fc = 0.0  # conservative F(r), along e_ij
@@ -161,8 +193,12 @@ def _pair_loop_factory(DPDE, PARALLEL):
                                                  else tags[j])
                                 b_i = b_j = math.nan  # NaN forces: the caller stops the run
                             sperp = th[ti, tj, TH_SIGMA_PERP]
-                            xi, x1, x2, x3 = dpd_pair_noise(seed, STREAM_DPDE_MECH, step, tag_i,
-                                                            tags[j], gaussian, sperp > 0.0)
+                            xi = block_noise(words, h, seed, stream, step, tag_i, tags[j],
+                                             gaussian)
+                            x1 = x2 = x3 = 0.0
+                            if sperp > 0.0:
+                                x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i,
+                                                             tags[j], gaussian)
                             gx, gy, gz, rate = force_pair(vx, vy, vz, ex, ey, ez,
                                                           inv_mass[i] + inv_mass[j],
                                                           th[ti, tj, TH_SIGMA], sperp, b_i, b_j,
@@ -171,8 +207,8 @@ def _pair_loop_factory(DPDE, PARALLEL):
                             q = 0.0
                             if kappa > 0.0:
                                 # conduction noise acts on the lower tag (antisymmetric)
-                                zeta = pair_noise_fast(seed, STREAM_DPDE_COND, step, tag_i,
-                                                       tags[j], gaussian)
+                                zeta = block_noise(words_cond, h, seed, STREAM_DPDE_COND,
+                                                   step, tag_i, tags[j], gaussian)
                                 if tag_i > tags[j]:
                                     zeta = -zeta
                                 q = (kappa * chi * chi * (b_i - b_j)
@@ -182,8 +218,12 @@ def _pair_loop_factory(DPDE, PARALLEL):
                         else:
                             ev = ex * vx + ey * vy + ez * vz
                             gperp = th[ti, tj, TH_GAMMA_PERP]
-                            xi, x1, x2, x3 = dpd_pair_noise(seed, STREAM_DPD_FORCE, step, tag_i,
-                                                            tags[j], gaussian, gperp > 0.0)
+                            xi = block_noise(words, h, seed, stream, step, tag_i, tags[j],
+                                             gaussian)
+                            x1 = x2 = x3 = 0.0
+                            if gperp > 0.0:
+                                x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i,
+                                                             tags[j], gaussian)
                             # F^D + F^R along e_ij
                             fpar = (-th[ti, tj, TH_GAMMA] * chi * chi * ev
                                     + th[ti, tj, TH_SIGMA] * chi * xi * inv_sqrt_dt)

@@ -27,10 +27,17 @@ def dpd_pair_noise(seed, stream, step, tag_i, tag_j, gaussian, with_perp):
     xi = pair_noise_fast(seed, stream, step, tag_i, tag_j, gaussian)
     if not with_perp:
         return xi, 0.0, 0.0, 0.0
+    x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i, tag_j, gaussian)
+    return xi, x1, x2, x3
+
+
+@nb.njit(cache=True)
+def perp_pair_noise(seed, stream, step, tag_i, tag_j, gaussian):
+    """The perpendicular vector ``(x1, x2, x3)`` of :func:`dpd_pair_noise` alone."""
     x1, x2, x3, _ = pair_noise(seed, stream | PERP_STREAM_FLAG, step, tag_i, tag_j, gaussian)
     if tag_i > tag_j:
-        return xi, -x1, -x2, -x3
-    return xi, x1, x2, x3
+        return -x1, -x2, -x3
+    return x1, x2, x3
 
 
 @nb.njit(cache=True)

@@ -273,8 +273,19 @@ def _normal_from_counter(c0, c1, c2, c3, k0, k1, max_blocks):
     """
     if max_blocks < 1:
         return 0.0, 1
-    # Block 0 with the fast path of normal_from_words written out (98.5 % end here).
     w0, w1, w2, w3 = philox4x32_10(c0, c1, c2, c3, k0, k1)
+    return normal_from_block0(w0, w1, w2, w3, c0, c1, c2, c3, k0, k1, max_blocks)
+
+
+@numba.njit(cache=True)
+def normal_from_block0(w0, w1, w2, w3, c0, c1, c2, c3, k0, k1, max_blocks):
+    """:func:`_normal_from_counter` given the words ``w0..w3`` of block 0, already drawn.
+
+    For callers that draw the block-0 words of many counters at once
+    (:mod:`dissipy.random.batch`); the counter and key are needed only when block 0 is
+    rejected (0.67 %). ``max_blocks >= 1``.
+    """
+    # the fast path of normal_from_words written out (98.5 % end here)
     a = np.uint64(w0) | (np.uint64(w1) << _U64_32)
     i = np.intp(a & _MASK8)
     u = (np.float64(np.int64(a) >> 11) + 0.5) * _TWO_POW_M52
