@@ -31,9 +31,9 @@ import math
 import numba as nb
 import numpy as np
 
-from ..random.dpd_noise import dpd_pair_noise
+from ..random.batch import block_noise, pair_blocks
+from ..random.dpd_noise import perp_pair_noise
 from ..random.philox import STREAM_DPDE_COND, STREAM_DPDE_MECH
-from ..random.ziggurat import pair_noise_fast
 from ..state.geometry import box_scalars, min_image
 from ..statelaws.dispatch import inverse_temperature
 from .dpde_pair import (CNT_COND_MOVES, CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES,
@@ -53,22 +53,50 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
     lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     n_mech = 0
     n_cond = 0
+    # per-task buffers: the partners within the cut-off of one row and their noise blocks
+    cap = nbr.shape[1]
+    hit_j = np.empty(cap, np.int64)
+    hit_d = np.empty((4, cap))
+    words = np.empty((4, cap), np.uint64)
+    words_cond = np.empty((4, cap), np.uint64)
+    any_kappa = False
+    for a in range(de.shape[0]):
+        for b in range(de.shape[1]):
+            if de[a, b, DE_KAPPA] > 0.0:
+                any_kappa = True
     for i in range(lo, hi):
         ti = typeid[i]
         mi = inv_mass[i]
         tag_i = tags[i]
         b_i = beta[i]
+        # pass a (branch-free): the listed partners within the cut-off, in list order
+        nh = 0
         for c in range(count[i]):
             j = nbr[i, c]
-            tj = typeid[j]
-            rct = de[ti, tj, DE_RCUT]
+            rct = de[ti, typeid[j], DE_RCUT]
             dx = min_image(pos[i, 0] - pos[j, 0], lx, hx)
             dy = min_image(pos[i, 1] - pos[j, 1], ly, hy)
             dz = min_image(pos[i, 2] - pos[j, 2], lz, hz)
             r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rct * rct:
-                continue
-            r = math.sqrt(r2)
+            hit_j[nh] = j
+            hit_d[0, nh] = dx
+            hit_d[1, nh] = dy
+            hit_d[2, nh] = dz
+            hit_d[3, nh] = r2
+            nh += r2 < rct * rct
+        # pass b: their noise blocks at once (SIMD Philox, dissipy.random.batch)
+        pair_blocks(seed, STREAM_DPDE_MECH, step, tag_i, tags, hit_j, nh, words)
+        if second and any_kappa:
+            pair_blocks(seed, STREAM_DPDE_COND, step, tag_i, tags, hit_j, nh, words_cond)
+        # pass c: the pair terms
+        for k in range(nh):
+            j = hit_j[k]
+            tj = typeid[j]
+            rct = de[ti, tj, DE_RCUT]
+            dx = hit_d[0, k]
+            dy = hit_d[1, k]
+            dz = hit_d[2, k]
+            r = math.sqrt(hit_d[3, k])
             chi = weight(r, rct, de[ti, tj, DE_EXPONENT])
             ex = dx / r
             ey = dy / r
@@ -79,8 +107,12 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
             sigma = de[ti, tj, DE_SIGMA]
             sperp = de[ti, tj, DE_SIGMA_PERP]
             if sigma > 0.0 or sperp > 0.0:
-                g, x1, x2, x3 = dpd_pair_noise(seed, STREAM_DPDE_MECH, step, tag_i, tags[j],
-                                               gaussian, with_perp and sperp > 0.0)
+                g = block_noise(words, k, seed, STREAM_DPDE_MECH, step, tag_i, tags[j],
+                                gaussian)
+                x1 = x2 = x3 = 0.0
+                if with_perp and sperp > 0.0:
+                    x1, x2, x3 = perp_pair_noise(seed, STREAM_DPDE_MECH, step, tag_i, tags[j],
+                                                 gaussian)
                 fx, fy, fz = ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sperp, b_i,
                                               beta[j], chi, dt, g, x1, x2, x3)
                 n_mech += 1
@@ -101,7 +133,8 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
                     deps[j] += h
             kappa = de[ti, tj, DE_KAPPA]
             if second and kappa > 0.0:
-                zeta = pair_noise_fast(seed, STREAM_DPDE_COND, step, tag_i, tags[j], gaussian)
+                zeta = block_noise(words_cond, k, seed, STREAM_DPDE_COND, step, tag_i, tags[j],
+                                   gaussian)
                 if tag_i > tags[j]:
                     zeta = -zeta
                 d = conduction_pair(kappa, de[ti, tj, DE_ALPHA], chi, dt, b_i, beta[j], zeta)
@@ -144,15 +177,13 @@ def _ser_factory(PARALLEL):
     def body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
              law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters, schedule):
         n = pos.shape[0]
+        # pass 0, per particle (on threads: integer counts only, order-free)
         invalid = 0
-        first = -1
-        for i in range(n):
+        for i in nb.prange(n):
             ti = typeid[i]
             beta[i] = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps[i])
             if not valid_inverse_temperature(beta[i]):
                 invalid += 1
-                if first < 0:
-                    first = tags[i]
             dp[i, 0] = 0.0
             dp[i, 1] = 0.0
             dp[i, 2] = 0.0
@@ -160,7 +191,10 @@ def _ser_factory(PARALLEL):
         if invalid:
             counters[CNT_INVALID] += invalid
             if counters[CNT_FIRST_TAG] < 0:
-                counters[CNT_FIRST_TAG] = first
+                for i in range(n):
+                    if not valid_inverse_temperature(beta[i]):
+                        counters[CNT_FIRST_TAG] = tags[i]
+                        break
             return
         with_perp = False
         for a in range(de.shape[0]):
@@ -172,7 +206,7 @@ def _ser_factory(PARALLEL):
         n_cond = _ser_pass(True, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
                            dt, seed, step, gaussian, with_perp, beta, dp, deps, schedule)
         negative = 0
-        for i in range(n):
+        for i in nb.prange(n):
             mi = inv_mass[i]
             vel[i, 0] += dp[i, 0] * mi
             vel[i, 1] += dp[i, 1] * mi
@@ -180,13 +214,14 @@ def _ser_factory(PARALLEL):
             eps[i] += deps[i]
             if not eps[i] > 0.0:
                 negative += 1
-                if first < 0:
-                    first = tags[i]
         counters[CNT_MECH_MOVES] += n_mech
         counters[CNT_COND_MOVES] += n_cond
         counters[CNT_MECH_NEGATIVE] += negative
         if negative and counters[CNT_FIRST_TAG] < 0:
-            counters[CNT_FIRST_TAG] = first
+            for i in range(n):
+                if not eps[i] > 0.0:
+                    counters[CNT_FIRST_TAG] = tags[i]
+                    break
 
     return body
 

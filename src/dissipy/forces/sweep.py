@@ -33,11 +33,11 @@ import math
 import numba as nb
 import numpy as np
 
-from ..random.dpd_noise import dpd_pair_noise
+from ..random.batch import block_noise, block_uniform, pair_blocks
+from ..random.dpd_noise import perp_pair_noise
 from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_MECH,
                              STREAM_PETERS, STREAM_PETERS_SECOND_HALF, STREAM_SHARDLOW,
-                             STREAM_SHARDLOW_SECOND_HALF, pair_uniforms)
-from ..random.ziggurat import pair_noise_fast
+                             STREAM_SHARDLOW_SECOND_HALF)
 from ..state.geometry import box_scalars, min_image
 from ..statelaws.base import NLAW, NTABLE_COLUMNS
 from ..statelaws.dispatch import inverse_temperature
@@ -81,6 +81,20 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
               seed, step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table):
         """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters."""
         lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+        # per-task buffers: the partners within the cut-off of one row and their noise blocks
+        cap = nbr.shape[1]
+        hit_j = np.empty(cap, np.int64)
+        hit_d = np.empty((4, cap))
+        words = np.empty((4, cap), np.uint64)
+        ndpde = cap if SCHEME >= DPDE_SSA else 0
+        words_cond = np.empty((4, ndpde), np.uint64)
+        words_accept = np.empty((4, ndpde if SCHEME == DPDE_METROPOLIS else 0), np.uint64)
+        any_kappa = False
+        if SCHEME >= DPDE_SSA:
+            for a in range(th.shape[0]):
+                for b in range(th.shape[1]):
+                    if th[a, b, DE_KAPPA] > 0.0:
+                        any_kappa = True
         # DPDE counters, kept in registers
         n_mech = n_mech_rej = n_mech_neg = n_cond = n_cond_rej = n_cond_neg = n_invalid = 0
         first_tag = -1
@@ -99,17 +113,38 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
             eps_i = 0.0
             if SCHEME >= DPDE_SSA:
                 eps_i = eps[i]
+            # pass 1 (branch-free; positions do not change in a sweep): the listed partners
+            # within the cut-off, in list order
+            nh = 0
             for c in range(count[i]):
                 j = nbr[i, c]
-                tj = typeid[j]
-                rct = th[ti, tj, TH_RCUT]
+                rct = th[ti, typeid[j], TH_RCUT]
                 dx = min_image(xi_ - pos[j, 0], lx, hx)
                 dy = min_image(yi_ - pos[j, 1], ly, hy)
                 dz = min_image(zi_ - pos[j, 2], lz, hz)
                 r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= rct * rct:
-                    continue
-                r = math.sqrt(r2)
+                hit_j[nh] = j
+                hit_d[0, nh] = dx
+                hit_d[1, nh] = dy
+                hit_d[2, nh] = dz
+                hit_d[3, nh] = r2
+                nh += r2 < rct * rct
+            # pass 2: their noise blocks at once (SIMD Philox, dissipy.random.batch)
+            pair_blocks(seed, stream, step, tag_i, tags, hit_j, nh, words)
+            if any_kappa:
+                pair_blocks(seed, STREAM_DPDE_COND, step, tag_i, tags, hit_j, nh, words_cond)
+            if SCHEME == DPDE_METROPOLIS:
+                pair_blocks(seed, STREAM_DPDE_ACCEPT, step, tag_i, tags, hit_j, nh,
+                            words_accept)
+            # pass 3: the pair updates, in list order
+            for h in range(nh):
+                j = hit_j[h]
+                tj = typeid[j]
+                rct = th[ti, tj, TH_RCUT]
+                dx = hit_d[0, h]
+                dy = hit_d[1, h]
+                dz = hit_d[2, h]
+                r = math.sqrt(hit_d[3, h])
                 chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
                 inv_r = 1.0 / r
                 ex = dx * inv_r
@@ -131,15 +166,15 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
                             first_tag = tag_i if not valid_inverse_temperature(b_i) else tags[j]
                         continue
                     if SCHEME == DPDE_METROPOLIS:
-                        u_mech, u_cond, _, _ = pair_uniforms(seed, STREAM_DPDE_ACCEPT, step, tag_i,
-                                                             tags[j])
+                        u_mech = block_uniform(words_accept, 0, h)
+                        u_cond = block_uniform(words_accept, 1, h)
                     else:
                         u_mech = u_cond = 0.5
                     kappa = th[ti, tj, DE_KAPPA]
                     if kappa > 0.0:
                         # conduction: zeta acts on the lower tag (antisymmetric noise)
-                        zeta = pair_noise_fast(seed, STREAM_DPDE_COND, step, tag_i, tags[j],
-                                               gaussian)
+                        zeta = block_noise(words_cond, h, seed, STREAM_DPDE_COND, step, tag_i,
+                                           tags[j], gaussian)
                         if tag_i > tags[j]:
                             zeta = -zeta
                         n_cond += 1
@@ -174,8 +209,11 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
                     sigma = th[ti, tj, DE_SIGMA]
                     sperp = th[ti, tj, DE_SIGMA_PERP]
                     if sigma > 0.0 or sperp > 0.0:
-                        g, x1, x2, x3 = dpd_pair_noise(seed, stream, step, tag_i, tags[j],
-                                                       gaussian, with_perp and sperp > 0.0)
+                        g = block_noise(words, h, seed, stream, step, tag_i, tags[j], gaussian)
+                        x1 = x2 = x3 = 0.0
+                        if with_perp and sperp > 0.0:
+                            x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i, tags[j],
+                                                         gaussian)
                         n_mech += 1
                         apply = True
                         if SCHEME == DPDE_SSA:
@@ -212,8 +250,10 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
                 # ------------------------------------------------------- isothermal DPD pair
                 u = ex * vx + ey * vy + ez * vz
                 gperp = th[ti, tj, TH_GAMMA_PERP] if PERP else 0.0
-                xi, x1, x2, x3 = dpd_pair_noise(seed, stream, step, tag_i, tags[j], gaussian,
-                                                gperp > 0.0)
+                xi = block_noise(words, h, seed, stream, step, tag_i, tags[j], gaussian)
+                x1 = x2 = x3 = 0.0
+                if gperp > 0.0:
+                    x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i, tags[j], gaussian)
                 dp = _impulse(SCHEME, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
                               chi, dt, xi)
                 px = dp * ex
