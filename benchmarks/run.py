@@ -40,7 +40,8 @@ its loop time; dissipy's sampling calls are timed separately and left out of its
 
 Examples
 --------
-    python benchmarks/run.py                        # N = 3000 24000 98304, vv and shardlow
+    python benchmarks/run.py                        # the five schemes, N = 3000 24000 98304,
+                                                    # 1 and 2 threads, then N = 1e6 (vv)
     python benchmarks/run.py --quick                # N = 3000, few steps
     python benchmarks/run.py --threads 1 2 --repeats 3 --json results.json
     python benchmarks/run.py --quick --only lammps --threads 1 2
@@ -67,7 +68,11 @@ QUICK_STEPS = 200
 PRIME_N = 375  # 5^3 x 3: a box of side 5
 BASE_SCHEMES = ("vv", "shardlow")
 DPDE_SCHEMES = ("dpde_shardlow", "dpde_metropolis", "dpde_metropolis_projected", "dpde_ser")
-DEFAULT_N = {"base": [3000, 24000, 98304], "dpde": [3000, 24000]}
+DEFAULT_N = {"base": [3000, 24000, 98304], "dpde": [3000, 24000, 98304]}
+#: the five schemes of the default table (the projected Metropolized one on request)
+DEFAULT_SCHEMES = ("vv", "shardlow", "dpde_shardlow", "dpde_metropolis", "dpde_ser")
+LARGE_N = 1_000_000
+LARGE_STEPS = 20
 
 
 def is_dpde(scheme):
@@ -248,6 +253,54 @@ def print_table(results, baseline):
                   f"{r['status']}\n{_indent(r['error'])}")
 
 
+def run_large(args, baseline):
+    """One dissipy ``vv`` run of ``--large`` particles on the largest thread count.
+
+    Shows what a large system costs: peak RSS per particle, and speed per particle against
+    the largest N of the table (constant if nothing is O(N^2)).
+    """
+    n, threads = args.large, max(args.threads)
+    start = time.perf_counter()
+    try:
+        record = run_dissipy("vv", n, args.large_steps, threads, args, warmup=3)
+    except RuntimeError as error:
+        record = {"code": "dissipy", "scheme": "vv", "n": n, "threads": threads,
+                  "atom_steps_per_s": None, "status": "failed", "error": _tail(str(error))}
+    record["large"] = True
+    if baseline and record.get("peak_rss_bytes"):
+        record["baseline_rss_bytes"] = baseline
+        record["bytes_per_particle"] = (record["peak_rss_bytes"] - baseline) / n
+    rate = record.get("atom_steps_per_s")
+    print(f"[large] dissipy vv N={n} threads={threads}: "
+          f"{_fmt(rate, 'rate') + ' atom-steps/s' if rate else record.get('status')} "
+          f"({time.perf_counter() - start:.1f} s)", file=sys.stderr, flush=True)
+    return record
+
+
+def print_large(results):
+    """Print the large run against the same scheme and threads at the table's largest N."""
+    large = [r for r in results if r.get("large")]
+    if not large:
+        return
+    r = large[0]
+    print(f"\nLarge system: dissipy vv N = {r['n']}, {r['threads']} thread(s)")
+    if not r.get("atom_steps_per_s"):
+        print(f"    {r.get('status')}\n{_indent(r.get('error', ''))}")
+        return
+    print(f"    {_fmt(r['atom_steps_per_s'], 'rate')} atom-steps/s, peak RSS "
+          f"{_fmt(r['peak_rss_bytes'], 'mib')} MiB, "
+          f"{_fmt(r.get('bytes_per_particle'), 'int')} B/particle above the bare import, "
+          f"{_fmt(r.get('array_bytes_per_particle'), 'int')} B/particle in arrays; "
+          f"{r['steps']} steps, {r.get('warmup_seconds', 0):.1f} s set-up + warm-up")
+    table = [x for x in results if x["code"] == "dissipy" and x["scheme"] == "vv"
+             and x["threads"] == r["threads"] and not x.get("large") and x.get("atom_steps_per_s")]
+    if table:
+        ref = max(table, key=lambda x: x["n"])
+        print(f"    speed per particle vs N = {ref['n']} (same scheme and threads): "
+              f"{r['atom_steps_per_s'] / ref['atom_steps_per_s']:.2f} "
+              f"(1 = linear cost in N; an O(N^2) part would make it ~{ref['n'] / r['n']:.2f})")
+
+
 def _drift_text(record):
     d, se = record.get("E_drift_per_step"), record.get("E_drift_per_step_stderr")
     return "-" if d is None else f"{_fmt(d, 'drift')} +- {se:.1e}".replace("e-0", "e-")
@@ -293,7 +346,13 @@ def parse_args(argv=None):
                    help="DPDE: fewest timed steps without --steps (default 1000)")
     p.add_argument("--sample-every", type=int, default=20,
                    help="DPDE: total-energy sampling interval in steps (default 20)")
-    p.add_argument("--threads", type=int, nargs="+", default=[1],
+    p.add_argument("--large", type=int, default=LARGE_N,
+                   help=f"after the table, one dissipy vv run of this many particles on the "
+                        f"largest thread count, for memory per particle and the scaling "
+                        f"with N (default {LARGE_N}; 0: none; none with --quick)")
+    p.add_argument("--large-steps", type=int, default=LARGE_STEPS,
+                   help=f"timed steps of the large run (default {LARGE_STEPS})")
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2],
                    help="numba threads for dissipy = MPI ranks for LAMMPS (list)")
     p.add_argument("--steps", type=int, help="timed steps per case (default: ~--seconds each)")
     p.add_argument("--seconds", type=float, default=10.0,
@@ -309,12 +368,13 @@ def parse_args(argv=None):
     p.add_argument("--timeout", type=float, default=1800.0, help="seconds per run")
     args = p.parse_args(argv)
     if args.schemes is None:
-        args.schemes = [] if args.dpde else list(BASE_SCHEMES)
+        args.schemes = [] if args.dpde else list(DEFAULT_SCHEMES)
     if args.dpde:
         args.schemes += [s for s in DPDE_SCHEMES if s not in args.schemes]
     if args.quick:
         args.n = [3000]
         args.steps = args.steps or QUICK_STEPS
+        args.large = 0
     return args
 
 
@@ -390,8 +450,11 @@ def main(argv=None):
             results.append(record)
 
     add_drift_ratios(results)
+    if args.large and "dissipy" in codes:
+        results.append(run_large(args, baseline))
     print()
     print_table(results, baseline)
+    print_large(results)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n")
         print(f"\nwrote {len(results)} records to {args.json}")
