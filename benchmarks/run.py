@@ -301,6 +301,31 @@ def print_large(results):
               f"(1 = linear cost in N; an O(N^2) part would make it ~{ref['n'] / r['n']:.2f})")
 
 
+def markdown_table(results):
+    """The table as Markdown: one row per case, the 2-thread/1-thread ratio of each code."""
+    by_key = {}
+    for r in results:
+        by_key.setdefault((r["scheme"], r["n"], r["threads"]), {})[r["code"]] = r
+    rate = {(k, code): rec.get("atom_steps_per_s") for k, codes in by_key.items()
+            for code, rec in codes.items()}
+    lines = ["| scheme | N | threads / ranks | dissipy atom-steps/s | LAMMPS atom-steps/s | ratio "
+             "| dissipy 2/1 | LAMMPS 2/1 | dissipy peak RSS MiB | B/particle |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for (scheme, n, threads), codes in by_key.items():
+        d, lmp = codes.get("dissipy", {}), codes.get("lammps", {})
+        rd, rl = d.get("atom_steps_per_s"), lmp.get("atom_steps_per_s")
+        scaling = []
+        for code in ("dissipy", "lammps"):
+            one = rate.get(((scheme, n, 1), code))
+            here = rate.get(((scheme, n, threads), code))
+            scaling.append(f"{here / one:.2f}" if threads == 2 and one and here else "")
+        lines.append(f"| {scheme} | {n} | {threads} | {_fmt(rd, 'rate')} | {_fmt(rl, 'rate')} | "
+                     f"{f'{rd / rl:.2f}' if rd and rl else '-'} | {scaling[0]} | {scaling[1]} | "
+                     f"{_fmt(d.get('peak_rss_bytes'), 'mib')} | "
+                     f"{_fmt(d.get('bytes_per_particle'), 'int')} |")
+    return "\n".join(lines) + "\n"
+
+
 def _drift_text(record):
     d, se = record.get("E_drift_per_step"), record.get("E_drift_per_step_stderr")
     return "-" if d is None else f"{_fmt(d, 'drift')} +- {se:.1e}".replace("e-0", "e-")
@@ -362,6 +387,10 @@ def parse_args(argv=None):
     p.add_argument("--no-lammps", action="store_true", help="run dissipy only")
     p.add_argument("--only", choices=["dissipy", "lammps"], help="run one code only")
     p.add_argument("--json", type=Path, help="write the records (a JSON list) to this file")
+    p.add_argument("--markdown", type=Path,
+                   help="write the table as Markdown to this file (docs/performance.md)")
+    p.add_argument("--from-json", type=Path,
+                   help="run nothing: print (and --markdown) the table of a --json file")
     p.add_argument("--dt", type=float, default=0.04)
     p.add_argument("--skin", type=float, default=0.4)
     p.add_argument("--seed", type=int, default=1)
@@ -406,6 +435,14 @@ def add_drift_ratios(results):
 def main(argv=None):
     """Run all cases, print the table, optionally write JSON; return the exit status."""
     args = parse_args(argv)
+    if args.from_json:
+        results = json.loads(args.from_json.read_text())
+        print_table(results, next((r.get("baseline_rss_bytes") for r in results
+                                   if r.get("baseline_rss_bytes")), None))
+        print_large(results)
+        if args.markdown:
+            args.markdown.write_text(markdown_table(results))
+        return 0
     codes = [c for c in ("dissipy", "lammps")
              if args.only in (None, c) and not (c == "lammps" and args.no_lammps)]
     if "lammps" in codes and not lammps_peer.lammps_available():
@@ -458,6 +495,8 @@ def main(argv=None):
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n")
         print(f"\nwrote {len(results)} records to {args.json}")
+    if args.markdown:
+        args.markdown.write_text(markdown_table(results))
     return 1 if any(r.get("status") == "failed" for r in results) else 0
 
 

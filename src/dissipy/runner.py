@@ -387,8 +387,8 @@ def resume(directory, overrides=(), progress=None) -> RunResult:
 
     if ck.threads and ck.threads != numba.get_num_threads():
         notes.append(f"note: the checkpoint was written with {ck.threads} threads and this run "
-                     f"uses {numba.get_num_threads()}; the continuation is exact only on the "
-                     "same thread count")
+                     f"uses {numba.get_num_threads()} (the trajectory does not depend on the "
+                     "thread count)")
     if ck.step >= cfg.run.steps:
         return RunResult(EXIT_OK, f"nothing to do: the run in {directory} is at step {ck.step} "
                          f"and run.steps = {cfg.run.steps}; extend it with --set "

@@ -39,8 +39,21 @@ def test_warmup_reports_groups_and_cache(capsys):
 
 
 def test_warmup_covers_every_group():
-    assert set(wu.GROUPS) == {"dpd", "pair_styles", "dpde", "molecules", "neighbor", "run",
-                              "noise"}
+    assert set(wu.GROUPS) == {"dpd", "pair_styles", "dpde", "molecules", "neighbor",
+                              "threads", "run", "noise"}
+
+
+def test_warmup_threads_group_compiles_every_threaded_twin():
+    from dissipy.forces import driver, ser, sweep
+    from dissipy.neighbor import verlet
+
+    report = wu.warmup(verbose=False, groups=["threads"])
+    assert report["ok"], report["failed"]
+    for kernel in (driver.pair_forces_parallel, driver.pair_forces_dpde_parallel,
+                   sweep.fd_sweep_parallel, sweep.dpde_sweep_parallel, ser.ser_step_parallel):
+        assert kernel.signatures, kernel.py_func.__name__
+    # the group leaves the thread selection as it found it
+    assert verlet.NeighborList.threaded.__name__ == "threaded"
 
 
 def test_warmup_unknown_group():

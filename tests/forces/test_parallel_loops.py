@@ -285,7 +285,7 @@ def test_threaded_path_is_taken_and_gives_the_serial_trajectory(monkeypatch):
     for threshold in (10 ** 9, 0):
         monkeypatch.setattr(verlet, "PARALLEL_PAIR_MIN", threshold)
         sim = _dpd_sim()
-        assert sim.nlist.threaded() == (threshold == 0 and numba.get_num_threads() > 1)
+        assert sim.nlist.threaded() == (threshold == 0)  # on any thread count
         sim.run(5)
         runs[threshold] = (sim.state.tags.copy(), sim.state.positions.copy(),
                            sim.state.velocities.copy())

@@ -23,6 +23,12 @@ types a run passes, and the first real run starts at once. Groups (:data:`GROUPS
 ``neighbor``
     the parallel neighbour-list build (used from 20 000 particles on) and a box with a
     non-periodic axis.
+``threads``
+    the threaded twins of the pair loops (``*_parallel``: force loop with and without the DPD
+    thermostat, DPDE force loop, S1 and exact-OU sweeps, DPDE Shardlow-like and Metropolized
+    sweeps, SER), which runs on more than one numba thread use from
+    :data:`~dissipy.neighbor.verlet.PARALLEL_PAIR_MIN` particles on; compiled whatever the
+    thread count of the warm-up itself (the machine code serves any thread count).
 ``run``
     the ``dissipy run`` path: an input file through the runner with every writer on (thermo,
     GSD, XYZ, g(r), checkpoint) and a ``--resume`` from its checkpoint, for DPD and DPDE.
@@ -51,7 +57,7 @@ from pathlib import Path
 
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
-GROUPS = ("dpd", "pair_styles", "dpde", "molecules", "neighbor", "run", "noise")
+GROUPS = ("dpd", "pair_styles", "dpde", "molecules", "neighbor", "threads", "run", "noise")
 
 # ------------------------------------------------------------------------------ bookkeeping
 
@@ -351,6 +357,47 @@ def _group_neighbor(cases):
     cases.append("non-periodic axis")
 
 
+@contextlib.contextmanager
+def _threaded_loops():
+    """Make every coloured list use the threaded pair loops, whatever N and thread count."""
+    from dissipy.neighbor import verlet
+
+    old = verlet.NeighborList.threaded
+    verlet.NeighborList.threaded = lambda self: self.colourable
+    try:
+        yield
+    finally:
+        verlet.NeighborList.threaded = old
+
+
+def _group_threads(cases):
+    import dissipy as dp
+    from dissipy.statelaws import IdealLaw, StateLaws
+
+    D = dp.dynamics
+    with _threaded_loops():
+        def sim(integrator):
+            # edge 5: 3 cells of r_cut + skin per axis, the smallest colourable grid
+            state, box = _random_system(edge=5.0)
+            if getattr(integrator, "laws", None) is not None:
+                dp.set_internal_temperature(state, integrator.laws, 1.0, seed=SEED)
+            made = dp.Simulation(state, box, forces=[_soft()], integrator=integrator,
+                                 seed=SEED)
+            assert made.nlist.threaded()
+            return made
+
+        _run(sim(D.VelocityVerlet(0.01, thermostat=_dpd_thermostat())))
+        for cls in (D.Shardlow, D.PetersOU):
+            _run(sim(cls(0.04, _dpd_thermostat())))
+        cases.append("threaded force loop and DPD sweeps (velocity_verlet, shardlow, peters)")
+        laws = StateLaws({"A": IdealLaw(10.0)})
+        for name in ("DPDEShardlow", "DPDEMetropolis", "DPDESER", "DPDEVerlet"):
+            th = dp.forces.DPDEThermostat()
+            th.params[("A", "A")] = {"sigma": 3.0, "kappa": 1.0, "r_cut": 1.0}
+            _run(sim(getattr(D, name)(0.01, thermostat=th, laws=laws)))
+        cases.append("threaded DPDE loops (shardlow-like, metropolis, ser, verlet)")
+
+
 _RUN_INPUT = """
 title = "dissipy warmup"
 units = "reduced"
@@ -436,7 +483,8 @@ def _group_noise(cases):
 
 
 _RUNNERS = {"dpd": _group_dpd, "pair_styles": _group_pair_styles, "dpde": _group_dpde,
-            "molecules": _group_molecules, "neighbor": _group_neighbor, "run": _group_run,
+            "molecules": _group_molecules, "neighbor": _group_neighbor,
+            "threads": _group_threads, "run": _group_run,
             "noise": _group_noise}
 assert set(_RUNNERS) == set(GROUPS)
 

@@ -14,20 +14,20 @@ from ..random.philox import STREAM_LANGEVIN, particle_noise
 from ..statelaws.dispatch import inverse_temperature
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def kick(vel, forces, inv_mass, h):
-    """``v_i += h F_i / m_i``."""
-    for i in range(vel.shape[0]):
+    """``v_i += h F_i / m_i`` (on numba threads: each row on its own, same bits)."""
+    for i in nb.prange(vel.shape[0]):
         c = h * inv_mass[i]
         vel[i, 0] += c * forces[i, 0]
         vel[i, 1] += c * forces[i, 1]
         vel[i, 2] += c * forces[i, 2]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def drift(pos, vel, h):
-    """``q_i += h v_i``."""
-    for i in range(pos.shape[0]):
+    """``q_i += h v_i`` (on numba threads: each row on its own, same bits)."""
+    for i in nb.prange(pos.shape[0]):
         pos[i, 0] += h * vel[i, 0]
         pos[i, 1] += h * vel[i, 1]
         pos[i, 2] += h * vel[i, 2]

@@ -141,6 +141,17 @@ def stencil_table(ncell, periodic, lengths, reach=1):
     return table, shift, np.asarray(offsets, dtype=np.int64), half
 
 
+@nb.njit(cache=True, inline="always")
+def _cell_index(x, lo, length, ncell):
+    """Cell of coordinate ``x`` along one axis, clamped to ``[0, ncell - 1]``."""
+    k = np.int64(np.floor((x - lo) / length * ncell))
+    if k < 0:
+        return np.int64(0)
+    if k >= ncell:
+        return np.int64(ncell - 1)
+    return k
+
+
 @nb.njit(cache=True)
 def sort_by_cell(pos, tags, lo, L, ncell):
     """Permutation that orders particles by (cell, tag), and the start row of each cell.
@@ -153,15 +164,10 @@ def sort_by_cell(pos, tags, lo, L, ncell):
     total = ncx * ncy * ncz
     cell = np.empty(n, np.int64)
     for i in range(n):
-        c = np.empty(3, np.int64)
-        for d in range(3):
-            k = np.int64(np.floor((pos[i, d] - lo[d]) / L[d] * ncell[d]))
-            if k < 0:
-                k = 0
-            elif k >= ncell[d]:
-                k = ncell[d] - 1
-            c[d] = k
-        cell[i] = c[0] + ncx * (c[1] + ncy * c[2])
+        cx = _cell_index(pos[i, 0], lo[0], L[0], ncx)
+        cy = _cell_index(pos[i, 1], lo[1], L[1], ncy)
+        cz = _cell_index(pos[i, 2], lo[2], L[2], ncz)
+        cell[i] = cx + ncx * (cy + ncy * cz)
     cell_start = np.zeros(total + 1, np.int64)
     for i in range(n):
         cell_start[cell[i] + 1] += 1

@@ -128,9 +128,10 @@ def build_half_list_serial(pos, sorted_cell, cell_start, stencil, shift, offsets
 #: below this many particles the list is built serially
 PARALLEL_BUILD_MIN = 20000
 
-#: below this many particles the pair loops (forces, sweeps, SER) run serially, in the same
-#: order (so with the same result); tests lower it to exercise the threaded path
-PARALLEL_PAIR_MIN = 8000
+#: from this many particles on, the pair loops (forces, sweeps, SER) of a coloured grid use
+#: their threaded kernels, on any number of threads (same order, so the same result); below
+#: it, the serial kernels; tests change it to exercise either path
+PARALLEL_PAIR_MIN = 1000
 
 
 @nb.njit(cache=True)
@@ -155,17 +156,15 @@ def remove_same_molecule(nbr, count, molecule):
     return removed
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def max_displacement_sq(pos, ref):
-    """Largest squared displacement since the reference positions."""
+    """Largest squared displacement since the reference positions (a max: any order)."""
     best = 0.0
-    for i in range(pos.shape[0]):
-        d = 0.0
-        for k in range(3):
-            x = pos[i, k] - ref[i, k]
-            d += x * x
-        if d > best:
-            best = d
+    for i in nb.prange(pos.shape[0]):
+        x = pos[i, 0] - ref[i, 0]
+        y = pos[i, 1] - ref[i, 1]
+        z = pos[i, 2] - ref[i, 2]
+        best = max(best, x * x + y * y + z * z)
     return best
 
 
@@ -224,11 +223,14 @@ class NeighborList:
     def threaded(self) -> bool:
         """Whether the pair loops should use the threaded kernels for the current list.
 
-        True when the grid is coloured, the system has at least :data:`PARALLEL_PAIR_MIN`
-        particles and numba has more than one thread. The result does not depend on it.
+        True when the grid is coloured and the system has at least
+        :data:`PARALLEL_PAIR_MIN` particles, whatever the number of numba threads: on one
+        thread the threaded kernels are as fast as the serial ones, and for the DPDE sweeps
+        1.4-1.7 times faster (measured at N = 24 000; the serial DPDE entry points inline
+        every scheme into one large function, which LLVM optimises less well). The result
+        does not depend on it.
         """
-        return (self.colourable and self.count.shape[0] >= PARALLEL_PAIR_MIN
-                and nb.get_num_threads() > 1)
+        return self.colourable and self.count.shape[0] >= PARALLEL_PAIR_MIN
 
     def needs_rebuild(self, state) -> bool:
         """Whether some particle moved more than half the skin since the last build."""
