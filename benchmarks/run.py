@@ -65,7 +65,7 @@ CASE_SCRIPT = Path(__file__).resolve().parent / "dissipy_case.py"
 # one core, atom-steps/s, for step counts ("dpde": this machine, about 1.7x the baseline's)
 LAMMPS_RATE_GUESS = {"vv": 7e5, "shardlow": 3.5e5, "dpde": 4e5}
 QUICK_STEPS = 200
-PRIME_N = 375  # 5^3 x 3: a box of side 5
+PRIME_N = 1029  # 7^3 x 3: a box of side 7, colourable and >= PARALLEL_PAIR_MIN (threaded kernels)
 BASE_SCHEMES = ("vv", "shardlow")
 DPDE_SCHEMES = ("dpde_shardlow", "dpde_metropolis", "dpde_metropolis_projected", "dpde_ser")
 DEFAULT_N = {"base": [3000, 24000, 98304], "dpde": [3000, 24000, 98304]}

@@ -40,15 +40,15 @@ import numba as nb
 import numpy as np
 
 from ..random.batch import block_noise, pair_blocks
-from ..random.dpd_noise import perp_pair_noise
+from ..random.dpd_noise import dpd_block_noise
 from ..random.philox import STREAM_DPD_FORCE, STREAM_DPDE_COND, STREAM_DPDE_MECH
-from ..state.geometry import box_scalars, min_image
 from ..statelaws.base import NLAW, NTABLE_COLUMNS
 from ..statelaws.dispatch import inverse_temperature
 from .dispatch import LJ, SOFT, conservative_pair
 from .dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, NCOUNTERS, force_pair,
                         valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA
+from .partners import gather_partners
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
@@ -95,7 +95,6 @@ def _pair_loop_factory(DPDE, PARALLEL):
                     if th[a, b, DE_KAPPA] > 0.0:
                         any_kappa = True
         stream = STREAM_DPDE_MECH if DPDE else STREAM_DPD_FORCE
-        lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
         energy = 0.0
         laplacian = 0.0
         # conservative virial (c*) and the dissipative + random part (t*), kept in registers
@@ -106,9 +105,6 @@ def _pair_loop_factory(DPDE, PARALLEL):
         first_tag = -1
         for i in range(lo, hi):
             ti = typeid[i]
-            xi_ = pos[i, 0]
-            yi_ = pos[i, 1]
-            zi_ = pos[i, 2]
             vix = vel[i, 0]
             viy = vel[i, 1]
             viz = vel[i, 2]
@@ -120,20 +116,8 @@ def _pair_loop_factory(DPDE, PARALLEL):
             eps_i = 0.0
             if DPDE:
                 eps_i = eps[i]
-            # pass 1 (branch-free): the listed partners within the cut-off, in list order
-            nh = 0
-            for c in range(count[i]):
-                j = nbr[i, c]
-                dx = min_image(xi_ - pos[j, 0], lx, hx)
-                dy = min_image(yi_ - pos[j, 1], ly, hy)
-                dz = min_image(zi_ - pos[j, 2], lz, hz)
-                r2 = dx * dx + dy * dy + dz * dz
-                hit_j[nh] = j
-                hit_d[0, nh] = dx
-                hit_d[1, nh] = dy
-                hit_d[2, nh] = dz
-                hit_d[3, nh] = r2
-                nh += r2 < cut_sq[ti, typeid[j]]
+            # pass 1: the listed partners within the cut-off, in list order
+            nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
             # pass 2: their noise blocks at once (SIMD Philox, dissipy.random.batch)
             if with_thermostat:
                 pair_blocks(seed, stream, step, tag_i, tags, hit_j, nh, words)
@@ -193,12 +177,9 @@ def _pair_loop_factory(DPDE, PARALLEL):
                                                  else tags[j])
                                 b_i = b_j = math.nan  # NaN forces: the caller stops the run
                             sperp = th[ti, tj, TH_SIGMA_PERP]
-                            xi = block_noise(words, h, seed, stream, step, tag_i, tags[j],
-                                             gaussian)
-                            x1 = x2 = x3 = 0.0
-                            if sperp > 0.0:
-                                x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i,
-                                                             tags[j], gaussian)
+                            xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step,
+                                                             tag_i, tags[j], gaussian,
+                                                             sperp > 0.0)
                             gx, gy, gz, rate = force_pair(vx, vy, vz, ex, ey, ez,
                                                           inv_mass[i] + inv_mass[j],
                                                           th[ti, tj, TH_SIGMA], sperp, b_i, b_j,
@@ -218,12 +199,9 @@ def _pair_loop_factory(DPDE, PARALLEL):
                         else:
                             ev = ex * vx + ey * vy + ez * vz
                             gperp = th[ti, tj, TH_GAMMA_PERP]
-                            xi = block_noise(words, h, seed, stream, step, tag_i, tags[j],
-                                             gaussian)
-                            x1 = x2 = x3 = 0.0
-                            if gperp > 0.0:
-                                x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i,
-                                                             tags[j], gaussian)
+                            xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step,
+                                                             tag_i, tags[j], gaussian,
+                                                             gperp > 0.0)
                             # F^D + F^R along e_ij
                             fpar = (-th[ti, tj, TH_GAMMA] * chi * chi * ev
                                     + th[ti, tj, TH_SIGMA] * chi * xi * inv_sqrt_dt)

@@ -32,14 +32,14 @@ import numba as nb
 import numpy as np
 
 from ..random.batch import block_noise, pair_blocks
-from ..random.dpd_noise import perp_pair_noise
+from ..random.dpd_noise import dpd_block_noise
 from ..random.philox import STREAM_DPDE_COND, STREAM_DPDE_MECH
-from ..state.geometry import box_scalars, min_image
 from ..statelaws.dispatch import inverse_temperature
 from .dpde_pair import (CNT_COND_MOVES, CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES,
                         CNT_MECH_NEGATIVE, conduction_pair, ser_pair_impulse,
                         valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_EXPONENT, DE_KAPPA, DE_RCUT, DE_SIGMA, DE_SIGMA_PERP
+from .partners import gather_partners, squared_cutoffs
 from .thermostat import weight
 
 
@@ -50,7 +50,6 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
 
     Returns the number of mechanical and conduction pair moves.
     """
-    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     n_mech = 0
     n_cond = 0
     # per-task buffers: the partners within the cut-off of one row and their noise blocks
@@ -59,6 +58,7 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
     hit_d = np.empty((4, cap))
     words = np.empty((4, cap), np.uint64)
     words_cond = np.empty((4, cap), np.uint64)
+    cut_sq = squared_cutoffs(de, DE_RCUT)
     any_kappa = False
     for a in range(de.shape[0]):
         for b in range(de.shape[1]):
@@ -69,21 +69,8 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
         mi = inv_mass[i]
         tag_i = tags[i]
         b_i = beta[i]
-        # pass a (branch-free): the listed partners within the cut-off, in list order
-        nh = 0
-        for c in range(count[i]):
-            j = nbr[i, c]
-            rct = de[ti, typeid[j], DE_RCUT]
-            dx = min_image(pos[i, 0] - pos[j, 0], lx, hx)
-            dy = min_image(pos[i, 1] - pos[j, 1], ly, hy)
-            dz = min_image(pos[i, 2] - pos[j, 2], lz, hz)
-            r2 = dx * dx + dy * dy + dz * dz
-            hit_j[nh] = j
-            hit_d[0, nh] = dx
-            hit_d[1, nh] = dy
-            hit_d[2, nh] = dz
-            hit_d[3, nh] = r2
-            nh += r2 < rct * rct
+        # pass a: the listed partners within the cut-off, in list order
+        nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
         # pass b: their noise blocks at once (SIMD Philox, dissipy.random.batch)
         pair_blocks(seed, STREAM_DPDE_MECH, step, tag_i, tags, hit_j, nh, words)
         if second and any_kappa:
@@ -107,12 +94,8 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
             sigma = de[ti, tj, DE_SIGMA]
             sperp = de[ti, tj, DE_SIGMA_PERP]
             if sigma > 0.0 or sperp > 0.0:
-                g = block_noise(words, k, seed, STREAM_DPDE_MECH, step, tag_i, tags[j],
-                                gaussian)
-                x1 = x2 = x3 = 0.0
-                if with_perp and sperp > 0.0:
-                    x1, x2, x3 = perp_pair_noise(seed, STREAM_DPDE_MECH, step, tag_i, tags[j],
-                                                 gaussian)
+                g, x1, x2, x3 = dpd_block_noise(words, k, seed, STREAM_DPDE_MECH, step, tag_i,
+                                                tags[j], gaussian, with_perp and sperp > 0.0)
                 fx, fy, fz = ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sperp, b_i,
                                               beta[j], chi, dt, g, x1, x2, x3)
                 n_mech += 1

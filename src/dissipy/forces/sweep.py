@@ -34,11 +34,10 @@ import numba as nb
 import numpy as np
 
 from ..random.batch import block_noise, block_uniform, pair_blocks
-from ..random.dpd_noise import perp_pair_noise
+from ..random.dpd_noise import dpd_block_noise
 from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_MECH,
                              STREAM_PETERS, STREAM_PETERS_SECOND_HALF, STREAM_SHARDLOW,
                              STREAM_SHARDLOW_SECOND_HALF)
-from ..state.geometry import box_scalars, min_image
 from ..statelaws.base import NLAW, NTABLE_COLUMNS
 from ..statelaws.dispatch import inverse_temperature
 from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CNT_FIRST_TAG,
@@ -47,6 +46,7 @@ from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CN
                         metropolis_mech_pair, ssa_mech_pair, valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA, DE_SIGMA, DE_SIGMA_PERP
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
+from .partners import gather_partners, squared_cutoffs
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
@@ -80,7 +80,6 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
     def _rows(lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
               seed, step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table):
         """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters."""
-        lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
         # per-task buffers: the partners within the cut-off of one row and their noise blocks
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
@@ -89,6 +88,7 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
         ndpde = cap if SCHEME >= DPDE_SSA else 0
         words_cond = np.empty((4, ndpde), np.uint64)
         words_accept = np.empty((4, ndpde if SCHEME == DPDE_METROPOLIS else 0), np.uint64)
+        cut_sq = squared_cutoffs(th, TH_RCUT)
         any_kappa = False
         if SCHEME >= DPDE_SSA:
             for a in range(th.shape[0]):
@@ -100,9 +100,6 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
         first_tag = -1
         for i in range(lo, hi):
             ti = typeid[i]
-            xi_ = pos[i, 0]
-            yi_ = pos[i, 1]
-            zi_ = pos[i, 2]
             mi = inv_mass[i]
             tag_i = tags[i]
             # v_i (and eps_i) stay in registers while row i's pairs are processed (no pair of
@@ -113,22 +110,9 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
             eps_i = 0.0
             if SCHEME >= DPDE_SSA:
                 eps_i = eps[i]
-            # pass 1 (branch-free; positions do not change in a sweep): the listed partners
-            # within the cut-off, in list order
-            nh = 0
-            for c in range(count[i]):
-                j = nbr[i, c]
-                rct = th[ti, typeid[j], TH_RCUT]
-                dx = min_image(xi_ - pos[j, 0], lx, hx)
-                dy = min_image(yi_ - pos[j, 1], ly, hy)
-                dz = min_image(zi_ - pos[j, 2], lz, hz)
-                r2 = dx * dx + dy * dy + dz * dz
-                hit_j[nh] = j
-                hit_d[0, nh] = dx
-                hit_d[1, nh] = dy
-                hit_d[2, nh] = dz
-                hit_d[3, nh] = r2
-                nh += r2 < rct * rct
+            # pass 1 (positions do not change in a sweep): the listed partners within the
+            # cut-off, in list order
+            nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
             # pass 2: their noise blocks at once (SIMD Philox, dissipy.random.batch)
             pair_blocks(seed, stream, step, tag_i, tags, hit_j, nh, words)
             if any_kappa:
@@ -209,11 +193,9 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
                     sigma = th[ti, tj, DE_SIGMA]
                     sperp = th[ti, tj, DE_SIGMA_PERP]
                     if sigma > 0.0 or sperp > 0.0:
-                        g = block_noise(words, h, seed, stream, step, tag_i, tags[j], gaussian)
-                        x1 = x2 = x3 = 0.0
-                        if with_perp and sperp > 0.0:
-                            x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i, tags[j],
-                                                         gaussian)
+                        g, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i,
+                                                        tags[j], gaussian,
+                                                        with_perp and sperp > 0.0)
                         n_mech += 1
                         apply = True
                         if SCHEME == DPDE_SSA:
@@ -250,10 +232,8 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
                 # ------------------------------------------------------- isothermal DPD pair
                 u = ex * vx + ey * vy + ez * vz
                 gperp = th[ti, tj, TH_GAMMA_PERP] if PERP else 0.0
-                xi = block_noise(words, h, seed, stream, step, tag_i, tags[j], gaussian)
-                x1 = x2 = x3 = 0.0
-                if gperp > 0.0:
-                    x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i, tags[j], gaussian)
+                xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i, tags[j],
+                                                 gaussian, gperp > 0.0)
                 dp = _impulse(SCHEME, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
                               chi, dt, xi)
                 px = dp * ex

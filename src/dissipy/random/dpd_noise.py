@@ -15,6 +15,7 @@ Convention used by every pair kernel (force loop and sweeps):
 import numba as nb
 import numpy as np
 
+from .batch import block_noise
 from .philox import pair_noise
 from .ziggurat import pair_noise_fast
 
@@ -25,6 +26,17 @@ PERP_STREAM_FLAG = 0x10000
 def dpd_pair_noise(seed, stream, step, tag_i, tag_j, gaussian, with_perp):
     """``(xi, x1, x2, x3)`` for the pair (i, j) seen from ``i`` (perp part zero unless asked)."""
     xi = pair_noise_fast(seed, stream, step, tag_i, tag_j, gaussian)
+    if not with_perp:
+        return xi, 0.0, 0.0, 0.0
+    x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i, tag_j, gaussian)
+    return xi, x1, x2, x3
+
+
+@nb.njit(cache=True, inline="always")
+def dpd_block_noise(words, c, seed, stream, step, tag_i, tag_j, gaussian, with_perp):
+    """:func:`dpd_pair_noise` with ``xi`` from block ``words[:, c]`` of
+    :func:`dissipy.random.batch.pair_blocks` (same bits)."""
+    xi = block_noise(words, c, seed, stream, step, tag_i, tag_j, gaussian)
     if not with_perp:
         return xi, 0.0, 0.0, 0.0
     x1, x2, x3 = perp_pair_noise(seed, stream, step, tag_i, tag_j, gaussian)

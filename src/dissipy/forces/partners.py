@@ -1,0 +1,63 @@
+"""Pass 1 of every pair loop: the listed partners of one row within the cut-off.
+
+The pair loops (:mod:`.driver`, :mod:`.sweep`, :mod:`.ser`) treat a row ``i`` of the half
+list in three passes: this gather, the noise blocks of the gathered pairs at once
+(:func:`dissipy.random.batch.pair_blocks`), then the pair terms in list order. The gather is
+branch-free (every candidate is written, the count advances only for a hit), which removes
+the unpredictable cut-off branch from the pair loop.
+"""
+
+import numba as nb
+import numpy as np
+
+from ..state.geometry import box_scalars, min_image
+
+
+@nb.njit(cache=True, inline="always")
+def gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d):
+    """Partners ``j`` of row ``i`` with ``r_ij^2 < cut_sq[type_i, type_j]``, in list order.
+
+    Parameters
+    ----------
+    cut_sq : (nt, nt) float64
+        Squared cut-off per type pair [length^2].
+    hit_j : (capacity,) int64
+        Output: the partners' rows.
+    hit_d : (4, capacity) float64
+        Output: ``r_ij = q_i - q_j`` (minimum image; x, y, z) and ``r_ij^2`` of each.
+
+    Returns
+    -------
+    int
+        The number of partners gathered.
+    """
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+    ti = typeid[i]
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    nh = 0
+    for c in range(count[i]):
+        j = nbr[i, c]
+        dx = min_image(xi - pos[j, 0], lx, hx)
+        dy = min_image(yi - pos[j, 1], ly, hy)
+        dz = min_image(zi - pos[j, 2], lz, hz)
+        r2 = dx * dx + dy * dy + dz * dz
+        hit_j[nh] = j
+        hit_d[0, nh] = dx
+        hit_d[1, nh] = dy
+        hit_d[2, nh] = dz
+        hit_d[3, nh] = r2
+        nh += r2 < cut_sq[ti, typeid[j]]
+    return nh
+
+
+@nb.njit(cache=True, inline="always")
+def squared_cutoffs(rows, slot):
+    """``rows[a, b, slot] ** 2`` as an ``(nt, nt)`` array (the cut-off slot of parameter rows)."""
+    nt = rows.shape[0]
+    out = np.empty((nt, nt))
+    for a in range(nt):
+        for b in range(nt):
+            out[a, b] = rows[a, b, slot] * rows[a, b, slot]
+    return out
