@@ -26,9 +26,9 @@ types a run passes, and the first real run starts at once. Groups (:data:`GROUPS
 ``threads``
     the threaded twins of the pair loops (``*_parallel``: force loop with and without the DPD
     thermostat, DPDE force loop, S1 and exact-OU sweeps, DPDE Shardlow-like and Metropolized
-    sweeps, SER), which runs on more than one numba thread use from
-    :data:`~dissipy.neighbor.verlet.PARALLEL_PAIR_MIN` particles on; compiled whatever the
-    thread count of the warm-up itself (the machine code serves any thread count).
+    sweeps, SER), which every run on a coloured grid uses from
+    :data:`~dissipy.neighbor.verlet.PARALLEL_PAIR_MIN` particles on, on any thread count
+    (the machine code serves any thread count).
 ``run``
     the ``dissipy run`` path: an input file through the runner with every writer on (thermo,
     GSD, XYZ, g(r), checkpoint) and a ``--resume`` from its checkpoint, for DPD and DPDE.

@@ -32,6 +32,12 @@ thread count and for either entry point. The potential energy, the
 virial, the Laplacian and the DPDE counters are accumulated per task and reduced in task
 order afterwards. Every entry point takes the schedule (one signature per kernel, so one
 compilation); :func:`row_order` is the schedule of plain row order.
+
+Each row is treated in three passes: the listed partners within the cut-off are gathered
+branch-free (:func:`dissipy.forces.partners.gather_partners`), their noise blocks are drawn
+at once (:func:`dissipy.random.batch.pair_blocks`, vectorised Philox), then the pair terms
+are evaluated in list order. The noise values and the order are those of drawing pair by
+pair: this changes the speed only.
 """
 
 import math
