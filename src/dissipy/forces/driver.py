@@ -71,14 +71,15 @@ def row_order(n):
     return np.array([0, int(n)], np.int64), task_cells, np.array([0, 1], np.int64)
 
 
-def _pair_loop_factory(DPDE, PARALLEL):
+def _pair_loop_factory(DPDE):
     """The generic pair loop; closure constants select the DPDE branch and the threads.
 
     As a closure constant, ``DPDE`` is known before the pair evaluators are inlined, so the
     branch of the other model is pruned first: the isothermal copies carry no DPDE code (and
     compile as fast as before DPDE existed). ``style_hint`` and ``with_thermostat`` are
-    constants of the inlined call sites, folded as before. ``PARALLEL`` makes the loop over
-    the tasks of one colour a ``prange`` (the caller is compiled with ``parallel=True``).
+    constants of the inlined call sites, folded as before. The loop over the tasks of one
+    colour is a ``prange``: threads in the entry compiled with ``parallel=True``, a plain
+    ``range`` in the serial one (numba's ``prange`` semantics), so both share this body.
     """
 
     @nb.njit(inline="always")
@@ -319,18 +320,11 @@ def _pair_loop_factory(DPDE, PARALLEL):
         part = np.zeros((ntask, 14))
         ipart = np.zeros((ntask, 2), np.int64)
         for col in range(colour_start.shape[0] - 1):
-            if PARALLEL:
-                for t in nb.prange(colour_start[col], colour_start[col + 1]):
-                    _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L,
-                          periodic, nbr, count, cut_sq, styles, prm, tables, th, dt, seed,
-                          step, gaussian, want_laplacian, forces, style_hint, with_thermostat,
-                          dpde)
-            else:
-                for t in range(colour_start[col], colour_start[col + 1]):
-                    _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L,
-                          periodic, nbr, count, cut_sq, styles, prm, tables, th, dt, seed,
-                          step, gaussian, want_laplacian, forces, style_hint, with_thermostat,
-                          dpde)
+            for t in nb.prange(colour_start[col], colour_start[col + 1]):
+                _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L,
+                      periodic, nbr, count, cut_sq, styles, prm, tables, th, dt, seed,
+                      step, gaussian, want_laplacian, forces, style_hint, with_thermostat,
+                      dpde)
         # reduction in task order (the same for any thread count)
         energy = 0.0
         laplacian = 0.0
@@ -356,9 +350,9 @@ def _pair_loop_factory(DPDE, PARALLEL):
     return _pair_loop
 
 
-def _pair_forces_factory(PARALLEL):
-    """The body of :func:`pair_forces` (``PARALLEL``: of :func:`pair_forces_parallel`)."""
-    loop = _pair_loop_factory(False, PARALLEL)
+def _pair_forces_factory():
+    """The body of :func:`pair_forces` and :func:`pair_forces_parallel`."""
+    loop = _pair_loop_factory(False)
 
     @nb.njit(inline="always")
     def body(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
@@ -401,9 +395,9 @@ def _pair_forces_factory(PARALLEL):
     return body
 
 
-def _pair_forces_dpde_factory(PARALLEL):
-    """The body of :func:`pair_forces_dpde` (``PARALLEL``: of the threaded entry)."""
-    loop = _pair_loop_factory(True, PARALLEL)
+def _pair_forces_dpde_factory():
+    """The body of :func:`pair_forces_dpde` and of its threaded entry."""
+    loop = _pair_loop_factory(True)
 
     @nb.njit(inline="always")
     def body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
@@ -421,10 +415,8 @@ def _pair_forces_dpde_factory(PARALLEL):
     return body
 
 
-_PAIR_FORCES = _pair_forces_factory(False)
-_PAIR_FORCES_PARALLEL = _pair_forces_factory(True)
-_PAIR_FORCES_DPDE = _pair_forces_dpde_factory(False)
-_PAIR_FORCES_DPDE_PARALLEL = _pair_forces_dpde_factory(True)
+_PAIR_FORCES = _pair_forces_factory()
+_PAIR_FORCES_DPDE = _pair_forces_dpde_factory()
 
 
 @nb.njit(cache=True)
@@ -456,7 +448,7 @@ def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq
     ``schedule`` is required and must come from a coloured grid
     (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
     """
-    return _PAIR_FORCES_PARALLEL(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
+    return _PAIR_FORCES(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
                                  styles, prm, tables, with_thermostat, th, dt, seed, step,
                                  gaussian, want_laplacian, forces, virial, schedule)
 
@@ -485,7 +477,7 @@ def pair_forces_dpde_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr
                               law_table, dt, seed, step, gaussian, forces, virial, deps,
                               counters, schedule):
     """:func:`pair_forces_dpde` with the tasks of each colour on numba threads (same result)."""
-    return _PAIR_FORCES_DPDE_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
+    return _PAIR_FORCES_DPDE(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
                                       count, cut_sq, styles, prm, tables, de, eps, law_kind,
                                       law_row, law_table, dt, seed, step, gaussian, forces,
                                       virial, deps, counters, schedule)

@@ -127,8 +127,8 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
     return n_mech, n_cond
 
 
-def _ser_factory(PARALLEL):
-    """The body of :func:`ser_step` (``PARALLEL``: of :func:`ser_step_parallel`)."""
+def _ser_factory():
+    """The body of :func:`ser_step` and :func:`ser_step_parallel`."""
 
     @nb.njit(inline="always")
     def _ser_pass(second, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, dt,
@@ -138,22 +138,13 @@ def _ser_factory(PARALLEL):
         ntask = task_cells.shape[0]
         moves = np.zeros(ntask, np.int64)
         for col in range(colour_start.shape[0] - 1):
-            if PARALLEL:
-                for t in nb.prange(colour_start[col], colour_start[col + 1]):
-                    n_mech, n_cond = _ser_rows(second, cell_start[task_cells[t, 0]],
-                                               cell_start[task_cells[t, 1]], pos, vel,
-                                               inv_mass, typeid, tags, L, periodic, nbr, count,
-                                               de, dt, seed, step, gaussian, with_perp, beta,
-                                               dp, deps)
-                    moves[t] = n_cond if second else n_mech
-            else:
-                for t in range(colour_start[col], colour_start[col + 1]):
-                    n_mech, n_cond = _ser_rows(second, cell_start[task_cells[t, 0]],
-                                               cell_start[task_cells[t, 1]], pos, vel,
-                                               inv_mass, typeid, tags, L, periodic, nbr, count,
-                                               de, dt, seed, step, gaussian, with_perp, beta,
-                                               dp, deps)
-                    moves[t] = n_cond if second else n_mech
+            for t in nb.prange(colour_start[col], colour_start[col + 1]):
+                n_mech, n_cond = _ser_rows(second, cell_start[task_cells[t, 0]],
+                                           cell_start[task_cells[t, 1]], pos, vel,
+                                           inv_mass, typeid, tags, L, periodic, nbr, count,
+                                           de, dt, seed, step, gaussian, with_perp, beta,
+                                           dp, deps)
+                moves[t] = n_cond if second else n_mech
         return moves.sum()
 
     @nb.njit(inline="always")
@@ -209,8 +200,7 @@ def _ser_factory(PARALLEL):
     return body
 
 
-_SER = _ser_factory(False)
-_SER_PARALLEL = _ser_factory(True)
+_SER = _ser_factory()
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -235,6 +225,6 @@ def ser_step_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
                       law_kind, law_row, law_table, dt, seed, step, gaussian, beta, dp, deps,
                       counters, schedule):
     """:func:`ser_step` with the tasks of each colour on numba threads (same result)."""
-    _SER_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+    _SER(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
                   law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters,
                   schedule)

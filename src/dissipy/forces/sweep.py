@@ -60,7 +60,7 @@ def _impulse(scheme, u, mu_inv, gamma, sigma, kT, chi, dt, xi):
     return exact_ou_impulse(u, mu_inv, gamma, kT, chi, dt, xi)
 
 
-def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
+def _sweep_factory(SCHEME, PERP=False):
     """The pair loop of every sweep, specialised on the constants ``SCHEME`` and ``PERP``.
 
     ``SCHEME`` and (DPD only) ``PERP`` (whether some pair has a perpendicular friction) are
@@ -71,9 +71,10 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
     loop. The DPDE specialisations read the perpendicular flag from the ``with_perp``
     argument. ``th`` holds DPD thermostat rows (``TH_*``) for the DPD schemes and DPDE rows
     (``DE_*``, the same slots for r_cut, sigma, sigma_perp and the exponent) for DPDE.
-    The returned loop is inlined into its callers, which numba caches. ``PARALLEL`` makes
-    the loop over the tasks of one colour a ``prange`` (callers compiled with
-    ``parallel=True``); the order of the updates of every particle is the same either way.
+    The returned loop is inlined into its callers, which numba caches. The loop over the
+    tasks of one colour is a ``prange``: threads in the entries compiled with
+    ``parallel=True``, a plain ``range`` in the serial ones; the order of the updates of
+    every particle is the same either way.
     """
 
     @nb.njit(inline="always")
@@ -310,16 +311,10 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
         ntask = task_cells.shape[0]
         ipart = np.zeros((ntask, 8), np.int64)
         for col in range(colour_start.shape[0] - 1):
-            if PARALLEL:
-                for t in nb.prange(colour_start[col], colour_start[col + 1]):
-                    _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L,
-                          periodic, nbr, count, th, kT, dt, seed, step, gaussian, stream,
-                          with_perp, eps, law_kind, law_row, law_table)
-            else:
-                for t in range(colour_start[col], colour_start[col + 1]):
-                    _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L,
-                          periodic, nbr, count, th, kT, dt, seed, step, gaussian, stream,
-                          with_perp, eps, law_kind, law_row, law_table)
+            for t in nb.prange(colour_start[col], colour_start[col + 1]):
+                _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L,
+                      periodic, nbr, count, th, kT, dt, seed, step, gaussian, stream,
+                      with_perp, eps, law_kind, law_row, law_table)
         if SCHEME >= DPDE_SSA:
             # reduction in task order (the same for any thread count)
             first_tag = counters[CNT_FIRST_TAG]
@@ -338,14 +333,14 @@ def _sweep_factory(SCHEME, PERP=False, PARALLEL=False):
     return _sweep
 
 
-def _entry_factory(PARALLEL):
-    """The bodies of the sweep entry points (``PARALLEL``: of the threaded ones)."""
-    SW_S1 = _sweep_factory(SHARDLOW_S1, False, PARALLEL)
-    SW_S1_PERP = _sweep_factory(SHARDLOW_S1, True, PARALLEL)
-    SW_OU = _sweep_factory(EXACT_OU, False, PARALLEL)
-    SW_OU_PERP = _sweep_factory(EXACT_OU, True, PARALLEL)
-    SW_SSA = _sweep_factory(DPDE_SSA, False, PARALLEL)
-    SW_METROPOLIS = _sweep_factory(DPDE_METROPOLIS, False, PARALLEL)
+def _entry_factory():
+    """The bodies of the sweep entry points (serial and threaded)."""
+    SW_S1 = _sweep_factory(SHARDLOW_S1, False)
+    SW_S1_PERP = _sweep_factory(SHARDLOW_S1, True)
+    SW_OU = _sweep_factory(EXACT_OU, False)
+    SW_OU_PERP = _sweep_factory(EXACT_OU, True)
+    SW_SSA = _sweep_factory(DPDE_SSA, False)
+    SW_METROPOLIS = _sweep_factory(DPDE_METROPOLIS, False)
 
     @nb.njit(inline="always")
     def fd_body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
@@ -404,8 +399,7 @@ def _entry_factory(PARALLEL):
     return fd_body, dpde_body
 
 
-_FD_SWEEP, _DPDE_SWEEP = _entry_factory(False)
-_FD_SWEEP_PARALLEL, _DPDE_SWEEP_PARALLEL = _entry_factory(True)
+_FD_SWEEP, _DPDE_SWEEP = _entry_factory()
 
 
 @nb.njit(cache=True)
@@ -437,7 +431,7 @@ def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
     ``schedule`` is required and must come from a coloured grid
     (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
     """
-    _FD_SWEEP_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+    _FD_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
                        seed, step, gaussian, scheme, second_half, schedule)
 
 
@@ -480,6 +474,6 @@ def dpde_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, coun
                         law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
                         counters, schedule):
     """:func:`dpde_sweep` with the tasks of each colour on numba threads (same result)."""
-    _DPDE_SWEEP_PARALLEL(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
+    _DPDE_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
                          law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
                          counters, schedule)
