@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import InputError
 from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
                                 CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED)
-from ..forces.driver import pair_forces
+from ..forces.driver import pair_forces, pair_forces_parallel
 
 
 def kinetic_temperature(state, conserves_momentum: bool = True) -> float:
@@ -43,11 +43,19 @@ def kinetic_temperature(state, conserves_momentum: bool = True) -> float:
 
 
 def configurational_temperature(sim) -> float:
-    """``sum_i |F^C_i|^2 / sum_i lap_i U`` from a conservative-only force evaluation."""
+    """``sum_i |F^C_i|^2 / sum_i lap_i U`` from a conservative-only force evaluation.
+
+    Serial or threaded as the run's own force loop (same bits either way), so a threaded
+    run compiles no serial copy for its thermo output. NaN without conservative pair forces
+    (``0 / 0``; no kernel is run).
+    """
+    if not len(sim.forces):
+        return float("nan")
     s = sim.state
     f = np.zeros_like(s.positions)
     virial = np.zeros((2, 6))
-    _, lap = pair_forces(s.positions, s.velocities, s.typeid, s.tags, sim.box.L,
+    kernel = pair_forces_parallel if sim.nlist.threaded() else pair_forces
+    _, lap = kernel(s.positions, s.velocities, s.typeid, s.tags, sim.box.L,
                          sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
                          sim.styles, sim.pair_params, sim.tables, False, sim.thermostat_params,
                          sim.integrator.timestep, sim.seed, 0, True, True, f, virial,

@@ -40,11 +40,13 @@ are evaluated in list order. The noise values and the order are those of drawing
 pair: this changes the speed only.
 """
 
+import functools
 import math
 
 import numba as nb
 import numpy as np
 
+from ..kernels import specialised
 from ..random.batch import block_noise, pair_blocks
 from ..random.dpd_noise import dpd_block_noise
 from ..random.philox import STREAM_DPD_FORCE, STREAM_DPDE_COND, STREAM_DPDE_MECH
@@ -350,96 +352,84 @@ def _pair_loop_factory(DPDE):
     return _pair_loop
 
 
-def _pair_forces_factory():
-    """The body of :func:`pair_forces` and :func:`pair_forces_parallel`."""
-    loop = _pair_loop_factory(False)
+_LOOP_DPD = _pair_loop_factory(False)
+_LOOP_DPDE = _pair_loop_factory(True)
 
-    @nb.njit(inline="always")
-    def body(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
-             with_thermostat, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-             schedule):
-        # DPDE arrays, unused here (the DPDE branch folds away)
-        inv_mass = np.zeros(1)
-        eps = np.zeros(1)
-        law_kind = np.zeros(1, np.int64)
-        law_row = np.zeros((1, NLAW))
-        law_table = np.zeros((1, 2, NTABLE_COLUMNS))
-        deps = np.zeros(1)
-        counters = np.zeros(NCOUNTERS, np.int64)
+
+def _style_hint(styles):
+    """The style id the loop is specialised on: the one style of a single soft or LJ force,
+    else -1 (the generic copy, which dispatches on ``styles`` pair by pair)."""
+    if styles.shape[0] == 1 and int(styles[0]) in (SOFT, LJ):
+        return int(styles[0])
+    return -1
+
+
+@functools.cache
+def _dpd_kernel(style_hint, with_thermostat, threaded):
+    """The compiled DPD pair loop for one ``(style_hint, with_thermostat)``, serial or threaded.
+
+    A specialised kernel (:mod:`dissipy.kernels`): compiled the first time a run needs it
+    (a soft-repulsion Shardlow run compiles the soft copy without thermostat only); the
+    constants fold into the inlined loop.
+    """
+    STYLE, THERMOSTAT, THREADED = style_hint, with_thermostat, threaded
+
+    def pair_forces_kernel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                           prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                           virial, schedule):
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
+        return _LOOP_DPD(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                         tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
+                         STYLE, THERMOSTAT, _no_dpde(), schedule)
+
+    return specialised(pair_forces_kernel, threaded)
+
+
+@nb.njit(inline="always")
+def _no_dpde():
+    """Placeholder DPDE arrays for the isothermal loop (never read: the DPDE branch folds)."""
+    return (np.zeros(1), np.zeros(1), np.zeros(1, np.int64), np.zeros((1, NLAW)),
+            np.zeros((1, 2, NTABLE_COLUMNS)), np.zeros(1), np.zeros(NCOUNTERS, np.int64))
+
+
+@functools.cache
+def _dpde_kernel(style_hint, threaded):
+    """The compiled DPDE pair loop for one style hint (soft or generic), serial or threaded."""
+    STYLE, THREADED = style_hint, threaded
+
+    def pair_forces_dpde_kernel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
+                                cut_sq, styles, prm, tables, de, eps, law_kind, law_row,
+                                law_table, dt, seed, step, gaussian, forces, virial, deps,
+                                counters, schedule):
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
         dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)
-        single = styles[0] if styles.shape[0] == 1 else -1
-        if single == SOFT:
-            if with_thermostat:
-                return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                            prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                            virial, SOFT, True, dpde, schedule)
-            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                        tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                        SOFT, False, dpde, schedule)
-        if single == LJ:
-            if with_thermostat:
-                return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                            prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                            virial, LJ, True, dpde, schedule)
-            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                        tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                        LJ, False, dpde, schedule)
-        if with_thermostat:
-            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                        tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                        -1, True, dpde, schedule)
-        return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                    tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial, -1,
-                    False, dpde, schedule)
+        return _LOOP_DPDE(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+                          tables, de, dt, seed, step, gaussian, False, forces, virial, STYLE,
+                          True, dpde, schedule)
 
-    return body
+    return specialised(pair_forces_dpde_kernel, threaded)
 
 
-def _pair_forces_dpde_factory():
-    """The body of :func:`pair_forces_dpde` and of its threaded entry."""
-    loop = _pair_loop_factory(True)
-
-    @nb.njit(inline="always")
-    def body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-             tables, de, eps, law_kind, law_row, law_table, dt, seed, step, gaussian, forces,
-             virial, deps, counters, schedule):
-        dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)
-        if styles.shape[0] == 1 and styles[0] == SOFT:
-            return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                        tables, de, dt, seed, step, gaussian, False, forces, virial, SOFT,
-                        True, dpde, schedule)
-        return loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                    tables, de, dt, seed, step, gaussian, False, forces, virial, -1, True,
-                    dpde, schedule)
-
-    return body
-
-
-_PAIR_FORCES = _pair_forces_factory()
-_PAIR_FORCES_DPDE = _pair_forces_dpde_factory()
-
-
-@nb.njit(cache=True)
 def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                 with_thermostat, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
                 schedule):
-    """Accumulate pair forces into ``forces`` (zeroed here).
+    """Accumulate pair forces into ``forces`` (zeroed here); return ``(energy, laplacian)``.
 
-    The loop body (:func:`_pair_loop_factory`) is inlined with compile-time constants for
+    The loop body (:func:`_pair_loop_factory`) is compiled with compile-time constants for
     the common cases (one soft or one LJ force, with or without the thermostat), so the
     style dispatch and the thermostat test fold away there; every other combination runs
-    the generic copy. ``schedule`` is the list's ``(cell_start, task_cells,
-    colour_start)`` (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`), which sets the
-    pair order (module docstring); :func:`row_order` for plain row order. Serial;
-    :func:`pair_forces_parallel`
-    gives the same bits on threads. See :func:`_pair_loop_factory` for the parameters.
+    the generic copy. Only the copy a run calls is compiled (:func:`_dpd_kernel`).
+    ``schedule`` is the list's ``(cell_start, task_cells, colour_start)``
+    (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`), which sets the pair order
+    (module docstring); :func:`row_order` for plain row order. Serial;
+    :func:`pair_forces_parallel` gives the same bits on threads. See
+    :func:`_pair_loop_factory` for the parameters.
     """
-    return _PAIR_FORCES(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                        tables, with_thermostat, th, dt, seed, step, gaussian, want_laplacian,
-                        forces, virial, schedule)
+    return _dpd_kernel(_style_hint(styles), bool(with_thermostat), False)(
+        pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables, th, dt,
+        seed, step, gaussian, want_laplacian, forces, virial, schedule)
 
 
-@nb.njit(cache=True, parallel=True)
 def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
                          tables, with_thermostat, th, dt, seed, step, gaussian, want_laplacian,
                          forces, virial, schedule):
@@ -448,12 +438,15 @@ def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq
     ``schedule`` is required and must come from a coloured grid
     (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
     """
-    return _PAIR_FORCES(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
-                                 styles, prm, tables, with_thermostat, th, dt, seed, step,
-                                 gaussian, want_laplacian, forces, virial, schedule)
+    return _dpd_kernel(_style_hint(styles), bool(with_thermostat), True)(
+        pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables, th, dt,
+        seed, step, gaussian, want_laplacian, forces, virial, schedule)
 
 
-@nb.njit(cache=True, error_model="numpy")
+def _dpde_style_hint(styles):
+    return SOFT if styles.shape[0] == 1 and int(styles[0]) == SOFT else -1
+
+
 def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
                      prm, tables, de, eps, law_kind, law_row, law_table, dt, seed, step,
                      gaussian, forces, virial, deps, counters, schedule):
@@ -466,20 +459,18 @@ def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, 
     the lower tag) at level ``step``. A pair with an invalid internal temperature is skipped
     and counted in ``counters[CNT_INVALID]``. ``schedule``: as :func:`pair_forces`.
     """
-    return _PAIR_FORCES_DPDE(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq,
-                             styles, prm, tables, de, eps, law_kind, law_row, law_table, dt,
-                             seed, step, gaussian, forces, virial, deps, counters, schedule)
+    return _dpde_kernel(_dpde_style_hint(styles), False)(
+        pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+        de, eps, law_kind, law_row, law_table, dt, seed, step, gaussian, forces, virial, deps,
+        counters, schedule)
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
 def pair_forces_dpde_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
                               cut_sq, styles, prm, tables, de, eps, law_kind, law_row,
                               law_table, dt, seed, step, gaussian, forces, virial, deps,
                               counters, schedule):
     """:func:`pair_forces_dpde` with the tasks of each colour on numba threads (same result)."""
-    return _PAIR_FORCES_DPDE(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
-                                      count, cut_sq, styles, prm, tables, de, eps, law_kind,
-                                      law_row, law_table, dt, seed, step, gaussian, forces,
-                                      virial, deps, counters, schedule)
-
-
+    return _dpde_kernel(_dpde_style_hint(styles), True)(
+        pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+        de, eps, law_kind, law_row, law_table, dt, seed, step, gaussian, forces, virial, deps,
+        counters, schedule)

@@ -43,7 +43,7 @@ from .partners import gather_partners, squared_cutoffs
 from .thermostat import weight
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
               dt, seed, step, gaussian, with_perp, beta, dp, deps):
     """Rows ``lo..hi-1`` of pass 1 (``second`` False: accumulate ``dp``) or pass 2 (``deps``).

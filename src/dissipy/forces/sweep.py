@@ -28,11 +28,13 @@ the pair evaluator at compile time:
   rejected and would-be-negative moves; the kernel never raises.
 """
 
+import functools
 import math
 
 import numba as nb
 import numpy as np
 
+from ..kernels import specialised
 from ..random.batch import block_noise, block_uniform, pair_blocks
 from ..random.dpd_noise import dpd_block_noise
 from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_MECH,
@@ -53,7 +55,7 @@ from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA
 SHARDLOW_S1, EXACT_OU, DPDE_SSA, DPDE_METROPOLIS = 0, 1, 2, 3
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _impulse(scheme, u, mu_inv, gamma, sigma, kT, chi, dt, xi):
     if scheme == SHARDLOW_S1:
         return shardlow_s1_impulse(u, mu_inv, gamma, sigma, chi, dt, xi)
@@ -333,76 +335,65 @@ def _sweep_factory(SCHEME, PERP=False):
     return _sweep
 
 
-def _entry_factory():
-    """The bodies of the sweep entry points (serial and threaded)."""
-    SW_S1 = _sweep_factory(SHARDLOW_S1, False)
-    SW_S1_PERP = _sweep_factory(SHARDLOW_S1, True)
-    SW_OU = _sweep_factory(EXACT_OU, False)
-    SW_OU_PERP = _sweep_factory(EXACT_OU, True)
-    SW_SSA = _sweep_factory(DPDE_SSA, False)
-    SW_METROPOLIS = _sweep_factory(DPDE_METROPOLIS, False)
+_SW_S1 = _sweep_factory(SHARDLOW_S1, False)
+_SW_S1_PERP = _sweep_factory(SHARDLOW_S1, True)
+_SW_OU = _sweep_factory(EXACT_OU, False)
+_SW_OU_PERP = _sweep_factory(EXACT_OU, True)
+_SW_SSA = _sweep_factory(DPDE_SSA)
+_SW_METROPOLIS = _sweep_factory(DPDE_METROPOLIS)
 
-    @nb.njit(inline="always")
-    def fd_body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                step, gaussian, scheme, second_half, schedule):
-        with_perp = False
-        for a in range(th.shape[0]):
-            for b in range(th.shape[1]):
-                if th[a, b, TH_GAMMA_PERP] > 0.0:
-                    with_perp = True
-        if scheme == SHARDLOW_S1:
-            stream = STREAM_SHARDLOW_SECOND_HALF if second_half else STREAM_SHARDLOW
-        else:
-            stream = STREAM_PETERS_SECOND_HALF if second_half else STREAM_PETERS
+
+@functools.cache
+def _fd_kernel(scheme, perp, threaded):
+    """The compiled isothermal sweep for one ``(scheme, perp)``, serial or threaded.
+
+    A specialised kernel (:mod:`dissipy.kernels`), compiled the first time a run needs it:
+    numba prunes the branches of the other loops on the closure constants ``SCHEME`` and
+    ``PERP`` before inlining the one left.
+    """
+    SCHEME, PERP, THREADED = scheme, perp, threaded
+
+    def fd_sweep_kernel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                        seed, step, gaussian, stream, schedule):
         # DPDE arrays are not used by the DPD schemes (their code folds away)
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
         eps = np.zeros(1)
         law_kind = np.zeros(1, np.int64)
         law_row = np.zeros((1, NLAW))
         law_table = np.zeros((1, 2, NTABLE_COLUMNS))
         counters = np.zeros(NCOUNTERS, np.int64)
-        if scheme == SHARDLOW_S1:
-            if with_perp:
-                SW_S1_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
-                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
-                           law_table, counters, schedule)
+        if SCHEME == SHARDLOW_S1:
+            if PERP:
+                _SW_S1_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
+                            dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
+                            law_table, counters, schedule)
             else:
-                SW_S1(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
-                      counters, schedule)
+                _SW_S1(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                       seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
+                       counters, schedule)
         else:
-            if with_perp:
-                SW_OU_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
-                           dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
-                           law_table, counters, schedule)
+            if PERP:
+                _SW_OU_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
+                            dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
+                            law_table, counters, schedule)
             else:
-                SW_OU(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                      seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
-                      counters, schedule)
+                _SW_OU(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
+                       seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
+                       counters, schedule)
 
-    @nb.njit(inline="always")
-    def dpde_body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-                  law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule):
-        with_perp = False
-        for a in range(de.shape[0]):
-            for b in range(de.shape[1]):
-                if de[a, b, DE_SIGMA_PERP] > 0.0:
-                    with_perp = True
-        if scheme == DPDE_SSA:
-            SW_SSA(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0, dt, seed,
-                   step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind, law_row,
-                   law_table, counters, schedule)
-        else:
-            SW_METROPOLIS(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, 1.0,
-                          dt, seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind,
-                          law_row, law_table, counters, schedule)
-
-    return fd_body, dpde_body
+    return specialised(fd_sweep_kernel, threaded)
 
 
-_FD_SWEEP, _DPDE_SWEEP = _entry_factory()
+def _fd_arguments(th, scheme, second_half):
+    """``(perp, stream)``: whether some pair has a perpendicular friction, and the stream."""
+    perp = bool((th[:, :, TH_GAMMA_PERP] > 0.0).any())
+    if scheme == SHARDLOW_S1:
+        stream = STREAM_SHARDLOW_SECOND_HALF if second_half else STREAM_SHARDLOW
+    else:
+        stream = STREAM_PETERS_SECOND_HALF if second_half else STREAM_PETERS
+    return perp, stream
 
 
-@nb.njit(cache=True)
 def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
              seed, step, gaussian, scheme, second_half, schedule):
     """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order.
@@ -411,19 +402,20 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
     ``second_half`` (the second half-sweep of a symmetric splitting) it is the matching
     ``*_SECOND_HALF`` stream, so the two half-sweeps of a step draw independent numbers.
 
-    Dispatches to the loop of :func:`_sweep_factory` specialised on compile-time constants
-    (scheme, whether any pair has a perpendicular friction), so those tests fold away in the
-    pair loop.
+    Runs the loop of :func:`_sweep_factory` specialised on compile-time constants (scheme,
+    whether any pair has a perpendicular friction), so those tests fold away in the pair
+    loop; only the specialisation a run uses is compiled (:func:`_fd_kernel`).
 
     ``schedule`` is the list's ``(cell_start, task_cells, colour_start)``
     (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`): the pair order (module
     docstring). Serial; :func:`fd_sweep_parallel` gives the same bits.
     """
-    _FD_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-              step, gaussian, scheme, second_half, schedule)
+    perp, stream = _fd_arguments(th, scheme, second_half)
+    _fd_kernel(int(scheme), perp, False)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
+                                         count, th, kT, dt, seed, step, gaussian, stream,
+                                         schedule)
 
 
-@nb.njit(cache=True, parallel=True)
 def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
                       seed, step, gaussian, scheme, second_half, schedule):
     """:func:`fd_sweep` with the tasks of each colour on numba threads (same result).
@@ -431,11 +423,35 @@ def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
     ``schedule`` is required and must come from a coloured grid
     (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
     """
-    _FD_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                       seed, step, gaussian, scheme, second_half, schedule)
+    perp, stream = _fd_arguments(th, scheme, second_half)
+    _fd_kernel(int(scheme), perp, True)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
+                                        count, th, kT, dt, seed, step, gaussian, stream,
+                                        schedule)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@functools.cache
+def _dpde_kernel(scheme, threaded):
+    """The compiled DPDE sweep for one scheme (SSA or Metropolized), serial or threaded
+    (closure constants as in :func:`_fd_kernel`)."""
+    SCHEME, THREADED = scheme, threaded
+
+    def dpde_sweep_kernel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
+                          law_kind, law_row, law_table, dt, seed, step, gaussian, with_perp,
+                          counters, schedule):
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
+        kT = 1.0  # unused by the DPDE loops
+        if SCHEME == DPDE_SSA:
+            _SW_SSA(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, kT, dt,
+                    seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind, law_row,
+                    law_table, counters, schedule)
+        else:
+            _SW_METROPOLIS(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, kT,
+                           dt, seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps,
+                           law_kind, law_row, law_table, counters, schedule)
+
+    return specialised(dpde_sweep_kernel, threaded)
+
+
 def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
                law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule):
     """One DPDE fluctuation/dissipation (+ conduction) sweep of length ``dt``, in pair order.
@@ -465,15 +481,20 @@ def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, ep
     ``schedule``: as :func:`fd_sweep`; :func:`dpde_sweep_parallel` gives the same bits on
     threads.
     """
-    _DPDE_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-                law_row, law_table, dt, seed, step, gaussian, scheme, counters, schedule)
+    _dpde_kernel(int(scheme), False)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
+                                     de, eps, law_kind, law_row, law_table, dt, seed, step,
+                                     gaussian, _any_perp(de), counters, schedule)
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
 def dpde_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
                         law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
                         counters, schedule):
     """:func:`dpde_sweep` with the tasks of each colour on numba threads (same result)."""
-    _DPDE_SWEEP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
-                         law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
-                         counters, schedule)
+    _dpde_kernel(int(scheme), True)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
+                                    de, eps, law_kind, law_row, law_table, dt, seed, step,
+                                    gaussian, _any_perp(de), counters, schedule)
+
+
+def _any_perp(de):
+    """Whether some DPDE pair has a perpendicular noise amplitude."""
+    return bool((de[:, :, DE_SIGMA_PERP] > 0.0).any())

@@ -24,6 +24,7 @@ Counters: the DPDE layout (:mod:`dissipy.forces.dpde_pair`); ``CNT_INVALID`` cou
 met with an invalid state or ``d_ij >= 1``.
 """
 
+import functools
 import math
 
 import numba as nb
@@ -32,6 +33,7 @@ import numpy as np
 from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
                                 CNT_MECH_REJECTED, perp_ou_move, ssa_mech_pair)
 from ..forces.partners import gather_partners
+from ..kernels import specialised
 from ..random.batch import block_uniform, pair_blocks
 from ..random.philox import STREAM_SDPD_ACCEPT
 from .eos_kernels import eos_entropy, eos_linear_energy, eos_state
@@ -43,7 +45,7 @@ SDPD_SSA, SDPD_METROPOLIS = 0, 1
 VISC_ETA, VISC_ZETA = 0, 1
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _temperature(lin_c, lin_C, i, kind, row, table, masses, eps, rho, t):
     """``(T, C)`` of particle ``i`` at internal energy ``eps``: linear fast path
     ``T = (eps - eps_c)/C`` for the separable equations of state (density fixed in a sweep),
@@ -58,12 +60,12 @@ def _temperature(lin_c, lin_C, i, kind, row, table, masses, eps, rho, t):
     return T, C
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _valid(T, C, frozen):
     return T > 0.0 and T < math.inf and (frozen or C > 0.0)
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _metropolis_move(vel, unit, mu_inv, chi, dt, eta, zeta, state_i, state_j, fr_i, fr_j,
                      kind, row, table, masses, rho, i, j, ti, tj, noise, uniform):
     """Proposal and test of one pair: ``(px, py, pz, delta, ok, negative, T_i', C_i', T_j',
@@ -144,8 +146,8 @@ def _metropolis_move(vel, unit, mu_inv, chi, dt, eta, zeta, state_i, state_j, fr
 
 @nb.njit(inline="always")
 def _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-                cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step,
-                gaussian, scheme, counters, schedule):
+                cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, scheme,
+                counters, schedule):
     cell_start, task_cells, colour_start = schedule
     ntask = task_cells.shape[0]
     part = np.zeros((ntask, 5), np.int64)
@@ -288,7 +290,6 @@ def _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, n
     counters[CNT_FIRST_TAG] = first
 
 
-@nb.njit(cache=True, error_model="numpy")
 def sdpd_sweep(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
                cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, gaussian,
                scheme, counters, schedule):
@@ -317,16 +318,32 @@ def sdpd_sweep(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nb
     counters : (NCOUNTERS,) int64
         Accumulated in place (layout :mod:`dissipy.forces.dpde_pair`).
     """
-    _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-                cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, gaussian,
-                scheme, counters, schedule)
+    _sweep_kernel(int(scheme), False)(pos, vel, masses, inv_mass, frozen, typeid, tags, L,
+                                      periodic, nbr, count, cut_sq, kernel, h, rho, eps, kind,
+                                      row, table, visc, dt, seed, step, counters, schedule)
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
 def sdpd_sweep_parallel(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
                         count, cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed,
                         step, gaussian, scheme, counters, schedule):
     """:func:`sdpd_sweep` with the tasks of each colour on numba threads (same bits)."""
-    _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-                cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, gaussian,
-                scheme, counters, schedule)
+    _sweep_kernel(int(scheme), True)(pos, vel, masses, inv_mass, frozen, typeid, tags, L,
+                                     periodic, nbr, count, cut_sq, kernel, h, rho, eps, kind,
+                                     row, table, visc, dt, seed, step, counters, schedule)
+
+
+@functools.cache
+def _sweep_kernel(scheme, threaded):
+    """The compiled sweep of one scheme, serial or threaded (:mod:`dissipy.kernels`): an
+    S1 run compiles no Metropolis test, and the other way round."""
+    SCHEME, THREADED = scheme, threaded
+
+    def sdpd_sweep_kernel(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
+                          count, cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed,
+                          step, counters, schedule):
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
+        _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
+                    cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, SCHEME,
+                    counters, schedule)
+
+    return specialised(sdpd_sweep_kernel, threaded)

@@ -1,0 +1,45 @@
+"""Specialised kernels: compiled on first use, one cache entry each.
+
+A pair loop specialised on compile-time constants (the scheme, the one pair style, whether
+the thermostat acts) is fastest, but compiling every specialisation of a loop into one
+function made numba compile them all whenever any was used (about 20 s each on 2 cores).
+Instead each specialisation is its own kernel, built by a factory decorated with
+:func:`functools.cache` and compiled the first time a run calls it, so a run compiles only
+the loops it uses.
+
+The factory's constants are closure variables of the kernel's Python function; numba folds
+them (dead-branch pruning runs before the inlining of the loops), and they are part of the
+cache key, so every specialisation has its own entry in numba's on-disk cache. The loops a
+kernel calls must be module globals: a closure cell holding a jitted function would change
+the cache key in every process. The serial and the threaded (``parallel=True``) kernel of
+one specialisation share their source, so the factory must also close over ``threaded``
+(it reads it in the body), or both would get the same cache key.
+"""
+
+import numba as nb
+
+#: every kernel built in this process (for ``dissipy warmup``'s report)
+BUILT = []
+
+
+def specialised(py_func, threaded: bool, error_model: str = "numpy"):
+    """Compile ``py_func`` (a closure of its factory's constants) as a cached kernel.
+
+    Parameters
+    ----------
+    py_func : function
+        The kernel body; it must read a closure constant that equals ``threaded``.
+    threaded : bool
+        ``parallel=True`` (its ``prange`` loops run on numba threads).
+    error_model : str
+        numba's error model; ``"numpy"`` (division by zero gives inf/NaN, no exception: a
+        kernel never raises, the caller turns non-finite results into a clear error).
+    """
+    names = py_func.__code__.co_freevars
+    values = [c.cell_contents for c in (py_func.__closure__ or ())]
+    if threaded not in [v for n, v in zip(names, values) if n == "THREADED"]:
+        raise TypeError(f"{py_func.__qualname__}: must read a closure constant THREADED "
+                        f"= {threaded} (see dissipy.kernels)")
+    kernel = nb.njit(cache=True, parallel=threaded, error_model=error_model)(py_func)
+    BUILT.append(kernel)
+    return kernel
