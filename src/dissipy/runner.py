@@ -51,6 +51,13 @@ class RunResult:
     step: int
     directory: Path
     notes: list = field(default_factory=list)
+    #: wall seconds per stage: ``set-up`` (input, system, equilibration), ``production``
+    #: (the steps), ``output`` (writers, checkpoints, health checks)
+    timings: dict = field(default_factory=dict)
+
+    def timing_line(self) -> str:
+        """``stage timings: set-up 1.2 s, production 8.0 s, output 0.3 s``."""
+        return "stage timings: " + ", ".join(f"{k} {v:.3g} s" for k, v in self.timings.items())
 
 
 class _Stop(Exception):
@@ -62,8 +69,8 @@ class NullProgress:
 
     interval = None
 
-    def start(self, total: int, done: int, n_particles: int) -> None:
-        """A run of ``total`` steps begins, ``done`` of them already made."""
+    def start(self, total: int, done: int, n_particles: int, label: str = "") -> None:
+        """A stage (``label``) of ``total`` steps begins, ``done`` of them already made."""
 
     def update(self, done: int) -> None:
         """``done`` steps are made."""
@@ -122,6 +129,9 @@ class Runner:
         self.last = {}
         self.last_checkpoint = resumed.step if resumed is not None else None
         self._signal = None
+        #: wall seconds per stage (:attr:`RunResult.timings`); ``set-up`` is set by the caller
+        self.timings = {}
+        self._output_seconds = 0.0
 
     # ------------------------------------------------------------------------------ setup
     def _max_temperature(self) -> float:
@@ -239,6 +249,13 @@ class Runner:
         self.last[name] = sim.step
 
     def _outputs(self, final=False):
+        t0 = time.perf_counter()
+        try:
+            self._write_due(final)
+        finally:
+            self._output_seconds += time.perf_counter() - t0
+
+    def _write_due(self, final):
         s = self.sim.step
         for name in ("thermo", "trajectory", "xyz", "rdf", "profiles"):
             active = self.rdf is not None if name == "rdf" else name in self.writers
@@ -283,7 +300,8 @@ class Runner:
                 self._outputs()
                 if self.last_checkpoint is None:
                     self._checkpoint()  # a good checkpoint exists from the first step on
-            self.progress.start(end, first, sim.state.n)
+            self.progress.start(end, first, sim.state.n, "production")
+            t_loop = time.perf_counter()
             while sim.step < end:
                 sim.run(self._next_event(end) - sim.step, check_every=_NEVER)
                 s = sim.step
@@ -294,8 +312,9 @@ class Runner:
             if sim.step == first == end:
                 self._outputs(final=True)
             self.progress.close()
+            self._stage_times(t_loop)
             return RunResult(EXIT_OK, self._done_message(first, time.perf_counter() - t0),
-                             sim.step, self.directory)
+                             sim.step, self.directory, timings=self.timings)
         except _Stop:
             self.progress.close()
             try:
@@ -329,6 +348,11 @@ class Runner:
                 if hasattr(w, "close"):
                     w.close()
 
+    def _stage_times(self, t_loop):
+        loop = time.perf_counter() - t_loop
+        self.timings["production"] = max(loop - self._output_seconds, 0.0)
+        self.timings["output"] = self._output_seconds
+
     # ------------------------------------------------------------------------- messages
     def _done_message(self, first, seconds) -> str:
         steps = self.sim.step - first
@@ -358,12 +382,21 @@ def default_directory(cfg) -> Path:
     return Path("out") / Path(cfg.source).stem
 
 
-def start(cfg, directory=None, overwrite: bool = False, progress=None) -> RunResult:
-    """Build and run a validated input; :class:`ConfigError` before anything is written."""
-    sim = build_simulation(cfg)
+def start(cfg, directory=None, overwrite: bool = False, progress=None,
+          on_directory=None) -> RunResult:
+    """Build and run a validated input; :class:`ConfigError` before anything is written.
+
+    ``on_directory(directory, resumed)``, if given, is called once the output folder is
+    ready (the command line starts its ``run.log`` there).
+    """
+    t0 = time.perf_counter()
+    sim = build_simulation(cfg, progress=progress)
     directory = Path(directory) if directory is not None else default_directory(cfg)
     runner = Runner(sim, cfg, directory, progress=progress)
     od.prepare_new(directory, overwrite, cfg.source)
+    if on_directory is not None:
+        on_directory(directory, False)
+    runner.timings["set-up"] = time.perf_counter() - t0
     return runner.run()
 
 
@@ -375,12 +408,13 @@ def run_file(path, overrides=(), directory=None, overwrite=False, progress=None)
 RESUMABLE = ("run", "output")
 
 
-def resume(directory, overrides=(), progress=None) -> RunResult:
+def resume(directory, overrides=(), progress=None, on_directory=None) -> RunResult:
     """Continue the run in ``directory`` from its checkpoint, to ``run.steps``.
 
     Only ``run.*`` and ``output.*`` keys may be overridden (e.g. ``run.steps`` to extend the
     run); the physics is the checkpoint's.
     """
+    t0 = time.perf_counter()
     directory = od.check_resume(directory)
     ckpath = directory / od.CHECKPOINT
     source = f"{ckpath} (saved input)"
@@ -422,6 +456,10 @@ def resume(directory, overrides=(), progress=None) -> RunResult:
                                        f"{m.name!r}: the run cannot continue exactly")], source)
         if saved is not None:
             m.load_state_dict(saved["arrays"])
-    result = Runner(sim, cfg, directory, resumed=ck, progress=progress).run()
+    if on_directory is not None:
+        on_directory(directory, True)
+    run = Runner(sim, cfg, directory, resumed=ck, progress=progress)
+    run.timings["set-up"] = time.perf_counter() - t0
+    result = run.run()
     result.notes = notes + result.notes
     return result

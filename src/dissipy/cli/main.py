@@ -107,35 +107,57 @@ def _error(text: str) -> int:
 
 
 def _run(args) -> int:
+    from .runlog import RunLog, capture
+
+    with capture(RunLog()) as log:
+        return _run_logged(args, log)
+
+
+def _run_logged(args, log) -> int:
     from .. import runner
     from ..config import load_file
+    from .compilation import CompileNotice
     from .progress import choose
 
-    progress = choose(args.quiet)
-    if args.resume:
-        if args.input or args.output or args.overwrite:
-            return _error("--resume DIR continues the run in DIR: give no INPUT, --output "
-                          "or --overwrite with it")
-        result = runner.resume(args.resume, args.overrides, progress)
-    else:
-        if args.input is None:
-            ref = resources.files("dissipy") / "examples_data" / EXAMPLE
-            with resources.as_file(ref) as path:
-                if not args.quiet:
-                    print(f"dissipy: no input given, running the bundled example {EXAMPLE} "
-                          f"({path})", file=sys.stderr)
-                cfg = load_file(path, args.overrides)
+    with CompileNotice(log if args.quiet else sys.stderr) as notice:
+        progress = choose(args.quiet, compile_seconds=lambda: notice.seconds)
+        if args.resume:
+            if args.input or args.output or args.overwrite:
+                return _error("--resume DIR continues the run in DIR: give no INPUT, --output "
+                              "or --overwrite with it")
+            result = runner.resume(args.resume, args.overrides, progress, log.attach)
         else:
-            cfg = load_file(args.input, args.overrides)
-        result = runner.start(cfg, args.output, args.overwrite, progress)
+            if args.input is None:
+                ref = resources.files("dissipy") / "examples_data" / EXAMPLE
+                with resources.as_file(ref) as path:
+                    if not args.quiet:
+                        print(f"dissipy: no input given, running the bundled example "
+                              f"{EXAMPLE} ({path})", file=sys.stderr)
+                    cfg = load_file(path, args.overrides)
+            else:
+                cfg = load_file(args.input, args.overrides)
+            result = runner.start(cfg, args.output, args.overwrite, progress, log.attach)
     for note in result.notes:
         print(note, file=sys.stderr)
+    _log_timings(result, notice, log if args.quiet else sys.stderr)
     if result.exit_code == 0:
         if not args.quiet:
             print(result.message)
+        else:
+            log.feed(result.message + "\n")
     else:
         print(f"dissipy: {result.message}", file=sys.stderr)
     return result.exit_code
+
+
+def _log_timings(result, notice, stream):
+    """Stage timings and what was compiled (to the terminal, and so to run.log)."""
+    line = result.timing_line() if result.timings else ""
+    if notice.seconds:
+        line += f" (compilation {notice.seconds:.3g} s of these)" if line else ""
+    for text in (line, notice.summary()):
+        if text:
+            print(f"dissipy: {text}", file=stream)
 
 
 def _validate(args) -> int:

@@ -89,14 +89,15 @@ def _seed_and_temperature(cfg, fill, units):
     return seed, None if t is None else units.to_internal(t, "temperature")
 
 
-def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True):
+def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progress=None):
     """``(State, Box)`` filled as ``cfg.system.fill`` says.
 
     An SDPD input builds ``system.sdpd_fluid`` (:func:`build_sdpd_state`). For a DPDE input
     the state also gets its internal energies (``laws``: the
     :class:`~dissipy.statelaws.StateLaws` of the input, built here when not given;
     ``internal=False`` skips this). Raises :class:`InputError`, or :class:`ConfigError` naming
-    the key for the DPDE and equilibration parts.
+    the key for the DPDE and equilibration parts. ``progress`` (``start``/``update``/``close``
+    and ``interval``, as :class:`dissipy.runner.NullProgress`) reports the equilibration.
     """
     if is_sdpd(cfg):
         problems = []
@@ -104,7 +105,7 @@ def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True):
         if problems:
             raise ConfigError(problems, cfg.source)
         return build_sdpd_state(cfg, units, model)
-    state, box = _fill(cfg, units)
+    state, box = _fill(cfg, units, progress)
     if getattr(cfg, "reaction", None) is not None and not hasattr(state, "progress"):
         state.progress = np.full(state.n, float(cfg.reaction.initial_progress))
     if internal and is_dpde(cfg):
@@ -117,7 +118,7 @@ def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True):
     return state, box
 
 
-def _fill(cfg, units):
+def _fill(cfg, units, progress=None):
     from ..io.readers import read_checkpoint_state, read_gsd_state
 
     s = cfg.system
@@ -154,7 +155,7 @@ def _fill(cfg, units):
     if fill.equilibrate_steps:
         t_eq = (t if fill.equilibrate_temperature is None
                 else units.to_internal(fill.equilibrate_temperature, "temperature"))
-        state = equilibrate(cfg, state, box, units, seed, t_eq, t)
+        state = equilibrate(cfg, state, box, units, seed, t_eq, t, progress)
     flow = np.array([units.to_internal(u, "velocity") for u in fill.flow_velocity])
     state.velocities += flow
     return state, box
@@ -232,7 +233,8 @@ def build_modifiers(cfg, units: UnitSystem, problems: list) -> list:
     return out + build_reaction(cfg, units, problems)
 
 
-def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=None):
+def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=None,
+                progress=None):
     """Relax ``state``'s positions by ``system.fill.equilibrate_steps`` Langevin steps.
 
     BAOAB at ``temperature`` [internal] with the input's pair forces, its timestep and skin,
@@ -240,6 +242,7 @@ def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=
     the velocities are redrawn from Maxwell–Boltzmann at ``velocity_temperature`` (default
     ``temperature``; in tag order, drift removed), the forces zeroed and the image counters
     reset, so the run starts from relaxed positions with a fresh velocity draw.
+    ``progress`` (optional) reports the steps as the stage ``"equilibration"``.
     """
     if velocity_temperature is None:
         velocity_temperature = temperature
@@ -261,7 +264,7 @@ def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=
                          seed=derived_seed(seed, SEED_EQUILIBRATE),
                          skin=units.to_internal(cfg.neighbor.skin, "length"),
                          modifiers=_box_walls(box))
-        sim.run(cfg.system.fill.equilibrate_steps)
+        _run_stage(sim, cfg.system.fill.equilibrate_steps, progress, "equilibration")
     except (InputError, SimulationError) as exc:
         raise ConfigError([Problem(where, f"the equilibration of the initial positions "
                                    f"failed: {exc}")], cfg.source) from None
@@ -604,11 +607,25 @@ def _build_sdpd_simulation(cfg, state=None, box=None) -> Simulation:
         raise ConfigError([Problem(where, text)], cfg.source) from None
 
 
-def build_simulation(cfg, state=None, box=None) -> Simulation:
+def _run_stage(sim, steps, progress, label):
+    """``sim.run(steps)``, in chunks that ``progress`` reports (if given)."""
+    if progress is None:
+        sim.run(steps)
+        return
+    progress.start(steps, 0, sim.state.n, label)
+    try:
+        while sim.step < steps:
+            sim.run(min(progress.interval or steps, steps - sim.step))
+            progress.update(sim.step)
+    finally:
+        progress.close()
+
+
+def build_simulation(cfg, state=None, box=None, progress=None) -> Simulation:
     """A ready :class:`~dissipy.Simulation` for ``cfg``; ``state``/``box`` replace the fill.
 
     A given ``state`` is used as it is (a resumed run: for DPDE it holds its internal
-    energies already).
+    energies already). ``progress`` reports the fill's equilibration, if any.
 
     Raises
     ------
@@ -622,7 +639,8 @@ def build_simulation(cfg, state=None, box=None) -> Simulation:
     laws = build_laws(cfg, units, problems) if is_dpde(cfg) else None
     if state is None:
         try:
-            state, box = build_state(cfg, units, laws=laws, internal=laws is not None)
+            state, box = build_state(cfg, units, laws=laws, internal=laws is not None,
+                                     progress=progress)
         except ConfigError as exc:
             problems.extend(exc.problems)
         except InputError as exc:

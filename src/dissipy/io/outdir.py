@@ -19,8 +19,9 @@ CHECKPOINT = "checkpoint.h5"
 RESOLVED = "input.resolved.toml"
 RDF = "rdf.csv"
 PROFILES = "profiles"   # one profiles/profile_<step>.csv per output time
+RUN_LOG = "run.log"     # everything the command printed, with stage timings
 RESULT_FILES = (THERMO, TRAJECTORY, XYZ, CHECKPOINT, RESOLVED, RDF, "thermo.png", "rdf.png",
-                "spacetime.png", "profiles.png")
+                "spacetime.png", "profiles.png", RUN_LOG)
 
 
 def previous_results(path) -> list:
