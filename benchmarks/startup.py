@@ -26,8 +26,8 @@ Commands (``--cases``; default: all but the long ones, see ``LONG``): ``first-ru
 README's first command (``dissipy run`` on the bundled example); each ``examples/*.toml``
 runs with the command its header names (``run``, ``parametrize``, ``shock-compare``);
 ``hugoniot`` is ``dissipy hugoniot examples/shock_dpde.toml -u 1 2 --hugoniostat``. With
-``--first-step-only`` the ``run`` examples get ``--set run.steps=1`` (totals are then
-start-up costs, not the example's run time).
+``--first-step-only`` each command is stopped right after its first step (for the long
+ones: time to the first step without their minutes of run time; no totals).
 
 This machine is shared and noisy: compare figures within one invocation.
 
@@ -60,8 +60,9 @@ TARGETS = {"first_run_total": 60.0, "first_run_peak_MiB": 800.0, "first_step_col
            "first_step_warm": 1.0, "warmup": 240.0}
 
 CHILD = r"""
-import json, resource, sys, time
+import json, os, resource, sys, time
 marks = {"t_child": time.time()}
+STOP = os.environ.get("STARTUP_STOP_AFTER_FIRST_STEP") == "1"
 from numba.core import event
 compiled = []
 class _Listen(event.Listener):
@@ -78,28 +79,33 @@ event.register("numba:compile", _Listen())
 import dissipy
 marks["t_import"] = time.time()
 _run = dissipy.Simulation.run
+def finish(code):
+    marks["exit_code"] = code
+    marks["compile_s"] = sum(compiled)
+    marks["kernels"] = len(compiled)
+    mine = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    marks["peak_kB"] = max(mine, kids)
+    with open(sys.argv[2], "w") as fh:
+        json.dump(marks, fh)
 def run(self, steps, *args, **kw):
     if "t_first_step" not in marks and steps > 0:
         _run(self, 1, *args, **kw)
         marks["t_first_step"] = time.time()
+        if STOP:
+            finish(0)
+            os._exit(0)
         steps -= 1
     return _run(self, steps, *args, **kw)
 dissipy.Simulation.run = run
 from dissipy.cli.main import main
 code = main(json.loads(sys.argv[1]))
-marks["exit_code"] = code
-marks["compile_s"] = sum(compiled)
-marks["kernels"] = len(compiled)
-mine = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-marks["peak_kB"] = max(mine, kids)
-with open(sys.argv[2], "w") as fh:
-    json.dump(marks, fh)
+finish(code)
 sys.exit(code)
 """
 
 
-def cases(first_step_only=False):
+def cases():
     """``{name: argv}`` of every command measured (``OUT`` stands for the output folder)."""
     out = {"first-run": ["run", "--output", "OUT"]}
     for path in sorted(EXAMPLES.glob("*.toml")):
@@ -110,17 +116,16 @@ def cases(first_step_only=False):
             argv = ["shock-compare", str(path), "--output", "OUT"]
         else:
             argv = ["run", str(path), "--output", "OUT"]
-            if first_step_only:
-                argv += ["--set", "run.steps=1"]
         out[name] = argv
     out["hugoniot"] = ["hugoniot", str(EXAMPLES / "shock_dpde.toml"), "-u", "1", "2",
                        "--hugoniostat", "--output", "OUT"]
     return out
 
 
-def measure(argv, cache_dir, timeout):
+def measure(argv, cache_dir, timeout, stop_after_first_step=False):
     """Run one command in a child process; return its figures (``error`` if it failed)."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONUNBUFFERED="1")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONUNBUFFERED="1",
+               STARTUP_STOP_AFTER_FIRST_STEP="1" if stop_after_first_step else "0")
     with tempfile.TemporaryDirectory(prefix="dissipy-startup-") as tmp:
         out = os.path.join(tmp, "out")
         argv = [out if a == "OUT" else a for a in argv]
@@ -139,7 +144,7 @@ def measure(argv, cache_dir, timeout):
         with open(marks_path) as fh:
             m = json.load(fh)
     return {"first_step": m["t_first_step"] - t0 if "t_first_step" in m else None,
-            "import": m["t_import"] - t0, "total": total,
+            "import": m["t_import"] - t0, "total": None if stop_after_first_step else total,
             "peak_MiB": m["peak_kB"] / 1024.0, "compile_s": m["compile_s"],
             "kernels": m["kernels"]}
 
@@ -206,7 +211,7 @@ def main(argv=None) -> int:
     p.add_argument("--cases", nargs="+", choices=list(all_cases),
                    help=f"commands to measure (default: all but {', '.join(LONG)})")
     p.add_argument("--first-step-only", action="store_true",
-                   help="run examples with --set run.steps=1")
+                   help="stop each command right after its first step (no totals)")
     p.add_argument("--no-warm", action="store_true", help="cold cache only")
     p.add_argument("--warmup", action="store_true",
                    help="also time dissipy warmup on an empty cache")
@@ -218,7 +223,7 @@ def main(argv=None) -> int:
     import numba
 
     chosen = args.cases or [n for n in all_cases if n not in LONG]
-    commands = cases(args.first_step_only)
+    commands = cases()
     results = {"machine": {"python": platform.python_version(), "numba": numba.__version__,
                            "platform": platform.platform(), "cpus": os.cpu_count(),
                            "date": time.strftime("%Y-%m-%d")},
@@ -227,10 +232,11 @@ def main(argv=None) -> int:
     for name in chosen:
         record = {"argv": commands[name]}
         with tempfile.TemporaryDirectory(prefix="dissipy-numba-cold-") as cache:
-            record["cold"] = measure(commands[name], cache, args.timeout)
+            record["cold"] = measure(commands[name], cache, args.timeout, args.first_step_only)
             print(f"{name:>26} cold: {record['cold']}", file=log, flush=True)
             if not args.no_warm:
-                record["warm"] = measure(commands[name], cache, args.timeout)
+                record["warm"] = measure(commands[name], cache, args.timeout,
+                                         args.first_step_only)
                 print(f"{name:>26} warm: {record['warm']}", file=log, flush=True)
         results["cases"][name] = record
     if args.warmup:

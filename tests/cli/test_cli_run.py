@@ -89,8 +89,14 @@ def test_validate(cli):
 def test_progress_lines_when_stderr_is_not_a_terminal(cli, tmp_path):
     code, _, err = cli("run", GROOT, "-o", tmp_path / "o", "--set", "run.steps=20")
     assert code == 0
-    lines = [line for line in err.splitlines() if line.startswith("step ")]
-    assert 5 <= len(lines) <= 11 and "steps/s" in lines[0] and "s left" in lines[0]
+    lines = [line for line in err.splitlines() if line.startswith("production: step ")]
+    assert 5 <= len(lines) <= 11
+    # speed and time left on every line, except one saying that kernels were compiled
+    # during that stretch (the speed is measured from there on)
+    timed = [line for line in lines if "steps/s" in line and "s left" in line]
+    assert len(timed) >= len(lines) - 1
+    assert all("kernels compiled; speed from here on" in line
+               for line in lines if line not in timed)
     code, _, err = cli("run", GROOT, "-o", tmp_path / "q", "-q", "--set", "run.steps=20")
     assert err == ""
 

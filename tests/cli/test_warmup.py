@@ -44,16 +44,30 @@ def test_warmup_covers_every_group():
 
 
 def test_warmup_threads_group_compiles_every_threaded_twin():
-    from dissipy.forces import driver, ser, sweep
+    from dissipy import kernels
+    from dissipy.forces import ser
     from dissipy.neighbor import verlet
 
     report = wu.warmup(verbose=False, groups=["threads"])
     assert report["ok"], report["failed"]
-    for kernel in (driver.pair_forces_parallel, driver.pair_forces_dpde_parallel,
-                   sweep.fd_sweep_parallel, sweep.dpde_sweep_parallel, ser.ser_step_parallel):
-        assert kernel.signatures, kernel.py_func.__name__
+    threaded = {k.py_func.__name__ for k in kernels.BUILT
+                if k.targetoptions.get("parallel") and k.signatures}
+    assert {"pair_forces_kernel", "pair_forces_dpde_kernel", "fd_sweep_kernel",
+            "dpde_sweep_kernel"} <= threaded
+    assert ser.ser_step_parallel.signatures
+    # the specialised kernels are counted under names that carry their constants
+    names = list(wu._dispatchers())
+    assert any(n.startswith("forces.driver.pair_forces_kernel(") and "threaded=True" in n
+               for n in names), names
     # the group leaves the thread selection as it found it
     assert verlet.NeighborList.threaded.__name__ == "threaded"
+
+
+def test_warmup_in_parallel_processes_reports_every_group():
+    report = wu.warmup(verbose=False, groups=["dpd", "noise"], jobs=2)
+    assert report["ok"], report["failed"]
+    assert sorted(report["groups"]) == ["dpd", "noise"]
+    assert all(g["cases"] for g in report["groups"].values())
 
 
 def test_warmup_unknown_group():

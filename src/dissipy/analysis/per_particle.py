@@ -32,7 +32,7 @@ from ..forces.dispatch import conservative_pair
 from ..forces.partners import gather_partners
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _share_pair(i, j, u, fc, r, dx, dy, dz, energy_out, virial_out):
     """Half of the pair's energy ``u`` and of ``r_ij (x) F_ij`` (``F = fc e_ij``) to each."""
     hu = 0.5 * u

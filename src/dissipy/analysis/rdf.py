@@ -53,7 +53,6 @@ from __future__ import annotations
 import numbers
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
 
@@ -175,6 +174,8 @@ def _rdf_frame(positions, box_lengths, periodic, r_max, n_bins, types, type_pair
         shifted = tree_x[:, ax] - tree_x[:, ax].min()
         tree_x[:, ax] = shifted
         boxsize[ax] = 2.0 * (shifted.max() + r_search)
+    from scipy.spatial import cKDTree  # here: scipy.spatial costs 0.5 s of import time
+
     tree = cKDTree(tree_x, boxsize=boxsize)
     pairs = tree.query_pairs(r_search, output_type="ndarray")
     if is_a is not None and not same:

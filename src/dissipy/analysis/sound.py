@@ -74,8 +74,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy import fft as _fft
-from scipy.optimize import curve_fit
 
 from .. import validation as _val
 from ..errors import InputError
@@ -214,6 +212,8 @@ def _initial_guess(tau, y, w, offset):
     yu = np.interp(tu, tau, y)
     yu = yu - yu.mean()
     h = tu[1] - tu[0]
+    from scipy import fft as _fft  # imported on use: a run that never fits starts faster
+
     nfft = _fft.next_fast_len(8 * n)
     spec = np.abs(_fft.rfft(yu, nfft))
     freq = 2.0 * np.pi * _fft.rfftfreq(nfft, h)
@@ -337,6 +337,8 @@ def sound_speed_from_mode(t, a, k, offset=False, sigma=None, p0=None) -> SoundFi
         lin, *_ = np.linalg.lstsq(bas * sw[:, None], y * sw, rcond=None)
         start = np.concatenate([[om, ga], lin])
     try:
+        from scipy.optimize import curve_fit
+
         popt, pcov = curve_fit(_model, tau, y, p0=start, sigma=s,
                                absolute_sigma=sigma is not None, maxfev=20000)
     except (RuntimeError, ValueError) as exc:

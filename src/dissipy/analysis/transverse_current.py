@@ -81,8 +81,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy import fft as _fft
-from scipy.optimize import curve_fit
 
 from .. import validation as v
 from ..errors import InputError
@@ -316,6 +314,8 @@ def current_autocorrelation(j, max_lag, normalize=True, n_blocks=10, return_bloc
                          f"max_lag or n_blocks, or a longer series)")
     length = n_orig // n_blocks
     seg = length + max_lag
+    from scipy import fft as _fft  # imported on use: a run that never fits starts faster
+
     nfft = _fft.next_fast_len(seg)
     idx = (np.arange(n_blocks) * length)[:, None] + np.arange(seg)[None, :]
     y = arr[idx]                                            # (B, seg, M)
@@ -411,6 +411,8 @@ def _decay_fit(t, r, method, free_amplitude, want_err):
             return np.exp(-lam * tt)
         p0 = (lam0,)
     try:
+        from scipy.optimize import curve_fit
+
         popt, pcov = curve_fit(model, t, r, p0=p0, maxfev=10000)
     except RuntimeError as exc:                      # pragma: no cover - defensive
         raise InputError(f"method='nonlinear': the exponential fit did not converge "

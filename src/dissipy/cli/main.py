@@ -98,6 +98,9 @@ def _parser():
                        help="compile (or load from the on-disk cache) every numba kernel, so "
                             "that the first run starts at once")
     w.add_argument("--quiet", "-q", action="store_true", help="print only errors")
+    w.add_argument("--jobs", "-j", type=int, metavar="N",
+                   help="compile the groups in N processes at once (default: one per core, "
+                        "at most 4)")
     return p
 
 
@@ -107,7 +110,7 @@ def _error(text: str) -> int:
 
 
 def _run(args) -> int:
-    from .runlog import RunLog, capture
+    from ..io.runlog import RunLog, capture
 
     with capture(RunLog()) as log:
         return _run_logged(args, log)
@@ -242,7 +245,9 @@ def _shock_compare(args) -> int:
 def _warmup(args) -> int:
     from .warmup import main as warmup_main
 
-    return warmup_main(quiet=args.quiet)
+    if args.jobs is not None and args.jobs < 1:
+        return _error(f"--jobs = {args.jobs}: must be >= 1")
+    return warmup_main(quiet=args.quiet, jobs=args.jobs)
 
 
 def main(argv=None) -> int:
@@ -258,6 +263,11 @@ def main(argv=None) -> int:
     commands = {"run": _run, "validate": _validate, "plot": _plot, "parametrize": _parametrize,
                 "hugoniot": _hugoniot, "shock-compare": _shock_compare, "warmup": _warmup}
     try:
+        if args.command in ("parametrize", "hugoniot", "shock-compare") and not args.quiet:
+            from .compilation import CompileNotice
+
+            with CompileNotice():
+                return commands[args.command](args)
         return commands[args.command](args)
     except InputError as exc:  # ConfigError included: every problem, one screen
         return _error(str(exc))

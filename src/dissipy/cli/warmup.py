@@ -82,6 +82,14 @@ def _dispatchers() -> dict:
                     continue  # an import of another module's kernel
                 name = f"{modname.removeprefix('dissipy.')}.{attr}"
                 out.setdefault(name, value)
+    from ..kernels import BUILT
+
+    for kernel in BUILT:  # the specialised kernels (dissipy.kernels), one name each
+        func = kernel.py_func
+        consts = ", ".join(f"{n.lower()}={c.cell_contents}" for n, c in
+                           zip(func.__code__.co_freevars, func.__closure__ or ()))
+        out.setdefault(f"{func.__module__.removeprefix('dissipy.')}.{func.__name__}({consts})",
+                       kernel)
     return out
 
 
@@ -568,7 +576,13 @@ def _say(verbose, text):
         print(text, flush=True)
 
 
-def warmup(verbose: bool = True, groups=None) -> dict:
+def _group_in_process(name):
+    """One group in a worker process: its report entry (printing nothing)."""
+    report = warmup(verbose=False, groups=[name], quiet_errors=True)
+    return report["groups"][name]
+
+
+def warmup(verbose: bool = True, groups=None, jobs: int = 1, quiet_errors: bool = False) -> dict:
     """Compile, or load from numba's on-disk cache, every kernel a dissipy run may use.
 
     Parameters
@@ -577,6 +591,11 @@ def warmup(verbose: bool = True, groups=None) -> dict:
         Print one line per group (kernels compiled/loaded, seconds) and the cache folder.
     groups : sequence of str, optional
         A subset of :data:`GROUPS` (default: all, in that order).
+    jobs : int
+        Worker processes (``> 1``: the groups are compiled in parallel, each in its own
+        process, and reported as they finish; the cache they fill is the same).
+    quiet_errors : bool
+        Do not print a failed group (its report entry has the error).
 
     Returns
     -------
@@ -609,26 +628,14 @@ def warmup(verbose: bool = True, groups=None) -> dict:
     report = {"cache_dir": where["cache_dir"], "cache_paths": where["paths"],
               "cache_common": where["common"], "groups": {}, "failed": []}
     total_c = total_l = 0
-    for name in selected:
-        cases = []
-        before = _snapshot()
-        t0 = time.perf_counter()
-        error = None
-        try:
-            with np.errstate(all="ignore"):
-                _RUNNERS[name](cases)
-        except Exception as exc:  # noqa: BLE001 - report the group, go on with the others
-            error = _ANSI.sub("", f"{type(exc).__name__}: {exc}")  # numba colours its errors
+    for name, entry in _run_groups(selected, jobs, np):
+        n_c, n_l = entry["compiled"], entry["loaded"]
+        seconds, cases, error = entry["seconds"], entry["cases"], entry.get("error")
+        compiled = entry["kernels"]["compiled"]
+        if error:
             report["failed"].append(name)
-        seconds = time.perf_counter() - t0
-        loaded, compiled = _diff(before, _snapshot())
-        n_c, n_l = sum(compiled.values()), sum(loaded.values())
         total_c += n_c
         total_l += n_l
-        entry = {"seconds": seconds, "compiled": n_c, "loaded": n_l,
-                 "kernels": {"compiled": compiled, "loaded": loaded}, "cases": cases}
-        if error:
-            entry["error"] = error
         report["groups"][name] = entry
         _say(verbose, f"  {name:<12} {seconds:7.2f} s   {n_c:3d} compiled, {n_l:3d} loaded "
                       f"from cache")
@@ -639,7 +646,7 @@ def warmup(verbose: bool = True, groups=None) -> dict:
                 print(textwrap.fill(", ".join(sorted(compiled)), width=96,
                                     initial_indent="      compiled: ",
                                     subsequent_indent=" " * 16))
-        if error:
+        if error and not quiet_errors:
             if verbose:
                 print(f"      FAILED: {error}", file=sys.stderr, flush=True)
             else:
@@ -655,14 +662,62 @@ def warmup(verbose: bool = True, groups=None) -> dict:
     if total_c:
         _say(verbose, f"  the {total_c} compiled kernel signatures were written to the cache "
                       f"({where['common']}); the next process loads them")
-    if report["failed"]:
+    if report["failed"] and not quiet_errors:
         print(f"dissipy warmup: group(s) failed: {', '.join(report['failed'])}", file=sys.stderr)
     return report
 
 
-def main(quiet: bool = False, groups=None) -> int:
-    """The ``dissipy warmup`` command: 0 when every group ran, 1 otherwise."""
-    report = warmup(verbose=not quiet, groups=groups)
+def _run_one_group(name, np):
+    cases = []
+    before = _snapshot()
+    t0 = time.perf_counter()
+    error = None
+    try:
+        with np.errstate(all="ignore"):
+            _RUNNERS[name](cases)
+    except Exception as exc:  # noqa: BLE001 - report the group, go on with the others
+        error = _ANSI.sub("", f"{type(exc).__name__}: {exc}")  # numba colours its errors
+    loaded, compiled = _diff(before, _snapshot())
+    entry = {"seconds": time.perf_counter() - t0, "compiled": sum(compiled.values()),
+             "loaded": sum(loaded.values()),
+             "kernels": {"compiled": compiled, "loaded": loaded}, "cases": cases}
+    if error:
+        entry["error"] = error
+    return entry
+
+
+def _run_groups(selected, jobs, np):
+    """``(name, report entry)`` of each group: in this process, or in ``jobs`` workers
+    (spawned: a fresh interpreter each, as a new run would be) as they finish."""
+    if jobs <= 1 or len(selected) <= 1:
+        for name in selected:
+            yield name, _run_one_group(name, np)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # the costliest groups first, so that the workers finish together
+    order = sorted(selected, key=lambda g: -_COST.get(g, 0))
+    with ProcessPoolExecutor(max_workers=jobs,
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(_group_in_process, name): name for name in order}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+
+
+#: rough compile cost of each group from an empty cache (seconds on 2 cores), for ordering
+_COST = {"sdpd": 90, "dpde": 80, "threads": 60, "pair_styles": 40, "shock": 40, "dpd": 30,
+         "run": 20, "molecules": 20, "neighbor": 10, "noise": 5}
+
+
+def main(quiet: bool = False, groups=None, jobs=None) -> int:
+    """The ``dissipy warmup`` command: 0 when every group ran, 1 otherwise.
+
+    ``jobs``: worker processes (default: one per core, at most 4).
+    """
+    if jobs is None:
+        jobs = max(1, min(4, os.cpu_count() or 1))
+    report = warmup(verbose=not quiet, groups=groups, jobs=jobs)
     return 0 if report["ok"] else 1
 
 

@@ -21,7 +21,7 @@ def _other_pair(style, r, prm, tables):
     return table.evaluate(r, prm, tables)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def conservative_pair(style, r, prm, tables):
     """``(U, F, d2U/dr2)`` of style ``style`` at distance ``r`` with parameter row ``prm``."""
     if style == SOFT:

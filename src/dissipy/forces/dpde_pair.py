@@ -69,13 +69,13 @@ CNT_FIRST_TAG = 7        # tag of the first particle met in an invalid state (-1
 NCOUNTERS = 8
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def valid_inverse_temperature(b):
     """Whether ``b = 1/T`` is a usable inverse temperature (finite and > 0; NaN is not)."""
     return b > 0.0 and b < math.inf
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _accept(log_a, uniform):
     """Metropolis test ``U < min(1, A)``: ``log A >= 0`` or ``log U < log A`` (NaN: false).
 
@@ -84,20 +84,20 @@ def _accept(log_a, uniform):
     return log_a >= 0.0 or math.log(uniform) < log_a
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def pair_friction(sigma, b_i, b_j):
     """``gamma_ij = sigma^2 beta_ij / 2`` with ``beta_ij = (b_i + b_j) / 2`` [mass/time]."""
     return 0.25 * sigma * sigma * (b_i + b_j)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def in_plane(x1, x2, x3, ex, ey, ez):
     """``(I - e e^T) x``: for ``x`` a standard normal vector, a standard normal in the plane."""
     d = x1 * ex + x2 * ey + x3 * ez
     return x1 - d * ex, x2 - d * ey, x3 - d * ez
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def perp_ou_move(vx, vy, vz, u, ex, ey, ez, alpha, sd, x1, x2, x3):
     """The in-plane part of an OU proposal: ``w' = alpha w + sd (I - e e) x``.
 
@@ -112,7 +112,7 @@ def perp_ou_move(vx, vy, vz, u, ex, ey, ez, alpha, sd, x1, x2, x3):
             nx * nx + ny * ny + nz * nz)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def ssa_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, b_i, b_j, chi, dt,
                   xi, x1, x2, x3):
     """Energy-conserving S1 pair step at frozen friction: ``(px, py, pz, deps)``.
@@ -137,7 +137,7 @@ def ssa_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, b_i, b_j, c
     return px, py, pz, -0.5 * dke
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _frozen_ou(sigma, b_i, b_j, k, mu_inv):
     """``(alpha, var)`` of the frozen pair OU step: ``k = chi^2 dt mu_inv``.
 
@@ -148,7 +148,7 @@ def _frozen_ou(sigma, b_i, b_j, k, mu_inv):
     return math.exp(-x), -math.expm1(-2.0 * x) * 2.0 / (b_i + b_j) * mu_inv
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def metropolis_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, chi, dt,
                          eps_i, eps_j, b_i, b_j, kind_i, row_i, table_i, kind_j, row_j,
                          table_j, g, x1, x2, x3, uniform):
@@ -235,7 +235,7 @@ def metropolis_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, chi,
     return px, py, pz, -delta, _accept(log_a, uniform), False, c_i, c_j
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def conduction_pair(kappa, alpha, chi, dt, b_i, b_j, zeta):
     """Heat ``d eps_i = kappa chi^2 (b_i - b_j) dt + sqrt(2 kappa) chi sqrt(dt) zeta``.
 
@@ -245,7 +245,7 @@ def conduction_pair(kappa, alpha, chi, dt, b_i, b_j, zeta):
     return kappa * chi * chi * dt * (b_i - b_j) + alpha * chi * math.sqrt(dt) * zeta
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def metropolis_conduction_pair(kappa, alpha, chi, dt, eps_i, eps_j, b_i, b_j, kind_i, row_i,
                                table_i, kind_j, row_j, table_j, zeta, uniform):
     """Metropolized conduction move (Stoltz 2017): ``(delta, accepted, negative, c_i, c_j)``.
@@ -280,7 +280,7 @@ def metropolis_conduction_pair(kappa, alpha, chi, dt, eps_i, eps_j, b_i, b_j, ki
     return delta, _accept(log_a, uniform), False, c_i, c_j
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sigma_perp, b_i, b_j, chi, dt,
                      xi, x1, x2, x3):
     """SER pair impulse ``f_ij`` (on ``i``; ``f_ji = -f_ij``), from the velocities ``v``::
@@ -304,7 +304,7 @@ def ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sigma_perp, b_i, b_j, chi, d
     return fx, fy, fz
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def force_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, b_i, b_j, chi, inv_sqrt_dt,
                xi, x1, x2, x3):
     """DPDE dissipative + random force on ``i`` and the heating rate of each partner.

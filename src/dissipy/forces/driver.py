@@ -73,24 +73,27 @@ def row_order(n):
     return np.array([0, int(n)], np.int64), task_cells, np.array([0, 1], np.int64)
 
 
-def _pair_loop_factory(DPDE):
-    """The generic pair loop; closure constants select the DPDE branch and the threads.
+def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
+    """The generic pair loop, specialised on closure constants.
 
-    As a closure constant, ``DPDE`` is known before the pair evaluators are inlined, so the
-    branch of the other model is pruned first: the isothermal copies carry no DPDE code (and
-    compile as fast as before DPDE existed). ``style_hint`` and ``with_thermostat`` are
-    constants of the inlined call sites, folded as before. The loop over the tasks of one
-    colour is a ``prange``: threads in the entry compiled with ``parallel=True``, a plain
-    ``range`` in the serial one (numba's ``prange`` semantics), so both share this body.
+    ``DPDE`` selects the model (the isothermal loop carries no DPDE code), ``STYLE`` the one
+    conservative style (``SOFT``, ``LJ``; ``-1``: any number of forces, dispatched pair by
+    pair) and ``THERMOSTAT`` whether the DPD friction and noise act; numba folds the branches
+    on them. Without the thermostat, ``_rows`` (the work of one task) is a plain call, not
+    inlined: compiled once per specialisation, it serves the serial and the threaded kernel,
+    and the threaded kernel's ``prange`` body stays a call (the cost of numba's parallel
+    passes grows with the body); with the thermostat it is inlined (faster there, see the
+    measurement below). The constants must be closure constants of ``_rows`` (arguments
+    passed as constants are typed as literals but not folded). The loop over the tasks of one colour is a
+    ``prange``: threads in the kernel compiled with ``parallel=True``, a plain ``range`` in
+    the serial one.
     """
 
-    @nb.njit(inline="always")
     def _rows(lo, hi, pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-              tables, th, dt, seed, step, gaussian, want_laplacian, forces, style_hint,
-              with_thermostat, dpde):
+              tables, th, dt, seed, step, gaussian, want_laplacian, forces, dpde):
         """Rows ``lo`` to ``hi - 1`` (one task); returns its partial sums and counters."""
         inv_mass, eps, law_kind, law_row, law_table, deps, _ = dpde
-        nforces = styles.shape[0] if style_hint < 0 else 1
+        nforces = styles.shape[0] if STYLE < 0 else 1
         # per-task buffers: the partners within the cut-off of one row and their noise blocks
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
@@ -98,7 +101,7 @@ def _pair_loop_factory(DPDE):
         words = np.empty((4, cap), np.uint64)
         words_cond = np.empty((4, cap if DPDE else 0), np.uint64)
         any_kappa = False
-        if DPDE and with_thermostat:
+        if DPDE and THERMOSTAT:
             for a in range(th.shape[0]):
                 for b in range(th.shape[1]):
                     if th[a, b, DE_KAPPA] > 0.0:
@@ -109,7 +112,7 @@ def _pair_loop_factory(DPDE):
         # conservative virial (c*) and the dissipative + random part (t*), kept in registers
         cxx = cyy = czz = cxy = cxz = cyz = 0.0
         txx = tyy = tzz = txy = txz = tyz = 0.0
-        inv_sqrt_dt = 1.0 / math.sqrt(dt) if with_thermostat else 0.0
+        inv_sqrt_dt = 1.0 / math.sqrt(dt) if THERMOSTAT else 0.0
         n_invalid = 0
         first_tag = -1
         for i in range(lo, hi):
@@ -128,7 +131,7 @@ def _pair_loop_factory(DPDE):
             # pass 1: the listed partners within the cut-off, in list order
             nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
             # pass 2: their noise blocks at once (SIMD Philox, dissipy.random.batch)
-            if with_thermostat:
+            if THERMOSTAT:
                 pair_blocks(seed, stream, step, tag_i, tags, hit_j, nh, words)
                 if any_kappa:
                     pair_blocks(seed, STREAM_DPDE_COND, step, tag_i, tags, hit_j, nh,
@@ -147,7 +150,7 @@ def _pair_loop_factory(DPDE):
                 for k in range(nforces):
                     rc = prm[k, ti, tj, 0]
                     if r2 < rc * rc:
-                        style = styles[k] if style_hint < 0 else style_hint
+                        style = styles[k] if STYLE < 0 else STYLE
                         u, f, d2u = conservative_pair(style, r, prm[k, ti, tj], tables)
                         energy += u
                         fc += f
@@ -163,7 +166,7 @@ def _pair_loop_factory(DPDE):
                 cxy += dx * fy
                 cxz += dx * fz
                 cyz += dy * fz
-                if with_thermostat:
+                if THERMOSTAT:
                     rct = th[ti, tj, TH_RCUT]
                     if r2 < rct * rct:
                         chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
@@ -248,17 +251,22 @@ def _pair_loop_factory(DPDE):
         return (energy, laplacian, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz,
                 n_invalid, first_tag)
 
+    # measured (one thread, N = 24 000, threaded kernel): the conservative-only loop is 1.5x
+    # faster as a plain call than inlined (4.3 vs 6.6 ms), the loop with the DPD noise 1.3x
+    # slower (12 vs 9 ms), so only the latter is inlined
+    _rows = nb.njit(inline="always" if THERMOSTAT else "never", error_model="numpy")(_rows)
+
     @nb.njit(inline="always")
     def _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L, periodic, nbr,
               count, cut_sq, styles, prm, tables, th, dt, seed, step, gaussian, want_laplacian,
-              forces, style_hint, with_thermostat, dpde):
+              forces, dpde):
         """Run task ``t`` (a range of cells); store its partial sums in row ``t`` of ``part``."""
         c0 = task_cells[t, 0]
         c1 = task_cells[t, 1]
         (e, lap, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz, n_invalid,
          first_tag) = _rows(cell_start[c0], cell_start[c1], pos, vel, typeid, tags, L, periodic,
                   nbr, count, cut_sq, styles, prm, tables, th, dt, seed, step, gaussian,
-                  want_laplacian, forces, style_hint, with_thermostat, dpde)
+                  want_laplacian, forces, dpde)
         part[t, 0] = e
         part[t, 1] = lap
         part[t, 2] = cxx
@@ -278,8 +286,8 @@ def _pair_loop_factory(DPDE):
 
     @nb.njit(inline="always")
     def _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                   tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                   style_hint, with_thermostat, dpde, schedule):
+                   tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial, dpde,
+                   schedule):
         """Accumulate pair forces into ``forces`` (zeroed here).
 
         Parameters
@@ -292,7 +300,7 @@ def _pair_loop_factory(DPDE):
         prm : (nforces, nt, nt, NPARAM) float64
             Parameter rows; ``prm[k, a, b, 0]`` is the cut-off.
         th : (nt, nt, NTHERMO) float64
-            Thermostat rows (used when ``with_thermostat``); DPDE rows when ``DPDE``.
+            Thermostat rows (used when ``THERMOSTAT``); DPDE rows when ``DPDE``.
         DPDE (closure constant)
             DPDE friction and noise, heating rates into ``deps``.
         dpde : tuple
@@ -325,8 +333,7 @@ def _pair_loop_factory(DPDE):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
                 _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L,
                       periodic, nbr, count, cut_sq, styles, prm, tables, th, dt, seed,
-                      step, gaussian, want_laplacian, forces, style_hint, with_thermostat,
-                      dpde)
+                      step, gaussian, want_laplacian, forces, dpde)
         # reduction in task order (the same for any thread count)
         energy = 0.0
         laplacian = 0.0
@@ -352,8 +359,16 @@ def _pair_loop_factory(DPDE):
     return _pair_loop
 
 
-_LOOP_DPD = _pair_loop_factory(False)
-_LOOP_DPDE = _pair_loop_factory(True)
+#: the specialised loops, by (style, thermostat): module globals, so that the kernels can
+#: name them (dissipy.kernels); only those a kernel inlines are ever compiled
+_LOOP_SOFT = _pair_loop_factory(False, SOFT, False)
+_LOOP_SOFT_TH = _pair_loop_factory(False, SOFT, True)
+_LOOP_LJ = _pair_loop_factory(False, LJ, False)
+_LOOP_LJ_TH = _pair_loop_factory(False, LJ, True)
+_LOOP_ANY = _pair_loop_factory(False, -1, False)
+_LOOP_ANY_TH = _pair_loop_factory(False, -1, True)
+_LOOP_DPDE_SOFT = _pair_loop_factory(True, SOFT, True)
+_LOOP_DPDE_ANY = _pair_loop_factory(True, -1, True)
 
 
 def _style_hint(styles):
@@ -369,8 +384,8 @@ def _dpd_kernel(style_hint, with_thermostat, threaded):
     """The compiled DPD pair loop for one ``(style_hint, with_thermostat)``, serial or threaded.
 
     A specialised kernel (:mod:`dissipy.kernels`): compiled the first time a run needs it
-    (a soft-repulsion Shardlow run compiles the soft copy without thermostat only); the
-    constants fold into the inlined loop.
+    (a soft-repulsion Shardlow run compiles the soft loop without thermostat only); the
+    branches on the constants are pruned before the one loop left is inlined.
     """
     STYLE, THERMOSTAT, THREADED = style_hint, with_thermostat, threaded
 
@@ -378,9 +393,30 @@ def _dpd_kernel(style_hint, with_thermostat, threaded):
                            prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
                            virial, schedule):
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
-        return _LOOP_DPD(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
+        dpde = _no_dpde()
+        if STYLE == SOFT:
+            if THERMOSTAT:
+                return _LOOP_SOFT_TH(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
+                                     styles, prm, tables, th, dt, seed, step, gaussian,
+                                     want_laplacian, forces, virial, dpde, schedule)
+            return _LOOP_SOFT(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                              prm, tables, th, dt, seed, step, gaussian, want_laplacian,
+                              forces, virial, dpde, schedule)
+        if STYLE == LJ:
+            if THERMOSTAT:
+                return _LOOP_LJ_TH(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
+                                   styles, prm, tables, th, dt, seed, step, gaussian,
+                                   want_laplacian, forces, virial, dpde, schedule)
+            return _LOOP_LJ(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                            prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
+                            virial, dpde, schedule)
+        if THERMOSTAT:
+            return _LOOP_ANY_TH(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                                prm, tables, th, dt, seed, step, gaussian, want_laplacian,
+                                forces, virial, dpde, schedule)
+        return _LOOP_ANY(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
                          tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                         STYLE, THERMOSTAT, _no_dpde(), schedule)
+                         dpde, schedule)
 
     return specialised(pair_forces_kernel, threaded)
 
@@ -403,9 +439,13 @@ def _dpde_kernel(style_hint, threaded):
                                 counters, schedule):
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
         dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)
-        return _LOOP_DPDE(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                          tables, de, dt, seed, step, gaussian, False, forces, virial, STYLE,
-                          True, dpde, schedule)
+        if STYLE == SOFT:
+            return _LOOP_DPDE_SOFT(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
+                                   styles, prm, tables, de, dt, seed, step, gaussian, False,
+                                   forces, virial, dpde, schedule)
+        return _LOOP_DPDE_ANY(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
+                              prm, tables, de, dt, seed, step, gaussian, False, forces, virial,
+                              dpde, schedule)
 
     return specialised(pair_forces_dpde_kernel, threaded)
 

@@ -22,7 +22,7 @@ import math
 import numba as nb
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def shardlow_s1_impulse(u, mu_inv, gamma, sigma, chi, dt, xi):
     """Impulse of the S1 pair step for velocity component ``u`` (noise ``xi``)."""
     s = 0.5 * sigma * chi * math.sqrt(dt) * xi          # s = (sigma/2) chi sqrt(dt) xi
@@ -33,7 +33,7 @@ def shardlow_s1_impulse(u, mu_inv, gamma, sigma, chi, dt, xi):
     return a + b
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def exact_ou_impulse(u, mu_inv, gamma, kT, chi, dt, xi):
     """Impulse of the exact Ornstein–Uhlenbeck step for velocity component ``u``."""
     mu = 1.0 / mu_inv

@@ -13,7 +13,7 @@ import numpy as np
 from ..state.geometry import box_scalars, min_image
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d):
     """Partners ``j`` of row ``i`` with ``r_ij^2 < cut_sq[type_i, type_j]``, in list order.
 
@@ -52,7 +52,7 @@ def gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_
     return nh
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def squared_cutoffs(rows, slot):
     """``rows[a, b, slot] ** 2`` as an ``(nt, nt)`` array (the cut-off slot of parameter rows)."""
     nt = rows.shape[0]

@@ -67,19 +67,23 @@ def _sweep_factory(SCHEME, PERP=False):
 
     ``SCHEME`` and (DPD only) ``PERP`` (whether some pair has a perpendicular friction) are
     closure constants, so numba removes the branches of the other schemes before typing
-    (dead-branch pruning of constant conditions, which runs before the pair evaluators are
-    inlined): each specialisation holds only its own pair update. The isothermal DPD ones
+    (dead-branch pruning of constant conditions): each specialisation holds only its own
+    pair update. ``_rows`` (the work of one task) is a plain call, not inlined: compiled
+    once per specialisation, it serves the serial and the threaded kernel
+    (:func:`_fd_kernel`, :func:`_dpde_kernel`), and the threaded kernel's ``prange`` body
+    stays small (measured: as fast as or faster than inlined, see docs/performance.md;
+    the per-pair evaluators inside it stay ``inline="always"``). The isothermal DPD ones
     carry no DPDE code, so their compile time and machine code are those of a DPD-only
     loop. The DPDE specialisations read the perpendicular flag from the ``with_perp``
     argument. ``th`` holds DPD thermostat rows (``TH_*``) for the DPD schemes and DPDE rows
     (``DE_*``, the same slots for r_cut, sigma, sigma_perp and the exponent) for DPDE.
-    The returned loop is inlined into its callers, which numba caches. The loop over the
-    tasks of one colour is a ``prange``: threads in the entries compiled with
+    The returned colour loop is inlined into the kernels, which numba caches. The loop over
+    the tasks of one colour is a ``prange``: threads in the entries compiled with
     ``parallel=True``, a plain ``range`` in the serial ones; the order of the updates of
     every particle is the same either way.
     """
 
-    @nb.njit(inline="always")
+    @nb.njit(error_model="numpy")
     def _rows(lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
               seed, step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table):
         """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters."""

@@ -27,7 +27,7 @@ TH_RCUT, TH_GAMMA, TH_GAMMA_PERP, TH_SIGMA, TH_SIGMA_PERP, TH_EXPONENT = range(6
 NTHERMO = 6
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def weight(r, rc, s):
     """``chi(r) = (1 - r/r_c)^s`` (valid for ``r < r_c``)."""
     x = 1.0 - r / rc

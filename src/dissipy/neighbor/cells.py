@@ -141,7 +141,7 @@ def stencil_table(ncell, periodic, lengths, reach=1):
     return table, shift, np.asarray(offsets, dtype=np.int64), half
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _cell_index(x, lo, length, ncell):
     """Cell of coordinate ``x`` along one axis, clamped to ``[0, ncell - 1]``."""
     k = np.int64(np.floor((x - lo) / length * ncell))

@@ -25,7 +25,7 @@ from ..state.geometry import box_scalars, min_image, wrap_positions
 from .cells import cell_colouring, cell_grid, colourable_grid, sort_by_cell, stencil_table
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L, periodic,
                ncell, r_list_sq, nbr):
     """Fill row ``i`` of ``nbr``; return the number of partners found (may exceed capacity).

@@ -24,7 +24,7 @@ from .philox import uint32_to_open_unit
 from .ziggurat import MAX_BLOCKS, normal_from_block0
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def pair_blocks(seed, stream, step, tag_i, tags, rows, n, words):
     """Block 0 of the pair draws of ``(tag_i, tags[rows[c]])`` into ``words[:, c]``, ``c < n``.
 
@@ -81,7 +81,7 @@ def pair_blocks(seed, stream, step, tag_i, tags, rows, n, words):
         words[3, c] = x3
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def block_noise(words, c, seed, stream, step, tag_a, tag_b, gaussian):
     """:func:`~dissipy.random.ziggurat.pair_noise_fast` from block ``words[:, c]`` (same bits).
 
@@ -96,7 +96,7 @@ def block_noise(words, c, seed, stream, step, tag_a, tag_b, gaussian):
     return _SQRT3 * (2.0 * uint32_to_open_unit(words[0, c]) - 1.0)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def block_uniform(words, k, c):
     """Uniform in (0, 1) from word ``k`` of block ``c``: word ``k`` of ``pair_uniforms``."""
     return uint32_to_open_unit(words[k, c])

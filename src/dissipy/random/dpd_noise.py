@@ -32,7 +32,7 @@ def dpd_pair_noise(seed, stream, step, tag_i, tag_j, gaussian, with_perp):
     return xi, x1, x2, x3
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def dpd_block_noise(words, c, seed, stream, step, tag_i, tag_j, gaussian, with_perp):
     """:func:`dpd_pair_noise` with ``xi`` from block ``words[:, c]`` of
     :func:`dissipy.random.batch.pair_blocks` (same bits)."""

@@ -45,6 +45,7 @@ _NAN = math.nan
 _MAX_ITER = 100
 
 _jit = nb.njit(cache=True, error_model="numpy")
+_jit_inline = nb.njit(cache=True, inline="always", error_model="numpy")
 
 
 # ------------------------------------------------------------------------- separable kinds
@@ -265,7 +266,7 @@ def _table_state(row, table, m, eps, rho):
 
 
 # -------------------------------------------------------------------------------- dispatch
-@_jit
+@_jit_inline
 def eos_state(kind, row, table, m, eps, rho):
     """``(T, P, C)``: temperature [energy], pressure, heat capacity ``d eps/dT|_rho`` [k_B]."""
     if kind == KIND_TABLE:
@@ -277,7 +278,7 @@ def eos_state(kind, row, table, m, eps, rho):
     return _NAN, _NAN, _NAN
 
 
-@_jit
+@_jit_inline
 def eos_entropy(kind, row, table, m, eps, rho):
     """``S(eps, rho)`` [k_B] (the additive constant is fixed per kind, see the module docstring)."""
     if kind == KIND_TABLE:
@@ -290,7 +291,7 @@ def eos_entropy(kind, row, table, m, eps, rho):
     return _NAN
 
 
-@_jit
+@_jit_inline
 def eos_energy(kind, row, table, m, s, rho):
     """``eps(S, rho)`` [energy]: the isentropic update of the internal energy."""
     if kind == KIND_TABLE:
@@ -307,7 +308,7 @@ def eos_energy(kind, row, table, m, s, rho):
     return _NAN
 
 
-@_jit
+@_jit_inline
 def eos_sound_speed(kind, row, table, m, eps, rho):
     """Particle adiabatic sound speed ``sqrt(P_rho + P_T^2 T m / (rho^2 C))``, NaN if negative."""
     if kind == KIND_TABLE:
@@ -324,7 +325,7 @@ def eos_sound_speed(kind, row, table, m, eps, rho):
     return math.sqrt(c2)
 
 
-@_jit
+@_jit_inline
 def eos_linear_energy(kind, row, table, m, rho):
     """``(eps_c, C)`` with ``eps = eps_c + C T`` exactly at fixed ``rho`` (the separable
     kinds: ``eps_c = m e_c(rho)``, ``C = m c_v - 1.5 corr``); ``(NaN, NaN)`` for the table

@@ -20,7 +20,7 @@ from ..random.philox import (STREAM_SDPD_MECH, STREAM_SDPD_PERP_X, STREAM_SDPD_P
 from ..random.ziggurat import pair_noise_fast
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def row_blocks(seed, step, tag_i, tags, rows, n, words, perp, with_perp):
     """Block 0 of the along-``e`` draws into ``words`` and, ``with_perp``, of the three
     perpendicular streams into ``perp`` (3, 4, >= n) for the ``n`` partners ``rows``."""
@@ -31,7 +31,7 @@ def row_blocks(seed, step, tag_i, tags, rows, n, words, perp, with_perp):
         pair_blocks(seed, STREAM_SDPD_PERP_Z, step, tag_i, tags, rows, n, perp[2])
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def block_pair_noise(words, perp, c, seed, step, tag_i, tag_j, with_perp):
     """``(xi, x1, x2, x3)`` of partner ``c`` from :func:`row_blocks` (the bits of
     :func:`sdpd_pair_noise`); the perpendicular part is zero unless ``with_perp``."""

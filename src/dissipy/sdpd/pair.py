@@ -38,7 +38,7 @@ import math
 import numba as nb
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def fd_coefficients(eta, zeta, T_i, T_j, inv_C_i, inv_C_j):
     """``(sigma0_par, sigma0_perp, b_i, b_j, d_ij)`` of a pair, before the weight.
 
@@ -56,7 +56,7 @@ def fd_coefficients(eta, zeta, T_i, T_j, inv_C_i, inv_C_j):
     return s_par, s_perp, (1.0 - d) / T_i, (1.0 - d) / T_j, d
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def frozen_ou(sigma0, b_i, b_j, k):
     """``(alpha, var)`` of the exact OU step of one direction at frozen coefficients.
 
@@ -69,7 +69,7 @@ def frozen_ou(sigma0, b_i, b_j, k):
     return math.exp(-x), -math.expm1(-2.0 * x) * 2.0 / (b_i + b_j)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def log_target(S_i, T_i, S_j, T_j):
     """``log`` of the pair's invariant density ``exp(S_i + S_j)/(T_i T_j)`` (k_B = 1)."""
     return S_i + S_j - math.log(T_i) - math.log(T_j)

@@ -31,7 +31,7 @@ LUCY, WENDLAND_C2, WENDLAND_C4 = 0, 1, 2
 KERNELS = {"lucy": LUCY, "wendland_c2": WENDLAND_C2, "wendland_c4": WENDLAND_C4}
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def kernel_w(kind, r, h):
     """``W(r; h)`` [1/length^3] (zero for ``r >= h``)."""
     if r >= h:
@@ -47,7 +47,7 @@ def kernel_w(kind, r, h):
     return 495.0 / (32.0 * math.pi * h3) * a3 * a3 * (1.0 + 6.0 * q + 35.0 / 3.0 * q * q)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def kernel_f(kind, r, h):
     """``F(r; h) = -W'(r)/r`` [1/length^5] (zero for ``r >= h``)."""
     if r >= h:

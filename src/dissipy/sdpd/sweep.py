@@ -45,7 +45,7 @@ SDPD_SSA, SDPD_METROPOLIS = 0, 1
 VISC_ETA, VISC_ZETA = 0, 1
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(inline="always")
 def _temperature(lin_c, lin_C, i, kind, row, table, masses, eps, rho, t):
     """``(T, C)`` of particle ``i`` at internal energy ``eps``: linear fast path
     ``T = (eps - eps_c)/C`` for the separable equations of state (density fixed in a sweep),
@@ -60,12 +60,12 @@ def _temperature(lin_c, lin_C, i, kind, row, table, masses, eps, rho, t):
     return T, C
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(inline="always")
 def _valid(T, C, frozen):
     return T > 0.0 and T < math.inf and (frozen or C > 0.0)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(inline="always")
 def _metropolis_move(vel, unit, mu_inv, chi, dt, eta, zeta, state_i, state_j, fr_i, fr_j,
                      kind, row, table, masses, rho, i, j, ti, tj, noise, uniform):
     """Proposal and test of one pair: ``(px, py, pz, delta, ok, negative, T_i', C_i', T_j',
@@ -144,6 +144,141 @@ def _metropolis_move(vel, unit, mu_inv, chi, dt, eta, zeta, state_i, state_j, fr
     return px, py, pz, delta, ok, False, T1i, C1i, T1j, C1j
 
 
+def _sweep_task_factory(SCHEME):
+    """The rows of one task for the closure constant ``SCHEME`` (its branches folded).
+
+    A plain call, not inlined: shared by the serial and threaded kernels, and the threaded
+    kernel's ``prange`` body stays small (the cost of numba's parallel passes grows with it).
+    """
+
+    @nb.njit(error_model="numpy")
+    def _sweep_task(t, cell_start, task_cells, part, pos, vel, masses, inv_mass, frozen, typeid,
+                    tags, L, periodic, nbr, count, cut_sq, kernel, h, rho, eps, kind, row, table,
+                    visc, dt, seed, step, any_perp, lin_c, lin_C):
+        """The rows of task ``t``, in order; its counters into row ``t`` of ``part``."""
+        cap = nbr.shape[1]
+        hit_j = np.empty(cap, np.int64)
+        hit_d = np.empty((4, cap))
+        words = np.empty((4, cap), np.uint64)
+        perp = np.empty((3, 4, cap if any_perp else 0), np.uint64)
+        words_acc = np.empty((4, cap if SCHEME == SDPD_METROPOLIS else 0), np.uint64)
+        n_mv = n_rej = n_neg = n_inv = 0
+        first = -1
+        for i in range(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]]):
+            ti = typeid[i]
+            fr_i = frozen[i]
+            mi = inv_mass[i]
+            eps_i = eps[i]
+            T_i, C_i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho,
+                                    ti)
+            S_i = 0.0
+            if SCHEME == SDPD_METROPOLIS:
+                S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i], eps_i, rho[i])
+            nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
+                                 hit_d)
+            row_blocks(seed, step, tags[i], tags, hit_j, nh, words, perp, any_perp)
+            if SCHEME == SDPD_METROPOLIS:
+                pair_blocks(seed, STREAM_SDPD_ACCEPT, step, tags[i], tags, hit_j, nh,
+                            words_acc)
+            for k in range(nh):
+                j = hit_j[k]
+                tj = typeid[j]
+                fr_j = frozen[j]
+                eta = visc[ti, tj, VISC_ETA]
+                zeta = visc[ti, tj, VISC_ZETA]
+                if (fr_i and fr_j) or (eta == 0.0 and zeta == 0.0):
+                    continue
+                eps_j = eps[j]
+                T_j, C_j = _temperature(lin_c, lin_C, j, kind, row, table, masses, eps_j,
+                                        rho, tj)
+                if not (_valid(T_i, C_i, fr_i) and _valid(T_j, C_j, fr_j)):
+                    n_inv += 1
+                    if first < 0:
+                        first = tags[i] if not _valid(T_i, C_i, fr_i) else tags[j]
+                    continue
+                ic_i = 0.0 if fr_i else 1.0 / C_i
+                ic_j = 0.0 if fr_j else 1.0 / C_j
+                r = math.sqrt(hit_d[3, k])
+                inv_r = 1.0 / r
+                ex = hit_d[0, k] * inv_r
+                ey = hit_d[1, k] * inv_r
+                ez = hit_d[2, k] * inv_r
+                chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
+                mj = inv_mass[j]
+                mu_inv = mi + mj
+                vx = vel[i, 0] - vel[j, 0]
+                vy = vel[i, 1] - vel[j, 1]
+                vz = vel[i, 2] - vel[j, 2]
+                s_par, s_perp, b_i, b_j, d = fd_coefficients(eta, zeta, T_i, T_j, ic_i,
+                                                             ic_j)
+                if not (d < 1.0):
+                    n_inv += 1
+                    if first < 0:
+                        first = tags[i]
+                    continue
+                g, x1, x2, x3 = block_pair_noise(words, perp, k, seed, step, tags[i],
+                                                 tags[j], s_perp > 0.0)
+                n_mv += 1
+                if SCHEME == SDPD_SSA:
+                    px, py, pz, de = ssa_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, s_par,
+                                                   s_perp, b_i, b_j, math.sqrt(chi), dt,
+                                                   g, x1, x2, x3)
+                    T1i, C1i, T1j, C1j = T_i, C_i, T_j, C_j
+                    if not fr_i:
+                        T1i, C1i = _temperature(lin_c, lin_C, i, kind, row, table, masses,
+                                                eps_i + de, rho, ti)
+                    if not fr_j:
+                        T1j, C1j = _temperature(lin_c, lin_C, j, kind, row, table, masses,
+                                                eps_j + de, rho, tj)
+                    ok = _valid(T1i, C1i, fr_i) and _valid(T1j, C1j, fr_j)
+                    if not ok:
+                        n_neg += 1
+                        if first < 0:
+                            first = tags[i] if not _valid(T1i, C1i, fr_i) else tags[j]
+                else:
+                    S_j = 0.0
+                    if not fr_j:
+                        S_j = eos_entropy(kind[tj], row[tj], table[tj], masses[j], eps_j,
+                                          rho[j])
+                    uni = block_uniform(words_acc, 0, k)
+                    px, py, pz, delta, ok, neg, T1i, C1i, T1j, C1j = _metropolis_move(
+                        (vx, vy, vz), (ex, ey, ez), mu_inv, chi, dt, eta, zeta,
+                        (eps_i, T_i, ic_i, S_i), (eps_j, T_j, ic_j, S_j), fr_i, fr_j,
+                        kind, row, table, masses, rho, i, j, ti, tj, (g, x1, x2, x3), uni)
+                    de = -delta
+                    if not ok:
+                        n_rej += 1
+                        if neg:
+                            n_neg += 1
+                if ok:
+                    vel[i, 0] += px * mi
+                    vel[i, 1] += py * mi
+                    vel[i, 2] += pz * mi
+                    vel[j, 0] -= px * mj
+                    vel[j, 1] -= py * mj
+                    vel[j, 2] -= pz * mj
+                    if not fr_i:
+                        eps_i += de
+                        T_i, C_i = T1i, C1i
+                        if SCHEME == SDPD_METROPOLIS:
+                            S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i],
+                                              eps_i, rho[i])
+                    if not fr_j:
+                        eps[j] = eps_j + de
+            eps[i] = eps_i
+        part[t, 0] = n_mv
+        part[t, 1] = n_rej
+        part[t, 2] = n_neg
+        part[t, 3] = n_inv
+        part[t, 4] = first
+
+    return _sweep_task
+
+
+_TASK_SSA = _sweep_task_factory(SDPD_SSA)
+_TASK_METROPOLIS = _sweep_task_factory(SDPD_METROPOLIS)
+
+
 @nb.njit(inline="always")
 def _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
                 cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, scheme,
@@ -162,123 +297,17 @@ def _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, n
     for i in nb.prange(n):
         t = typeid[i]
         lin_c[i], lin_C[i] = eos_linear_energy(kind[t], row[t], table[t], masses[i], rho[i])
-    cap = nbr.shape[1]
     for col in range(colour_start.shape[0] - 1):
         for t in nb.prange(colour_start[col], colour_start[col + 1]):
-            hit_j = np.empty(cap, np.int64)
-            hit_d = np.empty((4, cap))
-            words = np.empty((4, cap), np.uint64)
-            perp = np.empty((3, 4, cap if any_perp else 0), np.uint64)
-            words_acc = np.empty((4, cap if scheme == SDPD_METROPOLIS else 0), np.uint64)
-            n_mv = n_rej = n_neg = n_inv = 0
-            first = -1
-            for i in range(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]]):
-                ti = typeid[i]
-                fr_i = frozen[i]
-                mi = inv_mass[i]
-                eps_i = eps[i]
-                T_i, C_i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho,
-                                        ti)
-                S_i = 0.0
-                if scheme == SDPD_METROPOLIS:
-                    S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i], eps_i, rho[i])
-                nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
-                                     hit_d)
-                row_blocks(seed, step, tags[i], tags, hit_j, nh, words, perp, any_perp)
-                if scheme == SDPD_METROPOLIS:
-                    pair_blocks(seed, STREAM_SDPD_ACCEPT, step, tags[i], tags, hit_j, nh,
-                                words_acc)
-                for k in range(nh):
-                    j = hit_j[k]
-                    tj = typeid[j]
-                    fr_j = frozen[j]
-                    eta = visc[ti, tj, VISC_ETA]
-                    zeta = visc[ti, tj, VISC_ZETA]
-                    if (fr_i and fr_j) or (eta == 0.0 and zeta == 0.0):
-                        continue
-                    eps_j = eps[j]
-                    T_j, C_j = _temperature(lin_c, lin_C, j, kind, row, table, masses, eps_j,
-                                            rho, tj)
-                    if not (_valid(T_i, C_i, fr_i) and _valid(T_j, C_j, fr_j)):
-                        n_inv += 1
-                        if first < 0:
-                            first = tags[i] if not _valid(T_i, C_i, fr_i) else tags[j]
-                        continue
-                    ic_i = 0.0 if fr_i else 1.0 / C_i
-                    ic_j = 0.0 if fr_j else 1.0 / C_j
-                    r = math.sqrt(hit_d[3, k])
-                    inv_r = 1.0 / r
-                    ex = hit_d[0, k] * inv_r
-                    ey = hit_d[1, k] * inv_r
-                    ez = hit_d[2, k] * inv_r
-                    chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
-                    mj = inv_mass[j]
-                    mu_inv = mi + mj
-                    vx = vel[i, 0] - vel[j, 0]
-                    vy = vel[i, 1] - vel[j, 1]
-                    vz = vel[i, 2] - vel[j, 2]
-                    s_par, s_perp, b_i, b_j, d = fd_coefficients(eta, zeta, T_i, T_j, ic_i,
-                                                                 ic_j)
-                    if not (d < 1.0):
-                        n_inv += 1
-                        if first < 0:
-                            first = tags[i]
-                        continue
-                    g, x1, x2, x3 = block_pair_noise(words, perp, k, seed, step, tags[i],
-                                                     tags[j], s_perp > 0.0)
-                    n_mv += 1
-                    if scheme == SDPD_SSA:
-                        px, py, pz, de = ssa_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, s_par,
-                                                       s_perp, b_i, b_j, math.sqrt(chi), dt,
-                                                       g, x1, x2, x3)
-                        T1i, C1i, T1j, C1j = T_i, C_i, T_j, C_j
-                        if not fr_i:
-                            T1i, C1i = _temperature(lin_c, lin_C, i, kind, row, table, masses,
-                                                    eps_i + de, rho, ti)
-                        if not fr_j:
-                            T1j, C1j = _temperature(lin_c, lin_C, j, kind, row, table, masses,
-                                                    eps_j + de, rho, tj)
-                        ok = _valid(T1i, C1i, fr_i) and _valid(T1j, C1j, fr_j)
-                        if not ok:
-                            n_neg += 1
-                            if first < 0:
-                                first = tags[i] if not _valid(T1i, C1i, fr_i) else tags[j]
-                    else:
-                        S_j = 0.0
-                        if not fr_j:
-                            S_j = eos_entropy(kind[tj], row[tj], table[tj], masses[j], eps_j,
-                                              rho[j])
-                        uni = block_uniform(words_acc, 0, k)
-                        px, py, pz, delta, ok, neg, T1i, C1i, T1j, C1j = _metropolis_move(
-                            (vx, vy, vz), (ex, ey, ez), mu_inv, chi, dt, eta, zeta,
-                            (eps_i, T_i, ic_i, S_i), (eps_j, T_j, ic_j, S_j), fr_i, fr_j,
-                            kind, row, table, masses, rho, i, j, ti, tj, (g, x1, x2, x3), uni)
-                        de = -delta
-                        if not ok:
-                            n_rej += 1
-                            if neg:
-                                n_neg += 1
-                    if ok:
-                        vel[i, 0] += px * mi
-                        vel[i, 1] += py * mi
-                        vel[i, 2] += pz * mi
-                        vel[j, 0] -= px * mj
-                        vel[j, 1] -= py * mj
-                        vel[j, 2] -= pz * mj
-                        if not fr_i:
-                            eps_i += de
-                            T_i, C_i = T1i, C1i
-                            if scheme == SDPD_METROPOLIS:
-                                S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i],
-                                                  eps_i, rho[i])
-                        if not fr_j:
-                            eps[j] = eps_j + de
-                eps[i] = eps_i
-            part[t, 0] = n_mv
-            part[t, 1] = n_rej
-            part[t, 2] = n_neg
-            part[t, 3] = n_inv
-            part[t, 4] = first
+            if scheme == SDPD_METROPOLIS:  # pruned: scheme is a constant of the kernel
+                _TASK_METROPOLIS(t, cell_start, task_cells, part, pos, vel, masses, inv_mass,
+                                 frozen, typeid, tags, L, periodic, nbr, count, cut_sq, kernel,
+                                 h, rho, eps, kind, row, table, visc, dt, seed, step, any_perp,
+                                 lin_c, lin_C)
+            else:
+                _TASK_SSA(t, cell_start, task_cells, part, pos, vel, masses, inv_mass, frozen,
+                          typeid, tags, L, periodic, nbr, count, cut_sq, kernel, h, rho, eps,
+                          kind, row, table, visc, dt, seed, step, any_perp, lin_c, lin_C)
     first = counters[CNT_FIRST_TAG]
     for t in range(ntask):
         counters[CNT_MECH_MOVES] += part[t, 0]

@@ -59,11 +59,17 @@ def _run_one(args):
         import numba
         numba.set_num_threads(threads)
     from .. import runner
+    from ..io.runlog import RunLog, capture
 
-    try:
-        result = runner.run_file(path, overrides, directory, overwrite)
-    except InputError as exc:
-        return 2, str(exc)
+    with capture(RunLog()) as log:  # the run's own run.log in its folder
+        try:
+            result = runner.start(load_file(path, overrides), directory, overwrite,
+                                  on_directory=log.attach)
+        except InputError as exc:
+            return 2, str(exc)
+        if result.timings:  # to the log only: the series prints its own summary
+            log.feed(f"dissipy: {result.timing_line()}\n")
+        log.feed(result.message + "\n")
     return result.exit_code, result.message
 
 

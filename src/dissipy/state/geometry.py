@@ -9,7 +9,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _image(d, length, periodic):
     if periodic:
         half = 0.5 * length
@@ -20,7 +20,7 @@ def _image(d, length, periodic):
     return d
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def separation(pos, i, j, L, periodic):
     """Minimum-image ``r_ij = q_i - q_j`` as three floats (valid for ``|dx| < 1.5 L``)."""
     dx = _image(pos[i, 0] - pos[j, 0], L[0], periodic[0])
@@ -29,7 +29,7 @@ def separation(pos, i, j, L, periodic):
     return dx, dy, dz
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def box_scalars(L, periodic):
     """``(Lx, Ly, Lz, hx, hy, hz)`` with ``h = L/2`` on periodic axes and ``inf`` otherwise.
 
@@ -41,7 +41,7 @@ def box_scalars(L, periodic):
     return L[0], L[1], L[2], hx, hy, hz
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def min_image(d, length, half):
     """One minimum-image shift of ``d`` (``half = inf`` on a non-periodic axis)."""
     if d > half:

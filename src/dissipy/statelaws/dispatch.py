@@ -21,7 +21,7 @@ from .ideal import IDEAL
 from .tabulated import TABULATED, tabulated_entropy, tabulated_temperature
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def inverse_temperature(kind, row, table, eps):
     """``s'(eps) = 1 / T(eps)`` [1/energy]."""
     if kind == IDEAL:
@@ -35,7 +35,7 @@ def inverse_temperature(kind, row, table, eps):
     return math.nan
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def entropy(kind, row, table, eps):
     """``s(eps)`` [k_B] (additive constant per law)."""
     if kind == IDEAL:
@@ -49,7 +49,7 @@ def entropy(kind, row, table, eps):
     return math.nan
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def temperature(kind, row, table, eps):
     """``T(eps)`` [energy]."""
     if kind == TABULATED:

@@ -53,7 +53,7 @@ from ...errors import InputError
 from ..pair import NPARAM, PairForce
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _raw(r, eps, alpha, rm):
     """Unshifted Exp-6 ``(U, F, d2U/dr2)``."""
     pre = eps / (alpha - 6.0)
@@ -67,7 +67,7 @@ def _raw(r, eps, alpha, rm):
     return u, f, d2u
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, eps, alpha, R_m, U_shift, r_inner, k, r_max]``."""
     eps = prm[1]

@@ -12,7 +12,7 @@ from ... import validation as v
 from ..pair import NPARAM, PairForce
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, eps, sigma, U_shift]``."""
     eps = prm[1]

@@ -12,7 +12,7 @@ from ..pair import NPARAM, PairForce
 import numpy as np
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, a]``."""
     rc = prm[0]

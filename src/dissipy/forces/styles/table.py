@@ -44,7 +44,7 @@ MIN_POINTS = 4
 MAX_AUTO_POINTS = 20000
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, table, r_min, dr, npoints]``."""
     it = int(prm[1])
