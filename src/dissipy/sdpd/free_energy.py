@@ -23,7 +23,6 @@ which makes the SDPD energy balance exact. :func:`hermite_partials` and
 """
 
 import numpy as np
-from scipy.interpolate import RectBivariateSpline
 
 from .. import validation as v
 from ..errors import InputError
@@ -134,6 +133,8 @@ class SplineSource:
             raise InputError(f"{label}.f_values[{i}, {j}] = {float(f_values[i, j])!r} (rho = "
                              f"{self.rho_grid[i]:.6g}, T = {self.T_grid[j]:.6g}): must be finite")
         self.f_values = f_values
+        from scipy.interpolate import RectBivariateSpline  # on use: 0.7 s of import time
+
         self.spline = RectBivariateSpline(self.rho_grid, self.T_grid, f_values,
                                           kx=degree, ky=degree, s=0)
 

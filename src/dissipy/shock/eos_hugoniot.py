@@ -32,7 +32,6 @@ velocities [length/time].
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .. import validation as v
 from ..errors import InputError
@@ -138,6 +137,8 @@ def _temperature_for_energy(energy, rho, e_target, T_guess, T_min):
         hi = T_min + 2.0 * (hi - T_min)
     else:  # pragma: no cover - e bounded in T
         raise InputError(f"energy(rho={rho}, T) never reaches {e_target}: e must grow with T")
+    from scipy.optimize import brentq  # on use: scipy.optimize costs 0.4 s of import time
+
     return brentq(f, T_min, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
 
 
@@ -233,6 +234,8 @@ def hugoniot_state(pressure, energy, rho0: float, T0: float, u_p: float, u0: flo
                 raise InputError(f"hugoniot_state: no shocked state for u_p = {u_p}: every "
                                  "compression needs T < T_min")
         x_prev = lo
+    from scipy.optimize import brentq
+
     x = brentq(g, x_prev, x, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
     rho1, T1, e1 = solve(x)
     return HugoniotState(u_p, u0 + u_p / x, rho1, T1, float(pressure(rho1, T1)), e1,
