@@ -9,7 +9,12 @@ the loops it uses.
 
 The factory's constants are closure variables of the kernel's Python function; numba folds
 them (dead-branch pruning runs before the inlining of the loops), and they are part of the
-cache key, so every specialisation has its own entry in numba's on-disk cache. The loops a
+cache key. Each specialisation also gets a cache *file* of its own (its constants are added
+to the function's qualified name, from which numba names the file): numba's index of a file
+is read, extended and rewritten without a lock, so two processes that compile two entries of
+one file at once (``dissipy warmup`` workers, a ``hugoniot`` series, parallel tests) can each
+store their machine code under the same data-file name, and a later run would then load one
+specialisation's code for the other. The loops a
 kernel calls must be module globals: a closure cell holding a jitted function would change
 the cache key in every process. The serial and the threaded (``parallel=True``) kernel of
 one specialisation share their source, so the factory must also close over ``threaded``
@@ -40,6 +45,8 @@ def specialised(py_func, threaded: bool, error_model: str = "numpy"):
     if threaded not in [v for n, v in zip(names, values) if n == "THREADED"]:
         raise TypeError(f"{py_func.__qualname__}: must read a closure constant THREADED "
                         f"= {threaded} (see dissipy.kernels)")
+    consts = "_".join(f"{n.lower()}{v}" for n, v in zip(names, values))
+    py_func.__qualname__ = f"{py_func.__qualname__}__{consts}"  # its own cache file
     kernel = nb.njit(cache=True, parallel=threaded, error_model=error_model)(py_func)
     BUILT.append(kernel)
     return kernel
