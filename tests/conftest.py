@@ -232,3 +232,17 @@ def cli(capsys):
         return code, out.out, out.err
 
     return call
+
+
+#: run first: ``dissipy warmup`` compiles every kernel in parallel worker processes (one per
+#: core) into the session's numba cache, so the tests after it load the kernels instead of
+#: compiling them one after the other in this process (from an empty cache, as in CI, this
+#: halves the wall time of the fast tier on 2 cores); it still tests the command itself
+FIRST = "tests/cli/test_warmup.py::test_warmup_command_quiet_exits_0"
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Move :data:`FIRST` to the front of the session when it was collected."""
+    first = [item for item in items if item.nodeid == FIRST]
+    if first:
+        items[:] = first + [item for item in items if item.nodeid != FIRST]
