@@ -61,10 +61,16 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--baseline-cache", type=Path,
+                   help="numba cache folder of the baseline tree (default: a new, empty one; "
+                        "reuse one to skip compiling the baseline's kernels again)")
+    p.add_argument("--current-cache", type=Path, help="the same for the current tree")
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
     records = []
-    with tempfile.TemporaryDirectory() as base_cache, tempfile.TemporaryDirectory() as cur_cache:
+    with tempfile.TemporaryDirectory() as tmp_base, tempfile.TemporaryDirectory() as tmp_cur:
+        base_cache = args.baseline_cache or tmp_base
+        cur_cache = args.current_cache or tmp_cur
         for scheme in args.schemes:
             base, cur = [], []
             for _ in range(args.repeats):
