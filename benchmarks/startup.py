@@ -196,9 +196,11 @@ def verdicts(results):
     slow = [n for n, r in results["cases"].items()
             if (r.get("cold", {}).get("first_step") or 0) > TARGETS["first_step_cold"]]
     out.append("cold first step <= 90 s: " + ("met" if not slow else f"NOT met by {slow}"))
-    warm = [n for n, r in results["cases"].items()
-            if (r.get("warm", {}).get("first_step") or 0) > TARGETS["first_step_warm"]]
-    out.append("warm first step < 1 s: " + ("met" if not warm else f"NOT met by {warm}"))
+    measured = [n for n, r in results["cases"].items() if r.get("warm", {}).get("first_step")]
+    warm = [n for n in measured
+            if results["cases"][n]["warm"]["first_step"] > TARGETS["first_step_warm"]]
+    if measured:
+        out.append("warm first step < 1 s: " + ("met" if not warm else f"NOT met by {warm}"))
     if "total" in results.get("warmup", {}):
         out.append(f"dissipy warmup, cold: {results['warmup']['total']:.0f} s (target <= "
                    f"{TARGETS['warmup']:g})")
