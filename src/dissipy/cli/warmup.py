@@ -705,7 +705,8 @@ def _run_groups(selected, jobs, np):
             yield futures[future], future.result()
 
 
-#: rough compile cost of each group from an empty cache (seconds on 2 cores), for ordering
+#: rough relative compile cost of each group (estimates, not measurements): only the order
+#: in which the workers take the groups depends on it, the costliest first
 _COST = {"sdpd": 90, "dpde": 80, "threads": 60, "pair_styles": 40, "shock": 40, "dpd": 30,
          "run": 20, "molecules": 20, "neighbor": 10, "noise": 5}
 
