@@ -238,7 +238,7 @@ def cli(capsys):
 #: core) into the session's numba cache, so the tests after it load the kernels instead of
 #: compiling them one after the other in this process (from an empty cache, as in CI, this
 #: halves the wall time of the fast tier on 2 cores); it still tests the command itself
-FIRST = "tests/cli/test_warmup.py::test_warmup_command_quiet_exits_0"
+FIRST = "tests/workflows/test_warmup.py::test_warmup_command_quiet_exits_0"
 
 
 def pytest_collection_modifyitems(session, config, items):

@@ -29,7 +29,7 @@ from .analysis.thermo import kinetic_temperature
 from .config import build_simulation, load_file, load_text
 from .config.errors import ConfigError, Problem
 from .config.loader import dumps_resolved, parse_override
-from .config.units import UnitSystem
+from .units import UnitSystem
 from .errors import SimulationError
 from .io import outdir as od
 from .io.checkpoint import read_checkpoint, restore, write_checkpoint

@@ -14,7 +14,7 @@ from dissipy.config import ConfigError, build_simulation, load_text
 from dissipy.config.build import SEED_INTERNAL, build_state, derived_seed
 from dissipy.config.loader import dumps_resolved, resolved_data
 from dissipy.config.schema import DPDE_THERMOSTAT_PARAMETER_KINDS, DPDEThermostatPair
-from dissipy.config.units import UnitSystem
+from dissipy.units import UnitSystem
 from dissipy.statelaws import BoseEinsteinLaw, IdealLaw, StateLaws
 
 DPDE = """

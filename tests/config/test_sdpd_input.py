@@ -25,7 +25,7 @@ from dissipy.config import (
 )
 from dissipy.config.build import read_free_energy_table
 from dissipy.config.loader import dumps_resolved, resolved_data
-from dissipy.config.units import UnitSystem
+from dissipy.units import UnitSystem
 from dissipy.io import outdir
 from dissipy.io.checkpoint import read_checkpoint
 from dissipy.io.profile_writer import read_profiles

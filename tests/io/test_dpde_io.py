@@ -8,7 +8,7 @@ import pytest
 
 import dissipy as dp
 from dissipy.config import build_simulation, load_text
-from dissipy.config.units import UnitSystem
+from dissipy.units import UnitSystem
 from dissipy.io.checkpoint import read_checkpoint, restore, write_checkpoint
 from dissipy.io.gsd_writer import GSDWriter
 from dissipy.io.thermo_csv import ThermoWriter, column_dimension, read_thermo

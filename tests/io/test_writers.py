@@ -6,9 +6,10 @@ import pytest
 
 from dissipy.config import load_text
 from dissipy.config.build import build_state
-from dissipy.config.units import UnitSystem
+from dissipy.units import UnitSystem
 from dissipy.io.gsd_writer import GSDWriter
-from dissipy.io.readers import read_checkpoint_state, read_gsd_state
+from dissipy.io.checkpoint import read_checkpoint_state
+from dissipy.state.readers import read_gsd_state
 from dissipy.io.checkpoint import write_checkpoint
 from dissipy.io.thermo_csv import ThermoWriter, column_dimension, read_thermo, truncate_after
 from dissipy.io.xyz import XYZWriter, frame_steps

@@ -182,7 +182,7 @@ def test_moving_frozen_walls_keep_their_velocity():
 def test_trajectories_carry_density_internal_energy_and_temperature(tmp_path):
     import gsd.hoomd
 
-    from dissipy.config.units import UnitSystem
+    from dissipy.units import UnitSystem
     from dissipy.io.gsd_writer import GSDWriter
 
     box = dp.Box([7.0, 7.0, 7.0])

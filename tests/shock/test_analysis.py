@@ -17,7 +17,7 @@ from dissipy.shock.analysis import (JumpState, analyze_shock, fit_front, front_p
                                     jump_states, rankine_hugoniot, shock_speed,
                                     shock_speed_from_jumps, smooth_bins, step_fit, track_front)
 from dissipy.shock.eos_hugoniot import DPDFluidEOS, hugoniot_state, sound_speed
-from dissipy.shock.profiles import Profile
+from dissipy.analysis.profiles import Profile
 
 GAMMA = 5.0 / 3.0
 RHO0, T0, UP = 3.0, 1.0, 1.0
@@ -375,7 +375,7 @@ def test_piston_run_of_a_soft_fluid_satisfies_the_jump_conditions():
     import dissipy as dp
     from dissipy.dynamics import Shardlow, VelocityVerlet
     from dissipy.shock import Piston, Wall
-    from dissipy.shock.profiles import bin_profile
+    from dissipy.analysis.profiles import bin_profile
 
     box = dp.Box((50.0, 7.0, 7.0), periodic=(False, True, True))
     st = dp.lattice_state(box, (72, 10, 10), "sc", temperature=1.0, seed=3)

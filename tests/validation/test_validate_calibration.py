@@ -8,11 +8,11 @@ Protocol. The reference is DPDE itself at ``sigma* = 1.5`` (kappa = 0): the stan
 fluid (a = 25, r_c = 1, density 3, N = 500, dt = 0.04), ideal internal law C_v = 10, started
 with the positions equilibrated at T_int = 1, the velocities rescaled to T_ext = 5 and the
 internal energies drawn canonically at T_int = 1
-(:func:`~dissipy.parametrize.calibrate.dpde_two_temperature`). Its relaxation time
+(:func:`~dissipy.workflows.parametrize.calibrate.dpde_two_temperature`). Its relaxation time
 ``tau_ref`` (~2.43) and error come from ``R_REF`` replicas (seeds A) fitted together
 (jackknife errors), from t = 0.4 (after the fast exchange between kinetic and potential
 energy that the rescaled velocities start) to where the exponential has decayed to 5 %.
-Then :func:`~dissipy.parametrize.calibrate.calibrate` starts from the guess 1.2 (20 % low)
+Then :func:`~dissipy.workflows.parametrize.calibrate.calibrate` starts from the guess 1.2 (20 % low)
 with runs of ``R_RUN`` replicas each on other seeds (seeds B), and must give back
 ``sigma*`` within 5 % (the requirement) and within 3 reported standard errors.
 
@@ -44,7 +44,7 @@ import numpy as np
 import pytest
 
 import dissipy as dp
-from dissipy.parametrize.calibrate import MesoModel, calibrate, sigma_runner
+from dissipy.workflows.parametrize.calibrate import MesoModel, calibrate, sigma_runner
 from dissipy.statelaws import IdealLaw
 
 pytestmark = pytest.mark.validate

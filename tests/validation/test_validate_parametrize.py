@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from dissipy.parametrize.command import parametrize
+from dissipy.workflows.parametrize.command import parametrize
 
 pytestmark = pytest.mark.validate
 

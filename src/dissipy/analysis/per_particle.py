@@ -1,6 +1,6 @@
 """Per-particle potential energy and virial of the conservative pair forces.
 
-For the profiles along a shock (:mod:`dissipy.shock.profiles`) the global observables of
+For the profiles along a shock (:mod:`dissipy.analysis.profiles`) the global observables of
 :mod:`dissipy.analysis.thermo` are split between the particles, half of every pair's share
 to each partner (the usual per-atom convention, as LAMMPS ``compute pe/atom`` and
 ``compute stress/atom``)::

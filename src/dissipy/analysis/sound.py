@@ -337,6 +337,7 @@ def sound_speed_from_mode(t, a, k, offset=False, sigma=None, p0=None) -> SoundFi
         lin, *_ = np.linalg.lstsq(bas * sw[:, None], y * sw, rcond=None)
         start = np.concatenate([[om, ga], lin])
     try:
+        # lazy: scipy takes ~0.3 s to import; only this function needs it
         from scipy.optimize import curve_fit
 
         popt, pcov = curve_fit(_model, tau, y, p0=start, sigma=s,

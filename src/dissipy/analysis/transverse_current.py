@@ -411,6 +411,7 @@ def _decay_fit(t, r, method, free_amplitude, want_err):
             return np.exp(-lam * tt)
         p0 = (lam0,)
     try:
+        # lazy: scipy takes ~0.3 s to import; only this function needs it
         from scipy.optimize import curve_fit
 
         popt, pcov = curve_fit(model, t, r, p0=p0, maxfev=10000)

@@ -110,6 +110,7 @@ def _error(text: str) -> int:
 
 
 def _run(args) -> int:
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from ..io.runlog import RunLog, capture
 
     with capture(RunLog()) as log:
@@ -117,6 +118,7 @@ def _run(args) -> int:
 
 
 def _run_logged(args, log) -> int:
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from .. import runner
     from ..config import load_file
     from .compilation import CompileNotice
@@ -164,6 +166,7 @@ def _log_timings(result, notice, stream):
 
 
 def _validate(args) -> int:
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from ..config import build_simulation, load_file
 
     cfg = load_file(args.input, args.overrides)
@@ -175,6 +178,7 @@ def _validate(args) -> int:
 
 
 def _plot(args) -> int:
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from .plot import plot_directory
 
     columns = args.columns.split(",") if args.columns else None
@@ -184,12 +188,14 @@ def _plot(args) -> int:
 
 
 def _parametrize(args) -> int:
-    from ..parametrize.command import parametrize
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
+    from ..workflows.parametrize.command import parametrize
 
     def log(text):
         if not args.quiet:
             print(text, file=sys.stderr, flush=True)
 
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from ..errors import SimulationError
 
     try:
@@ -201,7 +207,8 @@ def _parametrize(args) -> int:
 
 
 def _hugoniot(args) -> int:
-    from ..shock.series import run_series
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
+    from ..workflows.shock.series import run_series
 
     def log(text):
         if not args.quiet:
@@ -227,8 +234,9 @@ def _hugoniot(args) -> int:
 
 
 def _shock_compare(args) -> int:
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from ..errors import SimulationError
-    from ..shock.compare import compare_shock
+    from ..workflows.shock.compare import compare_shock
 
     def log(text):
         if not args.quiet:
@@ -243,7 +251,8 @@ def _shock_compare(args) -> int:
 
 
 def _warmup(args) -> int:
-    from .warmup import main as warmup_main
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
+    from ..workflows.warmup import main as warmup_main
 
     if args.jobs is not None and args.jobs < 1:
         return _error(f"--jobs = {args.jobs}: must be >= 1")
@@ -264,6 +273,7 @@ def main(argv=None) -> int:
                 "hugoniot": _hugoniot, "shock-compare": _shock_compare, "warmup": _warmup}
     try:
         if args.command in ("parametrize", "hugoniot", "shock-compare") and not args.quiet:
+            # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
             from .compilation import CompileNotice
 
             with CompileNotice():

@@ -8,7 +8,6 @@ relaxation of a two-temperature start shows as curves that meet.
 Uses matplotlib's Agg canvas directly (no pyplot, no display needed).
 """
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -16,17 +15,8 @@ import numpy as np
 from ..config.errors import ConfigError, Problem
 from ..io import outdir as od
 from ..io.thermo_csv import read_thermo
-
-
-def _figure(nplots, ncols=3):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    ncols = min(ncols, nplots)
-    nrows = math.ceil(nplots / ncols)
-    fig = Figure(figsize=(4.0 * ncols, 2.8 * nrows), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, [fig.add_subplot(nrows, ncols, k + 1) for k in range(nplots)]
+from .figures import figure as _figure
+from .plot_profiles import plot_profiles
 
 
 def plot_thermo(path, out, columns=None) -> Path:
@@ -113,6 +103,5 @@ def plot_directory(directory, columns=None) -> list:
     if (d / od.RDF).is_file():
         written.append(plot_rdf(d / od.RDF, d / "rdf.png"))
     if any((d / od.PROFILES).glob("profile_*.csv")):
-        from .plot_profiles import plot_profiles
         written.extend(plot_profiles(d, d))
     return written

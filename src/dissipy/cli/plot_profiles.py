@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from ..config.errors import ConfigError, Problem
-from ..config.units import UnitSystem
+from ..units import UnitSystem
 from ..io.profile_writer import read_profiles
-from ..shock.profiles import AXIS_NAMES
-from .plot import _figure
+from ..analysis.profiles import AXIS_NAMES
+from .figures import figure as _figure
 
 SPACETIME = "spacetime.png"
 SNAPSHOTS = "profiles.png"
@@ -116,6 +116,7 @@ def plot_snapshots(profiles, out, n_times: int = 5) -> Path:
     picks = snapshot_indices(len(profiles), n_times)
     quantities = _quantities(profiles)
     fig, axes = _figure(len(quantities) + 1, ncols=3)
+    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     from matplotlib import colormaps
     cmap = colormaps["viridis"]
     colours = [cmap(x) for x in np.linspace(0.0, 0.9, len(picks))]

@@ -8,6 +8,7 @@ current step. ``label`` names the stage (``"equilibration"``, ``"production"``).
 
 import sys
 import time
+from ..runner import NullProgress
 
 
 def _no_compilation():
@@ -16,7 +17,6 @@ def _no_compilation():
 
 class LineProgress:
     """One line per tenth of the run on ``stream`` (for logs and CI, where stderr is no TTY)."""
-
     def __init__(self, stream=None, parts: int = 10, compile_seconds=_no_compilation):
         self.stream = stream or sys.stderr
         self.parts = parts
@@ -58,7 +58,6 @@ class LineProgress:
 
 class BarProgress:
     """A tqdm bar with speed and time left (for a terminal)."""
-
     def __init__(self, stream=None, compile_seconds=_no_compilation):
         self.stream = stream or sys.stderr
         self.bar = None
@@ -67,7 +66,7 @@ class BarProgress:
 
     def start(self, total, done, n_particles, label=""):
         """Open the bar."""
-        from tqdm import tqdm
+        from tqdm import tqdm  # lazy: tqdm is needed only for a progress bar on a terminal
 
         self.interval = max(1, (total - done) // 200)
         self.bar = tqdm(total=total, initial=done, unit="step", file=self.stream,
@@ -99,8 +98,6 @@ class BarProgress:
 
 def choose(quiet: bool = False, stream=None, compile_seconds=_no_compilation):
     """Nothing when ``quiet``; a bar on a TTY; otherwise lines every ~10 %."""
-    from ..runner import NullProgress
-
     stream = stream or sys.stderr
     if quiet:
         return NullProgress()

@@ -8,7 +8,7 @@
 from .build import build_simulation, build_state
 from .errors import ConfigError, Problem
 from .loader import dumps_resolved, load_file, load_text
-from .units import UnitSystem
+from ..units import UnitSystem
 
 __all__ = ["load_file", "load_text", "build_simulation", "build_state", "dumps_resolved",
            "ConfigError", "Problem", "UnitSystem"]

@@ -1,7 +1,7 @@
 """Build the API objects of a validated input: Box, State, pair forces, integrator, Simulation.
 
 This is the only place where input values are converted to internal units
-(:class:`~dissipy.config.units.UnitSystem`); the objects built are exactly those a Python
+(:class:`~dissipy.units.UnitSystem`); the objects built are exactly those a Python
 user would create (``dp.Box``, ``dp.random_state``, ``dp.forces.pair_style(name)``,
 ``dp.dynamics.INTEGRATORS[name]``, ``dp.Simulation``), so the file and the API reach the
 same features. Errors raised by the objects' own checks (:class:`~dissipy.InputError`) are
@@ -45,7 +45,7 @@ from .schema import (DPDE_THERMOSTAT_PARAMETER_KINDS, SDPD_PARAMETER_KINDS,
                      LangevinDynamics, LatticeFill, MieGruneisenInput, TabulatedLawInput,
                      TaitInput, given_parameters, is_dpde, is_sdpd, pair_entries,
                      pair_parameter_kinds)
-from .units import SYSTEMS, UnitSystem
+from ..units import SYSTEMS, UnitSystem
 
 #: streams of :func:`derived_seed`
 SEED_EQUILIBRATE, SEED_VELOCITIES, SEED_INTERNAL = 1, 2, 3
@@ -119,7 +119,8 @@ def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progre
 
 
 def _fill(cfg, units, progress=None):
-    from ..io.readers import read_checkpoint_state, read_gsd_state
+    from ..io.checkpoint import read_checkpoint_state
+    from ..state.readers import read_gsd_state
 
     s = cfg.system
     fill = s.fill
@@ -163,7 +164,7 @@ def _fill(cfg, units, progress=None):
 
 def _box_walls(box):
     """Fixed walls at both ends of every non-periodic axis (keeps a relaxation inside)."""
-    from ..shock.walls import Wall
+    from ..dynamics.walls import Wall
 
     return [Wall(side, axis, 0.0, name=f"edge_{axis}_{side}")
             for d, axis in enumerate("xyz") if not box.periodic[d] for side in ("lo", "hi")]
@@ -211,7 +212,7 @@ def build_modifiers(cfg, units: UnitSystem, problems: list) -> list:
     """The ``[[walls]]`` of the input as :class:`dissipy.shock.Wall` objects, the
     ``[[body_forces]]`` as :class:`dissipy.sdpd.BodyForce`, then the ``[reaction]`` modifiers."""
     from ..sdpd.body_force import BodyForce
-    from ..shock.walls import Wall
+    from ..dynamics.walls import Wall
 
     out = []
     for k, w in enumerate(cfg.walls):

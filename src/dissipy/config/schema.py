@@ -2,7 +2,7 @@
 
 Every model forbids unknown keys and is strict (a string is not a number, ``1`` is not
 ``true``; an integer is accepted where a real number is expected). Values are in the units
-of the file's ``units`` (see :mod:`dissipy.config.units` and ``docs/units.md``); they are
+of the file's ``units`` (see :mod:`dissipy.units` and ``docs/units.md``); they are
 converted only when the API objects are built (:mod:`dissipy.config.build`).
 
 DPD with energy conservation (the ``dpde_*`` integrators) adds a state law per particle type

@@ -46,6 +46,7 @@ from .. import __version__
 from ..errors import InputError
 from ..state.box import Box
 from ..state.fields import FIELDS
+from ..state.readers import type_ids
 from ..state.state import State
 
 FORMAT = "dissipy-checkpoint"
@@ -218,3 +219,24 @@ def restore(sim, ck: Checkpoint) -> None:
                       virial_has_thermostat=ck.virial_has_thermostat)
     if ck.integrator_state and hasattr(sim.integrator, "load_state_dict"):
         sim.integrator.load_state_dict(ck.integrator_state)
+
+
+def read_checkpoint_state(path, type_names, units):
+    """``(State, Box)`` saved in a dissipy checkpoint, in the input's internal units."""
+    from ..io.checkpoint import read_checkpoint
+
+    ck = read_checkpoint(path)
+    if ck.units != units.name:
+        raise InputError(f"{path}: written in units = {ck.units!r}, but the input has "
+                         f"units = {units.name!r}")
+    fields = dict(ck.fields)
+    fields.pop("forces", None)
+    file_types = list(ck.type_names)
+    typeid = type_ids(file_types, list(type_names), path)[fields.pop("typeid")]
+
+    out = dict(fields)
+    box = ck.box
+    core = {k: out.pop(k) for k in ("positions", "velocities", "masses")}
+    state = State(core["positions"], core["velocities"], core["masses"], typeid,
+                  list(type_names), **out)
+    return state, box

@@ -4,7 +4,7 @@ Layout: ``<run directory>/profiles/profile_<step:09d>.csv``. Each file is writte
 temporary file and moved into place (``os.replace``), so a run that is interrupted never
 leaves a half-written profile. Format::
 
-    # dissipy 0.1.0 shock profile (dissipy.shock.profiles)
+    # dissipy 0.1.0 shock profile (dissipy.analysis.profiles)
     # step = 1200
     # time = 12.0 [tau]
     # axis = x
@@ -18,7 +18,7 @@ leaves a half-written profile. Format::
     0.25,31,2.48,2.48,1.02,...
 
 The first column is the bin centre, named after the axis (``x``, ``y`` or ``z``); the columns
-are those of :data:`dissipy.shock.profiles.COLUMNS`, converted from internal units to the
+are those of :data:`dissipy.analysis.profiles.COLUMNS`, converted from internal units to the
 writer's unit system; empty bins have ``nan`` in the intensive columns. Read them back with
 :func:`read_profiles` / :func:`read_profile` (values stay in the file's units), or with
 ``pandas.read_csv(path, comment="#")``.
@@ -32,9 +32,9 @@ import numpy as np
 
 from .. import __version__
 from .. import validation as v
-from ..config.units import UnitSystem
+from ..units import UnitSystem
 from ..errors import InputError
-from ..shock.profiles import AXIS_NAMES, COLUMNS, Profile, bin_profile, parse_axis
+from ..analysis.profiles import AXIS_NAMES, COLUMNS, Profile, bin_profile, parse_axis
 
 #: sub-directory of the run directory holding the profile files
 PROFILE_DIR = "profiles"
@@ -94,7 +94,7 @@ def write_profile(path, profile: Profile, units: UnitSystem | None = None) -> Pa
     hi = conv(float(profile.edges[-1]), "length")
     width = conv(profile.bin_width, "length")
     time = conv(float(profile.time), "time")
-    lines = [f"# dissipy {__version__} shock profile (dissipy.shock.profiles)",
+    lines = [f"# dissipy {__version__} shock profile (dissipy.analysis.profiles)",
              f"# step = {int(profile.step)}",
              f"# time = {time!r} [{units.label('time')}]",
              f"# axis = {profile.axis_name}",
@@ -130,7 +130,7 @@ class ProfileWriter:
     axis : {"x", "y", "z"}
         Profile direction (the shock normal).
     bin_width : float, optional
-        Bin width [internal length] (see :func:`dissipy.shock.profiles.bin_profile`).
+        Bin width [internal length] (see :func:`dissipy.analysis.profiles.bin_profile`).
     bins : int, optional
         Number of bins instead (give at most one of ``bin_width`` and ``bins``; neither: the
         bin width is the simulation's largest cut-off).

@@ -94,6 +94,7 @@ from scipy.spatial import cKDTree
 from .. import validation as v
 from ..errors import InputError
 from ..state.box import Box
+from ..forces.styles.table import TabulatedPair
 
 __all__ = ["ForceMatch", "force_match"]
 
@@ -162,7 +163,6 @@ def _validate(positions, forces, box, r_max, r_min, n_basis, basis, regularizati
 # --------------------------------------------------------------------------- geometry
 class _Geometry:
     """Wrapping and pair search in an orthorhombic box (periodic axes only)."""
-
     def __init__(self, box: Box):
         self.lo = box.lo_array
         self.L = box.L
@@ -471,7 +471,6 @@ class ForceMatch:
         npoints, r_start
             As in :meth:`table`; the cut-off is ``r_max``.
         """
-        from ..forces.styles.table import TabulatedPair
 
         if (not isinstance(types, (tuple, list)) or len(types) != 2
                 or not all(isinstance(t, str) and t for t in types)):

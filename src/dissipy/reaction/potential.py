@@ -26,6 +26,7 @@ from ..errors import InputError
 from ..forces.pair import PairForce
 from .blend import SPLIT_OWN, SPLIT_PAIR, blend_pairs, blend_pairs_parallel
 from .progress import ensure_progress
+from ..analysis.per_particle import blended_per_particle_virial
 
 SPLITS = {"pair": SPLIT_PAIR, "own": SPLIT_OWN}
 
@@ -124,7 +125,6 @@ class ReactivePotential(Modifier):
     def per_particle(self, sim, energy, virial) -> None:
         """Add ``1/2 sum_j u_ij`` and ``1/2 sum_j r_ij (x) F_ij`` to each particle's ``energy``
         and ``virial`` (:func:`dissipy.analysis.per_particle.blended_per_particle_virial`)."""
-        from ..analysis.per_particle import blended_per_particle_virial
 
         s, k = sim.state, self._compiled
         blended_per_particle_virial(s.positions, s.typeid, sim.box.L, sim.box.periodic_array,

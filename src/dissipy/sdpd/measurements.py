@@ -18,7 +18,8 @@ raw series; the validation tests (``tests/validation/test_validate_sdpd.py``) an
 
 import numpy as np
 
-from .. import Box, Simulation
+from ..simulation import Simulation
+from ..state.box import Box
 from ..analysis import periodic_poiseuille_viscosity, sound_speed_from_mode, standing_wave_mode
 from .body_force import BodyForce
 from .eos import Tait

@@ -6,8 +6,8 @@ conditions: :mod:`.analysis`), Hugoniot predictions from an equation of state
 
 from .hugoniostat import (HugoniotPoint, HugoniotReference, Hugoniostat, compress,
                           hugoniot_point)
-from .profiles import Profile, bin_profile
-from .walls import Piston, Wall
+from ..analysis.profiles import Profile, bin_profile
+from ..dynamics.walls import Piston, Wall
 
 __all__ = ["Piston", "Wall", "Profile", "bin_profile", "Hugoniostat", "HugoniotReference",
            "HugoniotPoint", "compress", "hugoniot_point"]

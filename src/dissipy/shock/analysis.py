@@ -1,9 +1,9 @@
 """Shock analysis of binned profiles: front, shock speed, jump states, Rankine–Hugoniot checks.
 
-Set-up (:mod:`dissipy.shock.walls`): a piston, a lower wall moving at ``u_piston`` along a
+Set-up (:mod:`dissipy.dynamics.walls`): a piston, a lower wall moving at ``u_piston`` along a
 non-periodic axis ``a``, drives a shock into material at rest; the far end is closed by a
-fixed wall. The input is a time series of :class:`~dissipy.shock.profiles.Profile` (per-bin
-arrays along ``a``, :func:`~dissipy.shock.profiles.bin_profile`,
+fixed wall. The input is a time series of :class:`~dissipy.analysis.profiles.Profile` (per-bin
+arrays along ``a``, :func:`~dissipy.analysis.profiles.bin_profile`,
 :func:`~dissipy.io.profile_writer.read_profiles`). Below ``x`` is the coordinate along ``a``
 and ``u_x``, ``P_xx`` the components along it, whatever the axis.
 
@@ -77,7 +77,7 @@ import numpy as np
 
 from .. import validation as v
 from ..errors import InputError
-from .profiles import parse_axis
+from ..analysis.profiles import parse_axis
 
 #: quantities of a jump state (:class:`JumpState`)
 STATE_KEYS = ("rho", "n", "u_x", "P_xx", "P_perp", "e", "T_kin", "T_axis", "T_perp", "T_int")

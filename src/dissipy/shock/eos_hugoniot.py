@@ -234,6 +234,7 @@ def hugoniot_state(pressure, energy, rho0: float, T0: float, u_p: float, u0: flo
                 raise InputError(f"hugoniot_state: no shocked state for u_p = {u_p}: every "
                                  "compression needs T < T_min")
         x_prev = lo
+    # lazy: scipy takes ~0.3 s to import; only this function needs it
     from scipy.optimize import brentq
 
     x = brentq(g, x_prev, x, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)

@@ -126,6 +126,10 @@ from ..dynamics.steps import inverse_temperatures
 from ..errors import InputError, SimulationError
 from ..state.box import Box
 from ..state.state import State
+from ..dynamics.integrators import Integrator
+from ..simulation import Simulation
+from ..dynamics.integrators import LangevinBAOAB
+from ..forces.thermostat import DPDThermostat
 
 AXES = {"x": 0, "y": 1, "z": 2}
 INTO = ("internal", "kinetic")
@@ -437,8 +441,6 @@ class Hugoniostat(Modifier):
                              f"(box.periodic = {list(sim.box.periodic)}); the Hugoniostat "
                              "holds a bulk sample at fixed volume")
         integ = sim.integrator
-        from ..dynamics.integrators import LangevinBAOAB
-        from ..forces.thermostat import DPDThermostat
         if isinstance(getattr(integ, "thermostat", None), DPDThermostat) or isinstance(
                 integ, LangevinBAOAB):
             raise InputError(f"{cls} {self.name!r}: the integrator {type(integ).__name__} "
@@ -662,7 +664,6 @@ def rankine_hugoniot(pressure, volume, reference: HugoniotReference, pressure_er
 
 
 def _integrator(what, integrator):
-    from ..dynamics.integrators import Integrator
     if isinstance(integrator, Integrator):
         return integrator
     if callable(integrator):
@@ -725,7 +726,6 @@ def hugoniot_point(state, box, forces, integrator, strain, *, seed=None,
     -------
     HugoniotPoint
     """
-    from ..simulation import Simulation
 
     strain = v.real("hugoniot_point.strain", strain)
     if not 0.0 <= strain < 1.0:

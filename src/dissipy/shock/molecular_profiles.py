@@ -1,6 +1,6 @@
 """Molecule-level profiles of a fine-grained (molecular) system along the shock axis.
 
-:func:`dissipy.shock.profiles.bin_profile` bins *sites*. To compare a molecular reference
+:func:`dissipy.analysis.profiles.bin_profile` bins *sites*. To compare a molecular reference
 with its coarse-grained (one mesoparticle per molecule) DPD or DPDE model, the reference must
 be seen as the mesoscale model sees it: molecules, by their centre of mass. For molecule
 ``I`` with sites ``a`` (mass ``m_a``, unwrapped position ``q_a``, velocity ``v_a``)::
@@ -10,7 +10,7 @@ be seen as the mesoscale model sees it: molecules, by their centre of mass. For 
 
 Molecules are binned by ``Q_I`` along ``axis`` into slabs of width ``dx`` and volume
 ``V_b = dx A``. Per bin ``b`` with ``n_b`` molecules (``k_B = 1``), exactly the formulas of
-:mod:`dissipy.shock.profiles` with molecules in place of particles:
+:mod:`dissipy.analysis.profiles` with molecules in place of particles:
 
 * ``number_density = n_b / V_b`` [molecules/length^3], ``mass_density = sum M_I / V_b``;
 * ``velocity`` ``u_b = sum M_I V_I / sum M_I``; peculiar ``c_I = V_I - u_b``;
@@ -22,7 +22,7 @@ Molecules are binned by ``Q_I`` along ``axis`` into slabs of width ``dx`` and vo
   DPDE mesoparticle's internal energy stands for;
 * ``T_int = T_law(eps)``: the internal temperature of the bin, the temperature at which the
   canonical mean internal energy of the state law ``law`` (the DPDE model's) equals ``eps``
-  (:func:`dissipy.parametrize.calibrate.equilibrium_temperature`; ``eps / C_int`` for the
+  (:func:`dissipy.statelaws.canonical.equilibrium_temperature`; ``eps / C_int`` for the
   classical law of the parametrization, ``s = (C_int - 1) ln eps``). NaN without ``law``.
   The same conversion applied to a DPDE profile's ``eps`` (:func:`energy_temperature`) makes
   the two comparable;
@@ -55,7 +55,12 @@ Empty bins: zero counts and densities, NaN for the intensive quantities.
 import numpy as np
 
 from ..errors import InputError
-from .profiles import AXIS_NAMES, Profile, _mean, bin_edges
+from ..analysis.profiles import AXIS_NAMES, Profile, _mean, bin_edges
+from ..statelaws.canonical import equilibrium_temperature
+from ..molecules.bonded import harmonic_angles, harmonic_bonds
+from ..analysis.per_particle import per_particle_energy_virial
+from ..molecules.observables import (bonded_energy_per_molecule, centres_of_mass, kinetic_split, molecule_index)
+from dataclasses import replace
 
 
 def energy_temperature(eps, law) -> np.ndarray:
@@ -63,7 +68,7 @@ def energy_temperature(eps, law) -> np.ndarray:
 
     ``T_law(eps)``: the temperature at which the canonical mean internal energy of one
     mesoparticle with state law ``law`` is ``eps``
-    (:func:`dissipy.parametrize.calibrate.equilibrium_temperature`). NaN where ``eps`` is not
+    (:func:`dissipy.statelaws.canonical.equilibrium_temperature`). NaN where ``eps`` is not
     finite and positive.
 
     Parameters
@@ -77,8 +82,6 @@ def energy_temperature(eps, law) -> np.ndarray:
     numpy.ndarray
         [energy] (k_B = 1), same shape as ``eps``.
     """
-    from ..parametrize.calibrate import equilibrium_temperature
-
     eps = np.asarray(eps, dtype=np.float64)
     out = np.full(eps.shape, np.nan)
     ok = np.isfinite(eps) & (eps > 0)
@@ -103,7 +106,7 @@ def bin_molecules(positions, velocities, masses, box, axis="x", bin_width=None, 
     box : dissipy.Box
     axis : {"x", "y", "z"} or {0, 1, 2}
     bin_width, bins, lo, hi
-        As :func:`dissipy.shock.profiles.bin_profile` (default bin width 1 length unit).
+        As :func:`dissipy.analysis.profiles.bin_profile` (default bin width 1 length unit).
     eps : (M,) array_like, optional
         Internal energy of each molecule [energy]; without it ``eps`` and ``T_int`` are NaN.
     e_pot : (M,) array_like, optional
@@ -200,8 +203,6 @@ def bin_molecules(positions, velocities, masses, box, axis="x", bin_width=None, 
 
 def _bonded_site_forces(sim) -> np.ndarray:
     """Bond and angle forces on every site (rows of ``sim.state``), without side effects."""
-    from ..molecules.bonded import harmonic_angles, harmonic_bonds
-
     s, b = sim.state, sim.bonded
     out = np.zeros_like(s.positions)
     if b is None:
@@ -233,9 +234,6 @@ def molecule_data(sim) -> dict:
         internal kinetic energy [energy], ``dof_int`` (M,) internal degrees of freedom
         ``3 n_I - 3``.
     """
-    from ..analysis.per_particle import per_particle_energy_virial
-    from ..molecules.observables import (bonded_energy_per_molecule, centres_of_mass,
-                                         kinetic_split, molecule_index)
 
     s, box = sim.state, sim.box
     index, ids = molecule_index(s)
@@ -284,7 +282,7 @@ def molecular_profile(sim, axis="x", bin_width=None, bins=None, lo=None, hi=None
     """
     if sim.topology is None:
         raise InputError("molecular_profile: the simulation has no topology (not a molecular "
-                         "system); use dissipy.shock.profiles.bin_profile for particles")
+                         "system); use dissipy.analysis.profiles.bin_profile for particles")
     data = molecule_data(sim) if data is None else data
     return bin_molecules(data["positions"], data["velocities"], data["masses"], sim.box,
                          axis=axis, bin_width=bin_width, bins=bins, lo=lo, hi=hi,
@@ -300,7 +298,6 @@ def with_energy_temperature(profile: Profile, law) -> Profile:
     microcanonical temperatures) it gives the internal temperature defined as for the
     molecular reference, from the mean internal energy per particle of each bin.
     """
-    from dataclasses import replace
 
     return replace(profile, T_int=energy_temperature(profile.eps, law))
 

@@ -10,6 +10,7 @@ from .. import validation as v
 from ..errors import InputError
 from ..statelaws.canonical import GRID_POINTS, canonical_weights, energy_grid
 from .state import State
+from ..statelaws import IdealLaw, StateLaws
 
 
 def _types_and_masses(n, types, fractions, masses, rng):
@@ -166,7 +167,6 @@ def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
     numpy.ndarray
         ``state.internal_energy``.
     """
-    from ..statelaws import IdealLaw, StateLaws
 
     if not isinstance(laws, StateLaws):
         raise InputError(f"laws: expected dissipy.statelaws.StateLaws, got {type(laws).__name__}")

@@ -169,7 +169,7 @@ def bose_einstein_entropy(row, table, eps):
 # ---------------------------------------------------------------------------- Python layer
 @functools.lru_cache(maxsize=1)
 def _registry():
-    import pint
+    import pint  # lazy: pint takes ~0.4 s to import; only physical unit systems need it
 
     return pint.UnitRegistry()
 
@@ -181,7 +181,7 @@ def wavenumber_to_energy(wavenumbers_cm, energy_unit="kcal/mol"):
     per-mole unit (``"kcal/mol"``, ``"kJ/mol"``); ``h``, ``c`` and ``N_A`` are pint's CODATA
     values (1000 cm^-1 = 0.123984 eV = 2.85914 kcal/mol).
     """
-    import pint
+    import pint  # lazy: pint takes ~0.4 s to import; only physical unit systems need it
 
     ureg = _registry()
     try:

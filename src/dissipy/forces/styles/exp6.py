@@ -92,6 +92,7 @@ def _u_raw(r, eps, alpha, rm):
 
 def turnover_radius(alpha: float, r_m: float) -> float:
     """``r_max``: where the Exp-6 has its maximum (``F = 0``) below ``R_m``; needs ``alpha > 7``."""
+    # lazy: scipy takes ~0.3 s to import; only this function needs it
     from scipy.optimize import brentq
 
     def h(x):  # log of (exponential force term / r^-7 force term); zero where F = 0

@@ -277,6 +277,7 @@ def load_table(values: dict, where: str):
 
 def resample(r, u, f, npoints: int = 0):
     """``(r_min, dr, table)`` with ``table[:, 0] = U``, ``table[:, 1] = F`` on a uniform grid."""
+    # lazy: scipy takes ~0.3 s to import; only this function needs it
     from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
     span = r[-1] - r[0]
@@ -302,7 +303,6 @@ def resample(r, u, f, npoints: int = 0):
 
 class _TableParameters(TypePairParameters):
     """Per-field checks, then the cross-field ones (source, lengths, monotonic r, file contents)."""
-
     def _validate(self, where, values):
         out = super()._validate(where, values)
         load_table(out, where)

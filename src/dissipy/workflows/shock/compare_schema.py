@@ -1,8 +1,8 @@
-"""Input of the shock comparison (:mod:`dissipy.shock.compare`): the schema and its loader.
+"""Input of the shock comparison (:mod:`dissipy.workflows.shock.compare`): the schema and its loader.
 
 The file is a ``dissipy parametrize`` input (the same ``[molecule]``, ``[reference]``,
 ``[state_law]``, ``[force_matching]``, ``[sigma]``, ``[kappa]``, ``[dpde]`` sections,
-:mod:`dissipy.parametrize.schema`, validated by the same models) plus a ``[shock]`` section.
+:mod:`dissipy.workflows.parametrize.schema`, validated by the same models) plus a ``[shock]`` section.
 With ``shock.parametrization`` naming an existing ``dissipy parametrize`` output, the sections
 that only the chain needs (``force_matching``, ``sigma``, ``kappa``, ``dpde``) may be left
 out; ``[molecule]`` and ``[reference]`` are always needed (the fine-grained shock runs
@@ -33,12 +33,12 @@ from typing import Annotated, Literal
 
 from pydantic import Field, PrivateAttr
 
-from ..config.errors import ConfigError, Problem
-from ..config.schema import NonNegInt, NonNegReal, PosInt, PosReal, Seed, Strict
+from ...config.errors import ConfigError, Problem
+from ...config.schema import NonNegInt, NonNegReal, PosInt, PosReal, Seed, Strict
 from ..parametrize.schema import (DPDESection, ForceMatching, KappaSection, ParametrizeConfig,
                                   SigmaSection, load_parametrize)
 
-#: the models a comparison may run (see :mod:`dissipy.shock.compare`)
+#: the models a comparison may run (see :mod:`dissipy.workflows.shock.compare`)
 MODELS = ("reference", "dpde", "dpd", "conservative")
 #: the sections of a parametrize input that only the chain itself needs
 CHAIN_SECTIONS = ("force_matching", "sigma", "dpde")
@@ -190,7 +190,7 @@ def cross_check(cfg: ShockCompareConfig) -> list:
 def load_shock_compare(path, overrides=()) -> ShockCompareConfig:
     """Read and validate a shock-comparison input; every problem in one :class:`ConfigError`.
 
-    :func:`dissipy.parametrize.schema.load_parametrize` (TOML, ``--set`` overrides, pydantic
+    :func:`dissipy.workflows.parametrize.schema.load_parametrize` (TOML, ``--set`` overrides, pydantic
     validation, readable problems) with :class:`ShockCompareConfig` and a check that
     ``[shock]`` is there, then :func:`cross_check`.
     """

@@ -15,10 +15,10 @@ import pytest
 
 from dissipy.config import build_simulation, load_file
 from dissipy.errors import InputError
-from dissipy.parametrize.chain import default_r_min
-from dissipy.parametrize.schema import load_parametrize
+from dissipy.workflows.parametrize.chain import default_r_min
+from dissipy.workflows.parametrize.schema import load_parametrize
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "parametrize_small.toml"
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "parametrize_small.toml"
 
 TINY = ["reference.n_molecules=64", "reference.density=0.2",
         "force_matching.equilibrate_steps=200", "force_matching.steps=400",
@@ -126,7 +126,7 @@ def test_kappa_not_determined_when_the_reference_does_not_relax(tmp_path, monkey
     kappa = 0, 'not determined' with the reason, in results.json and report.md; the chain
     still writes a usable input."""
     from dissipy.cli.main import main
-    from dissipy.parametrize import reference
+    from dissipy.workflows.parametrize import reference
     from dissipy.parametrize.relaxation import RelaxationCurve
 
     def flat(model, temperature, dT, steps, sample_every, seed, equilibrate_steps):

@@ -1,7 +1,7 @@
 """Profiles along the shock axis: binning, exact identities with the global thermo, writer
 round trip, plots, and a short momentum-mirror shock.
 
-References: a slow per-bin loop written from the formulas of :mod:`dissipy.shock.profiles`
+References: a slow per-bin loop written from the formulas of :mod:`dissipy.analysis.profiles`
 (masks, not ``bincount``); the global observables of ``sim.thermo()``, which the bins must
 add up to exactly (identities in the module docstring).
 """
@@ -14,13 +14,13 @@ import pytest
 
 import dissipy as dp
 from dissipy.analysis.per_particle import per_particle_energy_virial
-from dissipy.config.units import UnitSystem
+from dissipy.units import UnitSystem
 from dissipy.dynamics import DPDEShardlow
 from dissipy.errors import InputError
 from dissipy.io.profile_writer import (ProfileWriter, profile_path, read_profile,
                                        read_profiles, write_profile)
 from dissipy.shock import Piston, Wall
-from dissipy.shock.profiles import Profile, bin_profile
+from dissipy.analysis.profiles import Profile, bin_profile
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 from dpde_reference import dpde_fluid

@@ -17,9 +17,10 @@ from typing import Annotated, Literal
 
 from pydantic import Field, PrivateAttr, ValidationError, model_validator
 
-from ..config.errors import ConfigError, Problem, problems_from_validation
-from ..config.loader import apply_overrides, read_toml
-from ..config.schema import NonNegInt, NonNegReal, PosInt, PosReal, Seed, Strict, TypeName
+from ...config.errors import ConfigError, Problem, problems_from_validation
+from ...config.loader import apply_overrides, read_toml
+from ...config.schema import NonNegInt, NonNegReal, PosInt, PosReal, Seed, Strict, TypeName
+from pathlib import Path
 
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 
@@ -166,10 +167,9 @@ def load_parametrize(path, overrides=(), model=None, check_data=None):
     """Read and validate a ``dissipy parametrize`` input; every problem in one error.
 
     ``model`` (default :class:`ParametrizeConfig`) validates the data; inputs that extend
-    this one (e.g. :mod:`dissipy.shock.compare_schema`) pass their own model and
+    this one (e.g. :mod:`dissipy.workflows.shock.compare_schema`) pass their own model and
     ``check_data(data) -> list[Problem]``, run on the raw data after the overrides.
     """
-    from pathlib import Path
 
     model = ParametrizeConfig if model is None else model
     path = Path(path)

@@ -28,16 +28,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import validation as v
-from ..dynamics.integrators import LangevinBAOAB, VelocityVerlet
-from ..dynamics.minimize import relax_overlaps
-from ..errors import InputError
-from ..forces.styles.lj import LennardJones
-from ..molecules.builders import molecular_liquid
-from ..molecules.observables import (centres_of_mass, internal_energies, kinetic_split,
+from ... import validation as v
+from ...dynamics.integrators import LangevinBAOAB, VelocityVerlet
+from ...dynamics.minimize import relax_overlaps
+from ...errors import InputError
+from ...forces.styles.lj import LennardJones
+from ...molecules.builders import molecular_liquid
+from ...molecules.observables import (centres_of_mass, internal_energies, kinetic_split,
                                      molecule_index)
-from ..molecules.template import MoleculeTemplate
-from ..simulation import Simulation
+from ...molecules.template import MoleculeTemplate
+from ...simulation import Simulation
+from ...parametrize.relaxation import RelaxationCurve
 
 
 @dataclass
@@ -111,7 +112,6 @@ class ReferenceModel:
 @dataclass
 class EquilibriumData:
     """Frames of centre-of-mass positions and intermolecular forces, and mean temperatures."""
-
     positions: np.ndarray     # (F, M, 3)
     forces: np.ndarray        # (F, M, 3)
     box: object
@@ -163,7 +163,6 @@ def two_temperature(model: ReferenceModel, T_ext: float, T_int: float, steps: in
         ``difference = T_ext - T_int`` with series ``T_ext``, ``T_int`` (energy) and
         ``T_int_kinetic``.
     """
-    from .relaxation import RelaxationCurve
 
     v.positive_real("T_ext", T_ext)
     every = v.integer("sample_every", sample_every, minimum=1)
@@ -199,7 +198,6 @@ def two_halves(model: ReferenceModel, temperature: float, dT: float, steps: int,
         ``difference = T_int(x < Lx/2) - T_int(x >= Lx/2)``, molecules by their current
         centre of mass; series ``T_left``, ``T_right``, ``T_ext``.
     """
-    from .relaxation import RelaxationCurve
 
     dT = v.positive_real("dT", dT)
     if dT >= 2 * temperature:

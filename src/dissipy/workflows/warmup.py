@@ -499,7 +499,7 @@ def _group_shock(cases):
     import dissipy as dp
     from dissipy.reaction import Arrhenius, Reaction, ReactivePotential
     from dissipy.shock import Piston, Wall
-    from dissipy.shock.profiles import bin_profile
+    from dissipy.analysis.profiles import bin_profile
     from dissipy.statelaws import IdealLaw, StateLaws
 
     def sim(edge, modifiers, potential=True):

@@ -9,7 +9,7 @@ same density, temperature and piston speed, in
 
 ``reference``
     the fine-grained liquid of flexible molecules of the parametrization
-    (:mod:`dissipy.parametrize.reference`): sites with Lennard-Jones between molecules,
+    (:mod:`dissipy.workflows.parametrize.reference`): sites with Lennard-Jones between molecules,
     harmonic bonds and angles inside, velocity Verlet (NVE) with the walls;
 ``dpde``
     its DPDE model from ``dissipy parametrize`` (one mesoparticle per molecule, the
@@ -34,7 +34,7 @@ Protocol (all models; box ``length x cross_section``, periodic y and z, walls al
     shock             the lower wall becomes a piston at u_p, the upper one stays fixed;
                       profiles every shock.every reference steps (the same times in all)
 
-Profiles: :func:`dissipy.shock.profiles.bin_profile` for the mesoscale models and the
+Profiles: :func:`dissipy.analysis.profiles.bin_profile` for the mesoscale models and the
 molecule-level :func:`dissipy.shock.molecular_profiles.molecular_profile` for the reference
 (molecules by centre of mass: densities in molecules per volume, centre-of-mass flow and
 kinetic temperature per direction, internal energy per molecule, the molecular ``P_xx``).
@@ -58,7 +58,7 @@ residuals). Outputs in the output directory (default ``out/<input name>``)::
 
 Python::
 
-    from dissipy.shock.compare import compare_shock
+    from dissipy.workflows.shock.compare import compare_shock
     summary = compare_shock("examples/shock_reduced.toml")
 """
 
@@ -71,10 +71,40 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config.errors import ConfigError, Problem
-from ..config.toml_writer import dumps
-from ..errors import InputError, SimulationError
+from ...config.errors import ConfigError, Problem
+from ...config.toml_writer import dumps
+from ...errors import InputError, SimulationError
 from .compare_schema import MODELS, load_shock_compare, parametrize_config
+from ...statelaws import IdealLaw
+from ...statelaws.bose_einstein import BoseEinsteinLaw
+from ...forces.styles.table import read_lammps_table
+from ..parametrize.command import parametrize
+from ..parametrize import chain
+from ...forces.styles.lj import LennardJones
+from ...dynamics.walls import Piston, Wall
+from ...dynamics.integrators import LangevinBAOAB
+from ...dynamics.minimize import relax_overlaps
+from ...molecules.builders import molecular_liquid
+from ..parametrize.chain import template_from_config
+from ...simulation import Simulation
+from ...state.box import Box
+from ...molecules.observables import centres_of_mass
+from ...state.state import State
+from ...io.profile_writer import profile_path, write_profile
+from ...dynamics.integrators import VelocityVerlet
+from ...shock.molecular_profiles import molecular_profile, molecule_data
+from ...dynamics.dpde import DPDE_INTEGRATORS
+from ...dynamics.integrators import Shardlow
+from ...forces.dpde_thermostat import DPDEThermostat
+from ...forces.thermostat import DPDThermostat
+from ...state.builders import set_internal_temperature
+from ...statelaws import StateLaws
+from ...shock.molecular_profiles import with_energy_temperature
+from ...analysis.profiles import bin_profile
+from ...shock.analysis import analyze_shock
+from ...shock.analysis import smooth_bins
+from ..parametrize.command import prepare_output
+from ...forces.styles.table import TabulatedPair
 
 #: files that mark a directory as holding a comparison (refused without ``overwrite``)
 OUTPUTS = ("comparison.json", "comparison.md", "compare_profiles.png")
@@ -145,7 +175,6 @@ class CGModel:
 
     def pair_force(self):
         """The fitted potential as a :class:`~dissipy.forces.TabulatedPair`."""
-        from ..forces.styles.table import TabulatedPair
 
         f = TabulatedPair()
         f.params[(self.type_name, self.type_name)] = dict(file=self.table_file,
@@ -175,8 +204,6 @@ def law_from_dict(d: dict, where: str = "state_law"):
     ``{"law": "ideal", "heat_capacity": C}`` or ``{"law": "bose_einstein", "mode_energies":
     [...], "rotational_dof": r, "temperature_range": [lo, hi]}``.
     """
-    from ..statelaws import IdealLaw
-    from ..statelaws.bose_einstein import BoseEinsteinLaw
 
     kind = d.get("law") if isinstance(d, dict) else None
     try:
@@ -241,7 +268,6 @@ def load_cg_model(directory) -> CGModel:
     law = law_from_dict(get("system", "state_law", t), f"{path}: system.state_law.{t}")
     pair_r_cut = table.get("r_cut")
     if pair_r_cut is None:
-        from ..forces.styles.table import read_lammps_table
         pair_r_cut = read_lammps_table(str(table_file), get("pair", "table", 0, "keyword"))[0][-1]
     keyword = str(get("pair", "table", 0, "keyword"))
     model = CGModel(directory=d, type_name=t, mass=float(get("system", "masses", t)), law=law,
@@ -271,7 +297,6 @@ def obtain_parametrization(cfg, outdir: Path, log=print) -> CGModel:
         model = load_cg_model(given)
         log(f"parametrization: reusing {given}")
         return model
-    from ..parametrize.command import parametrize
 
     d = outdir / PARAMETRIZATION_DIR
     text = dumps(cfg.parametrize_data(),
@@ -297,8 +322,6 @@ def obtain_parametrization(cfg, outdir: Path, log=print) -> CGModel:
 
 def check_consistency(cfg, cg: CGModel) -> None:
     """Refuse a reused parametrization of another molecule (mass), or at another density."""
-    from ..parametrize import chain
-
     mass = chain.template_from_config(cfg).mass
     problems = []
     if abs(cg.mass - mass) > 1e-9 * mass:
@@ -317,7 +340,6 @@ def check_consistency(cfg, cg: CGModel) -> None:
 @dataclass
 class ShockSetup:
     """Sizes, times and seeds shared by every model's run (from ``[shock]``)."""
-
     lengths: tuple          # (Lx, Ly, Lz) [length]
     n_molecules: int
     temperature: float      # T0
@@ -397,8 +419,6 @@ def make_setup(cfg, cg: CGModel | None) -> ShockSetup:
 # --------------------------------------------------------------------------- the runs
 def _lennard_jones(cfg):
     """The intermolecular Lennard-Jones force of ``[reference]``."""
-    from ..forces.styles.lj import LennardJones
-
     lj = LennardJones()
     for e in cfg.reference.lj:
         lj.params[tuple(e.types)] = {"epsilon": e.epsilon, "sigma": e.sigma, "r_cut": e.r_cut}
@@ -406,7 +426,6 @@ def _lennard_jones(cfg):
 
 
 def _walls(u_piston=None):
-    from .walls import Piston, Wall
 
     lo = Wall("lo", "x", 0.0, name="wall_lo") if u_piston is None else Piston(u_piston)
     return [lo, Wall("hi", "x", 0.0, name="wall_hi")]
@@ -425,12 +444,6 @@ def equilibrated_reference(cfg, setup: ShockSetup, log=print):
     ``shock.equilibrate_steps`` Langevin steps (``reference.friction``) between two fixed
     walls; the total momentum is removed.
     """
-    from ..dynamics.integrators import LangevinBAOAB
-    from ..dynamics.minimize import relax_overlaps
-    from ..molecules.builders import molecular_liquid
-    from ..parametrize.chain import template_from_config
-    from ..simulation import Simulation
-    from ..state.box import Box
 
     lx, ly, lz = setup.lengths
     state, built, topo = molecular_liquid(template_from_config(cfg), setup.n_molecules,
@@ -462,9 +475,6 @@ def equilibrated_reference(cfg, setup: ShockSetup, log=print):
 
 def mapped_start(state, box, cg: CGModel):
     """Mesoparticles at the molecules' centres of mass with their velocities (a State)."""
-    from ..molecules.observables import centres_of_mass
-    from ..state.state import State
-
     frame = centres_of_mass(state, box)
     n = len(frame.ids)
     return State(frame.positions.copy(), frame.velocities.copy(), np.full(n, cg.mass),
@@ -493,7 +503,6 @@ class RunResult:
 def _record(sim, profile_fn, setup, every, out_dir, label, log):
     """Run ``sim`` for the outputs of ``setup``; ``profile_fn(sim)`` returns ``{"main":
     Profile, <extra>: Profile, ...}`` at each output, all written as CSV files."""
-    from ..io.profile_writer import profile_path, write_profile
 
     series = {}
     t0 = _time.perf_counter()
@@ -524,9 +533,6 @@ def run_reference(cfg, setup, start, u_piston, out_dir, law, log=print) -> RunRe
     ``out_dir``), and the same with the kinetic internal temperature (``extra
     ["T_int_kinetic"]``, written to ``<out_dir>_T_int_kinetic``).
     """
-    from ..dynamics.integrators import VelocityVerlet
-    from ..simulation import Simulation
-    from .molecular_profiles import molecular_profile, molecule_data
 
     state, box, topo = start
     sim = Simulation(state.copy(), box, forces=[_lennard_jones(cfg)],
@@ -547,9 +553,6 @@ def run_reference(cfg, setup, start, u_piston, out_dir, law, log=print) -> RunRe
 def cg_start(cfg, setup, start, cg: CGModel, log=print):
     """The mesoscale start: mapped from the reference start, relaxed by Langevin at ``T0``
     between fixed walls (``shock.cg_equilibrate_steps``), at rest."""
-    from ..dynamics.integrators import LangevinBAOAB
-    from ..dynamics.minimize import relax_overlaps
-    from ..simulation import Simulation
 
     state, box, _ = start
     meso = mapped_start(state, box, cg)
@@ -567,16 +570,6 @@ def cg_start(cfg, setup, start, cg: CGModel, log=print):
 
 def run_cg(kind: str, cfg, setup, start, cg: CGModel, u_piston, out_dir, log=print):
     """One mesoscale model (``dpde``, ``dpd`` or ``conservative``) from the mesoscale start."""
-    from ..dynamics.dpde import DPDE_INTEGRATORS
-    from ..dynamics.integrators import Shardlow, VelocityVerlet
-    from ..forces.dpde_thermostat import DPDEThermostat
-    from ..forces.thermostat import DPDThermostat
-    from ..simulation import Simulation
-    from ..state.builders import set_internal_temperature
-    from ..statelaws import StateLaws
-    from .molecular_profiles import with_energy_temperature
-    from .profiles import bin_profile
-
     state0, box = start
     state = state0.copy()
     t0 = setup.temperature
@@ -618,7 +611,6 @@ def run_cg(kind: str, cfg, setup, start, cg: CGModel, u_piston, out_dir, log=pri
 
 # --------------------------------------------------------------------------- analysis
 def _analyze(profiles, u_piston, cfg):
-    from .analysis import analyze_shock
 
     a = cfg.shock.analysis
     return analyze_shock(profiles, piston_velocity=u_piston, piston_position0=0.0,
@@ -687,11 +679,11 @@ def plot_profiles(path: Path, comparisons: list, setup: ShockSetup, smooth: int 
     mean, dotted: T_xx) and T_int (dashed: the reference's kinetic internal temperature)
     against x at the common time, one colour per model, each curve a centred moving average
     over ``smooth`` bins (:func:`dissipy.shock.analysis.smooth_bins`)."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     matplotlib.use("Agg")
+    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     import matplotlib.pyplot as plt
 
-    from .analysis import smooth_bins
 
     rows = len(comparisons)
     fig, axes = plt.subplots(rows, 4, figsize=(16, 3.4 * rows + 0.6), squeeze=False,
@@ -732,8 +724,9 @@ def plot_profiles(path: Path, comparisons: list, setup: ShockSetup, smooth: int 
 
 def plot_spacetime(path: Path, comparisons: list) -> Path:
     """``compare_spacetime.png``: T_kin(x, t) per model (rows: piston speeds)."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     matplotlib.use("Agg")
+    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     import matplotlib.pyplot as plt
 
     rows = len(comparisons)
@@ -837,7 +830,7 @@ def compare_shock(input_path, output_dir=None, overwrite: bool = False, override
     ----------
     input_path : path-like
         TOML input: the parametrize sections plus ``[shock]``
-        (:mod:`dissipy.shock.compare_schema`, ``examples/shock_reduced.toml``).
+        (:mod:`dissipy.workflows.shock.compare_schema`, ``examples/shock_reduced.toml``).
     output_dir : path-like, optional
         Default ``out/<input name>``.
     overwrite : bool
@@ -871,7 +864,6 @@ def compare_shock(input_path, output_dir=None, overwrite: bool = False, override
     else:
         make_setup(cfg, None)
         parametrize_config(cfg)  # the chain's sections, before the directory is touched
-    from ..parametrize.command import prepare_output
     outdir = prepare_output(outdir, overwrite, cfg.source, OUTPUTS, "comparison")
     cg = obtain_parametrization(cfg, outdir, log)
     setup = make_setup(cfg, cg)

@@ -23,13 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..molecules import modes as modes_mod
+from ...molecules import modes as modes_mod
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
 
     matplotlib.use("Agg")
+    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     import matplotlib.pyplot as plt
 
     return plt

@@ -41,8 +41,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .. import validation as v
-from ..analysis.per_particle import per_particle_energy_virial
-from ..analysis.thermo import is_dpde
+from .per_particle import per_particle_energy_virial
+from .thermo import is_dpde
 from ..errors import InputError
 
 AXES = {"x": 0, "y": 1, "z": 2}

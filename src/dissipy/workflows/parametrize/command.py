@@ -6,7 +6,7 @@ Output directory (default ``out/<input name>``)::
     dpde_input.toml      DPDE input (two-temperature relaxation at the fitted parameters)
     dpde_run/            ``dissipy run dpde_input.toml`` output (the check)
     results.json         fitted parameters with uncertainties
-    report.md, *.png     summary and figures (:mod:`dissipy.parametrize.report`)
+    report.md, *.png     summary and figures (:mod:`dissipy.workflows.parametrize.report`)
 
 A directory that already holds ``report.md`` or ``dpde_input.toml`` is refused unless
 ``overwrite`` is set.
@@ -17,12 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config.errors import ConfigError, Problem
-from ..config.toml_writer import dumps
+from ...config.errors import ConfigError, Problem
+from ...config.toml_writer import dumps
 from . import chain
-from .relaxation import RelaxationCurve, fit_relaxation
+from ...parametrize.relaxation import RelaxationCurve, fit_relaxation
 from .report import write_report
 from .schema import load_parametrize
+from ... import runner
+from ...config import load_file
 
 OUTPUTS = ("report.md", "dpde_input.toml", "results.json", chain.TABLE_FILE)
 
@@ -52,8 +54,6 @@ def check_written_input(input_path: Path, outdir: Path, law, n_particles, replic
     error comes from the spread between independent runs (jackknife), as for the reference.
     Returns the time grid, the mean curve and the fit.
     """
-    from .. import runner
-    from ..config import load_file
 
     curves = []
     seed = load_file(input_path).dynamics.seed

@@ -27,14 +27,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..molecules import modes as modes_mod
-from ..molecules.template import MoleculeTemplate
-from ..statelaws.ideal import IdealLaw
+from ...errors import InputError
+from ...molecules import modes as modes_mod
+from ...molecules.template import MoleculeTemplate
+from ...statelaws.ideal import IdealLaw
 from . import calibrate as cal
 from . import reference as ref
-from .force_matching import force_match
-from .relaxation import fit_relaxation
+from ...parametrize.force_matching import force_match
+from ...parametrize.relaxation import fit_relaxation
+from ...io.thermo_csv import read_thermo
 
 TABLE_FILE = "cg_potential.table"
 TABLE_KEYWORD = "CG"
@@ -44,7 +45,6 @@ TYPE_NAME = "M"
 @dataclass
 class ChainResult:
     """Everything the chain measured and fitted (see :func:`run_chain`)."""
-
     mass: float
     modes: object
     heat_capacity: float                 # C_int [k_B], classical, of the reference
@@ -109,6 +109,7 @@ def default_r_min(eq, quantile: float = NEAREST_QUANTILE) -> float:
     enter the fit through the force's linear continuation below it
     (:func:`dissipy.parametrize.force_matching.force_match`).
     """
+    # lazy: scipy takes ~0.3 s to import; only this function needs it
     from scipy.spatial import cKDTree
 
     L = np.asarray(eq.box.lengths)
@@ -394,7 +395,6 @@ def summary(result: ChainResult) -> dict:
 def relaxation_from_thermo(path, law, n_particles) -> tuple:
     """``(time, T_kin - T_int)`` of a ``dissipy run`` thermo.csv; ``T_int`` is the
     equilibrium temperature of the mean internal energy ``E_int / N``."""
-    from ..io.thermo_csv import read_thermo
 
     columns, _, rows = read_thermo(path)
     data = np.array(rows)

@@ -6,7 +6,7 @@ systems run 2-3 steps); from an empty cache it compiles everything, once.
 
 import pytest
 
-from dissipy.cli import warmup as wu
+from dissipy.workflows import warmup as wu
 from dissipy.errors import InputError
 
 

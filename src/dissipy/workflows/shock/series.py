@@ -26,9 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import build_simulation, load_file
-from ..config.errors import ConfigError, Problem
-from ..errors import InputError
+from ...config import build_simulation, load_file
+from ...config.errors import ConfigError, Problem
+from ...errors import InputError
+from ... import runner
+from ...io.runlog import RunLog, capture
+from ...io.profile_writer import read_profiles
+from ...shock.analysis import analyze_shock
+from ...shock.hugoniostat import hugoniot_point
 
 COLUMNS = ("u_piston", "u_p", "u_p_err", "U_s", "U_s_err", "rho0", "rho1", "rho1_err", "P0",
            "P1", "P1_err", "V0", "V1", "e0", "e1", "T_kin1", "T_int1", "mass_residual",
@@ -56,10 +61,8 @@ def piston_index(cfg) -> int:
 def _run_one(args):
     path, overrides, directory, overwrite, threads = args
     if threads:
-        import numba
+        import numba  # lazy: numba takes ~0.5 s to import; keeps this module light
         numba.set_num_threads(threads)
-    from .. import runner
-    from ..io.runlog import RunLog, capture
 
     with capture(RunLog()) as log:  # the run's own run.log in its folder
         try:
@@ -147,9 +150,6 @@ def run_series(path, velocities, output=None, overwrite=False, jobs=None, overri
 
 def analyse_run(directory, u_piston) -> dict:
     """Shock analysis of one piston run's profiles (a row of ``hugoniot.csv``)."""
-    from ..io.profile_writer import read_profiles
-    from .analysis import analyze_shock
-
     profiles = read_profiles(directory)
     try:
         result = analyze_shock(profiles, piston_velocity=u_piston)
@@ -170,7 +170,6 @@ def hugoniostat_point(path, overrides, row, seed=None) -> dict:
     the integrator's drift from the control), compressed to ``V1`` and held on the Hugoniot
     of its own measured reference state (:func:`dissipy.shock.hugoniot_point`).
     """
-    from .hugoniostat import hugoniot_point
 
     base = load_file(path, overrides)
     rho0 = float(row["rho0"])
@@ -213,8 +212,9 @@ def write_series(out, summary) -> list:
 
 def plot_hugoniot(out, summary) -> Path:
     """``U_s(u_p)`` and ``P(V)`` with error bars."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     matplotlib.use("Agg")
+    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     import matplotlib.pyplot as plt
 
     pts = [p for p in summary["points"] if "failed" not in p]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from dissipy.cli.main import main
-from dissipy.shock import series
+from dissipy.workflows.shock import series
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "shock_dpde.toml"
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "shock_dpde.toml"
 SMALL = ["--set", "system.box=[30.0, 6.0, 6.0]", "--set", "system.fill.equilibrate_steps=50",
          "--set", "run.steps=300", "--set", "output.profiles.every=10",
          "--set", "output.trajectory.every=0", "--set", "output.checkpoint.every=0"]

@@ -28,7 +28,7 @@ import numba as nb
 import numpy as np
 
 from .. import validation as v
-from ..dynamics.modifiers import Modifier
+from .modifiers import Modifier
 from ..errors import InputError, SimulationError
 
 AXES = {"x": 0, "y": 1, "z": 2}

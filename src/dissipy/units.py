@@ -24,7 +24,7 @@ g/cm^3) rather than the composed ones.
 import functools
 import re
 
-from ..errors import InputError
+from .errors import InputError
 
 BASE = ("length", "mass", "energy", "time", "temperature")
 
@@ -173,7 +173,7 @@ def _special(spec: dict, dim: str, base: bool = True):
 
 @functools.lru_cache(maxsize=1)
 def _registry():
-    import pint
+    import pint  # lazy: pint takes ~0.4 s to import; only physical unit systems need it
 
     return pint.UnitRegistry()
 

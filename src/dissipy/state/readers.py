@@ -1,4 +1,5 @@
-"""Initial states from files: a GSD frame (HOOMD schema) or a dissipy checkpoint.
+"""Initial states from files: a GSD frame (HOOMD schema); a checkpoint's state is read by
+:func:`dissipy.io.checkpoint.read_checkpoint_state`.
 
 GSD boxes are centred on the origin (HOOMD's convention); dissipy boxes span
 ``[lo, lo + L)``. A GSD file written by dissipy records ``lo`` and its unit system in
@@ -12,14 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config.units import UnitSystem
+from ..units import UnitSystem
 from ..errors import InputError
-from ..state.box import Box
-from ..state.fields import FIELDS
-from ..state.state import State
+from .box import Box
+from .fields import FIELDS
+from .state import State
 
 
-def _type_map(file_types, type_names, path):
+def type_ids(file_types, type_names, path):
+    """Type ids of the names ``file_types`` in ``type_names`` (refusing names not there)."""
     unknown = [t for t in file_types if t not in type_names]
     if unknown:
         raise InputError(f"{path}: particle types {unknown} are not in system.types "
@@ -29,7 +31,7 @@ def _type_map(file_types, type_names, path):
 
 def read_gsd_state(path, frame: int, type_names, units: UnitSystem, periodic=(True,) * 3):
     """``(State, Box)`` from frame ``frame`` of a GSD file (internal units)."""
-    import gsd.hoomd
+    import gsd.hoomd  # lazy: gsd is needed only when a GSD file is read or written
 
     path = Path(path)
     try:
@@ -59,7 +61,7 @@ def read_gsd_state(path, frame: int, type_names, units: UnitSystem, periodic=(Tr
     pos = conv(np.asarray(p.position, float) + 0.5 * lengths + lo, "length")
     box = Box(tuple(conv(lengths, "length")), periodic=tuple(periodic),
               lo=tuple(conv(lo, "length")))
-    typeid = _type_map(list(p.types), list(type_names), path)[np.asarray(p.typeid)]
+    typeid = type_ids(list(p.types), list(type_names), path)[np.asarray(p.typeid)]
     extra = {}
     for name, spec in FIELDS.items():
         name_in_file = spec.gsd_name or ""
@@ -69,25 +71,4 @@ def read_gsd_state(path, frame: int, type_names, units: UnitSystem, periodic=(Tr
     tags = extra.pop("tags", None)
     state = State(pos, conv(p.velocity, "velocity"), conv(p.mass, "mass"), typeid,
                   list(type_names), tags=tags, image=np.asarray(p.image), **extra)
-    return state, box
-
-
-def read_checkpoint_state(path, type_names, units: UnitSystem):
-    """``(State, Box)`` saved in a dissipy checkpoint, in the input's internal units."""
-    from .checkpoint import read_checkpoint
-
-    ck = read_checkpoint(path)
-    if ck.units != units.name:
-        raise InputError(f"{path}: written in units = {ck.units!r}, but the input has "
-                         f"units = {units.name!r}")
-    fields = dict(ck.fields)
-    fields.pop("forces", None)
-    file_types = list(ck.type_names)
-    typeid = _type_map(file_types, list(type_names), path)[fields.pop("typeid")]
-
-    out = dict(fields)
-    box = ck.box
-    core = {k: out.pop(k) for k in ("positions", "velocities", "masses")}
-    state = State(core["positions"], core["velocities"], core["masses"], typeid,
-                  list(type_names), **out)
     return state, box

@@ -1,4 +1,4 @@
-"""Fast tests of :mod:`dissipy.parametrize.calibrate`.
+"""Fast tests of :mod:`dissipy.workflows.parametrize.calibrate`.
 
 * ``equilibrium_temperature``: exact for the ideal law; for a Bose-Einstein law and a
   tabulated law compared with canonical averages computed independently
@@ -19,7 +19,7 @@ from scipy import integrate
 
 import dissipy as dp
 from dissipy.errors import InputError
-from dissipy.parametrize.calibrate import (
+from dissipy.workflows.parametrize.calibrate import (
     Calibration,
     MesoModel,
     calibrate,

@@ -1,4 +1,4 @@
-"""The shock comparison (dissipy.shock.compare): molecule-level profiles, input checks, a
+"""The shock comparison (dissipy.workflows.shock.compare): molecule-level profiles, input checks, a
 tiny end-to-end run on a stub parametrization, and (``-m validate``) the physics of the real
 comparison.
 
@@ -20,14 +20,14 @@ from dissipy.config.errors import ConfigError
 from dissipy.config.toml_writer import dumps
 from dissipy.dynamics.minimize import relax_overlaps
 from dissipy.errors import InputError
-from dissipy.shock.compare import compare_shock, law_from_dict, load_cg_model, make_setup
-from dissipy.shock.compare_schema import load_shock_compare
+from dissipy.workflows.shock.compare import compare_shock, law_from_dict, load_cg_model, make_setup
+from dissipy.workflows.shock.compare_schema import load_shock_compare
 from dissipy.shock.molecular_profiles import (bin_molecules, energy_temperature,
                                               molecular_profile, molecule_data,
                                               with_energy_temperature)
 from dissipy.statelaws import IdealLaw
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 EXAMPLE = ROOT / "examples" / "shock_reduced.toml"
 
 
@@ -324,7 +324,7 @@ def test_example_input_is_valid():
     assert cfg.shock.parametrization is None and cfg.force_matching is not None
     # the parametrize sections are those of examples/parametrize_small.toml, so that its
     # output can be reused by shock.parametrization
-    from dissipy.parametrize.schema import load_parametrize
+    from dissipy.workflows.parametrize.schema import load_parametrize
 
     mine = cfg.parametrize_data()
     theirs = load_parametrize(ROOT / "examples" / "parametrize_small.toml").model_dump(
@@ -404,8 +404,8 @@ def test_load_cg_model_errors(tmp_path):
 def test_chain_runs_once_then_its_output_is_reused(tmp_path, monkeypatch):
     """Without shock.parametrization the chain runs in <out>/parametrization (here a stub in
     place of dissipy parametrize) and a later run with the same sections reuses it."""
-    import dissipy.parametrize.command as command
-    from dissipy.shock import compare
+    import dissipy.workflows.parametrize.command as command
+    from dissipy.workflows.shock import compare
 
     calls = []
 
@@ -424,7 +424,7 @@ def test_chain_runs_once_then_its_output_is_reused(tmp_path, monkeypatch):
     cg = compare.obtain_parametrization(cfg, out, logs.append)
     assert calls == [("parametrize_input.toml", False)] and cg.sigma == 4.0
     written = out / "parametrization" / "parametrize_input.toml"
-    from dissipy.parametrize.schema import load_parametrize
+    from dissipy.workflows.parametrize.schema import load_parametrize
 
     assert load_parametrize(written).force_matching.r_max == 2.0
     compare.obtain_parametrization(cfg, out, logs.append)

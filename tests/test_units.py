@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from dissipy.config.units import UnitSystem, parse_dimension
+from dissipy.units import UnitSystem, parse_dimension
 from dissipy.io.checkpoint import read_checkpoint
 from dissipy.io.thermo_csv import read_thermo
 from dissipy.runner import run_file
@@ -65,7 +65,7 @@ def test_reduced_and_real_units_give_the_same_dimensionless_results(tmp_path):
     example = "examples/langevin_lj.toml"
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[1]
     assert run_file(root / example, common, tmp_path / "reduced").exit_code == 0
     real, eps = _real_overrides()
     assert run_file(root / example, common + real, tmp_path / "real").exit_code == 0

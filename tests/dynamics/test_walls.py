@@ -1,4 +1,4 @@
-"""Walls and pistons (dissipy.shock.walls): the reflection against a hand computation and a
+"""Walls and pistons (dissipy.dynamics.walls): the reflection against a hand computation and a
 NumPy reference, the work identity, momentum and energy bookkeeping with a moving piston,
 and clear errors for bad set-ups."""
 
@@ -8,7 +8,7 @@ import pytest
 import dissipy as dp
 from dissipy.dynamics import VelocityVerlet
 from dissipy.shock import Piston, Wall
-from dissipy.shock.walls import reflect
+from dissipy.dynamics.walls import reflect
 
 
 def numpy_reflect(q, vel, masses, axis, x_wall, u_wall, side):
