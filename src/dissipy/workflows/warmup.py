@@ -2,9 +2,11 @@
 
 dissipy's kernels are ``numba.njit(cache=True)``: the first process that calls one compiles it
 (seconds per kernel) and stores the machine code on disk; later processes load it (tens of
-milliseconds). ``warmup`` builds and runs tiny simulations (a few dozen particles, 2-3 steps)
-through the same objects a real run uses, so that every kernel is compiled for the argument
-types a run passes, and the first real run starts at once. Groups (:data:`GROUPS`):
+milliseconds). ``warmup`` builds tiny simulations (a few dozen particles, 2 steps) from input
+data, through the builders of ``dissipy run`` (:func:`dissipy.config.loader.validate`,
+:func:`dissipy.config.build.build_simulation`), so that every kernel is compiled for the
+argument types a run passes, and the first real run starts at once. The integrators come from
+the input schema's registry, grouped by what they need. Groups (:data:`GROUPS`):
 
 ``dpd``
     velocity Verlet (NVE and with the DPD thermostat), Groot-Warren, Shardlow S1 and Peters'
@@ -19,7 +21,8 @@ types a run passes, and the first real run starts at once. Groups (:data:`GROUPS
     equal and canonical internal energies; the DPDE thermo columns.
 ``molecules``
     the fine-grained molecular engine (harmonic bonds and angles, intramolecular exclusions)
-    with velocity Verlet and Langevin, and the overlap relaxation (``relax_overlaps``).
+    with velocity Verlet and Langevin, and the overlap relaxation (``relax_overlaps``); it has
+    no input-file form, so this group uses the Python API.
 ``neighbor``
     the parallel neighbour-list build (used from 20 000 particles on) and a box with a
     non-periodic axis.
@@ -27,8 +30,8 @@ types a run passes, and the first real run starts at once. Groups (:data:`GROUPS
     the threaded twins of the pair loops (``*_parallel``: force loop with and without the DPD
     thermostat, DPDE force loop, S1 and exact-OU sweeps, DPDE Shardlow-like and Metropolized
     sweeps, SER), which every run on a coloured grid uses from
-    :data:`~dissipy.neighbor.verlet.PARALLEL_PAIR_MIN` particles on, on any thread count
-    (the machine code serves any thread count).
+    :data:`~dissipy.neighbor.verlet.PARALLEL_PAIR_MIN` particles on: a system of that size
+    selects them as any run does (the machine code serves any thread count).
 ``sdpd``
     SPH and SDPD (Shardlow-like, Metropolized, SER) with the ideal-gas, Tait, Mie-Gruneisen
     and free-energy-table equations of state, frozen walls and a body force, serial and
@@ -50,14 +53,41 @@ to the cache; kernels called from other kernels are counted too) and *loaded* (a
 from numba's own per-dispatcher statistics. A second ``dissipy warmup`` compiles nothing.
 """
 
-import contextlib
+import math
+import multiprocessing
 import os
 import re
 import sys
 import tempfile
 import textwrap
 import time
+import typing
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+
+import numba
+import numpy as np
+from numba.core.caching import NullCache
+from numba.core.dispatcher import Dispatcher
+
+from .. import random as rnd
+from .. import runner
+from ..analysis.profiles import bin_profile
+from ..config import schema
+from ..config.build import build_simulation
+from ..config.loader import load_text, validate
+from ..dynamics import steps
+from ..dynamics.integrators import LangevinBAOAB, VelocityVerlet
+from ..dynamics.minimize import relax_overlaps
+from ..errors import InputError, SimulationError
+from ..forces.styles.lj import LennardJones
+from ..kernels import BUILT
+from ..molecules import observables
+from ..molecules.builders import molecular_liquid
+from ..molecules.template import MoleculeTemplate
+from ..neighbor.verlet import PARALLEL_BUILD_MIN, PARALLEL_PAIR_MIN
+from ..random.dpd_noise import dpd_pair_noise_array
+from ..simulation import Simulation
 
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
@@ -69,9 +99,6 @@ GROUPS = ("dpd", "pair_styles", "dpde", "molecules", "neighbor", "threads", "sho
 
 def _dispatchers() -> dict:
     """``{"module.function": dispatcher}`` of every cached numba kernel of loaded dissipy modules."""
-    from numba.core.caching import NullCache
-    from numba.core.dispatcher import Dispatcher
-
     out = {}
     for modname, mod in list(sys.modules.items()):
         if mod is None or not (modname == "dissipy" or modname.startswith("dissipy.")):
@@ -82,8 +109,6 @@ def _dispatchers() -> dict:
                     continue  # an import of another module's kernel
                 name = f"{modname.removeprefix('dissipy.')}.{attr}"
                 out.setdefault(name, value)
-    from ..kernels import BUILT
-
     for kernel in BUILT:  # the specialised kernels (dissipy.kernels), one name each
         func = kernel.py_func
         consts = ", ".join(f"{n.lower()}={c.cell_contents}" for n, c in
@@ -124,11 +149,6 @@ def cache_location() -> dict:
     user-wide folder if the package is read-only). ``paths``: the cache folders the kernels
     actually use (from numba's dispatchers).
     """
-    import numba
-
-    import dissipy
-    from dissipy.dynamics import steps
-
     configured = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR", "")
     paths = sorted({d.stats.cache_path for d in _dispatchers().values()}
                    or {steps.kick.stats.cache_path})
@@ -136,279 +156,262 @@ def cache_location() -> dict:
         common = os.path.commonpath(paths) if paths else ""
     except ValueError:  # different drives
         common = paths[0]
-    package_dir = os.path.dirname(os.path.abspath(dissipy.__file__))
+    package_dir = str(Path(__file__).resolve().parents[1])
     return {"cache_dir": configured, "paths": paths, "common": common,
             "next_to_sources": bool(common) and os.path.abspath(common).startswith(package_dir)}
 
 
-# ----------------------------------------------------------------------------- tiny systems
+# ----------------------------------------------------------------------------- tiny inputs
+# Every group below (but ``molecules`` and ``noise``) builds its simulations from input data
+# through the builders of ``dissipy run`` (``config.loader.validate``, ``build_simulation``),
+# so it compiles what an input file compiles; the integrators come from the schema's registry
+# of ``dynamics.integrator`` names, grouped by what they need (DPD thermostat pairs, DPDE
+# thermostat pairs and state laws, an SDPD model).
 SEED = 12345
-SOFT_A = 25.0
+SOFT = {"types": ["A", "A"], "a": 25.0, "r_cut": 1.0}
+DPD_PAIR = {"types": ["A", "A"], "gamma": 4.5, "r_cut": 1.0}
+DPDE_PAIR = {"types": ["A", "A"], "sigma": 3.0, "kappa": 1.0, "r_cut": 1.0}
+#: edge of a box whose grid is coloured and holds at least PARALLEL_PAIR_MIN (1000)
+#: particles at density 3: the threaded pair loops, as in every run of that size
+THREADED_EDGE = 7.0
+#: state laws of the DPDE group (one per kind of law the kernels dispatch on)
+LAWS = {"ideal": {"law": "ideal", "heat_capacity": 10.0},
+        "tabulated": {"law": "tabulated", "temperature": [0.05, 0.2, 0.5, 1.0, 2.0, 4.0, 10.0],
+                      "energy": [0.5 + 10.0 * t + 0.5 * t * t
+                                 for t in (0.05, 0.2, 0.5, 1.0, 2.0, 4.0, 10.0)]},
+        "bose_einstein": {"law": "bose_einstein", "mode_energies": [0.5, 1.0, 2.0, 4.0],
+                          "rotational_dof": 3.0}}
+#: equations of state of the SDPD group (one per kind the kernels dispatch on)
+EOS = {"ideal_gas": {"kind": "ideal_gas", "heat_capacity": 20.0, "gas_constant": 1.0},
+       "tait": {"kind": "tait", "density": 1.0, "sound_speed": 5.0, "heat_capacity": 20.0},
+       "mie_gruneisen": {"kind": "mie_gruneisen", "density": 1.0, "bulk_modulus": 25.0,
+                         "exponent": 4.0, "gruneisen": 0.5, "heat_capacity": 20.0}}
 
 
-def _soft(types=("A",), r_cut=1.0):
-    import dissipy as dp
-
-    f = dp.forces.SoftRepulsion(types=list(types))
-    f.params[(list(types), list(types))] = {"a": SOFT_A, "r_cut": r_cut}
-    return f
-
-
-def _dpd_thermostat(types=("A",), gamma_perp=0.0, noise="gaussian"):
-    import dissipy as dp
-
-    th = dp.forces.DPDThermostat(types=list(types), kT=1.0, noise=noise)
-    th.params[(list(types), list(types))] = {"gamma": 4.5, "gamma_perp": gamma_perp, "r_cut": 1.0}
-    return th
+def _family(name: str) -> str:
+    """``"plain"``, ``"dpd"`` (DPD thermostat pairs), ``"dpde"`` or ``"sdpd"``."""
+    if name in schema.SDPD_INTEGRATOR_NAMES:
+        return "sdpd"
+    if name in schema.DPDE_INTEGRATOR_NAMES:
+        return "dpde"
+    return "dpd" if "thermostat" in schema.DYNAMICS_MODELS[name].model_fields else "plain"
 
 
-def _random_system(types=("A",), edge=3.0, density=3.0, temperature=1.0, periodic=(True,) * 3):
-    import dissipy as dp
-
-    box = dp.Box((edge, edge, edge), periodic=periodic)
-    state = dp.random_state(box, density=density, types=list(types), temperature=temperature,
-                            seed=SEED)
-    return state, box
+def integrators(family: str) -> list:
+    """The ``dynamics.integrator`` names of one family, in the schema's order."""
+    names = list(schema.DYNAMICS_MODELS) + list(schema.SDPD_INTEGRATOR_NAMES)
+    return [n for n in names if _family(n) == family]
 
 
-def _lattice_system(types=("A",), edge=3.0, cells=4, temperature=0.2, periodic=(True,) * 3):
-    import dissipy as dp
-
-    box = dp.Box((edge, edge, edge), periodic=periodic)
-    state = dp.lattice_state(box, cells, "sc", types=list(types), temperature=temperature,
-                             seed=SEED)
-    return state, box
+def _choices(name: str, key: str) -> tuple:
+    """The values a ``Literal`` key of an integrator's ``[dynamics]`` may take (else ())."""
+    field = schema.DYNAMICS_MODELS[name].model_fields.get(key)
+    return typing.get_args(field.annotation) if field is not None else ()
 
 
-def _run(sim, steps=2, thermo=True):
+def _input(dynamics: dict, edge: float = 3.0, pair=None, fill=None, types=("A",), **more):
+    """A tiny input (``edge``^3 box of density 3, soft pairs) as the loader's dict."""
+    data = {"title": "dissipy warmup", "units": "reduced",
+            "system": {"box": edge, "types": list(types),
+                       "fill": {**({} if "method" in (fill or {}) else
+                                   {"method": "random", "density": 3.0}),
+                                "temperature": 1.0, "seed": SEED, **(fill or {})}},
+            "pair": {"soft": [SOFT]} if pair is None else pair,
+            "dynamics": {"seed": SEED, "timestep": 0.01, "temperature": 1.0, **dynamics},
+            "run": {"steps": 2}}
+    for key, value in more.items():
+        section, _, sub = key.partition("__")
+        if sub:
+            data.setdefault(section, {})[sub] = value
+        else:
+            data[section] = value
+    return data
+
+
+def _run(data, steps: int = 2, where: str = "<warmup>"):
+    """Validate, build and run ``data`` as ``dissipy run`` would (no output files)."""
+    sim = build_simulation(validate(data, where, ".", check_files=False))
     sim.run(steps)
-    if thermo:
-        sim.thermo()
+    sim.thermo()
     return sim
 
 
+def _dpd_variants(name):
+    """``[dynamics]`` tables covering one DPD integrator's kernel choices."""
+    out = [{"integrator": name, "thermostat": [DPD_PAIR]}]
+    out += [{"integrator": name, "thermostat": [DPD_PAIR], "splitting": s}
+            for s in _choices(name, "splitting")[1:]]
+    out.append({"integrator": name, "noise": "uniform",
+                "thermostat": [{**DPD_PAIR, "gamma_perp": 1.0}]})
+    return out
+
+
+def _dpde_variants(name, laws=LAWS):
+    out = []
+    for law in laws.values():
+        for kappa in (0.0, 1.0):
+            out.append(({"integrator": name, "thermostat": [{**DPDE_PAIR, "kappa": kappa}]},
+                        {"A": law}))
+    out.append(({"integrator": name, "thermostat": [DPDE_PAIR], "projection": True},
+                {"A": LAWS["ideal"]}))
+    return out
+
+
+def _dpde_input(dynamics, laws, edge=3.0, **more):
+    return _input(dynamics, edge, fill={"internal_temperature": 1.0},
+                  system__state_law=laws, **more)
+
+
 # ------------------------------------------------------------------------------------ groups
-
-
 def _group_dpd(cases):
-    import dissipy as dp
-
-    D = dp.dynamics
-    two = ("A", "B")
-
-    def sim(integrator, types=("A",), forces=None):
-        state, box = _random_system(types)
-        return dp.Simulation(state, box, forces=[_soft(types)] if forces is None else forces,
-                             integrator=integrator, seed=SEED)
-
-    _run(sim(D.VelocityVerlet(0.01)))
-    cases.append("velocity_verlet (NVE)")
-    _run(sim(D.VelocityVerlet(0.01, thermostat=_dpd_thermostat())))
-    cases.append("velocity_verlet + DPD thermostat")
-    _run(sim(D.GrootWarren(0.04, thermostat=_dpd_thermostat())))
-    _run(sim(D.GrootWarren(0.04, thermostat=_dpd_thermostat(gamma_perp=1.0, noise="uniform"))))
-    cases.append("groot_warren (gamma_perp, uniform noise)")
-    for cls in (D.Shardlow, D.PetersOU):
-        for splitting in ("lie", "strang"):
-            _run(sim(cls(0.04, _dpd_thermostat(), splitting=splitting)))
-            _run(sim(cls(0.04, _dpd_thermostat(types=two, gamma_perp=1.0), splitting=splitting),
-                     types=two))
-            cases.append(f"{cls.name} {splitting}")
-    # a pure thermostat (no conservative force)
-    _run(sim(D.Shardlow(0.04, _dpd_thermostat()), forces=[]))
-    _run(sim(D.LangevinBAOAB(0.01, kT=1.0, gamma=1.0)))
-    _run(sim(D.LangevinBAOAB(0.01, kT=1.0, gamma={"A": 1.0, "B": 2.0}, noise="uniform"),
-             types=two))
-    cases.append("langevin (per-type gamma, uniform noise)")
-    cases.append("euler_maruyama: pure NumPy, nothing to compile")
-
-
-def _table_force(types=("A",)):
-    import numpy as np
-
-    import dissipy as dp
-
-    r = np.linspace(0.05, 1.0, 40)
-    u = 0.5 * SOFT_A * (1.0 - r) ** 2
-    f = dp.forces.TabulatedPair(types=list(types))
-    f.params[(list(types), list(types))] = {"r": r, "U": u, "F": SOFT_A * (1.0 - r)}
-    return f
-
-
-def _lj_force(types=("A",), r_cut=1.0):
-    import dissipy as dp
-
-    f = dp.forces.LennardJones(types=list(types))
-    f.params[(list(types), list(types))] = {"epsilon": 1.0, "sigma": 0.45, "r_cut": r_cut}
-    return f
-
-
-def _exp6_force(types=("A",)):
-    import dissipy as dp
-
-    f = dp.forces.Exp6(types=list(types))
-    f.params[(list(types), list(types))] = {"epsilon": 1.0, "alpha": 12.0, "r_m": 0.55, "r_cut": 1.0}
-    return f
+    for name in integrators("dpd"):
+        for dynamics in _dpd_variants(name):
+            _run(_input(dynamics))
+        cases.append(f"{name} ({', '.join(_choices(name, 'splitting')) or 'one splitting'}; "
+                     f"gamma_perp, uniform noise)")
+    _run(_input({"integrator": "shardlow", "thermostat": [DPD_PAIR]}, pair={}))
+    cases.append("a thermostat alone (no conservative pair)")
+    for name in integrators("plain"):
+        _run(_input({"integrator": name}))
+        if "gamma" in schema.DYNAMICS_MODELS[name].model_fields:
+            _run(_input({"integrator": name, "gamma": {"A": 1.0, "B": 2.0}, "noise": "uniform"},
+                        types=("A", "B"),
+                        pair={"soft": [{**SOFT, "types": [["A", "B"], ["A", "B"]]}]}))
+        cases.append(name)
+    cases.append("euler_maruyama (Python API only): pure NumPy, nothing to compile")
 
 
 def _group_pair_styles(cases):
-    import dissipy as dp
-
-    D = dp.dynamics
-    styles = {"soft": lambda: [_soft()], "lj": lambda: [_lj_force()],
-              "exp6": lambda: [_exp6_force()], "table": lambda: [_table_force()],
-              "soft+lj+exp6+table": lambda: [_soft(), _lj_force(), _exp6_force(),
-                                             _table_force()]}
-    for name, make in styles.items():
-        for integrator in (D.VelocityVerlet(0.002),
-                           D.GrootWarren(0.002, thermostat=_dpd_thermostat()),
-                           D.Shardlow(0.002, _dpd_thermostat())):
-            state, box = _lattice_system()
-            _run(dp.Simulation(state, box, forces=make(), integrator=integrator, seed=SEED))
-        cases.append(name)
+    # the soft and LJ force loops are specialised kernels; every other style, and any mix of
+    # styles, goes through the generic loop, which holds every style's evaluator: these
+    # four cover every force loop, with and without the thermostat in the force
+    lj = {"types": ["A", "A"], "epsilon": 1.0, "sigma": 0.45, "r_cut": 1.0}
+    exp6 = {"types": ["A", "A"], "epsilon": 1.0, "alpha": 12.0, "r_m": 0.55, "r_cut": 1.0}
+    styles = {"soft": {"soft": [SOFT]}, "lj": {"lj": [lj]}, "exp6": {"exp6": [exp6]},
+              "soft+lj+exp6": {"soft": [SOFT], "lj": [lj], "exp6": [exp6]}}
+    for label, pair in styles.items():
+        for name in ("velocity_verlet", "groot_warren", "shardlow"):
+            _run(_input({"integrator": name, "timestep": 0.002, "thermostat": [DPD_PAIR]},
+                        pair=pair, fill={"method": "lattice", "cells": 4, "lattice": "sc"}))
+        _run(_input({"integrator": "velocity_verlet", "timestep": 0.002}, pair=pair,
+                    fill={"method": "lattice", "cells": 4, "lattice": "sc"}))
+        cases.append(label)
     cases.append("T_conf, pressure (thermo)")
 
 
-def _laws():
-    import numpy as np
-
-    import dissipy as dp
-
-    L = dp.statelaws
-    t = np.array([0.05, 0.2, 0.5, 1.0, 2.0, 4.0, 10.0, 30.0])
-    return {"ideal": L.IdealLaw(heat_capacity=10.0),
-            "tabulated": L.TabulatedLaw(t, 10.0 * t + 0.5 * t ** 2),
-            "bose_einstein": L.BoseEinsteinLaw([0.5, 1.0, 2.0, 4.0], rotational_dof=3.0)}
-
-
-def _dpde_sim(integrator_cls, law, kappa, projection=False, canonical=True, n_steps=2,
-              edge=3.0):
-    import dissipy as dp
-
-    state, box = _random_system(edge=edge)
-    laws = dp.statelaws.StateLaws({"A": law})
-    dp.set_internal_temperature(state, laws, 1.0, seed=SEED if canonical else None)
-    th = dp.forces.DPDEThermostat(types=["A"])
-    th.params[("A", "A")] = {"sigma": 3.0, "kappa": kappa, "r_cut": 1.0}
-    sim = dp.Simulation(state, box, forces=[_soft()], seed=SEED,
-                        integrator=integrator_cls(0.01, th, laws, projection=projection))
-    return _run(sim, n_steps)
-
-
 def _group_dpde(cases):
-    import dissipy as dp
-
-    D = dp.dynamics
-    laws = _laws()
-    for cls in (D.DPDEShardlow, D.DPDEMetropolis, D.DPDESER, D.DPDEVerlet):
-        for law_name, law in laws.items():
-            for kappa in (0.0, 1.0):
-                _dpde_sim(cls, law, kappa, canonical=law_name != "tabulated")
-        _dpde_sim(cls, laws["ideal"], 1.0, projection=True)
-        cases.append(f"{cls.name} ({', '.join(laws)}; kappa 0 and > 0; projection)")
-    _dpde_sim(D.DPDEMetropolis, laws["ideal"], 1.0, canonical=False)
+    for name in integrators("dpde"):
+        for dynamics, laws in _dpde_variants(name):
+            _run(_dpde_input(dynamics, laws))
+        cases.append(f"{name} ({', '.join(LAWS)}; kappa 0 and > 0; projection)")
+    _run(_input({"integrator": "dpde_metropolis", "thermostat": [DPDE_PAIR]},
+                fill={"internal_temperature": 1.0, "internal_distribution": "equal"},
+                system__state_law={"A": LAWS["ideal"]}))
     cases.append("internal energies: canonical and equal; DPDE thermo columns")
 
 
 def _group_molecules(cases):
-    import math as m
-
-    import dissipy as dp
-    from dissipy.dynamics.minimize import relax_overlaps
-    from dissipy.molecules import observables
-    from dissipy.molecules.builders import molecular_liquid
-    from dissipy.molecules.template import MoleculeTemplate
-
+    # the fine-grained molecular engine has no input-file form yet: built with the Python API
     r0, theta0 = 0.6, 109.0
-    a = m.radians(theta0 / 2)
+    a = math.radians(theta0 / 2)
     tmpl = MoleculeTemplate(
         ["B", "A", "B"], [1.0, 2.0, 1.0],
-        [[-r0 * m.sin(a), r0 * m.cos(a), 0.0], [0.0, 0.0, 0.0],
-         [r0 * m.sin(a), r0 * m.cos(a), 0.0]],
+        [[-r0 * math.sin(a), r0 * math.cos(a), 0.0], [0.0, 0.0, 0.0],
+         [r0 * math.sin(a), r0 * math.cos(a), 0.0]],
         bonds=[(0, 1, "b"), (1, 2, "b")], angles=[(0, 1, 2, "a")],
         bond_params={"b": {"k": 200.0, "r0": r0}},
         angle_params={"a": {"k": 50.0, "theta0": theta0}})
-    for integrator in (dp.dynamics.VelocityVerlet(0.002),
-                       dp.dynamics.LangevinBAOAB(0.002, kT=1.5, gamma=1.0)):
+    for integrator in (VelocityVerlet(0.002), LangevinBAOAB(0.002, kT=1.5, gamma=1.0)):
         state, box, topo = molecular_liquid(tmpl, 27, 0.2, 1.5, SEED)
-        lj = dp.forces.LennardJones()
+        lj = LennardJones()
         for pair in (("A", "A"), ("A", "B"), ("B", "B")):
             lj.params[pair] = {"epsilon": 1.0, "sigma": 0.9, "r_cut": 1.5}
-        sim = dp.Simulation(state, box, forces=[lj], integrator=integrator, seed=SEED,
-                            skin=0.3, topology=topo)
+        sim = Simulation(state, box, forces=[lj], integrator=integrator, seed=SEED, skin=0.3,
+                         topology=topo)
         relax_overlaps(sim, max_iterations=3)
-        _run(sim)
+        sim.run(2)
+        sim.thermo()
         observables.molecule_observables(sim)  # pure NumPy
     cases.append("harmonic bonds + angles, exclusions (velocity_verlet, langevin)")
     cases.append("relax_overlaps")
 
 
-@contextlib.contextmanager
-def _parallel_list_build():
-    from dissipy.neighbor import verlet
-
-    old = verlet.PARALLEL_BUILD_MIN
-    verlet.PARALLEL_BUILD_MIN = 0
-    try:
-        yield
-    finally:
-        verlet.PARALLEL_BUILD_MIN = old
-
-
 def _group_neighbor(cases):
-    import dissipy as dp
-
-    with _parallel_list_build():
-        state, box = _random_system()
-        _run(dp.Simulation(state, box, forces=[_soft()], seed=SEED,
-                           integrator=dp.dynamics.Shardlow(0.04, _dpd_thermostat())))
-    cases.append("parallel list build (N >= 20000)")
-    state, box = _lattice_system(edge=3.0, cells=4, periodic=(True, True, False))
-    state.positions[:, 2] = 0.3 + 0.6 * state.positions[:, 2]  # away from the walls
-    _run(dp.Simulation(state, box, forces=[_soft()], seed=SEED,
-                       integrator=dp.dynamics.VelocityVerlet(0.002)))
+    # edge 19 at density 3: 20 577 particles, above PARALLEL_BUILD_MIN (the parallel build)
+    assert 3.0 * 19.0 ** 3 >= PARALLEL_BUILD_MIN
+    _run(_input({"integrator": "shardlow", "thermostat": [DPD_PAIR]}, edge=19.0), steps=1)
+    cases.append(f"parallel list build (N >= {PARALLEL_BUILD_MIN})")
+    _run(_input({"integrator": "velocity_verlet", "timestep": 0.002},
+                fill={"method": "lattice", "cells": 4, "temperature": 0.2},
+                system__periodic=[True, True, False]))
     cases.append("non-periodic axis")
 
 
-@contextlib.contextmanager
-def _threaded_loops():
-    """Make every coloured list use the threaded pair loops, whatever N and thread count."""
-    from dissipy.neighbor import verlet
-
-    old = verlet.NeighborList.threaded
-    verlet.NeighborList.threaded = lambda self: self.colourable
-    try:
-        yield
-    finally:
-        verlet.NeighborList.threaded = old
-
-
 def _group_threads(cases):
-    import dissipy as dp
-    from dissipy.statelaws import IdealLaw, StateLaws
+    # a coloured grid of >= PARALLEL_PAIR_MIN particles: the threaded twins of the pair
+    # loops, chosen as in every run of that size
+    assert 3.0 * THREADED_EDGE ** 3 >= PARALLEL_PAIR_MIN
+    edge = THREADED_EDGE
+    sim = _run(_input({"integrator": "velocity_verlet", "thermostat": [DPD_PAIR]}, edge))
+    if not sim.nlist.threaded():
+        raise SimulationError("warmup: the threaded-loop system is not threaded")
+    for name in integrators("dpd"):
+        _run(_input({"integrator": name, "thermostat": [DPD_PAIR]}, edge))
+    cases.append(f"threaded force loop and DPD sweeps ({', '.join(integrators('dpd'))})")
+    for name in integrators("dpde"):
+        _run(_dpde_input({"integrator": name, "thermostat": [DPDE_PAIR]},
+                         {"A": LAWS["ideal"]}, edge))
+    cases.append(f"threaded DPDE loops ({', '.join(integrators('dpde'))})")
 
-    D = dp.dynamics
-    with _threaded_loops():
-        def sim(integrator):
-            # edge 5: 3 cells of r_cut + skin per axis, the smallest colourable grid
-            state, box = _random_system(edge=5.0)
-            if getattr(integrator, "laws", None) is not None:
-                dp.set_internal_temperature(state, integrator.laws, 1.0, seed=SEED)
-            made = dp.Simulation(state, box, forces=[_soft()], integrator=integrator,
-                                 seed=SEED)
-            assert made.nlist.threaded()
-            return made
 
-        _run(sim(D.VelocityVerlet(0.01, thermostat=_dpd_thermostat())))
-        for cls in (D.Shardlow, D.PetersOU):
-            _run(sim(cls(0.04, _dpd_thermostat())))
-        cases.append("threaded force loop and DPD sweeps (velocity_verlet, shardlow, peters)")
-        laws = StateLaws({"A": IdealLaw(10.0)})
-        for name in ("DPDEShardlow", "DPDEMetropolis", "DPDESER", "DPDEVerlet"):
-            th = dp.forces.DPDEThermostat()
-            th.params[("A", "A")] = {"sigma": 3.0, "kappa": 1.0, "r_cut": 1.0}
-            _run(sim(getattr(D, name)(0.01, thermostat=th, laws=laws)))
-        cases.append("threaded DPDE loops (shardlow-like, metropolis, ser, verlet)")
+def _group_shock(cases):
+    def shock(edge, **more):
+        return _dpde_input({"integrator": "dpde_ser", "thermostat": [DPDE_PAIR]},
+                           {"A": LAWS["ideal"]}, edge,
+                           system__periodic=[False, True, True], **more)
+
+    reaction = {"prefactor": 1.0, "activation_energy": 2.0, "heat": 1.0,
+                "reactant": {"soft": [SOFT]}, "product": {"soft": [{**SOFT, "a": 15.0}]}}
+    for edge in (3.0, THREADED_EDGE):  # serial and threaded loops
+        s = _run(shock(edge, walls=[{"side": "lo", "velocity": 0.5}, {"side": "hi"}]))
+        bin_profile(s, "x", bin_width=1.0)
+        s = _run(shock(edge, pair={}, reaction=reaction,
+                       walls=[{"side": "lo"}, {"side": "hi"}]))
+        bin_profile(s, "x", bin_width=1.0)
+    cases.append("piston and walls, profiles (per-particle virial), reactive DPDE "
+                 "(lambda-blended potential, Arrhenius), serial and threaded loops")
+
+
+def _sdpd_input(name, eos, edge):
+    dynamics = {"integrator": name, "timestep": 0.005, "seed": SEED}
+    model = {"frozen_types": ["W"], "eos": {"F": eos, "W": eos}, "smoothing_length": 1.5,
+             **({} if name == "sph" else {"viscosity": {"eta": 1.0, "zeta": 0.2}})}
+    return {"title": "dissipy warmup", "units": "reduced",
+            "system": {"box": edge, "types": ["F", "W"],
+                       "sdpd_fluid": {"density": 1.0, "particle_mass": 1.0, "temperature": 1.0,
+                                      "seed": SEED, "wall": {"thickness": 1.5, "type": "W"}}},
+            "sdpd": model, "dynamics": dynamics, "run": {"steps": 2},
+            "body_forces": [{"acceleration": [0.1, 0.0, 0.0], "types": ["F"]}]}
+
+
+def _sdpd_table():
+    t = [0.2 * 1.3 ** k for k in range(8)]
+    rho = [0.5 + 0.25 * k for k in range(7)]
+    f = [[20.0 * T * (1.0 - math.log(T)) + T * math.log(r) for T in t] for r in rho]
+    return {"kind": "table", "rho_grid": rho, "T_grid": t, "f_values": f,
+            "resolution": [16, 16]}
+
+
+def _group_sdpd(cases):
+    eos = {**EOS, "table": _sdpd_table()}
+    for edge in (6.0, 9.0):  # serial; coloured and threaded
+        for law in eos.values():
+            _run(_sdpd_input("sdpd_shardlow", law, edge))
+        for name in integrators("sdpd"):
+            _run(_sdpd_input(name, eos["tait"], edge))
+            _run(_sdpd_input(name, eos["table"], edge))
+    cases.append(f"{', '.join(integrators('sdpd'))}; {', '.join(eos)} equations of state; "
+                 "walls and body force; serial and threaded")
 
 
 _RUN_INPUT = """
@@ -461,10 +464,6 @@ r_cut = 1.0"""),
 
 
 def _group_run(cases):
-    from dissipy import runner
-    from dissipy.config import load_text
-    from dissipy.errors import SimulationError
-
     with tempfile.TemporaryDirectory(prefix="dissipy-warmup-") as tmp:
         for integrator, (extra_fill, dynamics) in _RUN_CASES.items():
             text = _RUN_INPUT.format(integrator=integrator, extra_fill=extra_fill,
@@ -482,82 +481,12 @@ def _group_run(cases):
 
 
 def _group_noise(cases):
-    import numpy as np
-
-    from dissipy import random as rnd
-    from dissipy.random.dpd_noise import dpd_pair_noise_array
-
     tags = np.arange(8)
     for gaussian in (True, False):
         rnd.pair_noise_array(1, rnd.STREAM_DPD_FORCE, 3, tags, tags[::-1] + 8, gaussian)
         rnd.particle_noise_array(1, rnd.STREAM_LANGEVIN, 3, tags, gaussian)
         dpd_pair_noise_array(1, rnd.STREAM_DPD_FORCE, 3, tags, tags + 8, gaussian)
     cases.append("pair/particle noise arrays (Philox, Ziggurat)")
-
-
-def _group_shock(cases):
-    import dissipy as dp
-    from dissipy.reaction import Arrhenius, Reaction, ReactivePotential
-    from dissipy.shock import Piston, Wall
-    from dissipy.analysis.profiles import bin_profile
-    from dissipy.statelaws import IdealLaw, StateLaws
-
-    def sim(edge, modifiers, potential=True):
-        state, box = _random_system(edge=edge, periodic=(False, True, True))
-        laws = StateLaws({"A": IdealLaw(10.0)})
-        dp.set_internal_temperature(state, laws, 1.0, seed=SEED)
-        th = dp.forces.DPDEThermostat(types=["A"])
-        th.params[("A", "A")] = {"sigma": 3.0, "kappa": 1.0, "r_cut": 1.0}
-        return dp.Simulation(state, box, forces=[_soft()] if potential else [], seed=SEED,
-                             integrator=dp.dynamics.DPDESER(0.01, th, laws),
-                             modifiers=modifiers(state))
-
-    def reactive(state):
-        product = _soft()
-        product.params[("A", "A")] = {"a": 15.0, "r_cut": 1.0}
-        return [Wall("lo"), Wall("hi"), ReactivePotential(_soft(), product),
-                Reaction(Arrhenius(1.0, 2.0, 1.0))]
-
-    for edge in (3.0, 5.0):  # serial and (edge 5) colourable lists
-        for threaded in (False, True):
-            with (_threaded_loops() if threaded else contextlib.nullcontext()):
-                s = _run(sim(edge, lambda st: [Piston(0.5), Wall("hi")]), 2)
-                bin_profile(s, "x", bin_width=1.0)
-                bin_profile(_run(sim(edge, reactive, potential=False), 2), "x", bin_width=1.0)
-    cases.append("piston and walls, profiles (per-particle virial), reactive DPDE "
-                 "(lambda-blended potential, Arrhenius), serial and threaded loops")
-
-
-def _group_sdpd(cases):
-    import numpy as np
-
-    import dissipy as dp
-    from dissipy import sdpd
-
-    eos = {"ideal": sdpd.IdealGas(20.0, 1.0),
-           "tait": sdpd.Tait(density=1.0, sound_speed=5.0, heat_capacity=20.0),
-           "mie_gruneisen": sdpd.MieGruneisen(1.0, 25.0, 4.0, 0.5, 20.0),
-           "table": sdpd.FreeEnergy(lambda rho, T: 20.0 * T * (1 - np.log(T)) + T * np.log(rho),
-                                    rho_range=(0.5, 2.0), T_range=(0.2, 5.0),
-                                    resolution=(16, 16))}
-    def run(edge, law, cls):
-        model = sdpd.SDPDModel(2.0, {"F": law, "W": law}, viscosity={"eta": 1.0, "zeta": 0.2},
-                               frozen_types=["W"])
-        box = dp.Box((edge,) * 3)
-        state = sdpd.channel_state(box, model, 1.0, 1.0, 1.0, 1.5, seed=SEED)
-        _run(dp.Simulation(state, box, integrator=cls(0.005, model), seed=SEED,
-                           modifiers=[sdpd.BodyForce([0.1, 0, 0])]), 2)
-
-    integrators = (sdpd.SPH, sdpd.SDPDShardlow, sdpd.SDPDMetropolis, sdpd.SDPDSER)
-    for edge, threaded in ((6.0, False), (9.0, True)):  # serial; colourable, threaded
-        with (_threaded_loops() if threaded else contextlib.nullcontext()):
-            for law in eos.values():
-                run(edge, law, sdpd.SDPDShardlow)
-            for cls in integrators:
-                run(edge, eos["tait"], cls)
-                run(edge, eos["table"], cls)
-    cases.append("SPH, SDPD Shardlow-like, Metropolized and SER; ideal, Tait, Mie-Gruneisen "
-                 "and table equations of state; walls and body force; serial and threaded")
 
 
 _RUNNERS = {"dpd": _group_dpd, "pair_styles": _group_pair_styles, "dpde": _group_dpde,
@@ -610,10 +539,7 @@ def warmup(verbose: bool = True, groups=None, jobs: int = 1, quiet_errors: bool 
     selected = list(GROUPS) if groups is None else [str(g) for g in groups]
     unknown = [g for g in selected if g not in _RUNNERS]
     if unknown:
-        from ..errors import InputError
-
         raise InputError(f"warmup: unknown group(s) {unknown}; known: {list(GROUPS)}")
-    import numpy as np
 
     where = cache_location()
     if where["cache_dir"]:
@@ -693,9 +619,6 @@ def _run_groups(selected, jobs, np):
         for name in selected:
             yield name, _run_one_group(name, np)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     # the costliest groups first, so that the workers finish together
     order = sorted(selected, key=lambda g: -_COST.get(g, 0))
     with ProcessPoolExecutor(max_workers=jobs,
