@@ -8,8 +8,13 @@ Order of one run (``start`` for a new run, ``resume`` to continue one)::
     until run.steps:
         advance to the next step where something is due
         health checks (NaN, lost particle, T_kin > run.max_temperature)
-        thermo row, trajectory frame(s), g(r) sample, checkpoint -- each when due
+        each writer whose trigger fires, then the checkpoint when due
     final outputs and checkpoint
+
+The outputs are the writers of :func:`dissipy.io.registered_writers` (``[output.<name>]``
+tables): each builds itself from its section (``Writer.from_config``) and is driven through
+the :class:`dissipy.io.Writer` interface only; the checkpoint's ``extra/<name>`` group keeps
+each writer's ``state_dict``.
 
 SIGINT and SIGTERM (handled here only, while a run is in progress) finish the current step,
 write the outputs and a checkpoint, and end with exit code 130 or 143; a second signal stops at
@@ -33,10 +38,8 @@ from .config.units import UnitSystem
 from .errors import SimulationError
 from .io import outdir as od
 from .io.checkpoint import read_checkpoint, restore, write_checkpoint
-from .io.gsd_writer import GSDWriter
-from .io.rdf_writer import RDFSampler
-from .io.thermo_csv import ThermoWriter
-from .io.xyz import XYZWriter
+from .io.writer import registered_writers
+from .triggers import Periodic
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 _NEVER = 2**62
@@ -116,17 +119,18 @@ class Runner:
         self.units = UnitSystem(cfg.units)
         self.resumed = resumed
         self.progress = progress or NullProgress()
-        out = cfg.output
-        self.every = {"thermo": out.thermo.every, "trajectory": out.trajectory.every,
-                      "xyz": out.xyz.every, "rdf": out.rdf.every,
-                      "checkpoint": out.checkpoint.every, "check": cfg.run.check_every,
-                      "profiles": out.profiles.every}
         self.max_temperature = self._max_temperature()
-        self.rdf_r_max = self._rdf_r_max()
+        #: the active writers, in registry order (built here: an input problem that only
+        #: the simulation shows is reported before anything is written)
+        self.writers = self._writers()
+        every = cfg.output.checkpoint.every
+        self.checkpoint_trigger = Periodic(every) if every else None
+        #: every trigger of the loop: writers, checkpoint, health checks
+        self.triggers = ([w.trigger for w in self.writers]
+                         + ([self.checkpoint_trigger] if every else [])
+                         + [Periodic(cfg.run.check_every)])
         self.input_text = dumps_resolved(cfg)
-        self.writers = {}
-        self.rdf = None
-        self.last = {}
+        self.last = {}  # writer index -> last step written
         self.last_checkpoint = resumed.step if resumed is not None else None
         self._signal = None
         #: wall seconds per stage (:attr:`RunResult.timings`); ``set-up`` is set by the caller
@@ -154,20 +158,13 @@ class Runner:
         t0 = kinetic_temperature(self.sim.state, self.sim.integrator.conserves_momentum)
         return 10.0 * t0 if t0 > 0 else float("inf")
 
-    def _rdf_r_max(self):
-        rdf = self.cfg.output.rdf
-        if not rdf.every:
-            return None
-        limit = self.sim.box.max_cutoff()
-        if rdf.r_max is None:
-            return min(3.0 * self.sim.r_cut, 0.99 * limit)
-        r = self.units.to_internal(rdf.r_max, "length")
-        if r >= limit:
-            raise ConfigError([Problem("output.rdf.r_max", f"must be below half the shortest "
-                                       f"periodic box edge "
-                                       f"({self.units.from_internal(limit, 'length'):g})",
-                                       rdf.r_max)], self.cfg.source)
-        return r
+    def _writers(self) -> list:
+        out = []
+        for name, cls in registered_writers().items():
+            w = cls.from_config(getattr(self.cfg.output, name), self.cfg, self.sim, self.units)
+            if w is not None:
+                out.append(w)
+        return out
 
     def _open(self):
         d = self.directory
@@ -175,36 +172,16 @@ class Runner:
         tmp = d / (od.RESOLVED + ".tmp")
         tmp.write_text(self.input_text, encoding="utf-8")
         tmp.replace(d / od.RESOLVED)
-        kinds = {"thermo": (ThermoWriter, od.THERMO), "trajectory": (GSDWriter, od.TRAJECTORY),
-                 "xyz": (XYZWriter, od.XYZ)}
-        for name, (cls, fname) in kinds.items():
-            if self.every[name]:
-                self.writers[name] = cls(d / fname, self.units, append_after=after)
-        if self.every["profiles"]:
-            from .io.profile_writer import ProfileWriter
-            p = self.cfg.output.profiles
-            width = None if p.bin_width is None else self.units.to_internal(p.bin_width, "length")
-            if width is None and p.bins is None:
-                width = self.sim.r_cut
-            self.writers["profiles"] = ProfileWriter(d, axis=p.axis, bin_width=width,
-                                                     bins=p.bins, units=self.units)
-            if after is not None:  # profiles past the checkpoint belong to the lost steps
-                self.writers["profiles"].remove_after(after)
-        if self.rdf_r_max is not None:
-            pair = self.cfg.output.rdf.types
-            self.rdf = RDFSampler(d / od.RDF, self.units, self.rdf_r_max,
-                                  self.cfg.output.rdf.bins, tuple(pair) if pair else None)
-            if self.resumed is not None and "rdf" in self.resumed.extra:
-                self.rdf.load_state_dict(self.resumed.extra["rdf"])
+        extra = self.resumed.extra if self.resumed is not None else {}
+        for w in self.writers:
+            w.open(d, self.units, resume_step=after)  # drops what was written past `after`
+            if w.name in extra:
+                w.load_state_dict(extra[w.name])
 
     # ------------------------------------------------------------------------- the loop
-    def _due(self, name, step) -> bool:
-        e = self.every[name]
-        return bool(e) and step % e == 0
-
     def _next_event(self, end) -> int:
         s = self.sim.step
-        targets = [end] + [(s // e + 1) * e for e in self.every.values() if e]
+        targets = [end] + [n for n in (t.next_after(s) for t in self.triggers) if n is not None]
         if self.progress.interval:
             targets.append(s + self.progress.interval)
         return min(targets)
@@ -236,17 +213,12 @@ class Runner:
                 f"run.max_temperature = {u.from_internal(self.max_temperature, 'temperature'):.6g}",
                 sim.step)
 
-    def _write(self, name):
+    def _write(self, k):
         sim = self.sim
-        if self.last.get(name) == sim.step:
+        if self.last.get(k) == sim.step:
             return
-        if name == "thermo":
-            self.writers[name].write(sim.thermo())
-        elif name == "rdf":
-            self.rdf.sample(sim)
-        else:
-            self.writers[name].write(sim)
-        self.last[name] = sim.step
+        self.writers[k].write(sim)
+        self.last[k] = sim.step
 
     def _outputs(self, final=False):
         t0 = time.perf_counter()
@@ -257,17 +229,19 @@ class Runner:
 
     def _write_due(self, final):
         s = self.sim.step
-        for name in ("thermo", "trajectory", "xyz", "rdf", "profiles"):
-            active = self.rdf is not None if name == "rdf" else name in self.writers
-            if active and (self._due(name, s) or (final and name != "rdf")):
-                self._write(name)
-        if self._due("checkpoint", s) or final:
+        for k, w in enumerate(self.writers):
+            if w.trigger(s) or (final and w.final):
+                self._write(k)
+        if (self.checkpoint_trigger is not None and self.checkpoint_trigger(s)) or final:
             self._checkpoint()
 
     def _checkpoint(self):
-        if self.rdf is not None:
-            self.rdf.write()
-        extra = {"rdf": self.rdf.state_dict()} if self.rdf is not None else {}
+        extra = {}
+        for w in self.writers:
+            w.flush()  # files complete up to the state the checkpoint continues from
+            state = w.state_dict()
+            if state:
+                extra[w.name] = state
         for m in self.sim.modifiers:
             extra[f"modifier_{m.name}"] = {"arrays": m.state_dict()}
         write_checkpoint(self.directory / od.CHECKPOINT, self.sim, self.input_text,
@@ -305,7 +279,7 @@ class Runner:
             while sim.step < end:
                 sim.run(self._next_event(end) - sim.step, check_every=_NEVER)
                 s = sim.step
-                if any(self._due(k, s) for k in self.every) or s == end:
+                if any(t(s) for t in self.triggers) or s == end:
                     self._health()
                 self._outputs(final=s == end)
                 self.progress.update(s)
@@ -332,11 +306,12 @@ class Runner:
         except SimulationError as exc:
             self.progress.close()
             step = exc.step if exc.step is not None else sim.step
-            if "thermo" in self.writers and self.last.get("thermo") != sim.step:
-                try:
-                    self._write("thermo")  # the failing step, for diagnosis
-                except Exception:  # noqa: BLE001 - the state may be unusable
-                    pass
+            for k, w in enumerate(self.writers):
+                if w.at_failure and self.last.get(k) != sim.step:
+                    try:
+                        self._write(k)  # the failing step, for diagnosis
+                    except Exception:  # noqa: BLE001 - the state may be unusable
+                        pass
             return RunResult(EXIT_FAILED, self._failure_message(exc, step), step,
                              self.directory)
         finally:
@@ -344,8 +319,8 @@ class Runner:
                 sim.callbacks.remove(self._poll)
             for s, h in previous.items():
                 signal.signal(s, h)
-            for w in self.writers.values():
-                if hasattr(w, "close"):
+            for w in self.writers:
+                if w.is_open:
                     w.close()
 
     def _stage_times(self, t_loop):

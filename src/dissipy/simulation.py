@@ -6,7 +6,10 @@ Contract of :meth:`Simulation.run` (one iteration per step)::
                               # modifiers act after each drift and in each force evaluation
     modifiers.end_of_step     # reactions, energy control (dissipy.dynamics.modifiers)
     step += 1
-    callbacks(sim)            # writers, loggers (every step they ask for)
+    callbacks(sim)            # sim.callbacks / add_callback (each at its trigger's steps)
+    writers.write(sim)        # sim.operations.writers / add_writer, at their triggers' steps
+
+(:mod:`dissipy.operations`, :mod:`dissipy.triggers`, :class:`dissipy.io.Writer`).
 
 Everything is validated in the constructor, before any kernel runs: types known to the
 state, every type pair set, cut-offs below half the box, a seed when the dynamics is
@@ -143,7 +146,11 @@ class Simulation:
         self.virial = np.zeros((2, 6))
         self.virial_has_thermostat = False
         self.inv_mass = 1.0 / state.masses
+        from .operations import Operations
         self.callbacks = []
+        #: callbacks and writers run after each step (``operations.callbacks`` is
+        #: :attr:`callbacks`)
+        self.operations = Operations(self.callbacks)
         self._noise_step = 0  # forces computed during step n use the noise of time level n + 1
         for m in self.modifiers:
             m.attach(self)
@@ -259,7 +266,19 @@ class Simulation:
                 self.check_finite()
             for cb in self.callbacks:
                 cb(self)
+            if self.operations.writers:
+                self.operations.write_due(self)
         self.check_finite()
+
+    def add_writer(self, writer):
+        """Attach a :class:`dissipy.io.Writer`: :meth:`run` calls ``writer.write(self)``
+        after the steps where ``writer.trigger`` fires. Returns the writer."""
+        return self.operations.add_writer(writer)
+
+    def add_callback(self, fn, trigger=None):
+        """Call ``fn(sim)`` after every step, or at the steps ``trigger`` selects (a
+        :class:`dissipy.triggers.Trigger`, or a period in steps)."""
+        return self.operations.add_callback(fn, trigger)
 
     def check_finite(self):
         """Raise :class:`SimulationError` if positions or velocities are not finite."""

@@ -430,7 +430,12 @@ class ProfilesOutput(Periodic):
 
 
 class Output(Strict):
-    """What is written, and where."""
+    """What is written, and where.
+
+    The sections of the built-in writers are listed here (in the order of the resolved
+    input); every other writer registered with :func:`dissipy.io.register_writer` adds its
+    ``[output.<name>]`` section, its ``section`` model, after them (:func:`output_model`).
+    """
 
     directory: str | None = None         # default out/<input name>; --output overrides
     thermo: ThermoOutput = ThermoOutput()
@@ -439,6 +444,29 @@ class Output(Strict):
     checkpoint: CheckpointOutput = CheckpointOutput()
     rdf: RDFOutput = RDFOutput()
     profiles: ProfilesOutput = ProfilesOutput()
+
+
+@functools.lru_cache(maxsize=None)
+def _output_model(sections: tuple):
+    if not sections:
+        return Output
+    return create_model("Output", __base__=Output, __doc__=Output.__doc__,
+                        **{name: (model, model()) for name, model in sections})
+
+
+def output_model():
+    """:class:`Output` with a section for every registered writer (``dissipy.io.writer``)."""
+    from ..io.writer import registered_writers
+    sections = []
+    for name, cls in registered_writers().items():
+        if name in Output.model_fields:
+            if Output.model_fields[name].annotation is not cls.section:
+                raise InputError(f"writer {cls.__name__}: [output.{name}] is declared by "
+                                 f"{Output.model_fields[name].annotation.__name__}, not "
+                                 f"{cls.section.__name__}")
+            continue
+        sections.append((name, cls.section))
+    return _output_model(tuple(sections))
 
 
 # ------------------------------------------------------------------------------------ walls
@@ -668,7 +696,7 @@ def _style_model(style: str):
 
 
 @functools.lru_cache(maxsize=None)
-def _config_model(styles: tuple):
+def _config_model(styles: tuple, output=Output):
     section = {s: (list[_style_model(s)] | None, None) for s in styles}
     pair = create_model("Pair", __base__=Strict, __doc__="Pair styles by registered name.",
                         **section)
@@ -676,12 +704,12 @@ def _config_model(styles: tuple):
                             __doc__=ReactionBase.__doc__,
                             reactant=(pair | None, None), product=(pair | None, None))
     return create_model("Config", __base__=ConfigBase, pair=(pair, pair()),
-                        reaction=(reaction | None, None))
+                        reaction=(reaction | None, None), output=(output, output()))
 
 
 def config_model():
-    """The root model for the currently registered pair styles."""
-    return _config_model(tuple(pair_styles()))
+    """The root model for the currently registered pair styles and writers."""
+    return _config_model(tuple(pair_styles()), output_model())
 
 
 def pair_entries(cfg) -> dict:

@@ -1,10 +1,19 @@
-"""Outputs and checkpoints: thermo CSV, GSD and XYZ trajectories, g(r), HDF5 checkpoints."""
+"""Outputs and checkpoints: thermo CSV, GSD and XYZ trajectories, g(r), profiles, checkpoints.
+
+Every output is a :class:`Writer` (``dissipy.io.writer``) with a trigger; the writers
+registered here (in this order) are the ``[output.<name>]`` tables of the input file.
+"""
 
 from .checkpoint import Checkpoint, read_checkpoint, write_checkpoint
-from .gsd_writer import GSDWriter
-from .rdf_writer import RDFSampler
+from .writer import Writer, register_writer, registered_writers
+from ..triggers import Periodic, Trigger
+# the [output.<name>] writers: importing a module registers its writer
 from .thermo_csv import ThermoWriter, read_thermo
+from .gsd_writer import GSDWriter
 from .xyz import XYZWriter
+from .rdf_writer import RDFSampler, RDFWriter
+from .profile_writer import ProfileWriter
 
-__all__ = ["Checkpoint", "read_checkpoint", "write_checkpoint", "GSDWriter", "ThermoWriter",
-           "read_thermo", "XYZWriter", "RDFSampler"]
+__all__ = ["Checkpoint", "read_checkpoint", "write_checkpoint", "Writer", "register_writer",
+           "registered_writers", "Periodic", "Trigger", "GSDWriter", "ThermoWriter",
+           "read_thermo", "XYZWriter", "RDFSampler", "RDFWriter", "ProfileWriter"]

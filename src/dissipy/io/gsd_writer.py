@@ -29,7 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.thermo import has_internal_temperatures, internal_temperatures
+from ..config.schema import TrajectoryOutput
 from ..state.fields import FIELDS
+from .outdir import TRAJECTORY
+from .writer import Writer, register_writer
 
 _STANDARD = {"positions", "velocities", "masses", "typeid", "image"}
 #: GSD name of the per-particle internal temperature of DPDE (derived, not a state field)
@@ -97,33 +100,52 @@ def truncate_after(path, step: int) -> None:
     os.replace(tmp, path)
 
 
-class GSDWriter:
-    """Append frames of a simulation to a GSD file.
+@register_writer
+class GSDWriter(Writer):
+    """Append frames of a simulation to a GSD file (``[output.trajectory]``,
+    ``trajectory.gsd``).
 
     Parameters
     ----------
-    path : path-like
-    units : UnitSystem
+    path : path-like, optional
+        Default ``trajectory.gsd`` in the directory given to :meth:`open`.
+    units : UnitSystem, optional
     append_after : int, optional
-        Continue an existing file; frames after this step are dropped first (resume).
+        Continue an existing file; frames after this step are dropped first (resume); the
+        same as ``open(resume_step=...)``.
+    trigger : Trigger or int, optional
+        When :meth:`Simulation.run <dissipy.Simulation.run>` writes a frame (default every
+        step).
     """
 
-    def __init__(self, path, units, append_after: int | None = None):
+    name = "trajectory"
+    section = TrajectoryOutput
+    filename = TRAJECTORY
+
+    def __init__(self, path=None, units=None, append_after: int | None = None, *,
+                 trigger=None):
+        super().__init__(path, units, trigger)
+        self.resume_step = append_after
+        self._traj = None
+
+    def open(self, directory=None, units=None, resume_step=None) -> None:
+        """Create the file, or continue it after ``resume_step``."""
         import gsd.hoomd
 
-        self.path = Path(path)
-        self.units = units
+        super().open(directory, units, resume_step)
         mode = "w"
-        if append_after is not None and self.path.exists():
-            truncate_after(self.path, append_after)
+        if resume_step is not None and self.path.exists():
+            truncate_after(self.path, resume_step)
             mode = "r+"
         self._traj = gsd.hoomd.open(str(self.path), mode)
 
     def write(self, sim) -> None:
         """Append the current frame of ``sim`` and flush it to disk."""
+        self.ensure_open()
         self._traj.append(_frame(sim, self.units))
         self._traj.flush()
 
     def close(self) -> None:
         """Close the file."""
-        self._traj.close()
+        if self._traj is not None:
+            self._traj.close()

@@ -34,7 +34,10 @@ from .. import __version__
 from .. import validation as v
 from ..config.units import UnitSystem
 from ..errors import InputError
+from ..config.schema import ProfilesOutput
 from ..shock.profiles import AXIS_NAMES, COLUMNS, Profile, bin_profile, parse_axis
+from ..triggers import Periodic
+from .writer import Writer, register_writer
 
 #: sub-directory of the run directory holding the profile files
 PROFILE_DIR = "profiles"
@@ -120,13 +123,16 @@ def write_profile(path, profile: Profile, units: UnitSystem | None = None) -> Pa
     return path
 
 
-class ProfileWriter:
-    """Write a profile of the simulation along ``axis`` at each call of :meth:`write`.
+@register_writer
+class ProfileWriter(Writer):
+    """Write a profile of the simulation along ``axis`` at each call of :meth:`write`
+    (``[output.profiles]``).
 
     Parameters
     ----------
-    directory : path-like
+    directory : path-like, optional
         The run directory; files go to ``directory/profiles/`` (created on the first write).
+        Default: the directory given to :meth:`open`.
     axis : {"x", "y", "z"}
         Profile direction (the shock normal).
     bin_width : float, optional
@@ -138,11 +144,18 @@ class ProfileWriter:
         Units of the files (default reduced).
     lo, hi : float, optional
         Range along the axis [internal length] (default the box).
+    trigger : Trigger or int, optional
+        When :meth:`Simulation.run <dissipy.Simulation.run>` writes a profile (default every
+        step).
     """
 
-    def __init__(self, directory, axis="x", bin_width=None, bins=None, units=None, lo=None,
-                 hi=None):
-        self.directory = Path(directory)
+    name = "profiles"
+    section = ProfilesOutput
+    filename = "."  # the run directory itself; the files go to its profiles/ folder
+
+    def __init__(self, directory=None, axis="x", bin_width=None, bins=None, units=None, lo=None,
+                 hi=None, *, trigger=None):
+        super().__init__(directory, units, trigger)
         self.axis = parse_axis("profiles.axis", axis)
         if bin_width is not None and bins is not None:
             raise InputError(f"profiles.bin_width = {bin_width!r}, profiles.bins = {bins!r}: "
@@ -155,6 +168,30 @@ class ProfileWriter:
         self.units = units if units is not None else UnitSystem("reduced")
         self.last = None
 
+    @classmethod
+    def from_config(cls, section, cfg, sim, units):
+        """Off when ``every`` is 0; neither ``bin_width`` nor ``bins``: bins of one cut-off."""
+        if not section.every:
+            return None
+        width = None if section.bin_width is None else units.to_internal(section.bin_width,
+                                                                          "length")
+        if width is None and section.bins is None:
+            width = sim.r_cut
+        return cls(axis=section.axis, bin_width=width, bins=section.bins, units=units,
+                   trigger=Periodic(section.every))
+
+    def open(self, directory=None, units=None, resume_step=None) -> None:
+        """Set the run directory; profiles past ``resume_step`` belong to lost steps and are
+        removed."""
+        super().open(directory, units, resume_step)
+        if resume_step is not None:
+            self.remove_after(resume_step)
+
+    @property
+    def directory(self) -> Path:
+        """The run directory (``profiles/`` is inside)."""
+        return Path(".") if self.path is None else self.path
+
     @property
     def profile_dir(self) -> Path:
         """``directory/profiles``."""
@@ -165,6 +202,7 @@ class ProfileWriter:
 
         The profile is also kept in :attr:`last`.
         """
+        self.ensure_open()
         profile = bin_profile(sim, AXIS_NAMES[self.axis], bin_width=self.bin_width,
                               bins=self.bins, lo=self.lo, hi=self.hi)
         self.profile_dir.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.rdf import RDFAccumulator
+from ..config.errors import ConfigError, Problem
+from ..config.schema import RDFOutput
+from ..triggers import Periodic
+from .outdir import RDF
+from .writer import Writer, register_writer
 
 
 class RDFSampler:
@@ -66,3 +71,83 @@ class RDFSampler:
         self.acc._mean = np.array(d["arrays"]["mean"], dtype=np.float64)
         self.acc._m2 = np.array(d["arrays"]["m2"], dtype=np.float64)
         self.acc.n_frames = int(d["attrs"]["n_frames"])
+
+
+@register_writer
+class RDFWriter(Writer):
+    """g(r) as an operation (``[output.rdf]``, ``rdf.csv``): :meth:`write` samples the
+    configuration, :meth:`flush` writes the average so far.
+
+    The runner flushes before each checkpoint, whose ``extra/rdf`` group keeps the
+    accumulator (:meth:`state_dict`), so a resumed run keeps averaging where it stopped.
+    It is not sampled at the last step unless its trigger fires there.
+
+    Parameters
+    ----------
+    r_max : float
+        Largest distance [internal length].
+    bins : int
+    type_pair : (str, str), optional
+    path : path-like, optional
+        Default ``rdf.csv`` in the directory given to :meth:`open`.
+    units : UnitSystem, optional
+    trigger : Trigger or int, optional
+        When :meth:`Simulation.run <dissipy.Simulation.run>` samples (default every step).
+    """
+
+    name = "rdf"
+    section = RDFOutput
+    filename = RDF
+    final = False
+
+    def __init__(self, r_max, bins=100, type_pair=None, path=None, units=None, *,
+                 trigger=None):
+        super().__init__(path, units, trigger)
+        self.r_max, self.bins = r_max, bins
+        self.type_pair = tuple(type_pair) if type_pair else None
+        self.acc = RDFAccumulator(r_max, bins, self.type_pair)
+        self.sampler = None
+
+    @classmethod
+    def from_config(cls, section, cfg, sim, units):
+        """Off when ``every`` is 0; ``r_max`` defaults to ``min(3 r_cut, 0.99 L/2)``."""
+        if not section.every:
+            return None
+        limit = sim.box.max_cutoff()
+        if section.r_max is None:
+            r = min(3.0 * sim.r_cut, 0.99 * limit)
+        else:
+            r = units.to_internal(section.r_max, "length")
+            if r >= limit:
+                raise ConfigError([Problem("output.rdf.r_max", f"must be below half the "
+                                           f"shortest periodic box edge "
+                                           f"({units.from_internal(limit, 'length'):g})",
+                                           section.r_max)], cfg.source)
+        return cls(r, section.bins, section.types, units=units,
+                   trigger=Periodic(section.every))
+
+    def open(self, directory=None, units=None, resume_step=None) -> None:
+        """Set where ``rdf.csv`` goes (written by :meth:`flush`)."""
+        super().open(directory, units, resume_step)
+        self.sampler = RDFSampler(self.path, self.units, self.r_max, self.bins, self.type_pair)
+        self.sampler.acc = self.acc
+
+    def write(self, sim) -> None:
+        """Add the current configuration to the average."""
+        self.ensure_open()
+        self.sampler.sample(sim)
+
+    def flush(self) -> None:
+        """Write the current average (atomically); nothing before the first sample."""
+        self.ensure_open()
+        self.sampler.write()
+
+    def state_dict(self) -> dict:
+        """Accumulator state for checkpoints."""
+        self.ensure_open()
+        return self.sampler.state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict` output."""
+        self.ensure_open()
+        self.sampler.load_state_dict(state)

@@ -14,6 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..config.schema import ThermoOutput
+from .outdir import THERMO
+from .writer import Writer, register_writer
 
 #: dimension of the columns of :func:`dissipy.analysis.thermo.thermo_quantities`
 COLUMN_DIMENSIONS = {"step": "1", "time": "time", "T_kin": "temperature",
@@ -103,24 +106,41 @@ def truncate_after(path, step: int) -> None:
         os.replace(tmp, path)
 
 
-class ThermoWriter:
-    """Write thermo rows to ``path``.
+@register_writer
+class ThermoWriter(Writer):
+    """Write thermo rows (``[output.thermo]``, ``thermo.csv``).
 
     Parameters
     ----------
-    path : path-like
-    units : UnitSystem
+    path : path-like, optional
+        Default ``thermo.csv`` in the directory given to :meth:`open`.
+    units : UnitSystem, optional
         Values are converted from internal to these units.
     append_after : int, optional
-        Continue an existing file: rows after this step are dropped first (resume).
+        Continue an existing file: rows after this step are dropped first (resume); the
+        same as ``open(resume_step=...)``.
+    trigger : Trigger or int, optional
+        When :meth:`Simulation.run <dissipy.Simulation.run>` writes a row (default every step).
     """
 
-    def __init__(self, path, units, append_after: int | None = None):
-        self.path = Path(path)
-        self.units = units
+    name = "thermo"
+    section = ThermoOutput
+    filename = THERMO
+    at_failure = True  # the failing step's row, for diagnosis
+
+    def __init__(self, path=None, units=None, append_after: int | None = None, *,
+                 trigger=None):
+        super().__init__(path, units, trigger)
+        self.resume_step = append_after
         self.columns = None
-        if append_after is not None and self.path.exists():
-            truncate_after(self.path, append_after)
+        self._file = None
+
+    def open(self, directory=None, units=None, resume_step=None) -> None:
+        """Create the file (its unit comment line), or continue it after ``resume_step``."""
+        super().open(directory, units, resume_step)
+        units = self.units
+        if resume_step is not None and self.path.exists():
+            truncate_after(self.path, resume_step)
             self.columns = read_thermo(self.path)[0] or None
             self._file = open(self.path, "a", encoding="utf-8")
         else:
@@ -129,8 +149,11 @@ class ThermoWriter:
             self._file.write(f"# dissipy {__version__} thermo; units = {units.name}; {record}\n")
             self._file.flush()
 
-    def write(self, row: dict) -> None:
-        """Append one row (a :meth:`Simulation.thermo` dict, internal units) and flush."""
+    def write(self, sim) -> None:
+        """Append one row of ``sim`` (or a :meth:`Simulation.thermo` dict, internal units)
+        and flush."""
+        self.ensure_open()
+        row = sim if isinstance(sim, dict) else sim.thermo()
         if self.columns is None:
             self.columns = list(row)
             self._file.write(_header(self.columns, self.units) + "\n")
@@ -148,4 +171,5 @@ class ThermoWriter:
 
     def close(self) -> None:
         """Close the file."""
-        self._file.close()
+        if self._file is not None:
+            self._file.close()

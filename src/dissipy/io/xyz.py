@@ -14,7 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.thermo import has_internal_temperatures, internal_temperatures
+from ..config.schema import Periodic
 from ..state.fields import FIELDS
+from .outdir import XYZ
+from .writer import Writer, register_writer
 
 _NAMES = {"positions": "pos", "velocities": "velo", "masses": "mass", "tags": "id",
           "forces": "forces"}
@@ -39,28 +42,45 @@ def _columns(state, dpde=False):
     return cols
 
 
-class XYZWriter:
-    """Append extended-XYZ frames to ``path``.
+@register_writer
+class XYZWriter(Writer):
+    """Append extended-XYZ frames (``[output.xyz]``, ``trajectory.xyz``).
 
     Parameters
     ----------
-    path : path-like
-    units : UnitSystem
+    path : path-like, optional
+        Default ``trajectory.xyz`` in the directory given to :meth:`open`.
+    units : UnitSystem, optional
     append_after : int, optional
-        Continue an existing file; frames after this step are dropped first (resume).
+        Continue an existing file; frames after this step are dropped first (resume); the
+        same as ``open(resume_step=...)``.
+    trigger : Trigger or int, optional
+        When :meth:`Simulation.run <dissipy.Simulation.run>` writes a frame (default every
+        step).
     """
 
-    def __init__(self, path, units, append_after: int | None = None):
-        self.path = Path(path)
-        self.units = units
-        if append_after is not None and self.path.exists():
-            truncate_after(self.path, append_after)
+    name = "xyz"
+    section = Periodic
+    filename = XYZ
+
+    def __init__(self, path=None, units=None, append_after: int | None = None, *,
+                 trigger=None):
+        super().__init__(path, units, trigger)
+        self.resume_step = append_after
+        self._file = None
+
+    def open(self, directory=None, units=None, resume_step=None) -> None:
+        """Create the file, or continue it after ``resume_step``."""
+        super().open(directory, units, resume_step)
+        if resume_step is not None and self.path.exists():
+            truncate_after(self.path, resume_step)
             self._file = open(self.path, "a", encoding="utf-8")
         else:
             self._file = open(self.path, "w", encoding="utf-8")
 
     def write(self, sim) -> None:
         """Append the current frame of ``sim`` and flush."""
+        self.ensure_open()
         s, u, box = sim.state, self.units, sim.box
         order = np.argsort(s.tags, kind="stable")
         dpde = has_internal_temperatures(sim)
@@ -87,7 +107,8 @@ class XYZWriter:
 
     def close(self) -> None:
         """Close the file."""
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
 
 
 def frame_steps(path) -> list:
