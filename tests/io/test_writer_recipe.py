@@ -52,7 +52,7 @@ MAIN = "import sys; from dissipy.cli.main import main; sys.exit(main())"
 def recipe_edits(text):
     """``[(kind, path, code), ...]`` of the recipe's marked Python blocks."""
     edits = []
-    for block in re.findall(r"```python\n(.*?)```", text, re.S):
+    for block in re.findall(r"```python\n(.*?)```", text, re.DOTALL):
         first, _, body = block.partition("\n")
         m = re.match(r"# (new file|append to): (\S+)$", first.strip())
         if m:

@@ -9,7 +9,6 @@ units. Positions are as stored (in ``[lo, lo + L)`` after each list rebuild). DP
 """
 
 import os
-from pathlib import Path
 
 import numpy as np
 
