@@ -5,9 +5,11 @@ fails here even when the import sits inside a function that no other test calls.
 
 Layers, lowest first; a module may import its own layer and the layers below it only:
 
-0. **base**: ``errors``, ``validation``, ``units``, ``kernels``, ``_numba_setup`` (used by all)
+0. **base**: ``errors``, ``validation``, ``units``, ``kernels``, ``_numba_setup``, ``triggers``
+   (used by all)
 1. **engine**: state, neighbor, random, forces, dynamics, statelaws, analysis, sdpd, molecules,
-   reaction, shock (physics), parametrize (force matching and relaxation fits), simulation
+   reaction, shock (physics), parametrize (force matching and relaxation fits), simulation,
+   operations (writers and callbacks attached to a simulation)
 2. **io**: file formats: writers, checkpoints, output folders, run log
 3. **config**: input files and the builders of simulations from them
 4. **runner**: one run with its outputs, checkpoints and signals
@@ -25,9 +27,10 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "dissipy"
 
 LAYERS = {
-    "base": ("errors", "validation", "units", "kernels", "_numba_setup"),
+    "base": ("errors", "validation", "units", "kernels", "_numba_setup", "triggers"),
     "engine": ("state", "neighbor", "random", "forces", "dynamics", "statelaws", "analysis",
-               "sdpd", "molecules", "reaction", "shock", "parametrize", "simulation"),
+               "sdpd", "molecules", "reaction", "shock", "parametrize", "simulation",
+               "operations"),
     "io": ("io",),
     "config": ("config",),
     "runner": ("runner",),

@@ -404,7 +404,6 @@ def test_load_cg_model_errors(tmp_path):
 def test_chain_runs_once_then_its_output_is_reused(tmp_path, monkeypatch):
     """Without shock.parametrization the chain runs in <out>/parametrization (here a stub in
     place of dissipy parametrize) and a later run with the same sections reuses it."""
-    import dissipy.workflows.parametrize.command as command
     from dissipy.workflows.shock import compare
 
     calls = []
@@ -414,7 +413,7 @@ def test_chain_runs_once_then_its_output_is_reused(tmp_path, monkeypatch):
         write_stub_parametrization(Path(output))
         return {}
 
-    monkeypatch.setattr(command, "parametrize", fake_parametrize)
+    monkeypatch.setattr(compare, "parametrize", fake_parametrize)
     shock = tiny_shock()
     del shock["parametrization"]
     path = write_input(tmp_path / "in.toml", shock, with_chain=True)
