@@ -19,11 +19,13 @@ Smoothed DPD (the ``sph`` and ``sdpd_*`` integrators, :mod:`dissipy.sdpd`) adds 
 particles) and ``[[body_forces]]`` (uniform accelerations, for every integrator). The
 dimension of every SDPD parameter is in :data:`SDPD_PARAMETER_KINDS`.
 
-The ``pair`` section is generated from the pair-style registry: one array of tables per
-registered style (``[[pair.soft]]``, ``[[pair.lj]]``, ...), whose keys are the style's
-``param_spec`` plus ``types``. Each value is type-checked here (from
-:data:`PAIR_PARAMETER_KINDS`) and then checked by the style's own validator, so a style's
-rules live in one place. ``docs/input.md`` documents every key.
+The ``pair`` section is generated from the pair-style registry (:mod:`dissipy.forces.styles`):
+one array of tables per registered style (``[[pair.soft]]``, ``[[pair.lj]]``, ...), whose keys
+are the style's declared ``PARAMS`` plus ``types``; the ``[[dynamics.thermostat]]`` entries are
+generated in the same way from the thermostats' ``PARAMS`` (:func:`pair_model`). Each value is
+type-checked here (from its declared unit kind) and then by the declared check, so a
+parameter's rules live in one place. ``docs/input.md`` documents every key (its per-pair
+tables are generated from the declarations, :mod:`dissipy.forces.declare`).
 """
 
 import functools
@@ -35,31 +37,13 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr
 from ..dynamics import INTEGRATORS
 from ..dynamics.dpde import DPDE_INTEGRATORS
 from ..errors import InputError
-from ..forces import pair_style, pair_styles
-from ..forces.parameters import REQUIRED
+from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_styles
 
-#: kind of every parameter of the built-in pair styles: a dimension (a real number in those
-#: units), ``"<dimension>[]"`` (an array of them), ``"bool"``, ``"int"``, ``"str"`` or
-#: ``"path"`` (a file, relative to the input file). A third-party style may instead declare
-#: a ``param_units`` dict of the same form as a class attribute.
-PAIR_PARAMETER_KINDS = {
-    "soft": {"a": "force", "r_cut": "length"},
-    "lj": {"epsilon": "energy", "sigma": "length", "r_cut": "length", "shift": "bool"},
-    "exp6": {"epsilon": "energy", "alpha": "1", "r_m": "length", "r_cut": "length",
-             "shift": "bool", "r_inner": "length", "inner_stiffness": "energy/length^2"},
-    "table": {"r": "length[]", "U": "energy[]", "F": "force[]", "file": "path", "keyword": "str",
-              "r_cut": "length", "npoints": "int"},
-}
-
-#: dimension of every thermostat pair parameter
-THERMOSTAT_PARAMETER_KINDS = {"gamma": "mass/time", "gamma_perp": "mass/time", "r_cut": "length",
-                              "exponent": "1"}
-
-#: dimension of every DPDE pair parameter (``sqrt(...)``: the square root of that dimension;
-#: sigma^2 = 2 gamma k_B T is a friction times an energy)
-DPDE_THERMOSTAT_PARAMETER_KINDS = {"sigma": "sqrt(mass*energy/time)",
-                                   "sigma_perp": "sqrt(mass*energy/time)",
-                                   "kappa": "energy^2/time", "r_cut": "length", "exponent": "1"}
+#: unit kind of every pair parameter of the DPD and DPDE thermostats, derived from their
+#: declarations (``sqrt(...)``: the square root of that dimension; sigma^2 = 2 gamma k_B T is a
+#: friction times an energy)
+THERMOSTAT_PARAMETER_KINDS = declare.kinds(DPDThermostat.PARAMS)
+DPDE_THERMOSTAT_PARAMETER_KINDS = declare.kinds(DPDEThermostat.PARAMS)
 
 #: the integrators of DPD with energy conservation (they need state laws, internal energies)
 DPDE_INTEGRATOR_NAMES = tuple(cls.name for cls in DPDE_INTEGRATORS)
@@ -229,14 +213,49 @@ class System(Strict):
 
 
 # ---------------------------------------------------------------------------------- dynamics
-class ThermostatPair(Strict):
-    """DPD friction and noise for some type pairs."""
+def _python_type(kind: str):
+    if kind == "bool":
+        return bool
+    if kind == "int":
+        return int
+    if kind in ("str", "path"):
+        return str
+    if kind.endswith("[]"):
+        return list[Real]
+    return Real
 
-    types: TypePair
-    gamma: NonNegReal                    # [mass/time]
-    gamma_perp: NonNegReal | None = None  # [mass/time]; default 0
-    r_cut: PosReal | None = None         # [length]; default 1 (reduced) — give it in real/metal
-    exponent: PosReal | None = None      # weight exponent s; default 1
+
+def pair_model(name: str, params, doc: str):
+    """The model of one per-pair entry (``types`` plus the declared ``params``).
+
+    Each value is type-checked from its unit kind, then by the declaration's own check (so a
+    parameter's rules live in one place; its message loses the ``name = value:`` prefix,
+    which the key path and value of the problem replace).
+    """
+    fields = {"types": (TypePair, ...)}
+    for p in params:
+        fields[p.name] = (_python_type(p.unit), ... if p.required else None)
+    checks = {p.name: p.check for p in params}
+
+    def check(value, info):
+        """The declared check of one parameter."""
+        if value is None or info.field_name == "types":
+            return value
+        try:
+            checks[info.field_name](info.field_name, value)
+        except InputError as exc:
+            text = str(exc)
+            prefix = f"{info.field_name} = {value!r}: "
+            raise ValueError(text[len(prefix):] if text.startswith(prefix) else text) from None
+        return value
+
+    validators = {"declared_check": field_validator("*")(check)}
+    return create_model(name, __base__=Strict, __validators__=validators, __doc__=doc, **fields)
+
+
+#: DPD friction and noise for some type pairs (:class:`dissipy.forces.DPDThermostat`)
+ThermostatPair = pair_model("ThermostatPair", DPDThermostat.PARAMS,
+                            "DPD friction and noise for some type pairs.")
 
 
 class _Dynamics(Strict):
@@ -279,15 +298,9 @@ class PetersDynamics(_DPDDynamics):
     splitting: Literal["lie", "strang"] = "lie"
 
 
-class DPDEThermostatPair(Strict):
-    """DPDE friction, noise and heat conduction for some type pairs (``DPDEThermostat``)."""
-
-    types: TypePair
-    sigma: NonNegReal                    # [sqrt(mass*energy/time)] (force time^1/2)
-    sigma_perp: NonNegReal | None = None  # same units; default 0
-    kappa: NonNegReal | None = None      # [energy^2/time]; default 0 (no heat conduction)
-    r_cut: PosReal | None = None         # [length]; default 1 (reduced) — give it in real/metal
-    exponent: PosReal | None = None      # weight exponent s; default 1
+#: DPDE friction, noise and heat conduction for some type pairs (``DPDEThermostat``)
+DPDEThermostatPair = pair_model("DPDEThermostatPair", DPDEThermostat.PARAMS,
+                                "DPDE friction, noise and heat conduction for some type pairs.")
 
 
 class _DPDEDynamics(_Dynamics):
@@ -618,53 +631,13 @@ def is_sdpd(cfg) -> bool:
 
 
 def pair_parameter_kinds(style: str) -> dict:
-    """Kind of each parameter of pair style ``style`` (see :data:`PAIR_PARAMETER_KINDS`)."""
-    cls = pair_style(style)
-    kinds = getattr(cls, "param_units", None) or PAIR_PARAMETER_KINDS.get(style)
-    if kinds is None:
-        kinds = {name: "1" for name in cls.param_spec}
-    missing = set(cls.param_spec) - set(kinds)
-    if missing:
-        raise InputError(f"pair style {style!r}: no unit/kind declared for {sorted(missing)}")
-    return kinds
-
-
-def _python_type(kind: str):
-    if kind == "bool":
-        return bool
-    if kind == "int":
-        return int
-    if kind in ("str", "path"):
-        return str
-    if kind.endswith("[]"):
-        return list[Real]
-    return Real
+    """Unit kind of each parameter of pair style ``style`` (from its ``PARAMS``)."""
+    return declare.kinds(pair_style(style).PARAMS)
 
 
 def _style_model(style: str):
-    cls = pair_style(style)
-    kinds = pair_parameter_kinds(style)
-    fields = {"types": (TypePair, ...)}
-    for name, (_, default) in cls.param_spec.items():
-        required = default is None or default is REQUIRED
-        fields[name] = (_python_type(kinds[name]), ... if required else None)
-    spec = cls.param_spec
-
-    def check(value, info):
-        """The style's own check of one parameter."""
-        if value is None or info.field_name == "types":
-            return value
-        try:
-            spec[info.field_name][0](info.field_name, value)
-        except InputError as exc:
-            text = str(exc)
-            prefix = f"{info.field_name} = {value!r}: "
-            raise ValueError(text[len(prefix):] if text.startswith(prefix) else text) from None
-        return value
-
-    validators = {"style_check": field_validator("*")(check)}
-    return create_model(f"Pair_{style}", __base__=Strict, __validators__=validators,
-                        __doc__=f"One ``[[pair.{style}]]`` entry.", **fields)
+    return pair_model(f"Pair_{style}", pair_style(style).PARAMS,
+                      f"One ``[[pair.{style}]]`` entry.")
 
 
 @functools.lru_cache(maxsize=None)

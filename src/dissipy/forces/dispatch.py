@@ -1,15 +1,16 @@
-"""Select the conservative pair evaluator by style id (the one place that lists them).
+"""Select the conservative pair evaluator by style id.
 
 Numba cannot cache functions that receive other jitted functions as arguments or closures, so
 the generic loop drivers call this dispatcher with an integer style id; each branch is one
-small evaluator ``evaluate(r, prm, tables) -> (U, F, d2U/dr2)`` (``F = -dU/dr``).
+small evaluator ``evaluate(r, prm, tables) -> (U, F, d2U/dr2)`` (``F = -dU/dr``). The ids are
+those of the registry :data:`dissipy.forces.styles.STYLE_IDS` (a style's position there).
 """
 
 import numba as nb
 
-from .styles import exp6, lj, soft, table
+from .styles import STYLE_IDS, exp6, lj, soft, table
 
-SOFT, LJ, EXP6, TABLE = 0, 1, 2, 3
+SOFT, LJ, EXP6, TABLE = (STYLE_IDS[m.STYLE.name] for m in (soft, lj, exp6, table))
 
 
 @nb.njit(cache=True)

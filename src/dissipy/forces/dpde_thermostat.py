@@ -36,15 +36,34 @@ Units: ``sigma`` [force time^(1/2)] (= sqrt(mass energy / time)), ``kappa`` [ene
 import numpy as np
 
 from .. import validation as v
+from .declare import Param, indices, pack_row
+from .thermostat import COLUMNS as TH_COLUMNS
+from .thermostat import NTHERMO
 from .parameters import TypePairParameters
-from .thermostat import NTHERMO, TH_EXPONENT, TH_RCUT, TH_SIGMA, TH_SIGMA_PERP
 
-#: layout of a DPDE kernel row: r_cut, sigma, sigma_perp and the exponent sit where the DPD
-#: thermostat row keeps them (:mod:`.thermostat`), so the sweep driver reads the pair geometry
-#: the same way for both; the DPD friction slots carry kappa and sqrt(2 kappa)
-DE_RCUT, DE_KAPPA, DE_ALPHA, DE_SIGMA, DE_SIGMA_PERP, DE_EXPONENT = (
-    TH_RCUT, 1, 2, TH_SIGMA, TH_SIGMA_PERP, TH_EXPONENT)
-NDPDE = NTHERMO
+#: the per-pair parameters of DPDE, declared once
+PARAMS = (
+    Param("sigma", v.nonnegative_real, "sqrt(mass*energy/time)", type_doc="number ≥ 0",
+          doc="Noise amplitude σ (force·time^½); the friction is `σ² (1/T_i + 1/T_j) / 4`"),
+    Param("sigma_perp", v.nonnegative_real, "sqrt(mass*energy/time)", 0.0,
+          type_doc="number ≥ 0", doc="Perpendicular (transverse) noise amplitude"),
+    Param("kappa", v.nonnegative_real, "energy^2/time", 0.0, type_doc="number ≥ 0",
+          doc="Heat conduction κ (it multiplies `1/T_i − 1/T_j`, with k_B = 1)"),
+    Param("r_cut", v.positive_real, "length", 1.0, type_doc="number > 0",
+          doc="Cut-off of the weight function (give it in real/metal)"),
+    Param("exponent", v.positive_real, "1", 1.0, type_doc="number > 0",
+          doc="s in the weight `(1 − r/r_c)^s`"),
+)
+#: the kernel row of a type pair (``alpha = sqrt(2 kappa)``: derived). It shares the ``th``
+#: array with the DPD thermostat row (:mod:`.thermostat`): r_cut, sigma, sigma_perp and the
+#: exponent sit in the same columns, so the loop drivers read the pair geometry and the noise
+#: amplitudes the same way for both; the DPD friction columns carry kappa and alpha
+COLUMNS = ("r_cut", "kappa", "alpha", "sigma", "sigma_perp", "exponent")
+DE_RCUT, DE_KAPPA, DE_ALPHA, DE_SIGMA, DE_SIGMA_PERP, DE_EXPONENT = indices(
+    COLUMNS, "r_cut", "kappa", "alpha", "sigma", "sigma_perp", "exponent")
+NDPDE = len(COLUMNS)
+assert NDPDE == NTHERMO and all(TH_COLUMNS[i] == c for i, c in enumerate(COLUMNS)
+                                if c in ("r_cut", "sigma", "sigma_perp", "exponent"))
 
 
 class DPDEThermostat:
@@ -75,16 +94,13 @@ class DPDEThermostat:
         th.params[("A", "A")] = dict(sigma=3.0, kappa=1.0, r_cut=1.0)
     """
 
+    #: the per-pair parameters (module :data:`PARAMS`)
+    PARAMS = PARAMS
+
     def __init__(self, types=None, noise: str = "gaussian"):
         self.types = None if types is None else list(types)
         self.noise = v.one_of("DPDEThermostat.noise", noise, ("gaussian", "uniform"))
-        self.params = TypePairParameters({
-            "sigma": (v.nonnegative_real, None),
-            "sigma_perp": (v.nonnegative_real, 0.0),
-            "kappa": (v.nonnegative_real, 0.0),
-            "r_cut": (v.positive_real, 1.0),
-            "exponent": (v.positive_real, 1.0),
-        }, "DPDEThermostat")
+        self.params = TypePairParameters(PARAMS, "DPDEThermostat")
 
     @property
     def gaussian(self) -> bool:
@@ -94,14 +110,7 @@ class DPDEThermostat:
     def compile(self, type_names) -> np.ndarray:
         """Dense symmetric ``(nt, nt, NDPDE)`` kernel rows (layout ``DE_*``)."""
         def pack(p, where):
-            row = np.zeros(NDPDE)
-            row[DE_RCUT] = p["r_cut"]
-            row[DE_KAPPA] = p["kappa"]
-            row[DE_ALPHA] = np.sqrt(2.0 * p["kappa"])
-            row[DE_SIGMA] = p["sigma"]
-            row[DE_SIGMA_PERP] = p["sigma_perp"]
-            row[DE_EXPONENT] = p["exponent"]
-            return row
+            return pack_row(COLUMNS, NDPDE, p, {"alpha": np.sqrt(2.0 * p["kappa"])})
 
         return self.params.dense(type_names, NDPDE, pack)
 

@@ -23,14 +23,17 @@ class TypePairParameters:
 
     Parameters
     ----------
-    spec : dict
-        ``name -> (check, default)``: ``check(field_name, value)`` converts or raises;
-        ``default`` is the value used when omitted, or ``REQUIRED``/``None`` for a required one.
+    spec : sequence of Param, or dict
+        The declaration (:class:`dissipy.forces.declare.Param`), or ``name -> (check,
+        default)``: ``check(field_name, value)`` converts or raises; ``default`` is the value
+        used when omitted, or ``REQUIRED``/``None`` for a required one.
     owner : str
         Name of the owning force, used in error messages.
     """
 
-    def __init__(self, spec: dict, owner: str):
+    def __init__(self, spec, owner: str):
+        if not isinstance(spec, dict):
+            spec = {p.name: (p.check, p.default) for p in spec}
         self._spec = dict(spec)
         self._owner = owner
         self._values: dict[tuple, dict] = {}

@@ -20,11 +20,25 @@ import numba as nb
 import numpy as np
 
 from .. import validation as v
+from .declare import Param, indices, pack_row
 from .parameters import TypePairParameters
 
-#: layout of the kernel parameter row of a type pair
-TH_RCUT, TH_GAMMA, TH_GAMMA_PERP, TH_SIGMA, TH_SIGMA_PERP, TH_EXPONENT = range(6)
-NTHERMO = 6
+#: the per-pair parameters of the DPD thermostat, declared once
+PARAMS = (
+    Param("gamma", v.nonnegative_real, "mass/time", type_doc="number ≥ 0",
+          doc="Parallel friction γ; σ = √(2 γ k_B T)"),
+    Param("gamma_perp", v.nonnegative_real, "mass/time", 0.0, type_doc="number ≥ 0",
+          doc="Perpendicular (transverse) friction"),
+    Param("r_cut", v.positive_real, "length", 1.0, type_doc="number > 0",
+          doc="Cut-off of the weight function (give it in real/metal)"),
+    Param("exponent", v.positive_real, "1", 1.0, type_doc="number > 0",
+          doc="s in the weight `(1 − r/r_c)^s`"),
+)
+#: the kernel row of a type pair (``sigma``, ``sigma_perp``: derived, ``sqrt(2 gamma kT)``)
+COLUMNS = ("r_cut", "gamma", "gamma_perp", "sigma", "sigma_perp", "exponent")
+TH_RCUT, TH_GAMMA, TH_GAMMA_PERP, TH_SIGMA, TH_SIGMA_PERP, TH_EXPONENT = indices(
+    COLUMNS, "r_cut", "gamma", "gamma_perp", "sigma", "sigma_perp", "exponent")
+NTHERMO = len(COLUMNS)
 
 
 @nb.njit(cache=True, inline="always")
@@ -53,16 +67,14 @@ class DPDThermostat:
     ``r_cut`` [length] (default 1), ``exponent`` s of the weight (> 0, default 1).
     """
 
+    #: the per-pair parameters (module :data:`PARAMS`)
+    PARAMS = PARAMS
+
     def __init__(self, types=None, kT: float = 1.0, noise: str = "gaussian"):
         self.types = None if types is None else list(types)
         self.kT = v.positive_real("DPDThermostat.kT", kT)
         self.noise = v.one_of("DPDThermostat.noise", noise, ("gaussian", "uniform"))
-        self.params = TypePairParameters({
-            "gamma": (v.nonnegative_real, None),
-            "gamma_perp": (v.nonnegative_real, 0.0),
-            "r_cut": (v.positive_real, 1.0),
-            "exponent": (v.positive_real, 1.0),
-        }, "DPDThermostat")
+        self.params = TypePairParameters(PARAMS, "DPDThermostat")
 
     @property
     def gaussian(self) -> bool:
@@ -72,14 +84,9 @@ class DPDThermostat:
     def compile(self, type_names) -> np.ndarray:
         """Dense ``(nt, nt, NTHERMO)`` kernel parameters, with ``sigma`` derived from ``gamma``."""
         def pack(p, where):
-            row = np.zeros(NTHERMO)
-            row[TH_RCUT] = p["r_cut"]
-            row[TH_GAMMA] = p["gamma"]
-            row[TH_GAMMA_PERP] = p["gamma_perp"]
-            row[TH_SIGMA] = np.sqrt(2.0 * p["gamma"] * self.kT)
-            row[TH_SIGMA_PERP] = np.sqrt(2.0 * p["gamma_perp"] * self.kT)
-            row[TH_EXPONENT] = p["exponent"]
-            return row
+            return pack_row(COLUMNS, NTHERMO, p, {
+                "sigma": np.sqrt(2.0 * p["gamma"] * self.kT),
+                "sigma_perp": np.sqrt(2.0 * p["gamma_perp"] * self.kT)})
 
         return self.params.dense(type_names, NTHERMO, pack)
 

@@ -50,7 +50,14 @@ import numpy as np
 
 from ... import validation as v
 from ...errors import InputError
-from ..pair import NPARAM, PairForce
+from ..declare import Param, indices
+from ..pair import PairForce
+
+#: the kernel row (``u_shift``, ``r_max`` derived; ``r_cut``, ``r_inner``, ``inner_stiffness``
+#: replaced by their defaults when not given)
+COLUMNS = ("r_cut", "epsilon", "alpha", "r_m", "u_shift", "r_inner", "inner_stiffness", "r_max")
+EPS, ALPHA, RM, USHIFT, RI, K = indices(COLUMNS, "epsilon", "alpha", "r_m", "u_shift", "r_inner",
+                                        "inner_stiffness")
 
 
 @nb.njit(cache=True, inline="always")
@@ -70,13 +77,13 @@ def _raw(r, eps, alpha, rm):
 @nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, eps, alpha, R_m, U_shift, r_inner, k, r_max]``."""
-    eps = prm[1]
-    alpha = prm[2]
-    rm = prm[3]
-    ushift = prm[4]
-    ri = prm[5]
+    eps = prm[EPS]
+    alpha = prm[ALPHA]
+    rm = prm[RM]
+    ushift = prm[USHIFT]
+    ri = prm[RI]
     if r <= ri:
-        k = prm[6]
+        k = prm[K]
         ui, fi, _ = _raw(ri, eps, alpha, rm)
         if fi < 0.0:
             fi = 0.0
@@ -124,6 +131,20 @@ def _boolean(name, value):
     raise InputError(f"{name} = {value!r}: expected True or False")
 
 
+PARAMS = (
+    Param("epsilon", v.nonnegative_real, "energy", type_doc="number ≥ 0", doc="Well depth ε"),
+    Param("alpha", _alpha, "1", type_doc="number > 7", doc="Steepness α"),
+    Param("r_m", v.positive_real, "length", type_doc="number > 0", doc="Position of the minimum"),
+    Param("r_cut", _auto_positive, "length", -1.0, type_doc="number > 0", default_doc="2.5 `r_m`",
+          doc="Cut-off"),
+    Param("shift", _boolean, "bool", True, type_doc="bool", doc="Subtract `U(r_cut)`"),
+    Param("r_inner", _auto_positive, "length", -1.0, type_doc="number in [r_max, r_m]",
+          default_doc="turnover radius r_max", doc="Start of the inner quadratic wall"),
+    Param("inner_stiffness", _auto_positive, "energy/length^2", -1.0, type_doc="number > 0",
+          default_doc="see `exp6.py`", doc="Stiffness k of the inner wall"),
+)
+
+
 class Exp6(PairForce):
     """Exp-6 ``eps/(alpha-6) {6 exp[alpha(1 - r/R_m)] - alpha (R_m/r)^6}`` with a repulsive inner wall.
 
@@ -136,18 +157,11 @@ class Exp6(PairForce):
     """
 
     name = "exp6"
-    style_id = 2
-    param_spec = {
-        "epsilon": (v.nonnegative_real, None),
-        "alpha": (_alpha, None),
-        "r_m": (v.positive_real, None),
-        "r_cut": (_auto_positive, -1.0),
-        "shift": (_boolean, True),
-        "r_inner": (_auto_positive, -1.0),
-        "inner_stiffness": (_auto_positive, -1.0),
-    }
+    summary = "modified Buckingham"
+    PARAMS = PARAMS
+    COLUMNS = COLUMNS
 
-    def pack(self, values, where):
+    def derive(self, values, where):
         eps, alpha, rm = values["epsilon"], values["alpha"], values["r_m"]
         rmax = turnover_radius(alpha, rm)
         ri = values["r_inner"]
@@ -162,13 +176,8 @@ class Exp6(PairForce):
         k = values["inner_stiffness"]
         if k <= 0.0:
             k = 3.0 * alpha * alpha * eps / ((alpha - 6.0) * rm * rm) * math.exp(alpha * (1.0 - ri / rm))
-        row = np.zeros(NPARAM)
-        row[0] = rc
-        row[1] = eps
-        row[2] = alpha
-        row[3] = rm
-        row[4] = _u_raw(rc, eps, alpha, rm) if values["shift"] else 0.0
-        row[5] = ri
-        row[6] = k
-        row[7] = rmax
-        return row
+        return {"r_cut": rc, "u_shift": _u_raw(rc, eps, alpha, rm) if values["shift"] else 0.0,
+                "r_inner": ri, "inner_stiffness": k, "r_max": rmax}
+
+
+STYLE = Exp6

@@ -6,22 +6,34 @@ unchanged) and 0 otherwise.
 """
 
 import numba as nb
-import numpy as np
 
 from ... import validation as v
-from ..pair import NPARAM, PairForce
+from ..declare import Param, indices
+from ..pair import PairForce
+
+PARAMS = (
+    Param("epsilon", v.nonnegative_real, "energy", type_doc="number ≥ 0", doc="Well depth ε"),
+    Param("sigma", v.positive_real, "length", type_doc="number > 0", doc="Diameter σ"),
+    Param("r_cut", v.positive_real, "length", -1.0, type_doc="number > 0", default_doc="2.5 σ",
+          doc="Cut-off"),
+    Param("shift", lambda name, x: bool(x), "bool", True, type_doc="bool",
+          doc="Shift the energy to 0 at `r_cut`"),
+)
+#: the kernel row (``u_shift``: derived from the parameters)
+COLUMNS = ("r_cut", "epsilon", "sigma", "u_shift")
+EPS, SIG, USHIFT = indices(COLUMNS, "epsilon", "sigma", "u_shift")
 
 
 @nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, eps, sigma, U_shift]``."""
-    eps = prm[1]
-    sig = prm[2]
+    eps = prm[EPS]
+    sig = prm[SIG]
     inv = sig / r
     s6 = inv * inv * inv
     s6 = s6 * s6
     s12 = s6 * s6
-    u = 4.0 * eps * (s12 - s6) - prm[3]
+    u = 4.0 * eps * (s12 - s6) - prm[USHIFT]
     f = 24.0 * eps * (2.0 * s12 - s6) / r
     d2u = 4.0 * eps * (156.0 * s12 - 42.0 * s6) / (r * r)
     return u, f, d2u
@@ -35,21 +47,17 @@ class LennardJones(PairForce):
     """
 
     name = "lj"
-    style_id = 1
-    param_spec = {
-        "epsilon": (v.nonnegative_real, None),
-        "sigma": (v.positive_real, None),
-        "r_cut": (v.positive_real, -1.0),
-        "shift": (lambda name, x: bool(x), True),
-    }
+    summary = "`4ε[(σ/r)¹² − (σ/r)⁶]`"
+    PARAMS = PARAMS
+    COLUMNS = COLUMNS
 
-    def pack(self, values, where):
+    def derive(self, values, where):
         rc = values["r_cut"] if values["r_cut"] > 0 else 2.5 * values["sigma"]
-        row = np.zeros(NPARAM)
-        row[0] = rc
-        row[1] = values["epsilon"]
-        row[2] = values["sigma"]
+        u_shift = 0.0
         if values["shift"]:
             s6 = (values["sigma"] / rc) ** 6
-            row[3] = 4.0 * values["epsilon"] * (s6 * s6 - s6)
-        return row
+            u_shift = 4.0 * values["epsilon"] * (s6 * s6 - s6)
+        return {"r_cut": rc, "u_shift": u_shift}
+
+
+STYLE = LennardJones

@@ -8,15 +8,23 @@ Reference: R. D. Groot and P. B. Warren, J. Chem. Phys. 107, 4423 (1997).
 import numba as nb
 
 from ... import validation as v
-from ..pair import NPARAM, PairForce
-import numpy as np
+from ..declare import Param, indices
+from ..pair import PairForce
+
+PARAMS = (
+    Param("a", v.nonnegative_real, "force", type_doc="number ≥ 0", doc="Repulsion amplitude"),
+    Param("r_cut", v.positive_real, "length", 1.0, type_doc="number > 0", doc="Cut-off r_c"),
+)
+#: the kernel row
+COLUMNS = ("r_cut", "a")
+RC, A = indices(COLUMNS, "r_cut", "a")
 
 
 @nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, a]``."""
-    rc = prm[0]
-    a = prm[1]
+    rc = prm[RC]
+    a = prm[A]
     x = 1.0 - r / rc
     return 0.5 * a * rc * x * x, a * x, a / rc
 
@@ -29,11 +37,9 @@ class SoftRepulsion(PairForce):
     """
 
     name = "soft"
-    style_id = 0
-    param_spec = {"a": (v.nonnegative_real, None), "r_cut": (v.positive_real, 1.0)}
+    summary = "`F = a (1 - r/r_c)`"
+    PARAMS = PARAMS
+    COLUMNS = COLUMNS
 
-    def pack(self, values, where):
-        row = np.zeros(NPARAM)
-        row[0] = values["r_cut"]
-        row[1] = values["a"]
-        return row
+
+STYLE = SoftRepulsion

@@ -37,20 +37,25 @@ import numpy as np
 
 from ... import validation as v
 from ...errors import InputError
-from ..pair import NPARAM, PairForce
+from ..declare import Param, indices
+from ..pair import PairForce
 from ..parameters import TypePairParameters
 
 MIN_POINTS = 4
 MAX_AUTO_POINTS = 20000
 
+#: the kernel row (all derived from the parameters, ``r_cut`` included when not given)
+COLUMNS = ("r_cut", "table", "r_min", "dr", "n_grid")
+TAB, RMIN, DR, NPTS = indices(COLUMNS, "table", "r_min", "dr", "n_grid")
+
 
 @nb.njit(cache=True, inline="always")
 def evaluate(r, prm, tables):
     """``(U, F, d2U/dr2)`` at ``r < r_c``; ``prm = [r_c, table, r_min, dr, npoints]``."""
-    it = int(prm[1])
-    rmin = prm[2]
-    dr = prm[3]
-    n = int(prm[4])
+    it = int(prm[TAB])
+    rmin = prm[RMIN]
+    dr = prm[DR]
+    n = int(prm[NPTS])
     if r < rmin:
         u0 = tables[it, 0, 0]
         f0 = tables[it, 0, 1]
@@ -219,6 +224,23 @@ def _npoints(name, value):
     return n
 
 
+PARAMS = (
+    Param("r", _array, "length[]", (), type_doc="list of numbers, increasing", default_doc="—",
+          doc="Distances"),
+    Param("U", _array, "energy[]", (), type_doc="list of numbers", default_doc="—",
+          doc="Energies"),
+    Param("F", _array, "force[]", (), type_doc="list of numbers",
+          default_doc="`-dU/dr` of a spline of `U`", doc="Forces"),
+    Param("file", _text, "path", "", type_doc="string (path)", default_doc="—",
+          doc="LAMMPS `pair_style table` file (numbers in the input's units)"),
+    Param("keyword", _text, "str", "", type_doc="string", default_doc="—", doc="Section of `file`"),
+    Param("r_cut", _auto_positive, "length", -1.0, type_doc="number > 0",
+          default_doc="last tabulated `r`", doc="Cut-off"),
+    Param("npoints", _npoints, "int", 0, type_doc="integer ≥ 0", default_doc="0 (automatic)",
+          doc="Points of the uniform grid"),
+)
+
+
 def _unset_to_none(values: dict) -> dict:
     """Omitted arrays come as the default ``()``; map them to ``None``."""
     return {k: (None if isinstance(x, tuple) and not x else x) for k, x in values.items()}
@@ -323,24 +345,17 @@ class TabulatedPair(PairForce):
     """
 
     name = "table"
-    style_id = 3
-    param_spec = {
-        "r": (_array, ()),
-        "U": (_array, ()),
-        "F": (_array, ()),
-        "file": (_text, ""),
-        "keyword": (_text, ""),
-        "r_cut": (_auto_positive, -1.0),
-        "npoints": (_npoints, 0),
-    }
+    summary = "tabulated"
+    PARAMS = PARAMS
+    COLUMNS = COLUMNS
 
     def __init__(self, types=None):
         super().__init__(types)
-        self.params = _TableParameters(self.param_spec, type(self).__name__)
+        self.params = _TableParameters(self.PARAMS, type(self).__name__)
         self._tables = None
         self._pending = None
 
-    def pack(self, values, where):
+    def derive(self, values, where):
         r, u, f = load_table(values, where)
         values = _unset_to_none(values)
         key = (values["r"], values["U"], values["F"], values["file"], values["keyword"],
@@ -350,13 +365,8 @@ class TabulatedPair(PairForce):
         if key not in self._pending:
             self._pending[key] = (len(self._pending),) + resample(r, u, f, values["npoints"])
         index, rmin, dr, table = self._pending[key]
-        row = np.zeros(NPARAM)
-        row[0] = values["r_cut"] if values["r_cut"] > 0.0 else r[-1]
-        row[1] = index
-        row[2] = rmin
-        row[3] = dr
-        row[4] = table.shape[0]
-        return row
+        return {"r_cut": values["r_cut"] if values["r_cut"] > 0.0 else r[-1], "table": index,
+                "r_min": rmin, "dr": dr, "n_grid": table.shape[0]}
 
     def compile(self, type_names):
         """Dense parameter array; also builds the shared tables returned by :meth:`tables`."""
@@ -378,3 +388,6 @@ class TabulatedPair(PairForce):
         if self._tables is None:
             raise RuntimeError("TabulatedPair.tables() called before compile(type_names)")
         return self._tables
+
+
+STYLE = TabulatedPair
