@@ -4,16 +4,46 @@ Every check on user input happens in Python, before any kernel runs, and raises
 :class:`InputError` with a message naming the field, the value and what would be valid.
 Failures detected during a run (NaN, a particle leaving a non-periodic box, a negative
 internal energy) raise :class:`SimulationError` with the step at which they happened.
+
+Both carry, as data, what they are about, so that callers choose what to do without reading
+the message: an :class:`InputError` its ``key`` (an input-file key path, set by
+:mod:`dissipy.config`), ``param`` (the Python-API parameter, e.g. ``"r_cut"`` or ``"box"``),
+``pair`` (the type pair of a per-pair parameter) and ``owner`` (the name of the modifier that
+raised it); a :class:`SimulationError` its ``kind`` (one of :data:`SIMULATION_ERROR_KINDS`).
 """
+
+#: what a :class:`SimulationError` is about
+SIMULATION_ERROR_KINDS = (
+    "nan",              # positions or velocities became NaN or infinite
+    "left_box",         # a particle left the box along a non-periodic axis
+    "temperature",      # the kinetic temperature exceeded run.max_temperature
+    "internal_energy",  # an internal energy left the domain of its state law (DPDE, SDPD)
+    "modifier",         # a wall, a reaction or a Hugoniostat cannot go on
+    "other",
+)
 
 
 class InputError(ValueError):
-    """Invalid user input: a parameter, a type name, a file."""
+    """Invalid user input: a parameter, a type name, a file.
+
+    ``key``, ``param``, ``pair`` and ``owner`` (keyword-only, optional) say what the error is
+    about (module docstring); the message is unchanged by them.
+    """
+
+    def __init__(self, message: str = "", *, key: str | None = None, param: str | None = None,
+                 pair: tuple | None = None, owner: str | None = None):
+        super().__init__(message)
+        self.key = key
+        self.param = param
+        self.pair = pair
+        self.owner = owner
 
 
 class SimulationError(RuntimeError):
-    """The run cannot continue: the state became invalid at some step."""
+    """The run cannot continue: the state became invalid at some step (``kind``: what)."""
 
-    def __init__(self, message: str, step: int | None = None):
+    def __init__(self, message: str, step: int | None = None, kind: str = "other"):
         super().__init__(message if step is None else f"step {step}: {message}")
+        assert kind in SIMULATION_ERROR_KINDS, kind
         self.step = step
+        self.kind = kind

@@ -80,11 +80,11 @@ class NullProgress:
 
 
 def _hint(exc: SimulationError) -> str:
-    text = str(exc)
-    if "left the box" in text:
+    kind = getattr(exc, "kind", "other")
+    if kind == "left_box":
         return ("a smaller dynamics.timestep, softer interactions near the walls, or a "
                 "periodic axis (system.periodic)")
-    if "temperature" in text:
+    if kind == "temperature":
         return ("a smaller dynamics.timestep, a relaxed starting configuration (e.g. a lattice, "
                 "or a short run with soft forces first), or a higher run.max_temperature if "
                 "this heating is expected")

@@ -16,6 +16,8 @@ e.g. the DPD thermostat, or the DPDE parameters, state laws and internal energie
 ``cutoffs`` (for the neighbour list) and ``initial_forces``.
 """
 
+from contextlib import contextmanager
+
 import numpy as np
 
 from . import validation as v
@@ -27,6 +29,17 @@ from .neighbor.verlet import NeighborList
 from .state.box import Box
 from .state.state import State
 from .forces.driver import pair_forces, pair_forces_parallel
+
+
+@contextmanager
+def _raised_by(modifier):
+    """Mark an :class:`InputError` raised by ``modifier`` with its name (``owner``)."""
+    try:
+        yield
+    except InputError as exc:
+        if getattr(exc, "owner", None) is None:
+            exc.owner = modifier.name
+        raise
 
 
 class Simulation:
@@ -99,11 +112,18 @@ class Simulation:
         # the integrator compiles its own interactions (DPD thermostat into
         # thermostat_params; DPDE parameters and state laws) and gives their cut-offs
         self.thermostat_params = np.zeros((nt, nt, NTHERMO))
-        integrator.attach(self)
+        try:
+            integrator.attach(self)
+        except InputError as exc:
+            exc.param = getattr(exc, "param", None) or "integrator"
+            raise
         own_cut = np.asarray(integrator.cutoffs(self), dtype=np.float64)
         # modifiers with a range (dissipy.reaction.ReactivePotential, a pairwise rate law)
         # are covered by the neighbour list too
-        mod_cut = {m.name: float(m.cutoff(self)) for m in self.modifiers}
+        mod_cut = {}
+        for m in self.modifiers:
+            with _raised_by(m):
+                mod_cut[m.name] = float(m.cutoff(self))
         cutoffs = [float(self.pair_params[..., 0].max()) if self.forces else 0.0,
                    float(own_cut.max())] + list(mod_cut.values())
         self.r_cut = max(cutoffs)
@@ -116,7 +136,7 @@ class Simulation:
             if culprit is not None:
                 raise InputError(f"modifier {culprit!r}: cut-off {self.r_cut} is longer than "
                                  f"half the shortest periodic box edge ({box.max_cutoff()}); "
-                                 "use a larger box or a shorter cut-off")
+                                 "use a larger box or a shorter cut-off", param="box")
             sources = [(type(f).__name__, p[..., 0]) for f, p in zip(self.forces, self.pair_params)]
             sources.append((type(integrator.thermostat).__name__ if integrator.thermostat
                             else type(integrator).__name__, own_cut))
@@ -125,7 +145,7 @@ class Simulation:
                          if cut[a, b] == self.r_cut)
             raise InputError(f"{where} = {self.r_cut} is longer than half the shortest periodic "
                              f"box edge ({box.max_cutoff()}); use a larger box or a shorter "
-                             "cut-off")
+                             "cut-off", param="box")
         if hasattr(integrator, "gamma_per_particle"):
             integrator.gamma_per_particle(state)  # validates per-type frictions
         self.topology = topology
@@ -146,7 +166,8 @@ class Simulation:
         self.callbacks = []
         self._noise_step = 0  # forces computed during step n use the noise of time level n + 1
         for m in self.modifiers:
-            m.attach(self)
+            with _raised_by(m):
+                m.attach(self)
         self.update_neighbors(force=True)
         integrator.initial_forces(self)
 
@@ -266,7 +287,7 @@ class Simulation:
         s = self.state
         if not (np.isfinite(s.velocities).all() and np.isfinite(s.positions).all()):
             raise SimulationError("positions or velocities became NaN or infinite; reduce the "
-                                  "timestep or check the pair parameters", self.step)
+                                  "timestep or check the pair parameters", self.step, kind="nan")
 
     # -------------------------------------------------------------------------- observables
     @property

@@ -117,13 +117,16 @@ def test_malformed_toml_reports_the_line():
 
 def test_every_integrator_parameter_is_reachable_from_the_file():
     common = {"timestep", "thermostat", "kT"}
-    assert set(DYNAMICS_MODELS) == set(dp.dynamics.INTEGRATORS)  # DPDE included
+    assert set(DYNAMICS_MODELS) == set(dp.dynamics.INTEGRATORS)  # DPDE and SDPD included
     for name, cls in dp.dynamics.INTEGRATORS.items():
+        assert cls.name == name
         model = DYNAMICS_MODELS[name]
         params = set(inspect.signature(cls).parameters) - common
         if "laws" in params:  # DPDE: the state laws are per type, [system.state_law.<type>]
             assert "state_law" in System.model_fields
             params.discard("laws")
+        if "model" in params:  # SDPD: the model is the [sdpd] section
+            params.discard("model")
         assert params <= set(model.model_fields), (name, params - set(model.model_fields))
 
 

@@ -13,7 +13,8 @@ import dissipy as dp
 from dissipy.config import ConfigError, build_simulation, load_text
 from dissipy.config.build import SEED_INTERNAL, build_state, derived_seed
 from dissipy.config.loader import dumps_resolved, resolved_data
-from dissipy.config.schema import DPDE_THERMOSTAT_PARAMETER_KINDS, DPDEThermostatPair
+from dissipy.config.schema import DPDEThermostatPair
+from dissipy.forces import declare
 from dissipy.config.units import UnitSystem
 from dissipy.statelaws import BoseEinsteinLaw, IdealLaw, StateLaws
 
@@ -120,7 +121,7 @@ def test_every_dpde_integrator_builds_what_the_python_api_builds(integrator):
 def test_dpde_pair_keys_are_those_of_the_api():
     th = dp.forces.DPDEThermostat()
     keys = set(DPDEThermostatPair.model_fields) - {"types"}
-    assert keys == set(th.params._spec) == set(DPDE_THERMOSTAT_PARAMETER_KINDS)
+    assert keys == set(th.params._spec) == set(declare.kinds(th.PARAMS))
 
 
 def test_resolved_dpde_input_round_trips():

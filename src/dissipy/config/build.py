@@ -19,9 +19,8 @@ canonical internal energies) use seeds derived from the fill seed by
 SDPD inputs (``dynamics.integrator = "sph"`` or ``"sdpd_*"``) build a
 :class:`dissipy.sdpd.SDPDModel` from ``[sdpd]`` (its equations of state from
 ``[sdpd.eos.<type>]``), the state with :func:`dissipy.sdpd.fluid_state` or, with a wall,
-:func:`dissipy.sdpd.channel_state` from ``[system.sdpd_fluid]``, and the integrator
-:class:`~dissipy.sdpd.SPH`, :class:`~dissipy.sdpd.SDPDShardlow` or
-:class:`~dissipy.sdpd.SDPDMetropolis`. ``[[body_forces]]`` become
+:func:`dissipy.sdpd.channel_state` from ``[system.sdpd_fluid]``, and the integrator of the
+registry's ``"sdpd"`` group (``cls(timestep, model)``). ``[[body_forces]]`` become
 :class:`dissipy.sdpd.BodyForce` modifiers (for every integrator).
 """
 
@@ -32,7 +31,7 @@ import numpy as np
 
 from ..dynamics import INTEGRATORS, LangevinBAOAB
 from ..errors import InputError, SimulationError
-from ..forces import DPDEThermostat, DPDThermostat, pair_style
+from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style
 from ..simulation import Simulation
 from ..state.box import Box
 from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
@@ -40,8 +39,7 @@ from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
 from ..statelaws import BoseEinsteinLaw, IdealLaw, StateLaws, TabulatedLaw
 from .checks import DEFAULT_SMOOTHING_RATIO, expand_types, sdpd_frozen_types, sdpd_types
 from .errors import ConfigError, Problem
-from .schema import (DPDE_THERMOSTAT_PARAMETER_KINDS, SDPD_PARAMETER_KINDS,
-                     THERMOSTAT_PARAMETER_KINDS, FileFill, IdealGasInput, IdealLawInput,
+from .schema import (SDPD_PARAMETER_KINDS, FileFill, IdealGasInput, IdealLawInput,
                      LangevinDynamics, LatticeFill, MieGruneisenInput, TabulatedLawInput,
                      TaitInput, given_parameters, is_dpde, is_sdpd, pair_entries,
                      pair_parameter_kinds)
@@ -169,6 +167,31 @@ def _box_walls(box):
             for d, axis in enumerate("xyz") if not box.periodic[d] for side in ("lo", "hi")]
 
 
+def _keyed(modifier, key: str):
+    """``modifier``, marked with the input key it was built from (for errors it raises)."""
+    modifier.input_key = key
+    return modifier
+
+
+def simulation_error_key(exc, modifiers=(), sdpd: bool = False) -> str:
+    """The input key of an error raised while :class:`Simulation` is built.
+
+    Chosen from what the error carries (:mod:`dissipy.errors`): ``param`` (the Simulation or
+    integrator argument at fault) and ``owner`` (the modifier that raised it, whose
+    ``input_key`` :func:`build_modifiers` set), never from its message.
+    """
+    param = getattr(exc, "param", None)
+    owner = getattr(exc, "owner", None)
+    if param == "box":
+        return "system.box"
+    keys = {m.name: getattr(m, "input_key", "") for m in modifiers}
+    if owner in keys:
+        return keys[owner]
+    if sdpd:
+        return {"eos": "sdpd.eos", "integrator": "sdpd", "model": "sdpd"}.get(param, "system")
+    return "system" if isinstance(exc, SimulationError) else ""
+
+
 def build_reaction(cfg, units: UnitSystem, problems: list) -> list:
     """The ``[reaction]`` of the input: ``[ReactivePotential?, Reaction]`` (or ``[]``)."""
     from ..reaction import Arrhenius, Reaction, ReactivePotential
@@ -197,11 +220,11 @@ def build_reaction(cfg, units: UnitSystem, problems: list) -> list:
                 _set_pairs(obj, f"reaction.{what}.{style}", items, names,
                            pair_parameter_kinds(style), units, problems)
                 ends.append(obj)
-            out.append(ReactivePotential(*ends))
+            out.append(_keyed(ReactivePotential(*ends), "reaction"))
         rate = Arrhenius(units.to_internal(r.prefactor, "1/time"),
                          units.to_internal(r.activation_energy, "energy"),
                          units.to_internal(r.heat, "energy"))
-        out.append(Reaction(rate, types=r.types, energy_split=r.energy_split))
+        out.append(_keyed(Reaction(rate, types=r.types, energy_split=r.energy_split), "reaction"))
     except InputError as exc:
         problems.append(Problem("reaction", str(exc)))
     return out
@@ -218,16 +241,17 @@ def build_modifiers(cfg, units: UnitSystem, problems: list) -> list:
         try:
             position = None if w.position is None else units.to_internal(w.position, "length")
             name = w.name or ("piston" if w.velocity != 0 else f"wall_{w.side}")
-            out.append(Wall(w.side, w.axis, units.to_internal(w.velocity, "velocity"),
-                            position, name))
+            out.append(_keyed(Wall(w.side, w.axis, units.to_internal(w.velocity, "velocity"),
+                                   position, name), "walls"))
         except InputError as exc:
             problems.append(Problem(f"walls[{k}]", str(exc)))
     for k, b in enumerate(cfg.body_forces):
         try:
             name = b.name or ("body_force" if k == 0 else f"body_force_{k}")
-            out.append(BodyForce(convert(b.acceleration, SDPD_PARAMETER_KINDS["acceleration"],
-                                         units),
-                                 types=b.types, reverse_axis=b.reverse_axis, name=name))
+            out.append(_keyed(BodyForce(convert(b.acceleration,
+                                                SDPD_PARAMETER_KINDS["acceleration"], units),
+                                        types=b.types, reverse_axis=b.reverse_axis, name=name),
+                              "body_forces"))
         except InputError as exc:
             problems.append(Problem(f"body_forces[{k}]", str(exc)))
     return out + build_reaction(cfg, units, problems)
@@ -401,7 +425,7 @@ def build_integrator(cfg, units: UnitSystem, problems: list, laws=None):
     if is_dpde(cfg):
         thermostat = DPDEThermostat(types=names, noise=dyn.noise)
         _set_pairs(thermostat, "dynamics.thermostat", dyn.thermostat, names,
-                   DPDE_THERMOSTAT_PARAMETER_KINDS, units, problems)
+                   declare.kinds(thermostat.PARAMS), units, problems)
         if laws is None:
             laws = build_laws(cfg, units, problems)
         if laws is None:
@@ -417,7 +441,7 @@ def build_integrator(cfg, units: UnitSystem, problems: list, laws=None):
         if dyn.thermostat:
             thermostat = DPDThermostat(types=names, kT=kT, noise=dyn.noise)
             _set_pairs(thermostat, "dynamics.thermostat", dyn.thermostat, names,
-                       THERMOSTAT_PARAMETER_KINDS, units, problems)
+                       declare.kinds(thermostat.PARAMS), units, problems)
         kw["thermostat"] = thermostat
         accepted = inspect.signature(cls).parameters
         for extra in ("lam", "splitting"):
@@ -536,7 +560,7 @@ def build_sdpd_model(cfg, units: UnitSystem, problems: list):
         model = SDPDModel(h, eos, viscosity=viscosity,
                           kernel=sd.kernel, frozen_types=sdpd_frozen_types(cfg))
     except InputError as exc:
-        problems.append(Problem(key if "smoothing" in str(exc) else "sdpd", str(exc)))
+        problems.append(Problem(key if exc.param == "smoothing_length" else "sdpd", str(exc)))
         return None
     for k, e in enumerate(sd.pair):
         pair = (expand_types(e.types[0], names), expand_types(e.types[1], names))
@@ -573,8 +597,6 @@ def build_sdpd_state(cfg, units: UnitSystem, model):
 
 def _build_sdpd_simulation(cfg, state=None, box=None) -> Simulation:
     """:func:`build_simulation` of an SDPD input."""
-    from ..sdpd import SPH, SDPDSER, SDPDMetropolis, SDPDShardlow
-
     units = UnitSystem(cfg.units)
     problems = []
     model = build_sdpd_model(cfg, units, problems)
@@ -585,8 +607,7 @@ def _build_sdpd_simulation(cfg, state=None, box=None) -> Simulation:
             problems.append(Problem("system.sdpd_fluid", str(exc)))
     integrator = None
     if model is not None:
-        cls = {c.name: c for c in (SPH, SDPDShardlow, SDPDMetropolis, SDPDSER)}[
-            cfg.dynamics.integrator]
+        cls = INTEGRATORS[cfg.dynamics.integrator]
         try:
             integrator = cls(units.to_internal(cfg.dynamics.timestep, "time"), model)
         except InputError as exc:
@@ -599,12 +620,8 @@ def _build_sdpd_simulation(cfg, state=None, box=None) -> Simulation:
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
                           modifiers=modifiers)
     except (InputError, SimulationError) as exc:
-        text = str(exc)
-        where = ("system.box" if "cut-off" in text
-                 else "body_forces" if text.startswith("BodyForce")
-                 else "sdpd.eos" if "heat capacity" in text or "equation" in text
-                 else "sdpd" if text.startswith(("SDPD", "SPH")) else "system")
-        raise ConfigError([Problem(where, text)], cfg.source) from None
+        where = simulation_error_key(exc, modifiers, sdpd=True)
+        raise ConfigError([Problem(where, str(exc))], cfg.source) from None
 
 
 def _run_stage(sim, steps, progress, label):
@@ -657,8 +674,5 @@ def build_simulation(cfg, state=None, box=None, progress=None) -> Simulation:
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
                           modifiers=modifiers)
     except (InputError, SimulationError) as exc:
-        text = str(exc)
-        where = ("system.box" if "cut-off" in text else "walls" if "Wall " in text
-                 else "reaction" if text.startswith(("Reaction", "ReactivePotential"))
-                 else "system" if isinstance(exc, SimulationError) else "")
+        where = simulation_error_key(exc, modifiers)
         raise ConfigError([Problem(where, str(exc))], cfg.source) from None

@@ -34,8 +34,7 @@ from typing import Annotated, Literal, Union
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, create_model,
                       field_validator)
 
-from ..dynamics import INTEGRATORS
-from ..dynamics.dpde import DPDE_INTEGRATORS
+from ..dynamics import registry as integrator_registry
 from ..errors import InputError
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_styles
 
@@ -44,9 +43,6 @@ from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_st
 #: friction times an energy)
 THERMOSTAT_PARAMETER_KINDS = declare.kinds(DPDThermostat.PARAMS)
 DPDE_THERMOSTAT_PARAMETER_KINDS = declare.kinds(DPDEThermostat.PARAMS)
-
-#: the integrators of DPD with energy conservation (they need state laws, internal energies)
-DPDE_INTEGRATOR_NAMES = tuple(cls.name for cls in DPDE_INTEGRATORS)
 
 NONSTOCHASTIC_OK = ("velocity_verlet", "groot_warren")
 
@@ -269,31 +265,11 @@ class _DPDDynamics(_Dynamics):
     thermostat: list[ThermostatPair] = []
 
 
-class VelocityVerletDynamics(_DPDDynamics):
-    """Velocity Verlet; DPD forces (if any) at the half-step velocity."""
-
-    integrator: Literal["velocity_verlet"]
-
-
-class GrootWarrenDynamics(_DPDDynamics):
-    """Groot–Warren modified velocity Verlet."""
-
-    integrator: Literal["groot_warren"]
+class _GrootWarrenOptions(_DPDDynamics):
     lam: Annotated[float, Field(ge=0, le=1)] = 0.65
 
 
-class ShardlowDynamics(_DPDDynamics):
-    """Shardlow S1 splitting."""
-
-    integrator: Literal["shardlow"]
-    thermostat: Annotated[list[ThermostatPair], Field(min_length=1)]
-    splitting: Literal["lie", "strang"] = "lie"
-
-
-class PetersDynamics(_DPDDynamics):
-    """Peters' exact pairwise Ornstein–Uhlenbeck splitting."""
-
-    integrator: Literal["peters"]
+class _SplittingOptions(_DPDDynamics):
     thermostat: Annotated[list[ThermostatPair], Field(min_length=1)]
     splitting: Literal["lie", "strang"] = "lie"
 
@@ -310,34 +286,7 @@ class _DPDEDynamics(_Dynamics):
     projection: bool = False             # rescale eps_i each step so that E_total = E_0
 
 
-class DPDEShardlowDynamics(_DPDEDynamics):
-    """DPDE, Shardlow-like splitting (Verlet, then a sequential energy-conserving sweep)."""
-
-    integrator: Literal["dpde_shardlow"]
-
-
-class DPDEMetropolisDynamics(_DPDEDynamics):
-    """DPDE, Metropolized pair moves (never a negative internal energy; Gaussian noise)."""
-
-    integrator: Literal["dpde_metropolis"]
-
-
-class DPDESERDynamics(_DPDEDynamics):
-    """DPDE, splitting with energy reinjection (all pairs at once)."""
-
-    integrator: Literal["dpde_ser"]
-
-
-class DPDEVerletDynamics(_DPDEDynamics):
-    """DPDE, velocity Verlet with d eps/dt integrated explicitly (a reference)."""
-
-    integrator: Literal["dpde_verlet"]
-
-
 class LangevinDynamics(_Dynamics):
-    """Langevin BAOAB."""
-
-    integrator: Literal["langevin"]
     gamma: NonNegReal | dict[str, NonNegReal] = 1.0  # [mass/time], one or one per type
 
 
@@ -348,45 +297,32 @@ class _SDPDDynamics(Strict):
     seed: Seed | None = None             # required by the stochastic sdpd_* integrators
 
 
-class SPHDynamics(_SDPDDynamics):
-    """Smoothed Particle Hydrodynamics: the conservative part of SDPD alone (``dissipy.sdpd.SPH``)."""
-
-    integrator: Literal["sph"]
-
-
-class SDPDShardlowDynamics(_SDPDDynamics):
-    """SDPD, Shardlow-like pairwise fluctuation/dissipation sweep (``SDPDShardlow``)."""
-
-    integrator: Literal["sdpd_shardlow"]
+#: the [dynamics] keys of each integrator group (:mod:`dissipy.dynamics.registry`)
+GROUP_MODELS = {"dpd": _DPDDynamics, "langevin": LangevinDynamics, "dpde": _DPDEDynamics,
+                "sdpd": _SDPDDynamics}
+#: integrators with keys of their own beyond their group's
+OPTION_MODELS = {"groot_warren": _GrootWarrenOptions, "shardlow": _SplittingOptions,
+                 "peters": _SplittingOptions}
+assert set(OPTION_MODELS) <= set(integrator_registry.names())
 
 
-class SDPDMetropolisDynamics(_SDPDDynamics):
-    """SDPD, Metropolized pairwise sweep (``SDPDMetropolis``)."""
-
-    integrator: Literal["sdpd_metropolis"]
-
-
-class SDPDSERDynamics(_SDPDDynamics):
-    """SDPD, all pairs at once with energy reinjection (``SDPDSER``)."""
-
-    integrator: Literal["sdpd_ser"]
+def _dynamics_model(name: str):
+    base = OPTION_MODELS.get(name, GROUP_MODELS[integrator_registry.group_of(name)])
+    return create_model(f"Dynamics_{name}", __base__=base,
+                        __doc__=f"``[dynamics]`` of ``integrator = {name!r}``.",
+                        integrator=(Literal[name], ...))
 
 
-#: the SDPD integrators (dissipy.sdpd; not in dissipy.dynamics.INTEGRATORS)
-SDPD_DYNAMICS_MODELS = {"sph": SPHDynamics, "sdpd_shardlow": SDPDShardlowDynamics,
-                        "sdpd_metropolis": SDPDMetropolisDynamics, "sdpd_ser": SDPDSERDynamics}
-SDPD_INTEGRATOR_NAMES = tuple(SDPD_DYNAMICS_MODELS)
+#: the ``[dynamics]`` model of every registered integrator, in registry order
+DYNAMICS_MODELS = {name: _dynamics_model(name) for name in integrator_registry.names()}
 
-DYNAMICS_MODELS = {"velocity_verlet": VelocityVerletDynamics, "groot_warren": GrootWarrenDynamics,
-                   "shardlow": ShardlowDynamics, "peters": PetersDynamics,
-                   "langevin": LangevinDynamics, "dpde_shardlow": DPDEShardlowDynamics,
-                   "dpde_metropolis": DPDEMetropolisDynamics, "dpde_ser": DPDESERDynamics,
-                   "dpde_verlet": DPDEVerletDynamics}
-assert set(DYNAMICS_MODELS) == set(INTEGRATORS), "schema out of step with dynamics.INTEGRATORS"
-assert set(DPDE_INTEGRATOR_NAMES) <= set(DYNAMICS_MODELS)
+#: the integrators of DPD with energy conservation (they need state laws, internal energies)
+DPDE_INTEGRATOR_NAMES = integrator_registry.names("dpde")
+#: the SDPD integrators (dissipy.sdpd)
+SDPD_INTEGRATOR_NAMES = integrator_registry.names("sdpd")
+SDPD_DYNAMICS_MODELS = {n: DYNAMICS_MODELS[n] for n in SDPD_INTEGRATOR_NAMES}
 
-Dynamics = Annotated[Union[tuple(DYNAMICS_MODELS.values()) + tuple(SDPD_DYNAMICS_MODELS.values())],
-                     Field(discriminator="integrator")]
+Dynamics = Annotated[Union[tuple(DYNAMICS_MODELS.values())], Field(discriminator="integrator")]
 
 
 # ------------------------------------------------------------------------- run and outputs

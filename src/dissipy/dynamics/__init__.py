@@ -1,12 +1,18 @@
 """Integrators: velocity Verlet, Groot–Warren, Shardlow S1, Peters, Langevin BAOAB,
-Euler–Maruyama, and the DPDE schemes (Shardlow-like, Metropolized, SER, velocity Verlet)."""
+Euler–Maruyama, and the DPDE schemes (Shardlow-like, Metropolized, SER, velocity Verlet).
 
-from .dpde import DPDE_INTEGRATORS, DPDEMetropolis, DPDESER, DPDEShardlow, DPDEVerlet
+:data:`INTEGRATORS` maps every input name (``dynamics.integrator``) to its class, the SDPD
+ones included; it reads the one registry, :mod:`.registry`.
+"""
+
+from .dpde import DPDEMetropolis, DPDESER, DPDEShardlow, DPDEVerlet
 from .euler_maruyama import EulerMaruyama
-from .integrators import (INTEGRATORS, GrootWarren, Integrator, LangevinBAOAB, PetersOU,
-                          Shardlow, VelocityVerlet)
+from .integrators import (GrootWarren, Integrator, LangevinBAOAB, PetersOU, Shardlow,
+                          VelocityVerlet)
+from .registry import IntegratorRegistry
 
-INTEGRATORS.update({cls.name: cls for cls in DPDE_INTEGRATORS})
+#: input name -> integrator class (:mod:`.registry`; the SDPD classes load on first use)
+INTEGRATORS = IntegratorRegistry()
 
 __all__ = ["Integrator", "VelocityVerlet", "GrootWarren", "Shardlow", "PetersOU",
            "LangevinBAOAB", "EulerMaruyama", "DPDEShardlow", "DPDEMetropolis", "DPDESER",

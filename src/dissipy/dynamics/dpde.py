@@ -185,14 +185,14 @@ class _DPDEIntegrator(Integrator):
             self._checked = c.copy()
             raise SimulationError(f"{c[CNT_INVALID] - old[CNT_INVALID]} pair(s) met an internal "
                                   f"energy outside the domain of the state law (first: particle "
-                                  f"tag {tag}); {HINT}", step)
+                                  f"tag {tag}); {HINT}", step, kind="internal_energy")
         neg = c[CNT_MECH_NEGATIVE] + c[CNT_COND_NEGATIVE]
         if not self.metropolized and neg > old[CNT_MECH_NEGATIVE] + old[CNT_COND_NEGATIVE]:
             self._checked = c.copy()
             what = (f"a pair move would have made the internal energy of particle tag {tag} "
                     f"negative (the move was not applied)" if self.sequential else
                     f"the internal energy of particle tag {tag} became <= 0")
-            raise SimulationError(f"internal energy <= 0: {what}; {HINT}", step)
+            raise SimulationError(f"internal energy <= 0: {what}; {HINT}", step, kind="internal_energy")
         self._checked = c.copy()
 
     def project(self, sim) -> None:
@@ -216,7 +216,7 @@ class _DPDEIntegrator(Integrator):
         if not target > 0.0:
             raise SimulationError(f"energy projection refused: E_0 - E_pot - E_kin = {target!r} "
                                   f"<= 0 (the internal energies would become <= 0); reduce "
-                                  f"the timestep or run without projection", sim.step + 1)
+                                  f"the timestep or run without projection", sim.step + 1, kind="internal_energy")
         scale = target / e_int
         b = np.empty(s.n)
         bad, first = inverse_temperatures(eps * scale, s.typeid, self.law_kind, self.law_row,
@@ -224,7 +224,7 @@ class _DPDEIntegrator(Integrator):
         if bad:
             raise SimulationError(f"energy projection refused: rescaling by {scale!r} takes the "
                                   f"internal energy of particle tag {s.tags[first]} outside "
-                                  f"its state law's domain", sim.step + 1)
+                                  f"its state law's domain", sim.step + 1, kind="internal_energy")
         eps *= scale
         self.projection_last = target - e_int
         self.projection_sum += self.projection_last
@@ -444,4 +444,10 @@ class DPDEVerlet(_DPDEIntegrator):
         self._finish(sim)
 
 
-DPDE_INTEGRATORS = (DPDEShardlow, DPDEMetropolis, DPDESER, DPDEVerlet)
+def __getattr__(name):
+    # DPDE_INTEGRATORS: the "dpde" group of the registry (:mod:`.registry`), not a list here
+    if name == "DPDE_INTEGRATORS":
+        from .registry import classes
+
+        return classes("dpde")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -299,7 +299,3 @@ class LangevinBAOAB(Integrator):
         return {"integrator": self.name, "timestep": self.timestep, "kT": self.kT,
                 "gamma": self.gamma, "noise": self.noise}
 
-
-INTEGRATORS = {cls.name: cls for cls in (VelocityVerlet, GrootWarren, Shardlow, PetersOU,
-                                         LangevinBAOAB)}
-"""Integrators by name; :mod:`dissipy.dynamics` adds the DPDE ones (:mod:`.dpde`)."""

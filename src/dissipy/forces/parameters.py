@@ -50,26 +50,34 @@ class TypePairParameters:
         seconds = [key[1]] if isinstance(key[1], str) else list(key[1])
         return [self._key(a, b) for a, b in product(firsts, seconds)]
 
-    def _validate(self, where: str, values: dict) -> dict:
+    def _validate(self, where: str, values: dict, pair: tuple | None = None) -> dict:
+        """Checked values; an :class:`InputError` carries ``param`` (the parameter at fault,
+        if one) and ``pair``."""
         if not isinstance(values, dict):
-            raise InputError(f"{where}: expected a dict of parameters, got {values!r}")
+            raise InputError(f"{where}: expected a dict of parameters, got {values!r}", pair=pair)
         unknown = set(values) - set(self._spec)
         if unknown:
             raise InputError(f"{where}: unknown parameter(s) {sorted(unknown)}; "
-                             f"valid: {sorted(self._spec)}")
+                             f"valid: {sorted(self._spec)}", param=sorted(unknown)[0], pair=pair)
         out = {}
         for name, (check, default) in self._spec.items():
             if name in values:
-                out[name] = check(f"{where}.{name}", values[name])
+                try:
+                    out[name] = check(f"{where}.{name}", values[name])
+                except InputError as exc:
+                    exc.param = getattr(exc, "param", None) or name
+                    exc.pair = getattr(exc, "pair", None) or pair
+                    raise
             elif default is REQUIRED or default is None:
-                raise InputError(f"{where}: missing required parameter {name!r}")
+                raise InputError(f"{where}: missing required parameter {name!r}", param=name,
+                                 pair=pair)
             else:
                 out[name] = default
         return out
 
     def __setitem__(self, key, values):
         for k in self._expand(key):
-            self._values[k] = self._validate(f"{self._owner}.params[{k!r}]", values)
+            self._values[k] = self._validate(f"{self._owner}.params[{k!r}]", values, k)
 
     def __getitem__(self, key):
         (k,) = self._expand(key)
@@ -99,7 +107,7 @@ class TypePairParameters:
             for t in (a, b):
                 if t not in names:
                     raise InputError(f"{self._owner}.params[{(a, b)!r}]: unknown particle type {t!r}; "
-                                     f"known types: {names}")
+                                     f"known types: {names}", pair=(a, b))
         out = {}
         missing = []
         for i, a in enumerate(names):
@@ -113,7 +121,8 @@ class TypePairParameters:
                     missing.append(k)
         if missing:
             raise InputError(f"{self._owner}: parameters not set for type pair(s) {missing}; "
-                             f"set {self._owner}.params[{missing[0]!r}] = {{...}} or a default")
+                             f"set {self._owner}.params[{missing[0]!r}] = {{...}} or a default",
+                             pair=missing[0])
         return out
 
     def dense(self, type_names, width: int, pack) -> np.ndarray:
@@ -127,7 +136,11 @@ class TypePairParameters:
         out = np.zeros((len(names), len(names), width))
         for (a, b), values in self.compile(names).items():
             i, j = names.index(a), names.index(b)
-            out[i, j] = out[j, i] = pack(values, f"{self._owner}.params[{(a, b)!r}]")
+            try:
+                out[i, j] = out[j, i] = pack(values, f"{self._owner}.params[{(a, b)!r}]")
+            except InputError as exc:
+                exc.pair = getattr(exc, "pair", None) or (a, b)
+                raise
         return out
 
     def to_dict(self) -> dict:

@@ -247,7 +247,7 @@ class NeighborList:
             raise SimulationError(
                 f"{lost} particle(s) left the box along a non-periodic axis (first: tag "
                 f"{state.tags[first]} at {q.tolist()}, box lo {list(box.lo)} hi {list(box.hi)}); "
-                "reduce the timestep or add walls", step)
+                "reduce the timestep or add walls", step, kind="left_box")
         ncell, stencil, shift, offsets, half = self._grid_for(box)
         perm, cell_start, sorted_cell = sort_by_cell(state.positions, state.tags, box.lo_array,
                                                      box.L, ncell)

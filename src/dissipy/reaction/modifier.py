@@ -144,7 +144,7 @@ class Reaction(Modifier):
             k = int(np.flatnonzero(~np.isfinite(dlam))[0])
             raise SimulationError(f"{type(self).__name__} {self.name!r}: the progress increment "
                                   f"of particle tag {s.tags[k]} is not finite (internal "
-                                  "temperature invalid?)", step)
+                                  "temperature invalid?)", step, kind="modifier")
         split = SPLITS[self.energy_split]
         share = np.zeros(s.n)
         dforce = np.zeros((s.n, 3))
@@ -165,7 +165,7 @@ class Reaction(Modifier):
                 f"outside its state law's domain; it was {float(s.internal_energy[first]):.6g}, "
                 f"heat Q dlambda = {float(q * dlam[first]):.6g}, from the potential "
                 f"{float(-share[first]) + 0.0:.6g}); nothing was applied. Reduce the timestep, "
-                "use energy_split='own', or start with more internal energy", step)
+                "use energy_split='own', or start with more internal energy", step, kind="modifier")
         s.internal_energy[:] = eps_new
         s.progress += dlam
         np.clip(s.progress, 0.0, 1.0, out=s.progress)

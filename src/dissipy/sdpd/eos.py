@@ -78,7 +78,8 @@ class EquationOfState:
         m = np.asarray(m, dtype=float)
         label = f"{type(self).__name__}{where}"
         if m.size == 0 or not np.all(np.isfinite(m) & (m > 0)):
-            raise InputError(f"{label}: particle mass m = {m!r}: must be finite and > 0")
+            raise InputError(f"{label}: particle mass m = {m!r}: must be finite and > 0",
+                             param="eos")
         c = self.min_fluid_heat_capacity()
         mmin = float(np.min(m))
         if mmin * c - 1.5 * self.corr <= 0.0:
@@ -86,7 +87,7 @@ class EquationOfState:
                 f"{label}: particle heat capacity C = m c - 1.5 = {mmin!r} * {c:.6g} - 1.5 = "
                 f"{mmin * c - 1.5:.6g} <= 0 for particle mass m = {mmin!r}: with "
                 f"kinetic_correction=True C = m c - 1.5 must be > 0; use larger particles "
-                f"(m > {1.5 / c:.6g}) or kinetic_correction=False")
+                f"(m > {1.5 / c:.6g}) or kinetic_correction=False", param="eos")
         return m
 
     # -- public NumPy API
@@ -97,7 +98,8 @@ class EquationOfState:
             vals = ", ".join(f"{n} = {float(np.broadcast_to(a, out.shape).ravel()[k])!r}"
                              for n, a in args)
             raise InputError(f"{type(self).__name__}.{method}: {vals} (entry {k}) lies outside "
-                             f"the domain of the equation of state ({self._domain()})")
+                             f"the domain of the equation of state ({self._domain()})",
+                             param="eos")
         return out
 
     def _inputs(self, x, rho, m):

@@ -126,8 +126,8 @@ class SPH(Integrator):
                    f"{float(s.density[first])!r}, T = {float(T[first])!r})")
             if where == "initial state":
                 raise InputError(f"{type(self).__name__}: {msg}; give internal energies inside "
-                                 "the domain of the equation of state")
-            raise SimulationError(f"{msg}; {HINT}", sim.step + 1)
+                                 "the domain of the equation of state", param="eos")
+            raise SimulationError(f"{msg}; {HINT}", sim.step + 1, kind="internal_energy")
         k = sdpd_forces_parallel if sim.nlist.threaded() else sdpd_forces
         k(s.positions, s.masses, s.typeid, sim.box.L, sim.box.periodic_array, sim.nlist.nbr,
           sim.nlist.count, sim.cut_sq, self.model.kernel, self.model.h, s.density, P,
@@ -162,7 +162,7 @@ class SPH(Integrator):
             raise SimulationError(f"{nbad} particle(s) left the domain of their equation of "
                                   f"state in the isentropic update (first: tag {s.tags[first]}, "
                                   f"density = {float(s.density[first])!r}); {HINT}",
-                                  sim.step + 1)
+                                  sim.step + 1, kind="internal_energy")
         self._forces(sim, where="verlet")
         kick(s.velocities, s.forces, inv_m, 0.5 * dt)
 
@@ -268,11 +268,11 @@ class SDPDShardlow(SPH):
         if c[CNT_INVALID] > old[CNT_INVALID]:
             raise SimulationError(f"{c[CNT_INVALID] - old[CNT_INVALID]} pair(s) met an invalid "
                                   f"state or a heat-capacity correction d_ij >= 1 (first: tag "
-                                  f"{tag}); {HINT}", sim.step + 1)
+                                  f"{tag}); {HINT}", sim.step + 1, kind="internal_energy")
         if not self.metropolized and c[CNT_MECH_NEGATIVE] > old[CNT_MECH_NEGATIVE]:
             raise SimulationError(f"a pair move would have taken the internal energy of "
                                   f"particle tag {tag} out of its equation of state's domain "
-                                  f"(the move was not applied); {HINT}", sim.step + 1)
+                                  f"(the move was not applied); {HINT}", sim.step + 1, kind="internal_energy")
 
     def step(self, sim):
         """One step (see the class docstring for the order)."""

@@ -47,7 +47,11 @@ class SDPDModel:
 
     def __init__(self, smoothing_length, eos, viscosity=None, kernel="lucy",
                  frozen_types=()):
-        self.h = v.positive_real("SDPDModel.smoothing_length", smoothing_length)
+        try:
+            self.h = v.positive_real("SDPDModel.smoothing_length", smoothing_length)
+        except InputError as exc:
+            exc.param = "smoothing_length"
+            raise
         self.kernel_name = kernel
         self.kernel = kernel_id(kernel, "SDPDModel.kernel")
         self.eos = eos if isinstance(eos, EquationsOfState) else EquationsOfState(eos)

@@ -169,10 +169,11 @@ class Exp6(PairForce):
             ri = rmax
         elif ri < rmax * (1.0 - 1e-12) or ri > rm:
             raise InputError(f"{where}.r_inner = {values['r_inner']!r}: must lie in [r_max, r_m] = "
-                             f"[{rmax:.10g}, {rm:.10g}] (r_max: where U has its maximum; F >= 0 there)")
+                             f"[{rmax:.10g}, {rm:.10g}] (r_max: where U has its maximum; F >= 0 there)",
+                             param="r_inner")
         rc = values["r_cut"] if values["r_cut"] > 0.0 else 2.5 * rm
         if rc <= ri:
-            raise InputError(f"{where}.r_cut = {rc!r}: must be > r_inner = {ri:.10g}")
+            raise InputError(f"{where}.r_cut = {rc!r}: must be > r_inner = {ri:.10g}", param="r_cut")
         k = values["inner_stiffness"]
         if k <= 0.0:
             k = 3.0 * alpha * alpha * eps / ((alpha - 6.0) * rm * rm) * math.exp(alpha * (1.0 - ri / rm))

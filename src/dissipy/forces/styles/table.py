@@ -291,9 +291,11 @@ def load_table(values: dict, where: str):
     rc = values["r_cut"]
     if rc > 0.0:
         if rc > r[-1] * (1.0 + 1e-12):
-            raise InputError(f"{where}.r_cut = {rc!r}: beyond the table, whose last r is {float(r[-1])!r}")
+            raise InputError(f"{where}.r_cut = {rc!r}: beyond the table, whose last r is {float(r[-1])!r}",
+                             param="r_cut")
         if rc <= r[0]:
-            raise InputError(f"{where}.r_cut = {rc!r}: must be > the first tabulated r = {float(r[0])!r}")
+            raise InputError(f"{where}.r_cut = {rc!r}: must be > the first tabulated r = {float(r[0])!r}",
+                             param="r_cut")
     return r, u, f
 
 
@@ -325,9 +327,13 @@ def resample(r, u, f, npoints: int = 0):
 class _TableParameters(TypePairParameters):
     """Per-field checks, then the cross-field ones (source, lengths, monotonic r, file contents)."""
 
-    def _validate(self, where, values):
-        out = super()._validate(where, values)
-        load_table(out, where)
+    def _validate(self, where, values, pair=None):
+        out = super()._validate(where, values, pair)
+        try:
+            load_table(out, where)
+        except InputError as exc:
+            exc.pair = getattr(exc, "pair", None) or pair
+            raise
         return out
 
 
