@@ -154,3 +154,38 @@ def pair_styles_table(classes) -> str:
 
 __all__ = ["Param", "REQUIRED", "spec", "kinds", "layout", "indices", "pack_row",
            "markdown_table", "pair_styles_table"]
+
+
+# ------------------------------------------------------------------------- docs/input.md
+def docs_tables() -> dict:
+    """The generated tables of ``docs/input.md``, by marker name."""
+    from .dpde_thermostat import DPDEThermostat
+    from .styles import STYLES
+    from .thermostat import DPDThermostat
+
+    return {"pair": pair_styles_table(STYLES.values()),
+            "thermostat": markdown_table(DPDThermostat.PARAMS),
+            "dpde_thermostat": markdown_table(DPDEThermostat.PARAMS)}
+
+
+def update_docs(text: str) -> str:
+    """``text`` with each ``<!-- params:NAME -->`` ... ``<!-- /params:NAME -->`` block
+    replaced by the generated table ``NAME``."""
+    for name, table in docs_tables().items():
+        start, end = f"<!-- params:{name} -->", f"<!-- /params:{name} -->"
+        i, j = text.index(start) + len(start), text.index(end)
+        text = text[:i] + "\n" + table + "\n" + text[j:]
+    return text
+
+
+if __name__ == "__main__":  # python -m dissipy.forces.declare docs/input.md
+    import sys
+
+    path = sys.argv[1]
+    with open(path, encoding="utf-8") as f:
+        old = f.read()
+    new = update_docs(old)
+    if new != old:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(new)
+    print(f"{path}: {'updated' if new != old else 'up to date'}")
