@@ -38,12 +38,6 @@ from ..dynamics import registry as integrator_registry
 from ..errors import InputError
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_styles
 
-#: unit kind of every pair parameter of the DPD and DPDE thermostats, derived from their
-#: declarations (``sqrt(...)``: the square root of that dimension; sigma^2 = 2 gamma k_B T is a
-#: friction times an energy)
-THERMOSTAT_PARAMETER_KINDS = declare.kinds(DPDThermostat.PARAMS)
-DPDE_THERMOSTAT_PARAMETER_KINDS = declare.kinds(DPDEThermostat.PARAMS)
-
 NONSTOCHASTIC_OK = ("velocity_verlet", "groot_warren")
 
 

@@ -192,7 +192,8 @@ class _DPDEIntegrator(Integrator):
             what = (f"a pair move would have made the internal energy of particle tag {tag} "
                     f"negative (the move was not applied)" if self.sequential else
                     f"the internal energy of particle tag {tag} became <= 0")
-            raise SimulationError(f"internal energy <= 0: {what}; {HINT}", step, kind="internal_energy")
+            raise SimulationError(f"internal energy <= 0: {what}; {HINT}", step,
+                                  kind="internal_energy")
         self._checked = c.copy()
 
     def project(self, sim) -> None:
@@ -216,7 +217,8 @@ class _DPDEIntegrator(Integrator):
         if not target > 0.0:
             raise SimulationError(f"energy projection refused: E_0 - E_pot - E_kin = {target!r} "
                                   f"<= 0 (the internal energies would become <= 0); reduce "
-                                  f"the timestep or run without projection", sim.step + 1, kind="internal_energy")
+                                  f"the timestep or run without projection", sim.step + 1,
+                                  kind="internal_energy")
         scale = target / e_int
         b = np.empty(s.n)
         bad, first = inverse_temperatures(eps * scale, s.typeid, self.law_kind, self.law_row,

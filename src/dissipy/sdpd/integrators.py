@@ -272,7 +272,8 @@ class SDPDShardlow(SPH):
         if not self.metropolized and c[CNT_MECH_NEGATIVE] > old[CNT_MECH_NEGATIVE]:
             raise SimulationError(f"a pair move would have taken the internal energy of "
                                   f"particle tag {tag} out of its equation of state's domain "
-                                  f"(the move was not applied); {HINT}", sim.step + 1, kind="internal_energy")
+                                  f"(the move was not applied); {HINT}", sim.step + 1,
+                                  kind="internal_energy")
 
     def step(self, sim):
         """One step (see the class docstring for the order)."""
