@@ -38,6 +38,9 @@ class InputError(ValueError):
         self.pair = pair
         self.owner = owner
 
+    def __reduce__(self):  # keep the data through pickling (worker processes)
+        return (_rebuild, (type(self), self.args, self.__dict__))
+
 
 class SimulationError(RuntimeError):
     """The run cannot continue: the state became invalid at some step (``kind``: what)."""
@@ -47,3 +50,14 @@ class SimulationError(RuntimeError):
         assert kind in SIMULATION_ERROR_KINDS, kind
         self.step = step
         self.kind = kind
+
+    def __reduce__(self):
+        return (_rebuild, (type(self), self.args, self.__dict__))
+
+
+def _rebuild(cls, args, state):
+    """Unpickle an error without calling its ``__init__`` again."""
+    exc = cls.__new__(cls)
+    exc.args = args
+    exc.__dict__.update(state)
+    return exc

@@ -122,3 +122,12 @@ def test_the_run_hint_follows_the_kind():
     assert "lattice" in _hint(SimulationError("left the box; temperature", 1, kind="nan"))
     with pytest.raises(AssertionError):
         SimulationError("x", 1, kind="no such kind")
+
+
+def test_errors_keep_their_data_through_pickling():
+    import pickle
+
+    e = pickle.loads(pickle.dumps(SimulationError("boom", 3, kind="left_box")))
+    assert (str(e), e.step, e.kind) == ("step 3: boom", 3, "left_box")
+    e = pickle.loads(pickle.dumps(InputError("bad", param="r_cut", pair=("A", "B"))))
+    assert (str(e), e.param, e.pair) == ("bad", "r_cut", ("A", "B"))
