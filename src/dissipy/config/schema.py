@@ -38,8 +38,6 @@ from ..dynamics import registry as integrator_registry
 from ..errors import InputError
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_styles
 
-NONSTOCHASTIC_OK = ("velocity_verlet", "groot_warren")
-
 
 class Strict(BaseModel):
     """Base of every section: unknown keys rejected, no silent type coercion."""
