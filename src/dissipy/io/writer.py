@@ -64,7 +64,7 @@ class Writer(ABC):
         """The writer of a validated ``[output.<name>]`` ``section``, or ``None`` when off.
 
         ``cfg`` is the whole validated input, ``sim`` the built simulation, ``units`` the
-        input's :class:`~dissipy.config.units.UnitSystem`. The default reads
+        input's :class:`~dissipy.units.UnitSystem`. The default reads
         ``section.every`` (0: off). Raise :class:`~dissipy.config.errors.ConfigError` for
         a value that only the simulation can check.
         """
@@ -83,7 +83,7 @@ class Writer(ABC):
         if units is not None and self.units is None:
             self.units = units
         if self.units is None:
-            from ..config.units import UnitSystem
+            from ..units import UnitSystem
             self.units = UnitSystem("reduced")
         if self.path is None:
             if self.filename is None:
