@@ -77,6 +77,7 @@ from ..config import schema
 from ..config.build import build_simulation
 from ..config.loader import load_text, validate
 from ..dynamics import steps
+from ..dynamics import registry
 from ..dynamics.integrators import LangevinBAOAB, VelocityVerlet
 from ..dynamics.minimize import relax_overlaps
 from ..errors import InputError, SimulationError
@@ -164,9 +165,10 @@ def cache_location() -> dict:
 # ----------------------------------------------------------------------------- tiny inputs
 # Every group below (but ``molecules`` and ``noise``) builds its simulations from input data
 # through the builders of ``dissipy run`` (``config.loader.validate``, ``build_simulation``),
-# so it compiles what an input file compiles; the integrators come from the schema's registry
-# of ``dynamics.integrator`` names, grouped by what they need (DPD thermostat pairs, DPDE
-# thermostat pairs and state laws, an SDPD model).
+# so it compiles what an input file compiles; the integrators come from the one registry of
+# ``dynamics.integrator`` names (:mod:`dissipy.dynamics.registry`), by group (what an input
+# with them takes: DPD thermostat pairs, a Langevin friction, DPDE thermostat pairs and state
+# laws, an SDPD model), so a newly registered scheme is warmed up without a change here.
 SEED = 12345
 SOFT = {"types": ["A", "A"], "a": 25.0, "r_cut": 1.0}
 DPD_PAIR = {"types": ["A", "A"], "gamma": 4.5, "r_cut": 1.0}
@@ -188,19 +190,10 @@ EOS = {"ideal_gas": {"kind": "ideal_gas", "heat_capacity": 20.0, "gas_constant":
                          "exponent": 4.0, "gruneisen": 0.5, "heat_capacity": 20.0}}
 
 
-def _family(name: str) -> str:
-    """``"plain"``, ``"dpd"`` (DPD thermostat pairs), ``"dpde"`` or ``"sdpd"``."""
-    if name in schema.SDPD_INTEGRATOR_NAMES:
-        return "sdpd"
-    if name in schema.DPDE_INTEGRATOR_NAMES:
-        return "dpde"
-    return "dpd" if "thermostat" in schema.DYNAMICS_MODELS[name].model_fields else "plain"
-
-
-def integrators(family: str) -> list:
-    """The ``dynamics.integrator`` names of one family, in the schema's order."""
-    names = list(schema.DYNAMICS_MODELS) + list(schema.SDPD_INTEGRATOR_NAMES)
-    return [n for n in names if _family(n) == family]
+def integrators(group: str) -> tuple:
+    """The ``dynamics.integrator`` names of one registry group (``dpd``, ``langevin``,
+    ``dpde``, ``sdpd``), in the registry's order."""
+    return registry.names(group)
 
 
 def _choices(name: str, key: str) -> tuple:
@@ -267,17 +260,15 @@ def _group_dpd(cases):
     for name in integrators("dpd"):
         for dynamics in _dpd_variants(name):
             _run(_input(dynamics))
-        cases.append(f"{name} ({', '.join(_choices(name, 'splitting')) or 'one splitting'}; "
-                     f"gamma_perp, uniform noise)")
+        cases += [f"{name} {s}" for s in _choices(name, "splitting")] or [name]
+    cases.append("gamma_perp and uniform noise (every DPD integrator)")
     _run(_input({"integrator": "shardlow", "thermostat": [DPD_PAIR]}, pair={}))
     cases.append("a thermostat alone (no conservative pair)")
-    for name in integrators("plain"):
+    for name in integrators("langevin"):
         _run(_input({"integrator": name}))
-        if "gamma" in schema.DYNAMICS_MODELS[name].model_fields:
-            _run(_input({"integrator": name, "gamma": {"A": 1.0, "B": 2.0}, "noise": "uniform"},
-                        types=("A", "B"),
-                        pair={"soft": [{**SOFT, "types": [["A", "B"], ["A", "B"]]}]}))
-        cases.append(name)
+        _run(_input({"integrator": name, "gamma": {"A": 1.0, "B": 2.0}, "noise": "uniform"},
+                    types=("A", "B"), pair={"soft": [{**SOFT, "types": [["A", "B"], ["A", "B"]]}]}))
+        cases.append(f"{name} (one friction and one per type; Gaussian and uniform noise)")
     cases.append("euler_maruyama (Python API only): pure NumPy, nothing to compile")
 
 
