@@ -5,7 +5,8 @@ fails here even when the import sits inside a function that no other test calls.
 
 Layers, lowest first; a module may import its own layer and the layers below it only:
 
-0. **base**: ``errors``, ``validation``, ``units``, ``kernels``, ``_numba_setup``, ``triggers``
+0. **base**: ``errors``, ``validation``, ``units``, ``kernels``, ``_numba_setup``, ``triggers``,
+   ``input_types``
    (used by all)
 1. **engine**: state, neighbor, random, forces, dynamics, statelaws, analysis, sdpd, molecules,
    reaction, shock (physics), parametrize (force matching and relaxation fits), simulation,
@@ -27,7 +28,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "dissipy"
 
 LAYERS = {
-    "base": ("errors", "validation", "units", "kernels", "_numba_setup", "triggers"),
+    "base": ("errors", "validation", "units", "kernels", "_numba_setup", "triggers",
+             "input_types"),
     "engine": ("state", "neighbor", "random", "forces", "dynamics", "statelaws", "analysis",
                "sdpd", "molecules", "reaction", "shock", "parametrize", "simulation",
                "operations"),

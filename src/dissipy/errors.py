@@ -12,6 +12,9 @@ the message: an :class:`InputError` its ``key`` (an input-file key path, set by
 raised it); a :class:`SimulationError` its ``kind`` (one of :data:`SIMULATION_ERROR_KINDS`).
 """
 
+from dataclasses import dataclass
+
+
 #: what a :class:`SimulationError` is about
 SIMULATION_ERROR_KINDS = (
     "nan",              # positions or velocities became NaN or infinite
@@ -61,3 +64,61 @@ def _rebuild(cls, args, state):
     exc.args = args
     exc.__dict__.update(state)
     return exc
+
+
+# ------------------------------------------------------------------- input problems
+_MISSING = object()
+MAX_SHOWN = 20
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with the input.
+
+    Parameters
+    ----------
+    path : str
+        Key path, e.g. ``"dynamics.timestep"`` or ``"pair.soft[0].a"`` (empty: the whole file).
+    message : str
+        What is wrong and what would be valid.
+    value : object, optional
+        The offending value, shown as ``path = value``.
+    """
+
+    path: str
+    message: str
+    value: object = _MISSING
+
+    def __str__(self) -> str:
+        where = self.path or "input"
+        if self.value is not _MISSING:
+            shown = repr(self.value)
+            if len(shown) > 60:
+                shown = shown[:57] + "..."
+            where = f"{where} = {shown}"
+        return f"{where}: {self.message}"
+
+
+class ConfigError(InputError):
+    """The input cannot be run; ``problems`` lists everything found.
+
+    Parameters
+    ----------
+    problems : list of Problem
+    source : str
+        The input file (for the heading).
+    """
+
+    def __init__(self, problems, source: str = "input"):
+        self.problems = list(problems)
+        self.source = source
+        super().__init__(self.render())
+
+    def render(self) -> str:
+        """The one-screen message: a heading, then one line per problem."""
+        n = len(self.problems)
+        head = f"{self.source}: {n} problem{'s' if n != 1 else ''} found"
+        lines = [head] + [f"  {p}" for p in self.problems[:MAX_SHOWN]]
+        if n > MAX_SHOWN:
+            lines.append(f"  ... and {n - MAX_SHOWN} more")
+        return "\n".join(lines)

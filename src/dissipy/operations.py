@@ -17,14 +17,13 @@ file on its first write (or call its ``open`` first).
 """
 
 from .triggers import Periodic, as_trigger
+from .errors import InputError
 
 
 class Callback:
     """``fn(sim)`` called after the steps where ``trigger`` fires."""
-
     def __init__(self, fn, trigger):
         if not callable(fn):
-            from .errors import InputError
             raise InputError(f"callback: {fn!r} is not callable (expected fn(sim))")
         self.fn = fn
         self.trigger = as_trigger(trigger, "callback trigger")
@@ -66,7 +65,6 @@ class Operations:
     def add_writer(self, writer):
         """Attach ``writer`` (a :class:`dissipy.io.Writer`); returns it."""
         if not (callable(getattr(writer, "write", None)) and hasattr(writer, "trigger")):
-            from .errors import InputError
             raise InputError(f"writer: {writer!r} is not a dissipy.io.Writer (it needs "
                              "write(sim) and a trigger)")
         self.writers.append(writer)

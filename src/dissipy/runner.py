@@ -48,7 +48,6 @@ _NEVER = 2**62
 @dataclass
 class RunResult:
     """How a run ended: ``exit_code`` (0, 1 failure, 130/143 signal), a message, the step."""
-
     exit_code: int
     message: str
     step: int
@@ -66,10 +65,8 @@ class RunResult:
 class _Stop(Exception):
     """Raised from the per-step callback when a signal asked the run to stop."""
 
-
 class NullProgress:
     """Progress reporting that says nothing (the interface the runner calls)."""
-
     interval = None
 
     def start(self, total: int, done: int, n_particles: int, label: str = "") -> None:
@@ -203,7 +200,7 @@ class Runner:
                     raise SimulationError(
                         f"{int(out.sum())} particle(s) left the box along non-periodic axis "
                         f"{'xyz'[d]} (first: tag {int(sim.state.tags[k])} at "
-                        f"{pos[k].tolist()})", sim.step)
+                        f"{pos[k].tolist()})", sim.step, kind="left_box")
         t = kinetic_temperature(sim.state, sim.integrator.conserves_momentum)
         if t > self.max_temperature:
             u = self.units
@@ -211,7 +208,7 @@ class Runner:
                 f"the kinetic temperature exploded: T_kin = "
                 f"{u.from_internal(t, 'temperature'):.6g} {u.label('temperature')} > "
                 f"run.max_temperature = {u.from_internal(self.max_temperature, 'temperature'):.6g}",
-                sim.step)
+                sim.step, kind="temperature")
 
     def _write(self, k):
         sim = self.sim
@@ -411,7 +408,7 @@ def resume(directory, overrides=(), progress=None, on_directory=None) -> RunResu
         raise ConfigError([Problem("--resume", str(exc))], source) from None
     cfg = load_text(ck.input_text, source, overrides, check_files=False)
     notes = []
-    import numba
+    import numba  # lazy: numba takes ~0.5 s to import; keeps this module light
 
     if ck.threads and ck.threads != numba.get_num_threads():
         notes.append(f"note: the checkpoint was written with {ck.threads} threads and this run "

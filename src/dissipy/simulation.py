@@ -32,6 +32,10 @@ from .neighbor.verlet import NeighborList
 from .state.box import Box
 from .state.state import State
 from .forces.driver import pair_forces, pair_forces_parallel
+from .dynamics.modifiers import Modifier
+from .operations import Operations
+from .molecules.topology import Topology
+from .molecules.bonded import harmonic_angles, harmonic_bonds
 
 
 @contextmanager
@@ -84,7 +88,6 @@ class Simulation:
             if not isinstance(f, PairForce):
                 raise InputError(f"forces[{k}]: expected a pair force, got {type(f).__name__}")
         self.integrator = integrator
-        from .dynamics.modifiers import Modifier
         self.modifiers = list(modifiers)
         for k, m in enumerate(self.modifiers):
             if not isinstance(m, Modifier):
@@ -154,7 +157,6 @@ class Simulation:
         self.topology = topology
         self.bonded = None
         if topology is not None:
-            from .molecules.topology import Topology
             if not isinstance(topology, Topology):
                 raise InputError(f"topology: expected a dissipy.molecules.Topology, got "
                                  f"{type(topology).__name__}")
@@ -166,7 +168,6 @@ class Simulation:
         self.virial = np.zeros((2, 6))
         self.virial_has_thermostat = False
         self.inv_mass = 1.0 / state.masses
-        from .operations import Operations
         self.callbacks = []
         #: callbacks and writers run after each step (``operations.callbacks`` is
         #: :attr:`callbacks`)
@@ -235,7 +236,6 @@ class Simulation:
 
         Their virial is added to both rows of ``self.virial`` (conservative and all forces).
         """
-        from .molecules.bonded import harmonic_angles, harmonic_bonds
         s, b = self.state, self.bonded
         w = np.zeros(6)
         energy = harmonic_bonds(s.positions, self.box.L, self.box.periodic_array,

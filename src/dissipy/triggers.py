@@ -12,11 +12,11 @@ can advance straight to it::
 from abc import ABC, abstractmethod
 
 from . import validation as v
+from .errors import InputError
 
 
 class Trigger(ABC):
     """Base of the triggers: ``trigger(step) -> bool`` and :meth:`next_after`."""
-
     @abstractmethod
     def __call__(self, step: int) -> bool:
         """Whether the operation acts at ``step``."""
@@ -67,6 +67,5 @@ def as_trigger(value, name: str = "trigger") -> Trigger:
         return value
     if isinstance(value, (int,)) and not isinstance(value, bool):
         return Periodic(value)
-    from .errors import InputError
     raise InputError(f"{name} = {value!r}: expected a dissipy.triggers.Trigger (e.g. "
                      "Periodic(100)) or a period in steps")

@@ -44,6 +44,14 @@ from .schema import (SDPD_PARAMETER_KINDS, FileFill, IdealGasInput, IdealLawInpu
                      TaitInput, given_parameters, is_dpde, is_sdpd, pair_entries,
                      pair_parameter_kinds)
 from ..units import SYSTEMS, UnitSystem
+from ..io.checkpoint import read_checkpoint_state
+from ..state.readers import read_gsd_state
+from ..dynamics.walls import Wall
+from ..reaction import Arrhenius, Reaction, ReactivePotential
+from ..sdpd.body_force import BodyForce
+from ..sdpd import FreeEnergy, IdealGas, MieGruneisen, Tait
+from ..sdpd import SDPDModel
+from ..sdpd import channel_state, fluid_state
 
 #: streams of :func:`derived_seed`
 SEED_EQUILIBRATE, SEED_VELOCITIES, SEED_INTERNAL = 1, 2, 3
@@ -117,8 +125,6 @@ def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progre
 
 
 def _fill(cfg, units, progress=None):
-    from ..io.checkpoint import read_checkpoint_state
-    from ..state.readers import read_gsd_state
 
     s = cfg.system
     fill = s.fill
@@ -162,8 +168,6 @@ def _fill(cfg, units, progress=None):
 
 def _box_walls(box):
     """Fixed walls at both ends of every non-periodic axis (keeps a relaxation inside)."""
-    from ..dynamics.walls import Wall
-
     return [Wall(side, axis, 0.0, name=f"edge_{axis}_{side}")
             for d, axis in enumerate("xyz") if not box.periodic[d] for side in ("lo", "hi")]
 
@@ -195,8 +199,6 @@ def simulation_error_key(exc, modifiers=(), sdpd: bool = False) -> str:
 
 def build_reaction(cfg, units: UnitSystem, problems: list) -> list:
     """The ``[reaction]`` of the input: ``[ReactivePotential?, Reaction]`` (or ``[]``)."""
-    from ..reaction import Arrhenius, Reaction, ReactivePotential
-
     r = getattr(cfg, "reaction", None)
     if r is None:
         return []
@@ -234,8 +236,6 @@ def build_reaction(cfg, units: UnitSystem, problems: list) -> list:
 def build_modifiers(cfg, units: UnitSystem, problems: list) -> list:
     """The ``[[walls]]`` of the input as :class:`dissipy.shock.Wall` objects, the
     ``[[body_forces]]`` as :class:`dissipy.sdpd.BodyForce`, then the ``[reaction]`` modifiers."""
-    from ..sdpd.body_force import BodyForce
-    from ..dynamics.walls import Wall
 
     out = []
     for k, w in enumerate(cfg.walls):
@@ -497,8 +497,6 @@ def read_free_energy_table(path) -> dict:
 
 def _build_eos(spec, corr: bool, units: UnitSystem):
     """One equation of state of a ``[sdpd.eos.<type>]`` table."""
-    from ..sdpd import FreeEnergy, IdealGas, MieGruneisen, Tait
-
     kw = {"kinetic_correction": corr}
     if isinstance(spec, IdealGasInput):
         return IdealGas(_sdpd(spec.heat_capacity, "heat_capacity", units),
@@ -529,8 +527,6 @@ def _build_eos(spec, corr: bool, units: UnitSystem):
 
 def build_sdpd_model(cfg, units: UnitSystem, problems: list):
     """The :class:`dissipy.sdpd.SDPDModel` of ``[sdpd]`` (None on problems)."""
-    from ..sdpd import SDPDModel
-
     sd = cfg.sdpd
     names = list(cfg.system.types)
     eos = {}
@@ -575,7 +571,6 @@ def build_sdpd_model(cfg, units: UnitSystem, problems: list):
 def build_sdpd_state(cfg, units: UnitSystem, model):
     """``(State, Box)`` of ``[system.sdpd_fluid]``: :func:`dissipy.sdpd.fluid_state`, or
     :func:`~dissipy.sdpd.channel_state` with a wall; type ids in ``system.types`` order."""
-    from ..sdpd import channel_state, fluid_state
 
     fl = cfg.system.sdpd_fluid
     names = list(cfg.system.types)

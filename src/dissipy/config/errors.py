@@ -6,67 +6,11 @@ cross-checks, then the API objects' own checks) and renders them on one screen.
 
 import types
 import typing
-from dataclasses import dataclass
 
 from pydantic import BaseModel
 
-from ..errors import InputError
-
-_MISSING = object()
-MAX_SHOWN = 20
-
-
-@dataclass(frozen=True)
-class Problem:
-    """One thing wrong with the input.
-
-    Parameters
-    ----------
-    path : str
-        Key path, e.g. ``"dynamics.timestep"`` or ``"pair.soft[0].a"`` (empty: the whole file).
-    message : str
-        What is wrong and what would be valid.
-    value : object, optional
-        The offending value, shown as ``path = value``.
-    """
-
-    path: str
-    message: str
-    value: object = _MISSING
-
-    def __str__(self) -> str:
-        where = self.path or "input"
-        if self.value is not _MISSING:
-            shown = repr(self.value)
-            if len(shown) > 60:
-                shown = shown[:57] + "..."
-            where = f"{where} = {shown}"
-        return f"{where}: {self.message}"
-
-
-class ConfigError(InputError):
-    """The input cannot be run; ``problems`` lists everything found.
-
-    Parameters
-    ----------
-    problems : list of Problem
-    source : str
-        The input file (for the heading).
-    """
-
-    def __init__(self, problems, source: str = "input"):
-        self.problems = list(problems)
-        self.source = source
-        super().__init__(self.render())
-
-    def render(self) -> str:
-        """The one-screen message: a heading, then one line per problem."""
-        n = len(self.problems)
-        head = f"{self.source}: {n} problem{'s' if n != 1 else ''} found"
-        lines = [head] + [f"  {p}" for p in self.problems[:MAX_SHOWN]]
-        if n > MAX_SHOWN:
-            lines.append(f"  ... and {n - MAX_SHOWN} more")
-        return "\n".join(lines)
+# Problem and ConfigError live with the other errors (the file formats raise them too)
+from ..errors import _MISSING, MAX_SHOWN, ConfigError, Problem  # noqa: F401
 
 
 # --------------------------------------------------------------------- pydantic -> Problem

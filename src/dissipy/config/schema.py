@@ -31,38 +31,21 @@ tables are generated from the declarations, :mod:`dissipy.forces.declare`).
 import functools
 from typing import Annotated, Literal, Union
 
-from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, create_model,
+from pydantic import (Field, PrivateAttr, create_model,
                       field_validator)
 
 from ..dynamics import registry as integrator_registry
 from ..errors import InputError
+from ..input_types import (Bools3, Cells3, Lengths3, NonNegInt, NonNegReal, PosInt,  # noqa: F401
+                           PosReal, Real, Reals3, Seed, Strict, TypeName, TypePair,
+                           TypeSelector)
+from ..io.sections import (CheckpointOutput, Periodic, ProfilesOutput, RDFOutput,
+                           ThermoOutput, TrajectoryOutput)
+from ..io.writer import registered_writers
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_styles
 
 
-class Strict(BaseModel):
-    """Base of every section: unknown keys rejected, no silent type coercion."""
-
-    model_config = ConfigDict(extra="forbid", strict=True)
-
-
-def _broadcast3(value):
-    """A single number (or bool) stands for the same value on the three axes."""
-    return [value] * 3 if isinstance(value, (int, float, bool)) else value
-
-
-PosReal = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegReal = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Real = Annotated[float, Field(allow_inf_nan=False)]
-NonNegInt = Annotated[int, Field(ge=0)]
-PosInt = Annotated[int, Field(ge=1)]
-Seed = Annotated[int, Field(ge=0, lt=2**32)]
-Lengths3 = Annotated[list[PosReal], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
-Reals3 = Annotated[list[Real], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
-Bools3 = Annotated[list[bool], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
-Cells3 = Annotated[list[PosInt], BeforeValidator(_broadcast3), Field(min_length=3, max_length=3)]
-TypeName = Annotated[str, Field(min_length=1)]
-TypeSelector = Union[TypeName, Annotated[list[TypeName], Field(min_length=1)]]
-TypePair = Annotated[list[TypeSelector], Field(min_length=2, max_length=2)]
+# the field types and the strict base shared with the writers' sections (dissipy.input_types)
 
 
 # ------------------------------------------------------------------------------------ system
@@ -332,44 +315,6 @@ class Run(Strict):
     max_temperature: PosReal | None = None  # [temperature]; default 10 x the target
 
 
-class Periodic(Strict):
-    """A writer that fires every ``every`` steps (0: off)."""
-
-    every: NonNegInt = 0
-
-
-class ThermoOutput(Periodic):
-    """``thermo.csv``."""
-
-    every: NonNegInt = 100
-
-
-class TrajectoryOutput(Periodic):
-    """``trajectory.gsd``."""
-
-    every: NonNegInt = 1000
-
-
-class CheckpointOutput(Periodic):
-    """``checkpoint.h5`` (always also at the end and on interruption)."""
-
-
-class RDFOutput(Periodic):
-    """g(r) sampling into ``rdf.csv``."""
-
-    r_max: PosReal | None = None         # [length]; default min(3 r_cut, half the box)
-    bins: PosInt = 100
-    types: TypePair | None = None        # a type pair; default all particles
-
-
-class ProfilesOutput(Periodic):
-    """Profiles binned along an axis, one ``profiles/profile_<step>.csv`` per output time."""
-
-    axis: Literal["x", "y", "z"] = "x"
-    bin_width: PosReal | None = None     # [length]; or:
-    bins: PosInt | None = None           # number of bins over the box; default bin_width 1 r_c
-
-
 class Output(Strict):
     """What is written, and where.
 
@@ -397,7 +342,6 @@ def _output_model(sections: tuple):
 
 def output_model():
     """:class:`Output` with a section for every registered writer (``dissipy.io.writer``)."""
-    from ..io.writer import registered_writers
     sections = []
     for name, cls in registered_writers().items():
         if name in Output.model_fields:

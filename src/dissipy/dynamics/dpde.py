@@ -36,6 +36,7 @@ from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep, dpde_sweep_par
 from ..statelaws import StateLaws
 from .integrators import Integrator
 from .steps import advance, drift, inverse_temperatures, kick
+from .registry import classes
 
 HINT = "use the Metropolized scheme (DPDEMetropolis) or a smaller timestep"
 
@@ -449,7 +450,6 @@ class DPDEVerlet(_DPDEIntegrator):
 def __getattr__(name):
     # DPDE_INTEGRATORS: the "dpde" group of the registry (:mod:`.registry`), not a list here
     if name == "DPDE_INTEGRATORS":
-        from .registry import classes
 
         return classes("dpde")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

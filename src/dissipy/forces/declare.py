@@ -159,6 +159,7 @@ __all__ = ["Param", "REQUIRED", "spec", "kinds", "layout", "indices", "pack_row"
 # ------------------------------------------------------------------------- docs/input.md
 def docs_tables() -> dict:
     """The generated tables of ``docs/input.md``, by marker name."""
+    # lazy: deferred: the style modules import this one (they declare their parameters with it)
     from .dpde_thermostat import DPDEThermostat
     from .styles import STYLES
     from .thermostat import DPDThermostat

@@ -24,6 +24,7 @@ NPARAM = 8
 
 
 def _registry() -> dict:
+    # lazy: deferred: the style modules import this one (their classes derive from PairForce)
     from .styles import STYLES
 
     return STYLES

@@ -56,7 +56,6 @@ VERSION = 1
 @dataclass
 class Checkpoint:
     """Contents of a checkpoint file (see the module docstring)."""
-
     step: int
     noise_step: int
     seed: int
@@ -123,7 +122,7 @@ def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None 
 
 
 def _write(tmp, sim, input_text, units, extra):
-    import numba
+    import numba  # lazy: numba takes ~0.5 s to import; keeps this module light
 
     s = sim.state
     with h5py.File(tmp, "w") as f:
@@ -223,8 +222,6 @@ def restore(sim, ck: Checkpoint) -> None:
 
 def read_checkpoint_state(path, type_names, units):
     """``(State, Box)`` saved in a dissipy checkpoint, in the input's internal units."""
-    from ..io.checkpoint import read_checkpoint
-
     ck = read_checkpoint(path)
     if ck.units != units.name:
         raise InputError(f"{path}: written in units = {ck.units!r}, but the input has "

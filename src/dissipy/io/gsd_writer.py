@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.thermo import has_internal_temperatures, internal_temperatures
-from ..config.schema import TrajectoryOutput
+from .sections import TrajectoryOutput
 from ..state.fields import FIELDS
 from .outdir import TRAJECTORY
 from .writer import Writer, register_writer
@@ -40,7 +40,7 @@ INTERNAL_TEMPERATURE = "log/particles/internal_temperature"
 
 
 def _frame(sim, units):
-    import gsd.hoomd
+    import gsd.hoomd  # lazy: gsd is needed only when a GSD file is read or written
 
     s = sim.state
     order = np.argsort(s.tags, kind="stable")
@@ -85,7 +85,7 @@ def _frame(sim, units):
 
 def truncate_after(path, step: int) -> None:
     """Keep only the frames with ``configuration.step <= step`` (rewritten atomically)."""
-    import gsd.hoomd
+    import gsd.hoomd  # lazy: gsd is needed only when a GSD file is read or written
 
     path = Path(path)
     with gsd.hoomd.open(str(path), "r") as t:
@@ -130,7 +130,7 @@ class GSDWriter(Writer):
 
     def open(self, directory=None, units=None, resume_step=None) -> None:
         """Create the file, or continue it after ``resume_step``."""
-        import gsd.hoomd
+        import gsd.hoomd  # lazy: gsd is needed only when a GSD file is read or written
 
         super().open(directory, units, resume_step)
         mode = "w"

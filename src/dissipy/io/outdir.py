@@ -10,7 +10,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..config.errors import ConfigError, Problem
+from ..errors import ConfigError, Problem
 
 THERMO = "thermo.csv"
 TRAJECTORY = "trajectory.gsd"

@@ -35,7 +35,7 @@ from .. import validation as v
 from ..units import UnitSystem
 from ..errors import InputError
 from ..analysis.profiles import AXIS_NAMES, COLUMNS, Profile, bin_profile, parse_axis
-from ..config.schema import ProfilesOutput
+from .sections import ProfilesOutput
 from ..triggers import Periodic
 from .writer import Writer, register_writer
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.rdf import RDFAccumulator
-from ..config.errors import ConfigError, Problem
-from ..config.schema import RDFOutput
+from ..errors import ConfigError, Problem
+from .sections import RDFOutput
 from ..triggers import Periodic
 from .outdir import RDF
 from .writer import Writer, register_writer

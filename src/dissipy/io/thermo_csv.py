@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..config.schema import ThermoOutput
+from .sections import ThermoOutput
 from .outdir import THERMO
 from .writer import Writer, register_writer
 

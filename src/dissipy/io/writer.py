@@ -21,6 +21,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..triggers import Periodic, as_trigger
+from ..units import UnitSystem
 
 _REGISTRY = {}
 
@@ -83,7 +84,6 @@ class Writer(ABC):
         if units is not None and self.units is None:
             self.units = units
         if self.units is None:
-            from ..units import UnitSystem
             self.units = UnitSystem("reduced")
         if self.path is None:
             if self.filename is None:

@@ -13,7 +13,7 @@ import os
 import numpy as np
 
 from ..analysis.thermo import has_internal_temperatures, internal_temperatures
-from ..config.schema import Periodic
+from .sections import Periodic
 from ..state.fields import FIELDS
 from .outdir import XYZ
 from .writer import Writer, register_writer
