@@ -181,6 +181,16 @@ class Simulation:
 
     # ----------------------------------------------------------------- steps used by integrators
     @property
+    def noise_step(self) -> int:
+        """The time level whose noise the forces and pair moves of the current step draw.
+
+        ``step + 1`` inside a step (the positions are at that level after the drift),
+        ``step`` between steps; part of the Philox counter (with the seed, stream and tags)
+        and of a checkpoint.
+        """
+        return self._noise_step
+
+    @property
     def position_time(self) -> float:
         """Time level of the positions after the current step's drift [time].
 

@@ -415,7 +415,7 @@ class DPDEVerlet(_DPDEIntegrator):
             s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
             sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq, sim.styles,
             sim.pair_params, sim.tables, self.params, s.internal_energy, self.law_kind,
-            self.law_row, self.law_table, self.timestep, sim.seed, sim._noise_step,
+            self.law_row, self.law_table, self.timestep, sim.seed, sim.noise_step,
             self.thermostat.gaussian, s.forces, sim.virial, s.internal_energy_rate,
             self.counters, sim.nlist.schedule)
         sim.potential_energy += sim.extra_forces(s.forces)

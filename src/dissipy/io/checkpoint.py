@@ -128,7 +128,7 @@ def _write(tmp, sim, input_text, units, extra):
     with h5py.File(tmp, "w") as f:
         f.attrs.update({
             "format": FORMAT, "version": VERSION, "dissipy_version": __version__,
-            "step": int(sim.step), "noise_step": int(sim._noise_step), "seed": int(sim.seed),
+            "step": int(sim.step), "noise_step": int(sim.noise_step), "seed": int(sim.seed),
             "units": units, "type_names": json.dumps(s.type_names),
             "box": json.dumps(sim.box.to_dict()),
             "integrator": json.dumps(sim.integrator.to_dict(), default=str),

@@ -509,7 +509,8 @@ class Hugoniostat(Modifier):
         if not k_th + de > 0.0:
             raise SimulationError(f"Hugoniostat {self.name!r}: removing {-de!r} from a thermal "
                                   f"kinetic energy of {k_th!r} would leave none; use a longer "
-                                  "tau", sim.step + 1)
+                                  "tau", sim.step + 1,
+                                  kind="modifier")
         lam = math.sqrt(1.0 + de / k_th)
         vel -= vcm
         vel *= lam
@@ -526,13 +527,15 @@ class Hugoniostat(Modifier):
         if not scale > 0.0:
             raise SimulationError(f"Hugoniostat {self.name!r}: removing {-de!r} from internal "
                                   f"energies summing to {before!r} would make them <= 0; use "
-                                  "a longer tau", sim.step + 1)
+                                  "a longer tau", sim.step + 1,
+                                  kind="modifier")
         bad, first = inverse_temperatures(eps * scale, s.typeid, integ.law_kind, integ.law_row,
                                           integ.law_table, b)
         if bad:
             raise SimulationError(f"Hugoniostat {self.name!r}: scaling the internal energies "
                                   f"by {scale!r} takes particle tag {s.tags[first]} outside its "
-                                  "state law's domain; use a longer tau", sim.step + 1)
+                                  "state law's domain; use a longer tau", sim.step + 1,
+                                  kind="modifier")
         eps *= scale
         return float(eps.sum()) - before
 
