@@ -39,7 +39,7 @@ from ..errors import InputError
 from ..input_types import (Bools3, Cells3, Lengths3, NonNegInt, NonNegReal, PosInt,  # noqa: F401
                            PosReal, Real, Reals3, Seed, Strict, TypeName, TypePair,
                            TypeSelector)
-from ..io.sections import (CheckpointOutput, Periodic, ProfilesOutput, RDFOutput,
+from ..io.sections import (CheckpointOutput, EverySection, ProfilesOutput, RDFOutput,
                            ThermoOutput, TrajectoryOutput)
 from ..io.writer import registered_writers
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_styles
@@ -326,7 +326,7 @@ class Output(Strict):
     directory: str | None = None         # default out/<input name>; --output overrides
     thermo: ThermoOutput = ThermoOutput()
     trajectory: TrajectoryOutput = TrajectoryOutput()
-    xyz: Periodic = Periodic()
+    xyz: EverySection = EverySection()
     checkpoint: CheckpointOutput = CheckpointOutput()
     rdf: RDFOutput = RDFOutput()
     profiles: ProfilesOutput = ProfilesOutput()

@@ -9,29 +9,29 @@ from typing import Literal
 from ..input_types import NonNegInt, PosInt, PosReal, Strict, TypePair
 
 
-class Periodic(Strict):
+class EverySection(Strict):
     """A writer that fires every ``every`` steps (0: off)."""
 
     every: NonNegInt = 0
 
 
-class ThermoOutput(Periodic):
+class ThermoOutput(EverySection):
     """``thermo.csv``."""
 
     every: NonNegInt = 100
 
 
-class TrajectoryOutput(Periodic):
+class TrajectoryOutput(EverySection):
     """``trajectory.gsd``."""
 
     every: NonNegInt = 1000
 
 
-class CheckpointOutput(Periodic):
+class CheckpointOutput(EverySection):
     """``checkpoint.h5`` (always also at the end and on interruption)."""
 
 
-class RDFOutput(Periodic):
+class RDFOutput(EverySection):
     """g(r) sampling into ``rdf.csv``."""
 
     r_max: PosReal | None = None         # [length]; default min(3 r_cut, half the box)
@@ -39,7 +39,7 @@ class RDFOutput(Periodic):
     types: TypePair | None = None        # a type pair; default all particles
 
 
-class ProfilesOutput(Periodic):
+class ProfilesOutput(EverySection):
     """Profiles binned along an axis, one ``profiles/profile_<step>.csv`` per output time."""
 
     axis: Literal["x", "y", "z"] = "x"

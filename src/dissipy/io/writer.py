@@ -132,7 +132,7 @@ def register_writer(cls):
                          "'directory' or 'checkpoint')")
     if cls.section is None:
         raise InputError(f"{cls.__name__}.section: the pydantic model of [output.{name}] "
-                         "(e.g. dissipy.config.schema.Periodic)")
+                         "(e.g. dissipy.io.sections.EverySection)")
     old = _REGISTRY.get(name)
     if old is not None and (old.__module__, old.__qualname__) != (cls.__module__,
                                                                    cls.__qualname__):

@@ -13,7 +13,7 @@ import os
 import numpy as np
 
 from ..analysis.thermo import has_internal_temperatures, internal_temperatures
-from .sections import Periodic
+from .sections import EverySection
 from ..state.fields import FIELDS
 from .outdir import XYZ
 from .writer import Writer, register_writer
@@ -59,7 +59,7 @@ class XYZWriter(Writer):
     """
 
     name = "xyz"
-    section = Periodic
+    section = EverySection
     filename = XYZ
 
     def __init__(self, path=None, units=None, append_after: int | None = None, *,
