@@ -32,6 +32,7 @@ import numpy as np
 
 from .analysis.thermo import kinetic_temperature
 from .config import build_simulation, load_file, load_text
+from .config.build import max_temperature
 from .config.errors import ConfigError, Problem
 from .config.loader import dumps_resolved, parse_override
 from .units import UnitSystem
@@ -116,7 +117,7 @@ class Runner:
         self.units = UnitSystem(cfg.units)
         self.resumed = resumed
         self.progress = progress or NullProgress()
-        self.max_temperature = self._max_temperature()
+        self.max_temperature = max_temperature(cfg, sim, self.units)
         #: the active writers, in registry order (built here: an input problem that only
         #: the simulation shows is reported before anything is written)
         self.writers = self._writers()
@@ -135,26 +136,6 @@ class Runner:
         self._output_seconds = 0.0
 
     # ------------------------------------------------------------------------------ setup
-    def _max_temperature(self) -> float:
-        u = self.units
-        if self.cfg.run.max_temperature is not None:
-            return u.to_internal(self.cfg.run.max_temperature, "temperature")
-        targets = [getattr(self.cfg.dynamics, "temperature", None),
-                   getattr(self.cfg.system.fill, "temperature", None),
-                   getattr(self.cfg.system.sdpd_fluid, "temperature", None)]
-        internal = getattr(self.cfg.system.fill, "internal_temperature", None)
-        # a DPDE start may be hotter inside than outside: the limit covers both
-        targets += list(internal.values()) if isinstance(internal, dict) else [internal]
-        targets = [t for t in targets if t]
-        # a piston heats the sample: allow for the shocked state's scale m u_p^2
-        masses = self.sim.state.masses
-        targets += [u.from_internal(float(masses.max()) * m.velocity ** 2, "temperature")
-                    for m in self.sim.modifiers if getattr(m, "velocity", 0.0)]
-        if targets:
-            return 10.0 * u.to_internal(max(targets), "temperature")
-        t0 = kinetic_temperature(self.sim.state, self.sim.integrator.conserves_momentum)
-        return 10.0 * t0 if t0 > 0 else float("inf")
-
     def _writers(self) -> list:
         out = []
         for name, cls in registered_writers().items():

@@ -43,6 +43,7 @@ from .schema import (SDPD_PARAMETER_KINDS, FileFill, IdealGasInput, IdealLawInpu
                      LangevinDynamics, LatticeFill, MieGruneisenInput, TabulatedLawInput,
                      TaitInput, given_parameters, is_dpde, is_sdpd, pair_entries,
                      pair_parameter_kinds)
+from ..analysis.thermo import kinetic_temperature
 from ..units import SYSTEMS, UnitSystem
 from ..io.checkpoint import read_checkpoint_state
 from ..state.readers import read_gsd_state
@@ -632,6 +633,33 @@ def _run_stage(sim, steps, progress, label):
             progress.update(sim.step)
     finally:
         progress.close()
+
+
+def max_temperature(cfg, sim, units: UnitSystem) -> float:
+    """The kinetic temperature above which a run is stopped [internal units].
+
+    ``run.max_temperature``, or 10 x the largest target or start temperature of the input
+    (external, internal, SDPD fluid, and ``m u_p^2`` of a piston), or 10 x the start's
+    ``T_kin`` when the input names none.
+    """
+    u = units
+    if cfg.run.max_temperature is not None:
+        return u.to_internal(cfg.run.max_temperature, "temperature")
+    targets = [getattr(cfg.dynamics, "temperature", None),
+               getattr(cfg.system.fill, "temperature", None),
+               getattr(cfg.system.sdpd_fluid, "temperature", None)]
+    internal = getattr(cfg.system.fill, "internal_temperature", None)
+    # a DPDE start may be hotter inside than outside: the limit covers both
+    targets += list(internal.values()) if isinstance(internal, dict) else [internal]
+    targets = [t for t in targets if t]
+    # a piston heats the sample: allow for the shocked state's scale m u_p^2
+    masses = sim.state.masses
+    targets += [u.from_internal(float(masses.max()) * m.velocity ** 2, "temperature")
+                for m in sim.modifiers if getattr(m, "velocity", 0.0)]
+    if targets:
+        return 10.0 * u.to_internal(max(targets), "temperature")
+    t0 = kinetic_temperature(sim.state, sim.integrator.conserves_momentum)
+    return 10.0 * t0 if t0 > 0 else float("inf")
 
 
 def build_simulation(cfg, state=None, box=None, progress=None) -> Simulation:
