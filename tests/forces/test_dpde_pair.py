@@ -19,6 +19,7 @@ from dissipy.statelaws import IdealLaw, StateLaws
 
 LAW = StateLaws({"A": IdealLaw(2.0), "B": IdealLaw(5.0)})
 KIND, ROW, TABLE = LAW.compile(["A", "B"])
+LAW1, LAW2 = (KIND[0], ROW[0], TABLE[0]), (KIND[1], ROW[1], TABLE[1])  # (kind, row, table)
 
 
 def ideal_b(c, eps):
@@ -48,8 +49,8 @@ def test_ssa_pair_by_hand():
     # v_ij = (1, 0, 0) = u e, m = 2, 2 (mu = 1, 1/mu = 1), sigma = 2, T_i = T_j = 1
     # (gamma = 2), chi = 1/2, dt = 1, xi = 1: s = 1/2, g = 1/4, u' = (3/4 + 1)/(5/4) = 1.4,
     # impulse mu (u' - u) = 0.4, dKE = mu (u'^2 - u^2)/2 = 0.48, each eps gets -0.24
-    px, py, pz, de = P.ssa_mech_pair(1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 2.0, 0.0, 1.0, 1.0,
-                                     0.5, 1.0, 1.0, 0.0, 0.0, 0.0)
+    px, py, pz, de = P.ssa_mech_pair((1.0, 0.0, 0.0), (1.0, 0.0, 0.0), 1.0, 2.0, 0.0, 1.0, 1.0,
+                                     0.5, 1.0, (1.0, 0.0, 0.0, 0.0))
     assert (px, py, pz) == pytest.approx((0.4, 0.0, 0.0), abs=1e-15)
     assert de == pytest.approx(-0.24, rel=1e-14)
 
@@ -67,7 +68,8 @@ def test_ssa_pair_conserves_pair_energy_and_matches_s1(case):
     rng = np.random.default_rng(case)
     v, e, mu_inv, sigma, sperp, b_i, b_j, chi, dt, z = _random_pair(rng)
     sperp = sperp if case % 2 else 0.0
-    px, py, pz, de = P.ssa_mech_pair(*v, *e, mu_inv, sigma, sperp, b_i, b_j, chi, dt, *z)
+    px, py, pz, de = P.ssa_mech_pair(tuple(v), tuple(e), mu_inv, sigma, sperp, b_i, b_j, chi, dt,
+                                     tuple(z))
     p = np.array([px, py, pz])
     v_new = v + mu_inv * p
     dke = 0.5 * (v_new @ v_new - v @ v) / mu_inv
@@ -127,9 +129,9 @@ def test_metropolis_pair_matches_the_literal_formulas(case):
     g = rng.normal() * (4.0 if case % 4 == 3 else 1.0)   # some large moves: negative, rejected
     unif = rng.uniform()
     log_u = math.log(unif)
-    got = P.metropolis_mech_pair(*v, *e, mu_inv, sigma, 0.0, chi, dt, eps1, eps2,
-                                 2.0 / eps1, 5.0 / eps2, KIND[0], ROW[0], TABLE[0], KIND[1],
-                                 ROW[1], TABLE[1], g, 0.0, 0.0, 0.0, unif)
+    got = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, 0.0, chi, dt),
+                                 (eps1, 2.0 / eps1),
+                                 (eps2, 5.0 / eps2), LAW1, LAW2, (g, 0.0, 0.0, 0.0), unif)
     px, py, pz, de, accepted, negative, c_i, c_j = got
     u1, de_ref, acc_ref, neg_ref = literal_metropolis(u, 1 / mu_inv, sigma, chi, dt, eps1,
                                                       eps2, 2.0, 5.0, g, log_u)
@@ -151,8 +153,9 @@ def test_metropolis_pair_with_perpendicular_part_counts_two_dimensions():
     eps1, eps2 = 1.7, 2.4
     b1, b2 = 2.0 / eps1, 5.0 / eps2
     g = 0.4
-    res = P.metropolis_mech_pair(*v, *e, mu_inv, sigma, sperp, chi, dt, eps1, eps2, b1, b2,
-                                 KIND[0], ROW[0], TABLE[0], KIND[1], ROW[1], TABLE[1], g, *x,
+    res = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, sperp, chi, dt), (eps1, b1),
+                                 (eps2, b2),
+                                 LAW1, LAW2, (g, *x),
                                  math.exp(-50.0))  # log U = -50: accepted unless invalid
     px, py, pz, de, accepted, negative = res[:6]
     mu = 1 / mu_inv
@@ -181,9 +184,8 @@ def test_metropolis_pair_with_perpendicular_part_counts_two_dimensions():
     # recompute the kernel's log A through the acceptance threshold: accepted iff log U < log A
     assert log_a < 0
     for shift, want in ((-1e-9, True), (1e-9, False)):
-        r = P.metropolis_mech_pair(*v, *e, mu_inv, sigma, sperp, chi, dt, eps1, eps2, b1, b2,
-                                   KIND[0], ROW[0], TABLE[0], KIND[1], ROW[1], TABLE[1], g, *x,
-                                   math.exp(log_a + shift))
+        r = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, sperp, chi, dt), (eps1, b1),
+                                   (eps2, b2), LAW1, LAW2, (g, *x), math.exp(log_a + shift))
         assert r[4] is want
     assert accepted and not negative
 
@@ -192,17 +194,17 @@ def test_metropolis_pair_with_perpendicular_part_only():
     # sigma = 0: u is left alone and out of the ratio (no 0/0); small dt: accepted
     e = np.array([1.0, 0.0, 0.0])
     v = np.array([0.5, 0.2, -0.1])
-    r = P.metropolis_mech_pair(*v, *e, 1.0, 0.0, 2.0, 0.5, 1e-4, 1.0, 1.5, 2.0, 5 / 1.5,
-                               KIND[0], ROW[0], TABLE[0], KIND[1], ROW[1], TABLE[1], 0.3,
-                               0.2, -0.7, 1.1, 0.9)
+    r = P.metropolis_mech_pair(tuple(v), tuple(e), (1.0, 0.0, 2.0, 0.5, 1e-4), (1.0, 2.0),
+                               (1.5, 5 / 1.5),
+                               LAW1, LAW2, (0.3, 0.2, -0.7, 1.1), 0.9)
     assert r[0] == 0.0 and r[1] != 0.0 and r[4] is True and r[5] is False
 
 
 def test_metropolis_refuses_moves_that_would_make_eps_negative():
     # a huge noise: Delta > min(eps) -> negative, rejected, whatever the uniform
-    res = P.metropolis_mech_pair(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 3.0, 0.0, 1.0, 0.5, 0.01,
-                                 0.02, 200.0, 100.0, KIND[0], ROW[0], TABLE[0], KIND[1], ROW[1],
-                                 TABLE[1], 8.0, 0.0, 0.0, 0.0, 1e-300)
+    res = P.metropolis_mech_pair((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 3.0, 0.0, 1.0, 0.5),
+                                 (0.01, 200.0), (0.02, 100.0), LAW1, LAW2,
+                                 (8.0, 0.0, 0.0, 0.0), 1e-300)
     assert res[4] is False and res[5] is True
     assert math.isnan(res[6]) and math.isnan(res[7])
 
@@ -216,9 +218,10 @@ def test_metropolis_acceptance_tends_to_one_for_small_dt():
             e /= np.linalg.norm(e)
             v = rng.standard_normal(3)
             eps1, eps2 = rng.uniform(0.5, 3, 2)
-            r = P.metropolis_mech_pair(*v, *e, 1.3, 3.0, 0.0, 0.7, dt, eps1, eps2, 2 / eps1,
-                                       5 / eps2, KIND[0], ROW[0], TABLE[0], KIND[1], ROW[1],
-                                       TABLE[1], rng.normal(), 0.0, 0.0, 0.0, rng.uniform())
+            r = P.metropolis_mech_pair(tuple(v), tuple(e), (1.3, 3.0, 0.0, 0.7, dt),
+                                       (eps1, 2 / eps1),
+                                       (eps2, 5 / eps2), LAW1, LAW2,
+                                       (rng.normal(), 0.0, 0.0, 0.0), rng.uniform())
             acc.append(r[4])
         assert np.mean(acc) >= min_mean
 
@@ -242,9 +245,9 @@ def test_metropolis_conduction_matches_the_literal_formulas(case):
     zeta = rng.normal() * (5.0 if case % 4 == 3 else 1.0)
     unif = rng.uniform()
     log_u = math.log(unif)
-    got = P.metropolis_conduction_pair(kappa, math.sqrt(2 * kappa), chi, dt, eps1, eps2,
-                                       2 / eps1, 5 / eps2, KIND[0], ROW[0], TABLE[0], KIND[1],
-                                       ROW[1], TABLE[1], zeta, unif)
+    got = P.metropolis_conduction_pair((kappa, math.sqrt(2 * kappa), chi, dt),
+                                       (eps1, 2 / eps1), (eps2, 5 / eps2), LAW1, LAW2, zeta,
+                                       unif)
     # ALGORITHMS.md: d eps = kappa chi^2 (s'(e1) - s'(e2)) dt + sqrt(2 kappa dt) chi G
     d = kappa * chi ** 2 * (2 / eps1 - 5 / eps2) * dt + math.sqrt(2 * kappa * dt) * chi * zeta
     assert got[0] == pytest.approx(d, rel=1e-13)
@@ -267,7 +270,7 @@ def test_ser_pair_impulse_formula():
     e /= np.linalg.norm(e)
     v, x = rng.standard_normal(3), rng.standard_normal(3)
     sigma, sperp, b_i, b_j, chi, dt, xi = 3.0, 1.1, 0.9, 1.4, 0.35, 0.04, 0.8
-    f = np.array(P.ser_pair_impulse(*v, *e, sigma, sperp, b_i, b_j, chi, dt, xi, *x))
+    f = np.array(P.ser_pair_impulse(tuple(v), tuple(e), sigma, sperp, b_i, b_j, chi, dt, (xi, *x)))
     u = e @ v
     gamma = sigma ** 2 * 0.5 * (b_i + b_j) / 2
     gp = sperp ** 2 * 0.5 * (b_i + b_j) / 2
@@ -286,8 +289,8 @@ def test_force_pair_heating_rate_is_the_ito_energy_balance(sperp):
     e /= np.linalg.norm(e)
     v, x = rng.standard_normal(3), rng.standard_normal(3)
     sigma, mu_inv, b_i, b_j, chi, dt, xi = 3.0, 1.5, 0.9, 1.4, 0.35, 0.04, -0.6
-    fx, fy, fz, rate = P.force_pair(*v, *e, mu_inv, sigma, sperp, b_i, b_j, chi,
-                                    1 / math.sqrt(dt), xi, *x)
+    fx, fy, fz, rate = P.force_pair(tuple(v), tuple(e), mu_inv, sigma, sperp, b_i, b_j, chi,
+                                    1 / math.sqrt(dt), (xi, *x))
     f = np.array([fx, fy, fz])
     u = e @ v
     gamma = sigma ** 2 * (b_i + b_j) / 4

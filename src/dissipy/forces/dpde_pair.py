@@ -113,15 +113,18 @@ def perp_ou_move(vx, vy, vz, u, ex, ey, ez, alpha, sd, x1, x2, x3):
 
 
 @nb.njit(cache=True, inline="always")
-def ssa_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, b_i, b_j, chi, dt,
-                  xi, x1, x2, x3):
+def ssa_mech_pair(v, e, mu_inv, sigma, sigma_perp, b_i, b_j, chi, dt, noise):
     """Energy-conserving S1 pair step at frozen friction: ``(px, py, pz, deps)``.
 
     ``p = S1(u, gamma_ij, sigma, xi) e + S1(w, gamma_perp,ij, sigma_perp, (I - e e) x)``
     (:func:`dissipy.forces.fd_pair.shardlow_s1_impulse`, linear, hence applied component by
     component to the in-plane vectors), ``deps = -(p . v + mu_inv |p|^2 / 2) / 2`` for each
-    partner.
+    partner. ``v = v_ij``, ``e = e_ij`` (3-tuples), ``noise = (xi, x1, x2, x3)`` (standard
+    normals along ``e`` and of the vector ``x``).
     """
+    vx, vy, vz = v
+    ex, ey, ez = e
+    xi, x1, x2, x3 = noise
     u = ex * vx + ey * vy + ez * vz
     dp = shardlow_s1_impulse(u, mu_inv, pair_friction(sigma, b_i, b_j), sigma, chi, dt, xi)
     px = dp * ex
@@ -149,10 +152,25 @@ def _frozen_ou(sigma, b_i, b_j, k, mu_inv):
 
 
 @nb.njit(cache=True, inline="always")
-def metropolis_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, chi, dt,
-                         eps_i, eps_j, b_i, b_j, kind_i, row_i, table_i, kind_j, row_j,
-                         table_j, g, x1, x2, x3, uniform):
+def metropolis_mech_pair(v, e, coef, state_i, state_j, law_i, law_j, noise, uniform):
     """Metropolized mechanical move (Stoltz 2017).
+
+    Parameters
+    ----------
+    v, e : tuple
+        ``v_ij = (vx, vy, vz)`` and ``e_ij = (ex, ey, ez)``.
+    coef : tuple
+        ``(mu_inv, sigma, sigma_perp, chi, dt)``: ``1/m_i + 1/m_j``, noise amplitudes along
+        ``e`` and in the plane, weight ``chi(r)``, time step.
+    state_i, state_j : tuple
+        ``(eps, 1/T)`` of each partner.
+    law_i, law_j : tuple
+        ``(kind, row, table)``: each partner's state law
+        (:meth:`dissipy.statelaws.StateLaws.compile`, the entries of its type).
+    noise : tuple
+        ``(g, x1, x2, x3)``: the standard normals along ``e`` and of the vector.
+    uniform : float
+        The acceptance uniform.
 
     Returns ``(px, py, pz, deps, accepted, negative, c_i, c_j)``: the proposed impulse on
     ``i``, the change of each internal energy ``-Delta``, whether the move is accepted,
@@ -175,6 +193,14 @@ def metropolis_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, chi,
 
     accepted when ``log U < log A`` for the uniform ``U = uniform`` (NaN: rejected).
     """
+    vx, vy, vz = v
+    ex, ey, ez = e
+    mu_inv, sigma, sigma_perp, chi, dt = coef
+    eps_i, b_i = state_i
+    eps_j, b_j = state_j
+    kind_i, row_i, table_i = law_i
+    kind_j, row_j, table_j = law_j
+    g, x1, x2, x3 = noise
     k = chi * chi * dt * mu_inv
     u = ex * vx + ey * vy + ez * vz
     a_n = 1.0
@@ -246,9 +272,12 @@ def conduction_pair(kappa, alpha, chi, dt, b_i, b_j, zeta):
 
 
 @nb.njit(cache=True, inline="always")
-def metropolis_conduction_pair(kappa, alpha, chi, dt, eps_i, eps_j, b_i, b_j, kind_i, row_i,
-                               table_i, kind_j, row_j, table_j, zeta, uniform):
+def metropolis_conduction_pair(coef, state_i, state_j, law_i, law_j, zeta, uniform):
     """Metropolized conduction move (Stoltz 2017): ``(delta, accepted, negative, c_i, c_j)``.
+
+    ``coef = (kappa, alpha, chi, dt)``; ``state_k = (eps_k, 1/T_k)``, ``law_k = (kind, row,
+    table)`` as in :func:`metropolis_mech_pair`; ``zeta`` the conduction noise, ``uniform``
+    the acceptance uniform.
 
     Proposal ``eps_i' = eps_i + delta``, ``eps_j' = eps_j - delta`` with ``delta`` of
     :func:`conduction_pair`; refused (``negative``) if an energy would be ``<= 0`` or
@@ -261,6 +290,11 @@ def metropolis_conduction_pair(kappa, alpha, chi, dt, eps_i, eps_j, b_i, b_j, ki
     (the noise amplitude does not depend on the state: no ratio of amplitudes). Requires
     ``kappa > 0``.
     """
+    kappa, alpha, chi, dt = coef
+    eps_i, b_i = state_i
+    eps_j, b_j = state_j
+    kind_i, row_i, table_i = law_i
+    kind_j, row_j, table_j = law_j
     d = kappa * chi * chi * dt
     s = alpha * chi * math.sqrt(dt)
     delta = d * (b_i - b_j) + s * zeta
@@ -281,13 +315,17 @@ def metropolis_conduction_pair(kappa, alpha, chi, dt, eps_i, eps_j, b_i, b_j, ki
 
 
 @nb.njit(cache=True, inline="always")
-def ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sigma_perp, b_i, b_j, chi, dt,
-                     xi, x1, x2, x3):
+def ser_pair_impulse(v, e, sigma, sigma_perp, b_i, b_j, chi, dt, noise):
     """SER pair impulse ``f_ij`` (on ``i``; ``f_ji = -f_ij``), from the velocities ``v``::
 
         f_ij = [-gamma_ij chi^2 u dt + sigma chi sqrt(dt) xi] e
                + [-gamma_perp,ij chi^2 dt w + sigma_perp chi sqrt(dt) (I - e e) x]
+
+    ``v = v_ij``, ``e = e_ij`` (3-tuples), ``noise = (xi, x1, x2, x3)``.
     """
+    vx, vy, vz = v
+    ex, ey, ez = e
+    xi, x1, x2, x3 = noise
     u = ex * vx + ey * vy + ez * vz
     sq = math.sqrt(dt)
     a = -pair_friction(sigma, b_i, b_j) * chi * chi * u * dt + sigma * chi * sq * xi
@@ -305,8 +343,7 @@ def ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sigma_perp, b_i, b_j, chi, d
 
 
 @nb.njit(cache=True, inline="always")
-def force_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, b_i, b_j, chi, inv_sqrt_dt,
-               xi, x1, x2, x3):
+def force_pair(v, e, mu_inv, sigma, sigma_perp, b_i, b_j, chi, inv_sqrt_dt, noise):
     """DPDE dissipative + random force on ``i`` and the heating rate of each partner.
 
     ``(fx, fy, fz, rate)`` with ``F = [-gamma_ij chi^2 u + sigma chi xi/sqrt(dt)] e`` (+ the
@@ -318,7 +355,11 @@ def force_pair(vx, vy, vz, ex, ey, ez, mu_inv, sigma, sigma_perp, b_i, b_j, chi,
                       - sigma_perp chi w . n / sqrt(dt)]
 
     (the Itô energy balance of the pair: ``d KE = -2 rate dt`` on average and in the noise).
+    ``v = v_ij``, ``e = e_ij`` (3-tuples), ``noise = (xi, x1, x2, x3)``.
     """
+    vx, vy, vz = v
+    ex, ey, ez = e
+    xi, x1, x2, x3 = noise
     u = ex * vx + ey * vy + ez * vz
     c2 = chi * chi
     r = sigma * chi * xi * inv_sqrt_dt

@@ -73,6 +73,118 @@ def row_order(n):
     return np.array([0, int(n)], np.int64), task_cells, np.array([0, 1], np.int64)
 
 
+@nb.njit(inline="always")
+def _dpd_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags):
+    """Isothermal DPD dissipative + random force of one pair (stage 3 of a row).
+
+    ``F^D + F^R = (-gamma chi^2 (e.v) + sigma chi xi / sqrt(dt)) e
+    + P_perp (-gamma_perp chi^2 v + sigma_perp chi xi_vec / sqrt(dt))``, with
+    ``P_perp w = w - (e.w) e``.
+
+    Parameters
+    ----------
+    v : tuple
+        ``v_ij = v_i - v_j`` (x, y, z).
+    e : tuple
+        ``e_ij`` (x, y, z).
+    chi : float
+        Weight ``chi(r_ij)``.
+    rows : tuple
+        ``(th, ti, tj)``: thermostat rows (nt, nt, NTHERMO) and the pair's types.
+    inv_sqrt_dt : float
+        ``1/sqrt(dt)``.
+    blocks : tuple
+        ``(words, h)``: the row's noise blocks (4, capacity) uint64 and the pair's column.
+    key : tuple
+        Noise key ``(seed, stream, step, gaussian)``.
+    tags : tuple
+        ``(tag_i, tag_j)``.
+
+    Returns
+    -------
+    gx, gy, gz : float
+        The force on ``i``.
+    """
+    vx, vy, vz = v
+    ex, ey, ez = e
+    th, ti, tj = rows
+    words, h = blocks
+    tag_i, tag_j = tags
+    seed, stream, step, gaussian = key
+    ev = ex * vx + ey * vy + ez * vz
+    gperp = th[ti, tj, TH_GAMMA_PERP]
+    xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i, tag_j, gaussian,
+                                     gperp > 0.0)
+    # F^D + F^R along e_ij
+    fpar = (-th[ti, tj, TH_GAMMA] * chi * chi * ev
+            + th[ti, tj, TH_SIGMA] * chi * xi * inv_sqrt_dt)
+    gx = fpar * ex
+    gy = fpar * ey
+    gz = fpar * ez
+    if gperp > 0.0:
+        # perpendicular part: P_perp w = w - (e.w) e
+        ex3 = ex * x1 + ey * x2 + ez * x3
+        a = -gperp * chi * chi
+        b = th[ti, tj, TH_SIGMA_PERP] * chi * inv_sqrt_dt
+        gx += a * (vx - ev * ex) + b * (x1 - ex3 * ex)
+        gy += a * (vy - ev * ey) + b * (x2 - ex3 * ey)
+        gz += a * (vz - ev * ez) + b * (x3 - ex3 * ez)
+    return gx, gy, gz
+
+
+@nb.njit(inline="always")
+def _dpde_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags, mu_inv, b):
+    """DPDE force and heating rates of one pair (stage 3 of a row).
+
+    The friction ``gamma_ij = sigma^2 (b_i + b_j) / 4`` (:func:`.dpde_pair.force_pair`)
+    and, when ``kappa > 0``, the conduction
+    ``q = kappa chi^2 (b_i - b_j) + alpha chi zeta / sqrt(dt)`` (``zeta`` acts on the lower
+    tag: antisymmetric noise).
+
+    Parameters
+    ----------
+    v, e, chi, rows, inv_sqrt_dt, tags
+        As in :func:`_dpd_pair` (``rows`` holds DPDE rows).
+    blocks : tuple
+        ``(words, words_cond, h)``: the row's ``STREAM_DPDE_MECH`` and ``STREAM_DPDE_COND``
+        blocks and the pair's column.
+    key : tuple
+        Noise key ``(seed, stream, step, gaussian)`` (``stream``: the mechanical one).
+    mu_inv : float
+        ``1/m_i + 1/m_j``.
+    b : tuple
+        ``(1/T_i, 1/T_j)``.
+
+    Returns
+    -------
+    gx, gy, gz : float
+        The force on ``i``.
+    rate_i, rate_j : float
+        ``d eps_i/dt``, ``d eps_j/dt`` from this pair.
+    """
+    th, ti, tj = rows
+    words, words_cond, h = blocks
+    tag_i, tag_j = tags
+    b_i, b_j = b
+    seed, stream, step, gaussian = key
+    sperp = th[ti, tj, TH_SIGMA_PERP]
+    xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i, tag_j, gaussian,
+                                     sperp > 0.0)
+    gx, gy, gz, rate = force_pair(v, e, mu_inv, th[ti, tj, TH_SIGMA], sperp, b_i, b_j, chi,
+                                  inv_sqrt_dt, (xi, x1, x2, x3))
+    kappa = th[ti, tj, DE_KAPPA]
+    q = 0.0
+    if kappa > 0.0:
+        # conduction noise acts on the lower tag (antisymmetric)
+        zeta = block_noise(words_cond, h, seed, STREAM_DPDE_COND, step, tag_i, tag_j,
+                           gaussian)
+        if tag_i > tag_j:
+            zeta = -zeta
+        q = (kappa * chi * chi * (b_i - b_j)
+             + th[ti, tj, DE_ALPHA] * chi * zeta * inv_sqrt_dt)
+    return gx, gy, gz, rate + q, rate - q
+
+
 def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     """The generic pair loop, specialised on closure constants.
 
@@ -87,13 +199,59 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     passed as constants are typed as literals but not folded). The loop over the tasks of one colour is a
     ``prange``: threads in the kernel compiled with ``parallel=True``, a plain ``range`` in
     the serial one.
+
+    Every function of the loop takes its arguments in groups (tuples, unpacked at no cost;
+    :func:`pair_forces` builds them):
+
+    * ``geo = (pos, L, periodic)``: geometry (positions, box lengths, periodic flags);
+    * ``fields = (vel, typeid, tags)``: per-particle fields;
+    * ``nlist = (nbr, count, schedule)``: the half list and its pair order, ``schedule =
+      (cell_start, task_cells, colour_start)``;
+    * ``cons = (cut_sq, styles, prm, tables)``: the conservative forces' parameter tables;
+    * ``thermo = (th, dt)``: thermostat rows and time step;
+    * ``key = (seed, step, gaussian)``: the noise key (the loop adds the stream);
+    * ``dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)``: DPDE fields,
+      state laws and outputs (read, and ``deps``, ``counters`` written, only when ``DPDE``);
+    * ``out = (forces, virial)``: outputs.
+
+    An array written in a ``prange`` body must not come from a tuple built in the kernel:
+    numba's parallel passes do not see that the tuple's element is the array, and drop the
+    stores as dead (seen: a zero virial); tuples the kernel was given are safe.
     """
 
-    def _rows(lo, hi, pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-              tables, th, dt, seed, step, gaussian, want_laplacian, forces, dpde):
-        """Rows ``lo`` to ``hi - 1`` (one task); returns its partial sums and counters."""
-        inv_mass, eps, law_kind, law_row, law_table, deps, _ = dpde
+    @nb.njit(inline="always")
+    def _conservative(r, r2, inv_r, ti, tj, cons, want_laplacian, energy, laplacian):
+        """Stage 3a: ``F(r)`` of the conservative styles (along ``e_ij``); adds their energy
+        and Laplacian to ``energy``, ``laplacian`` (in force order) and returns all three."""
+        _, styles, prm, tables = cons
         nforces = styles.shape[0] if STYLE < 0 else 1
+        fc = 0.0  # conservative F(r), along e_ij
+        for k in range(nforces):
+            rc = prm[k, ti, tj, 0]
+            if r2 < rc * rc:
+                style = styles[k] if STYLE < 0 else STYLE
+                u, f, d2u = conservative_pair(style, r, prm[k, ti, tj], tables)
+                energy += u
+                fc += f
+                if want_laplacian:
+                    laplacian += 2.0 * (d2u - 2.0 * f * inv_r)
+        return fc, energy, laplacian
+
+    def _rows(lo, hi, geo, fields, pairs, cons, thermo, key, dpde, want_laplacian, out):
+        """Rows ``lo`` to ``hi - 1`` (one task); returns its partial sums and counters.
+
+        The three passes of each row: gather the partners within the cut-off
+        (:func:`gather_partners`), draw their noise blocks (:func:`pair_blocks`), then the
+        pair terms (:func:`_conservative`, :func:`_dpd_pair` / :func:`_dpde_pair`).
+        """
+        pos, L, periodic = geo
+        vel, typeid, tags = fields
+        nbr, count = pairs
+        cut_sq = cons[0]
+        th, dt = thermo
+        seed, step, gaussian = key
+        inv_mass, eps, law_kind, law_row, law_table, deps, _ = dpde
+        forces = out[0]
         # per-task buffers: the partners within the cut-off of one row and their noise blocks
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
@@ -107,6 +265,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                     if th[a, b, DE_KAPPA] > 0.0:
                         any_kappa = True
         stream = STREAM_DPDE_MECH if DPDE else STREAM_DPD_FORCE
+        noise = (seed, stream, step, gaussian)
         energy = 0.0
         laplacian = 0.0
         # conservative virial (c*) and the dissipative + random part (t*), kept in registers
@@ -146,16 +305,8 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                 r2 = hit_d[3, h]
                 r = math.sqrt(r2)
                 inv_r = 1.0 / r
-                fc = 0.0  # conservative F(r), along e_ij
-                for k in range(nforces):
-                    rc = prm[k, ti, tj, 0]
-                    if r2 < rc * rc:
-                        style = styles[k] if STYLE < 0 else STYLE
-                        u, f, d2u = conservative_pair(style, r, prm[k, ti, tj], tables)
-                        energy += u
-                        fc += f
-                        if want_laplacian:
-                            laplacian += 2.0 * (d2u - 2.0 * f * inv_r)
+                fc, energy, laplacian = _conservative(r, r2, inv_r, ti, tj, cons,
+                                                      want_laplacian, energy, laplacian)
                 a = fc * inv_r
                 fx = a * dx
                 fy = a * dy
@@ -170,12 +321,10 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                     rct = th[ti, tj, TH_RCUT]
                     if r2 < rct * rct:
                         chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
-                        ex = dx * inv_r
-                        ey = dy * inv_r
-                        ez = dz * inv_r
-                        vx = vix - vel[j, 0]
-                        vy = viy - vel[j, 1]
-                        vz = viz - vel[j, 2]
+                        e = (dx * inv_r, dy * inv_r, dz * inv_r)
+                        v = (vix - vel[j, 0], viy - vel[j, 1], viz - vel[j, 2])
+                        rows = (th, ti, tj)
+                        tags_ij = (tag_i, tags[j])
                         if DPDE:
                             b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti],
                                                       eps_i)
@@ -188,46 +337,16 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                                     first_tag = (tag_i if not valid_inverse_temperature(b_i)
                                                  else tags[j])
                                 b_i = b_j = math.nan  # NaN forces: the caller stops the run
-                            sperp = th[ti, tj, TH_SIGMA_PERP]
-                            xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step,
-                                                             tag_i, tags[j], gaussian,
-                                                             sperp > 0.0)
-                            gx, gy, gz, rate = force_pair(vx, vy, vz, ex, ey, ez,
-                                                          inv_mass[i] + inv_mass[j],
-                                                          th[ti, tj, TH_SIGMA], sperp, b_i, b_j,
-                                                          chi, inv_sqrt_dt, xi, x1, x2, x3)
-                            kappa = th[ti, tj, DE_KAPPA]
-                            q = 0.0
-                            if kappa > 0.0:
-                                # conduction noise acts on the lower tag (antisymmetric)
-                                zeta = block_noise(words_cond, h, seed, STREAM_DPDE_COND,
-                                                   step, tag_i, tags[j], gaussian)
-                                if tag_i > tags[j]:
-                                    zeta = -zeta
-                                q = (kappa * chi * chi * (b_i - b_j)
-                                     + th[ti, tj, DE_ALPHA] * chi * zeta * inv_sqrt_dt)
-                            rate_i += rate + q
-                            deps[j] += rate - q
+                            gx, gy, gz, ri, rj = _dpde_pair(v, e, chi, rows, inv_sqrt_dt,
+                                                            (words, words_cond, h), noise,
+                                                            tags_ij,
+                                                            inv_mass[i] + inv_mass[j],
+                                                            (b_i, b_j))
+                            rate_i += ri
+                            deps[j] += rj
                         else:
-                            ev = ex * vx + ey * vy + ez * vz
-                            gperp = th[ti, tj, TH_GAMMA_PERP]
-                            xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step,
-                                                             tag_i, tags[j], gaussian,
-                                                             gperp > 0.0)
-                            # F^D + F^R along e_ij
-                            fpar = (-th[ti, tj, TH_GAMMA] * chi * chi * ev
-                                    + th[ti, tj, TH_SIGMA] * chi * xi * inv_sqrt_dt)
-                            gx = fpar * ex
-                            gy = fpar * ey
-                            gz = fpar * ez
-                            if gperp > 0.0:
-                                # perpendicular part: P_perp w = w - (e.w) e
-                                ex3 = ex * x1 + ey * x2 + ez * x3
-                                a = -gperp * chi * chi
-                                b = th[ti, tj, TH_SIGMA_PERP] * chi * inv_sqrt_dt
-                                gx += a * (vx - ev * ex) + b * (x1 - ex3 * ex)
-                                gy += a * (vy - ev * ey) + b * (x2 - ex3 * ey)
-                                gz += a * (vz - ev * ez) + b * (x3 - ex3 * ez)
+                            gx, gy, gz = _dpd_pair(v, e, chi, rows, inv_sqrt_dt, (words, h),
+                                                   noise, tags_ij)
                         txx += dx * gx
                         tyy += dy * gy
                         tzz += dz * gz
@@ -257,16 +376,20 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     _rows = nb.njit(inline="always" if THERMOSTAT else "never", error_model="numpy")(_rows)
 
     @nb.njit(inline="always")
-    def _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L, periodic, nbr,
-              count, cut_sq, styles, prm, tables, th, dt, seed, step, gaussian, want_laplacian,
-              forces, dpde):
-        """Run task ``t`` (a range of cells); store its partial sums in row ``t`` of ``part``."""
+    def _task(t, part, ipart, cells, geo, fields, pairs, cons, thermo, key, dpde,
+              want_laplacian, out):
+        """Run task ``t`` (the range of cells ``task_cells[t]`` of ``cells = (cell_start,
+        task_cells)``); store its partial sums in row ``t`` of ``part`` (floats) and
+        ``ipart`` (integer counters). ``pairs = (nbr, count)``; the other groups as in
+        :func:`_pair_loop_factory`. (``part`` and ``ipart`` are not passed in a tuple:
+        numba's parallel passes would not see that the tuple's arrays are ``part`` and
+        ``ipart``, and would drop these stores as dead.)"""
+        cell_start, task_cells = cells
         c0 = task_cells[t, 0]
         c1 = task_cells[t, 1]
         (e, lap, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz, n_invalid,
-         first_tag) = _rows(cell_start[c0], cell_start[c1], pos, vel, typeid, tags, L, periodic,
-                  nbr, count, cut_sq, styles, prm, tables, th, dt, seed, step, gaussian,
-                  want_laplacian, forces, dpde)
+         first_tag) = _rows(cell_start[c0], cell_start[c1], geo, fields, pairs, cons, thermo,
+                            key, dpde, want_laplacian, out)
         part[t, 0] = e
         part[t, 1] = lap
         part[t, 2] = cxx
@@ -285,34 +408,40 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         ipart[t, 1] = first_tag
 
     @nb.njit(inline="always")
-    def _pair_loop(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                   tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial, dpde,
-                   schedule):
+    def _pair_loop(geo, fields, nlist, cons, thermo, key, dpde, want_laplacian, out):
         """Accumulate pair forces into ``forces`` (zeroed here).
 
         Parameters
         ----------
-        cut_sq : (nt, nt) float64
-            Square of the largest cut-off of any force (and the thermostat) per type pair;
-            list entries beyond it are skipped at once.
-        styles : (nforces,) int64
-            Style id of each conservative force object.
-        prm : (nforces, nt, nt, NPARAM) float64
-            Parameter rows; ``prm[k, a, b, 0]`` is the cut-off.
-        th : (nt, nt, NTHERMO) float64
-            Thermostat rows (used when ``THERMOSTAT``); DPDE rows when ``DPDE``.
-        DPDE (closure constant)
-            DPDE friction and noise, heating rates into ``deps``.
+        geo : tuple
+            ``(pos, L, periodic)``: positions (N, 3), box lengths (3,), periodic flags (3,).
+        fields : tuple
+            ``(vel, typeid, tags)``: velocities (N, 3), types (N,), tags (N,) int64.
+        nlist : tuple
+            ``(nbr, count, schedule)``: the half list (N, capacity), its row lengths (N,),
+            and ``schedule = (cell_start, task_cells, colour_start)``, int64 arrays of shapes
+            ``(ncells + 1,)``, ``(ntasks, 2)`` (cell range of each task) and
+            ``(ncolours + 1,)``: the pair order (module docstring).
+        cons : tuple
+            ``(cut_sq, styles, prm, tables)``. ``cut_sq`` (nt, nt): square of the largest
+            cut-off of any force (and the thermostat) per type pair; list entries beyond it
+            are skipped at once. ``styles`` (nforces,) int64: style id of each conservative
+            force object. ``prm`` (nforces, nt, nt, NPARAM): parameter rows;
+            ``prm[k, a, b, 0]`` is the cut-off. ``tables``: the tabulated styles' tables.
+        thermo : tuple
+            ``(th, dt)``: ``th`` (nt, nt, NTHERMO) thermostat rows (used when
+            ``THERMOSTAT``; DPDE rows when ``DPDE``) and the time step.
+        key : tuple
+            ``(seed, step, gaussian)``: the noise key (module :mod:`dissipy.random.dpd_noise`).
         dpde : tuple
             ``(inv_mass, eps, law_kind, law_row, law_table, deps, counters)``, read (and
-            ``deps``, ``counters`` written) only when ``DPDE`` (tuples keep the inlined calls
-            under CPython's 30 positional arguments, beyond which numba cannot inline).
-        virial : (2, 6) float64
-            Output: ``[conservative, all]`` virial sums ``(xx, yy, zz, xy, xz, yz)``.
-        schedule : tuple
-            ``(cell_start, task_cells, colour_start)`` int64 arrays of shapes ``(ncells + 1,)``,
-            ``(ntasks, 2)`` (cell range of each task) and ``(ncolours + 1,)``: the pair order
-            (module docstring).
+            ``deps`` (N,), ``counters`` (NCOUNTERS,) written) only when ``DPDE`` (closure
+            constant: DPDE friction and noise, heating rates into ``deps``).
+        want_laplacian : bool
+            Whether to sum the Laplacian of the potential energy.
+        out : tuple
+            ``(forces, virial)``: forces (N, 3); ``virial`` (2, 6): ``[conservative, all]``
+            virial sums ``(xx, yy, zz, xy, xz, yz)``.
 
         Returns
         -------
@@ -320,7 +449,12 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
             Potential energy and, if ``want_laplacian``, ``sum_pairs 2 (U'' + 2 U'/r)`` (3D
             Laplacian summed over both particles of each pair; 0 otherwise).
         """
+        # (numba's parallel loops take flat tuples only: the schedule is unpacked here)
+        nbr, count, schedule = nlist
         cell_start, task_cells, colour_start = schedule
+        pairs = (nbr, count)
+        cells = (cell_start, task_cells)
+        forces, virial = out
         deps = dpde[5]
         counters = dpde[6]
         ntask = task_cells.shape[0]
@@ -331,9 +465,8 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         ipart = np.zeros((ntask, 2), np.int64)
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
-                _task(t, cell_start, task_cells, part, ipart, pos, vel, typeid, tags, L,
-                      periodic, nbr, count, cut_sq, styles, prm, tables, th, dt, seed,
-                      step, gaussian, want_laplacian, forces, dpde)
+                _task(t, part, ipart, cells, geo, fields, pairs, cons, thermo, key, dpde,
+                      want_laplacian, out)
         # reduction in task order (the same for any thread count)
         energy = 0.0
         laplacian = 0.0
@@ -385,38 +518,29 @@ def _dpd_kernel(style_hint, with_thermostat, threaded):
 
     A specialised kernel (:mod:`dissipy.kernels`): compiled the first time a run needs it
     (a soft-repulsion Shardlow run compiles the soft loop without thermostat only); the
-    branches on the constants are pruned before the one loop left is inlined.
+    branches on the constants are pruned before the one loop left is inlined. Its
+    arguments are the groups of :func:`_pair_loop_factory` (but ``dpde``: the kernel makes
+    placeholders).
     """
     STYLE, THERMOSTAT, THREADED = style_hint, with_thermostat, threaded
 
-    def pair_forces_kernel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                           prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                           virial, schedule):
+    def pair_forces_kernel(geo, fields, nlist, cons, thermo, key, want_laplacian, out):
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
         dpde = _no_dpde()
         if STYLE == SOFT:
             if THERMOSTAT:
-                return _LOOP_SOFT_TH(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
-                                     styles, prm, tables, th, dt, seed, step, gaussian,
-                                     want_laplacian, forces, virial, dpde, schedule)
-            return _LOOP_SOFT(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                              prm, tables, th, dt, seed, step, gaussian, want_laplacian,
-                              forces, virial, dpde, schedule)
+                return _LOOP_SOFT_TH(geo, fields, nlist, cons, thermo, key, dpde,
+                                     want_laplacian, out)
+            return _LOOP_SOFT(geo, fields, nlist, cons, thermo, key, dpde, want_laplacian, out)
         if STYLE == LJ:
             if THERMOSTAT:
-                return _LOOP_LJ_TH(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
-                                   styles, prm, tables, th, dt, seed, step, gaussian,
-                                   want_laplacian, forces, virial, dpde, schedule)
-            return _LOOP_LJ(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                            prm, tables, th, dt, seed, step, gaussian, want_laplacian, forces,
-                            virial, dpde, schedule)
+                return _LOOP_LJ_TH(geo, fields, nlist, cons, thermo, key, dpde,
+                                   want_laplacian, out)
+            return _LOOP_LJ(geo, fields, nlist, cons, thermo, key, dpde, want_laplacian, out)
         if THERMOSTAT:
-            return _LOOP_ANY_TH(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                                prm, tables, th, dt, seed, step, gaussian, want_laplacian,
-                                forces, virial, dpde, schedule)
-        return _LOOP_ANY(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
-                         tables, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                         dpde, schedule)
+            return _LOOP_ANY_TH(geo, fields, nlist, cons, thermo, key, dpde, want_laplacian,
+                                out)
+        return _LOOP_ANY(geo, fields, nlist, cons, thermo, key, dpde, want_laplacian, out)
 
     return specialised(pair_forces_kernel, threaded)
 
@@ -430,24 +554,26 @@ def _no_dpde():
 
 @functools.cache
 def _dpde_kernel(style_hint, threaded):
-    """The compiled DPDE pair loop for one style hint (soft or generic), serial or threaded."""
+    """The compiled DPDE pair loop for one style hint (soft or generic), serial or threaded.
+
+    Arguments: the groups of :func:`_pair_loop_factory`, ``thermo = (de, dt)`` (DPDE rows).
+    """
     STYLE, THREADED = style_hint, threaded
 
-    def pair_forces_dpde_kernel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
-                                cut_sq, styles, prm, tables, de, eps, law_kind, law_row,
-                                law_table, dt, seed, step, gaussian, forces, virial, deps,
-                                counters, schedule):
+    def pair_forces_dpde_kernel(geo, fields, nlist, cons, thermo, key, dpde, out):
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
-        dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)
         if STYLE == SOFT:
-            return _LOOP_DPDE_SOFT(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq,
-                                   styles, prm, tables, de, dt, seed, step, gaussian, False,
-                                   forces, virial, dpde, schedule)
-        return _LOOP_DPDE_ANY(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
-                              prm, tables, de, dt, seed, step, gaussian, False, forces, virial,
-                              dpde, schedule)
+            return _LOOP_DPDE_SOFT(geo, fields, nlist, cons, thermo, key, dpde, False, out)
+        return _LOOP_DPDE_ANY(geo, fields, nlist, cons, thermo, key, dpde, False, out)
 
     return specialised(pair_forces_dpde_kernel, threaded)
+
+
+def _groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables, th,
+            dt, seed, step, gaussian, schedule):
+    """The argument groups of the kernels (:func:`_pair_loop_factory`) from flat arguments."""
+    return ((pos, L, periodic), (vel, typeid, tags), (nbr, count, schedule),
+            (cut_sq, styles, prm, tables), (th, dt), (seed, step, bool(gaussian)))
 
 
 def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
@@ -463,11 +589,13 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
     (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`), which sets the pair order
     (module docstring); :func:`row_order` for plain row order. Serial;
     :func:`pair_forces_parallel` gives the same bits on threads. See
-    :func:`_pair_loop_factory` for the parameters.
+    :func:`_pair_loop_factory` for the parameters (this entry takes them flat, as its
+    callers hold them, and groups them for the kernel).
     """
     return _dpd_kernel(_style_hint(styles), bool(with_thermostat), False)(
-        pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables, th, dt,
-        seed, step, gaussian, want_laplacian, forces, virial, schedule)
+        *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+                 th, dt, seed, step, gaussian, schedule),
+        bool(want_laplacian), (forces, virial))
 
 
 def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
@@ -479,8 +607,9 @@ def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq
     (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
     """
     return _dpd_kernel(_style_hint(styles), bool(with_thermostat), True)(
-        pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables, th, dt,
-        seed, step, gaussian, want_laplacian, forces, virial, schedule)
+        *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+                 th, dt, seed, step, gaussian, schedule),
+        bool(want_laplacian), (forces, virial))
 
 
 def _dpde_style_hint(styles):
@@ -500,9 +629,9 @@ def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, 
     and counted in ``counters[CNT_INVALID]``. ``schedule``: as :func:`pair_forces`.
     """
     return _dpde_kernel(_dpde_style_hint(styles), False)(
-        pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
-        de, eps, law_kind, law_row, law_table, dt, seed, step, gaussian, forces, virial, deps,
-        counters, schedule)
+        *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+                 de, dt, seed, step, gaussian, schedule),
+        (inv_mass, eps, law_kind, law_row, law_table, deps, counters), (forces, virial))
 
 
 def pair_forces_dpde_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
@@ -511,6 +640,6 @@ def pair_forces_dpde_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr
                               counters, schedule):
     """:func:`pair_forces_dpde` with the tasks of each colour on numba threads (same result)."""
     return _dpde_kernel(_dpde_style_hint(styles), True)(
-        pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
-        de, eps, law_kind, law_row, law_table, dt, seed, step, gaussian, forces, virial, deps,
-        counters, schedule)
+        *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
+                 de, dt, seed, step, gaussian, schedule),
+        (inv_mass, eps, law_kind, law_row, law_table, deps, counters), (forces, virial))

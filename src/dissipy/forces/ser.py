@@ -44,12 +44,27 @@ from .thermostat import weight
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
-              dt, seed, step, gaussian, with_perp, beta, dp, deps):
+def _ser_rows(second, lo, hi, geo, fields, pairs, params, key, work):
     """Rows ``lo..hi-1`` of pass 1 (``second`` False: accumulate ``dp``) or pass 2 (``deps``).
+
+    Parameters
+    ----------
+    geo, fields, key, work
+        The groups of :func:`ser_step` (``key = (seed, step, gaussian)``).
+    pairs : tuple
+        ``(nbr, count)``: the half list and its row lengths.
+    params : tuple
+        ``(de, dt, with_perp)``: DPDE rows, the time step, whether some pair has a
+        perpendicular noise.
 
     Returns the number of mechanical and conduction pair moves.
     """
+    pos, L, periodic = geo
+    vel, inv_mass, typeid, tags = fields
+    nbr, count = pairs
+    de, dt, with_perp = params
+    seed, step, gaussian = key
+    beta, dp, deps = work
     n_mech = 0
     n_cond = 0
     # per-task buffers: the partners within the cut-off of one row and their noise blocks
@@ -96,8 +111,8 @@ def _ser_rows(second, lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr
             if sigma > 0.0 or sperp > 0.0:
                 g, x1, x2, x3 = dpd_block_noise(words, k, seed, STREAM_DPDE_MECH, step, tag_i,
                                                 tags[j], gaussian, with_perp and sperp > 0.0)
-                fx, fy, fz = ser_pair_impulse(vx, vy, vz, ex, ey, ez, sigma, sperp, b_i,
-                                              beta[j], chi, dt, g, x1, x2, x3)
+                fx, fy, fz = ser_pair_impulse((vx, vy, vz), (ex, ey, ez), sigma, sperp, b_i,
+                                              beta[j], chi, dt, (g, x1, x2, x3))
                 n_mech += 1
                 if not second:
                     dp[i, 0] += fx
@@ -131,25 +146,30 @@ def _ser_factory():
     """The body of :func:`ser_step` and :func:`ser_step_parallel`."""
 
     @nb.njit(inline="always")
-    def _ser_pass(second, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, dt,
-                  seed, step, gaussian, with_perp, beta, dp, deps, schedule):
+    def _ser_pass(second, geo, fields, nlist, params, key, work):
         """One pass over the tasks, colour by colour; returns its number of pair moves."""
+        # (numba's parallel loops take flat tuples only: the schedule is unpacked here)
+        nbr, count, schedule = nlist
         cell_start, task_cells, colour_start = schedule
+        pairs = (nbr, count)
         ntask = task_cells.shape[0]
         moves = np.zeros(ntask, np.int64)
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
                 n_mech, n_cond = _ser_rows(second, cell_start[task_cells[t, 0]],
-                                           cell_start[task_cells[t, 1]], pos, vel,
-                                           inv_mass, typeid, tags, L, periodic, nbr, count,
-                                           de, dt, seed, step, gaussian, with_perp, beta,
-                                           dp, deps)
+                                           cell_start[task_cells[t, 1]], geo, fields, pairs,
+                                           params, key, work)
                 moves[t] = n_cond if second else n_mech
         return moves.sum()
 
     @nb.njit(inline="always")
-    def body(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-             law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters, schedule):
+    def body(geo, fields, nlist, thermo, key, dpde, work, counters):
+        """The SER step; the groups as in :func:`ser_step`."""
+        pos = geo[0]
+        vel, inv_mass, typeid, tags = fields
+        de, dt = thermo
+        eps, law_kind, law_row, law_table = dpde
+        beta, dp, deps = work
         n = pos.shape[0]
         # pass 0, per particle (on threads: integer counts only, order-free)
         invalid = 0
@@ -175,10 +195,9 @@ def _ser_factory():
             for b in range(de.shape[1]):
                 if de[a, b, DE_SIGMA_PERP] > 0.0:
                     with_perp = True
-        n_mech = _ser_pass(False, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
-                           dt, seed, step, gaussian, with_perp, beta, dp, deps, schedule)
-        n_cond = _ser_pass(True, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
-                           dt, seed, step, gaussian, with_perp, beta, dp, deps, schedule)
+        params = (de, dt, with_perp)
+        n_mech = _ser_pass(False, geo, fields, nlist, params, key, work)
+        n_cond = _ser_pass(True, geo, fields, nlist, params, key, work)
         negative = 0
         for i in nb.prange(n):
             mi = inv_mass[i]
@@ -204,6 +223,25 @@ _SER = _ser_factory()
 
 
 @nb.njit(cache=True, error_model="numpy")
+def ser_step_kernel(geo, fields, nlist, thermo, key, dpde, work, counters):
+    """The serial SER kernel (groups: :func:`ser_step`)."""
+    _SER(geo, fields, nlist, thermo, key, dpde, work, counters)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def ser_step_parallel_kernel(geo, fields, nlist, thermo, key, dpde, work, counters):
+    """The threaded SER kernel (groups: :func:`ser_step`)."""
+    _SER(geo, fields, nlist, thermo, key, dpde, work, counters)
+
+
+def _ser_groups(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+                law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters,
+                schedule):
+    return ((pos, L, periodic), (vel, inv_mass, typeid, tags), (nbr, count, schedule),
+            (de, float(dt)), (seed, step, bool(gaussian)), (eps, law_kind, law_row, law_table),
+            (beta, dp, deps), counters)
+
+
 def ser_step(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
              law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters,
              schedule):
@@ -215,16 +253,22 @@ def ser_step(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
     ``<= 0`` are counted in ``CNT_MECH_NEGATIVE`` (``CNT_FIRST_TAG``: the first one's tag).
 
     ``schedule``: the list's pair order (:func:`dissipy.forces.sweep.fd_sweep`).
+
+    The kernel (:func:`ser_step_kernel`) takes these arguments in groups: ``geo = (pos, L,
+    periodic)``, ``fields = (vel, inv_mass, typeid, tags)``, ``nlist = (nbr, count,
+    schedule)``, ``thermo = (de, dt)``, ``key = (seed, step, gaussian)``, ``dpde = (eps,
+    law_kind, law_row, law_table)``, ``work = (beta, dp, deps)`` and ``counters``.
     """
-    _SER(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind, law_row,
-         law_table, dt, seed, step, gaussian, beta, dp, deps, counters, schedule)
+    ser_step_kernel(*_ser_groups(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de,
+                                 eps, law_kind, law_row, law_table, dt, seed, step, gaussian,
+                                 beta, dp, deps, counters, schedule))
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
 def ser_step_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
                       law_kind, law_row, law_table, dt, seed, step, gaussian, beta, dp, deps,
                       counters, schedule):
     """:func:`ser_step` with the tasks of each colour on numba threads (same result)."""
-    _SER(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
-                  law_row, law_table, dt, seed, step, gaussian, beta, dp, deps, counters,
-                  schedule)
+    ser_step_parallel_kernel(*_ser_groups(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
+                                          count, de, eps, law_kind, law_row, law_table, dt,
+                                          seed, step, gaussian, beta, dp, deps, counters,
+                                          schedule))

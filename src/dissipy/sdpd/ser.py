@@ -32,12 +32,34 @@ from .eos_kernels import eos_state
 from .noise import block_pair_noise, row_blocks
 from .pair import fd_coefficients
 from .smoothing import kernel_f
-from .sweep import VISC_ETA, VISC_ZETA
+from .sweep import VISC_ETA, VISC_ZETA, sdpd_groups
 
 
 @nb.njit(inline="always")
-def _pass(second, pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-          cut_sq, kernel, h, rho, T, icap, visc, dt, seed, step, dp, deps, schedule):
+def _pass(second, geo, fields, nlist, sph, temps, params, key, dp, deps):
+    """One pass over the tasks, colour by colour (``second``: the energy pass); returns the
+    numbers of pair moves and of pairs refused (``d_ij >= 1``).
+
+    Parameters
+    ----------
+    geo, fields, nlist, sph, params, key
+        The groups of :func:`sdpd_ser`.
+    temps : tuple
+        ``(T, icap)``: temperatures and ``1/C`` (0 for frozen particles) at the start.
+    dp : (N, 3) float64
+        Impulses: accumulated in the first pass, read in the second.
+    deps : (N,) float64
+        Internal energy changes (second pass). (``dp`` and ``deps`` are written in the
+        ``prange`` body, so they are not passed in a tuple built by the caller: numba's
+        parallel passes would drop the stores.)
+    """
+    pos, L, periodic = geo
+    vel, masses, inv_mass, frozen, typeid, tags = fields
+    nbr, count, schedule = nlist
+    cut_sq, kernel, h, rho = sph
+    T, icap = temps
+    visc, dt = params
+    seed, step = key
     cell_start, task_cells, colour_start = schedule
     ntask = task_cells.shape[0]
     moves = np.zeros((ntask, 2), np.int64)   # pair moves, pairs refused (d_ij >= 1)
@@ -76,8 +98,8 @@ def _pass(second, pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic,
                     vz = vel[i, 2] - vel[j, 2]
                     g, x1, x2, x3 = block_pair_noise(words, perp, k, seed, step, tags[i],
                                                      tags[j], s_perp > 0.0)
-                    fx, fy, fz = ser_pair_impulse(vx, vy, vz, ex, ey, ez, s_par, s_perp, b_i,
-                                                  b_j, math.sqrt(chi), dt, g, x1, x2, x3)
+                    fx, fy, fz = ser_pair_impulse((vx, vy, vz), (ex, ey, ez), s_par, s_perp,
+                                                  b_i, b_j, math.sqrt(chi), dt, (g, x1, x2, x3))
                     if not second:
                         nm += 1
                         dp[i, 0] += fx
@@ -100,9 +122,12 @@ def _pass(second, pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic,
 
 
 @nb.njit(inline="always")
-def _ser_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-              cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, counters,
-              schedule):
+def _ser_body(geo, fields, nlist, sph, eos, params, key, counters):
+    """The SDPD SER step; the groups as in :func:`sdpd_ser`."""
+    pos = geo[0]
+    vel, masses, inv_mass, frozen, typeid, tags = fields
+    rho = sph[3]
+    eps, kind, row, table = eos
     n = pos.shape[0]
     T = np.empty(n)
     icap = np.empty(n)
@@ -124,13 +149,11 @@ def _ser_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr
         return
     dp = np.zeros((n, 3))
     deps = np.zeros(n)
-    nm, nr = _pass(False, pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
-                   count, cut_sq, kernel, h, rho, T, icap, visc, dt, seed, step, dp, deps,
-                   schedule)
+    temps = (T, icap)
+    nm, nr = _pass(False, geo, fields, nlist, sph, temps, params, key, dp, deps)
     counters[CNT_MECH_MOVES] += nm
     counters[CNT_INVALID] += nr
-    _pass(True, pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-          cut_sq, kernel, h, rho, T, icap, visc, dt, seed, step, dp, deps, schedule)
+    _pass(True, geo, fields, nlist, sph, temps, params, key, dp, deps)
     for i in range(n):
         if frozen[i]:
             continue
@@ -147,6 +170,17 @@ def _ser_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr
 
 
 @nb.njit(cache=True, error_model="numpy")
+def sdpd_ser_kernel(geo, fields, nlist, sph, eos, params, key, counters):
+    """The serial SDPD SER kernel (groups: :func:`sdpd_ser`)."""
+    _ser_body(geo, fields, nlist, sph, eos, params, key, counters)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def sdpd_ser_parallel_kernel(geo, fields, nlist, sph, eos, params, key, counters):
+    """The threaded SDPD SER kernel (groups: :func:`sdpd_ser`)."""
+    _ser_body(geo, fields, nlist, sph, eos, params, key, counters)
+
+
 def sdpd_ser(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count, cut_sq,
              kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, counters, schedule):
     """One SER fluctuation/dissipation step of length ``dt`` (arguments as
@@ -154,15 +188,22 @@ def sdpd_ser(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
 
     Pairs with ``d_ij >= 1`` are skipped and counted (``CNT_INVALID``); an invalid state at
     the start is counted there too and nothing is changed.
+
+    The kernel (:func:`sdpd_ser_kernel`) takes the arguments in groups: ``geo = (pos, L,
+    periodic)``, ``fields = (vel, masses, inv_mass, frozen, typeid, tags)``, ``nlist = (nbr,
+    count, schedule)``, ``sph = (cut_sq, kernel, h, rho)``, ``eos = (eps, kind, row,
+    table)``, ``params = (visc, dt)``, ``key = (seed, step)`` and ``counters``
+    (:func:`dissipy.sdpd.sweep.sdpd_groups`).
     """
-    _ser_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count, cut_sq,
-              kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, counters, schedule)
+    sdpd_ser_kernel(*sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
+                             count, cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt,
+                             seed, step, schedule), counters)
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
 def sdpd_ser_parallel(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
                       cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step,
                       counters, schedule):
     """:func:`sdpd_ser` with the tasks of each colour on numba threads (same bits)."""
-    _ser_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count, cut_sq,
-              kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, counters, schedule)
+    sdpd_ser_parallel_kernel(*sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L,
+                                      periodic, nbr, count, cut_sq, kernel, h, rho, eps, kind,
+                                      row, table, visc, dt, seed, step, schedule), counters)

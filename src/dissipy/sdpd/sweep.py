@@ -66,21 +66,38 @@ def _valid(T, C, frozen):
 
 
 @nb.njit(inline="always")
-def _metropolis_move(vel, unit, mu_inv, chi, dt, eta, zeta, state_i, state_j, fr_i, fr_j,
-                     kind, row, table, masses, rho, i, j, ti, tj, noise, uniform):
+def _metropolis_move(vel, unit, coef, state_i, state_j, pair, mat, noise, uniform):
     """Proposal and test of one pair: ``(px, py, pz, delta, ok, negative, T_i', C_i', T_j',
     C_j')`` (``delta``: the loss of internal energy of each partner).
 
-    ``vel = v_ij``, ``unit = e_ij``, ``state_k = (eps_k, T_k, 1/C_k, S_k)``,
-    ``noise = (g, x1, x2, x3)`` (tuples keep the call under CPython's 30-argument limit,
-    past which numba cannot inline it).
+    Parameters
+    ----------
+    vel, unit : tuple
+        ``v_ij`` and ``e_ij``.
+    coef : tuple
+        ``(mu_inv, chi, dt, eta, zeta)``: ``1/m_i + 1/m_j``, the pair weight, the time
+        step, shear and bulk viscosity.
+    state_i, state_j : tuple
+        ``(eps_k, T_k, 1/C_k, S_k)``.
+    pair : tuple
+        ``(i, j, ti, tj, frozen_i, frozen_j)``.
+    mat : tuple
+        ``(kind, row, table, masses, rho)``: the equations of state (per type), masses and
+        densities (per particle).
+    noise : tuple
+        ``(g, x1, x2, x3)``.
+    uniform : float
+        The acceptance uniform.
     """
     nan = math.nan
     vx, vy, vz = vel
     ex, ey, ez = unit
+    mu_inv, chi, dt, eta, zeta = coef
     g, x1, x2, x3 = noise
     eps_i, T_i, ic_i, S_i = state_i
     eps_j, T_j, ic_j, S_j = state_j
+    i, j, ti, tj, fr_i, fr_j = pair
+    kind, row, table, masses, rho = mat
     ki, ri, tbi, m_i, rho_i = kind[ti], row[ti], table[ti], masses[i], rho[i]
     kj, rj, tbj, m_j, rho_j = kind[tj], row[tj], table[tj], masses[j], rho[j]
     s_par, s_perp, b_i, b_j, _ = fd_coefficients(eta, zeta, T_i, T_j, ic_i, ic_j)
@@ -144,6 +161,41 @@ def _metropolis_move(vel, unit, mu_inv, chi, dt, eta, zeta, state_i, state_j, fr
     return px, py, pz, delta, ok, False, T1i, C1i, T1j, C1j
 
 
+@nb.njit(inline="always")
+def _ssa_move(vel, unit, coef, state, pair, mat, lin, noise):
+    """The S1 move of one pair at frozen coefficients and the partners' new ``(T, C)``:
+    ``(px, py, pz, de, ok, T_i', C_i', T_j', C_j')`` (``de``: the gain of internal energy of
+    each partner, :func:`dissipy.forces.dpde_pair.ssa_mech_pair`).
+
+    Parameters
+    ----------
+    vel, unit : tuple
+        ``v_ij`` and ``e_ij``.
+    coef : tuple
+        ``(mu_inv, s_par, s_perp, b_i, b_j, chi, dt)`` (:func:`.pair.fd_coefficients`).
+    state : tuple
+        ``(eps_i, T_i, C_i, eps_j, T_j, C_j)``.
+    pair, mat, noise
+        As in :func:`_metropolis_move`.
+    lin : tuple
+        ``(lin_c, lin_C)``: the linear fast path of :func:`_temperature`.
+    """
+    mu_inv, s_par, s_perp, b_i, b_j, chi, dt = coef
+    eps_i, T_i, C_i, eps_j, T_j, C_j = state
+    i, j, ti, tj, fr_i, fr_j = pair
+    kind, row, table, masses, rho = mat
+    lin_c, lin_C = lin
+    px, py, pz, de = ssa_mech_pair(vel, unit, mu_inv, s_par, s_perp, b_i, b_j, math.sqrt(chi),
+                                   dt, noise)
+    T1i, C1i, T1j, C1j = T_i, C_i, T_j, C_j
+    if not fr_i:
+        T1i, C1i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i + de, rho, ti)
+    if not fr_j:
+        T1j, C1j = _temperature(lin_c, lin_C, j, kind, row, table, masses, eps_j + de, rho, tj)
+    ok = _valid(T1i, C1i, fr_i) and _valid(T1j, C1j, fr_j)
+    return px, py, pz, de, ok, T1i, C1i, T1j, C1j
+
+
 def _sweep_task_factory(SCHEME):
     """The rows of one task for the closure constant ``SCHEME`` (its branches folded).
 
@@ -152,10 +204,38 @@ def _sweep_task_factory(SCHEME):
     """
 
     @nb.njit(error_model="numpy")
-    def _sweep_task(t, cell_start, task_cells, part, pos, vel, masses, inv_mass, frozen, typeid,
-                    tags, L, periodic, nbr, count, cut_sq, kernel, h, rho, eps, kind, row, table,
-                    visc, dt, seed, step, any_perp, lin_c, lin_C):
-        """The rows of task ``t``, in order; its counters into row ``t`` of ``part``."""
+    def _sweep_task(t, cells, part, geo, fields, pairs, sph, eos, params, key):
+        """The rows of task ``t``, in order; its counters into row ``t`` of ``part``.
+
+        Parameters
+        ----------
+        t : int
+            The task; ``cells = (cell_start, task_cells)`` give its rows.
+        part : (ntasks, 5) int64
+            Output: the task's counters (moves, rejected, negative, invalid, first tag).
+        geo, fields, sph
+            The groups of :func:`_sweep_body`.
+        pairs : tuple
+            ``(nbr, count)``.
+        eos : tuple
+            ``(eps, kind, row, table, lin_c, lin_C)``: internal energies (updated), the
+            equations of state, and the linear fast path of :func:`_temperature`.
+        params : tuple
+            ``(visc, dt, any_perp)``: viscosities, time step, whether some pair has a
+            perpendicular friction.
+        key : tuple
+            ``(seed, step)``: the noise key.
+        """
+        cell_start, task_cells = cells
+        pos, L, periodic = geo
+        vel, masses, inv_mass, frozen, typeid, tags = fields
+        nbr, count = pairs
+        cut_sq, kernel, h, rho = sph
+        eps, kind, row, table, lin_c, lin_C = eos
+        visc, dt, any_perp = params
+        seed, step = key
+        mat = (kind, row, table, masses, rho)
+        lin = (lin_c, lin_C)
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
         hit_d = np.empty((4, cap))
@@ -174,12 +254,14 @@ def _sweep_task_factory(SCHEME):
             S_i = 0.0
             if SCHEME == SDPD_METROPOLIS:
                 S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i], eps_i, rho[i])
+            # pass 1: partners within the cut-off; pass 2: their noise blocks
             nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
                                  hit_d)
             row_blocks(seed, step, tags[i], tags, hit_j, nh, words, perp, any_perp)
             if SCHEME == SDPD_METROPOLIS:
                 pair_blocks(seed, STREAM_SDPD_ACCEPT, step, tags[i], tags, hit_j, nh,
                             words_acc)
+            # pass 3: the pair moves, in list order
             for k in range(nh):
                 j = hit_j[k]
                 tj = typeid[j]
@@ -200,15 +282,11 @@ def _sweep_task_factory(SCHEME):
                 ic_j = 0.0 if fr_j else 1.0 / C_j
                 r = math.sqrt(hit_d[3, k])
                 inv_r = 1.0 / r
-                ex = hit_d[0, k] * inv_r
-                ey = hit_d[1, k] * inv_r
-                ez = hit_d[2, k] * inv_r
+                unit = (hit_d[0, k] * inv_r, hit_d[1, k] * inv_r, hit_d[2, k] * inv_r)
                 chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
                 mj = inv_mass[j]
                 mu_inv = mi + mj
-                vx = vel[i, 0] - vel[j, 0]
-                vy = vel[i, 1] - vel[j, 1]
-                vz = vel[i, 2] - vel[j, 2]
+                v_ij = (vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2])
                 s_par, s_perp, b_i, b_j, d = fd_coefficients(eta, zeta, T_i, T_j, ic_i,
                                                              ic_j)
                 if not (d < 1.0):
@@ -216,21 +294,14 @@ def _sweep_task_factory(SCHEME):
                     if first < 0:
                         first = tags[i]
                     continue
-                g, x1, x2, x3 = block_pair_noise(words, perp, k, seed, step, tags[i],
-                                                 tags[j], s_perp > 0.0)
+                noise = block_pair_noise(words, perp, k, seed, step, tags[i], tags[j],
+                                         s_perp > 0.0)
                 n_mv += 1
+                pair = (i, j, ti, tj, fr_i, fr_j)
                 if SCHEME == SDPD_SSA:
-                    px, py, pz, de = ssa_mech_pair(vx, vy, vz, ex, ey, ez, mu_inv, s_par,
-                                                   s_perp, b_i, b_j, math.sqrt(chi), dt,
-                                                   g, x1, x2, x3)
-                    T1i, C1i, T1j, C1j = T_i, C_i, T_j, C_j
-                    if not fr_i:
-                        T1i, C1i = _temperature(lin_c, lin_C, i, kind, row, table, masses,
-                                                eps_i + de, rho, ti)
-                    if not fr_j:
-                        T1j, C1j = _temperature(lin_c, lin_C, j, kind, row, table, masses,
-                                                eps_j + de, rho, tj)
-                    ok = _valid(T1i, C1i, fr_i) and _valid(T1j, C1j, fr_j)
+                    px, py, pz, de, ok, T1i, C1i, _, _ = _ssa_move(
+                        v_ij, unit, (mu_inv, s_par, s_perp, b_i, b_j, chi, dt),
+                        (eps_i, T_i, C_i, eps_j, T_j, C_j), pair, mat, lin, noise)
                     if not ok:
                         n_neg += 1
                         if first < 0:
@@ -242,9 +313,8 @@ def _sweep_task_factory(SCHEME):
                                           rho[j])
                     uni = block_uniform(words_acc, 0, k)
                     px, py, pz, delta, ok, neg, T1i, C1i, T1j, C1j = _metropolis_move(
-                        (vx, vy, vz), (ex, ey, ez), mu_inv, chi, dt, eta, zeta,
-                        (eps_i, T_i, ic_i, S_i), (eps_j, T_j, ic_j, S_j), fr_i, fr_j,
-                        kind, row, table, masses, rho, i, j, ti, tj, (g, x1, x2, x3), uni)
+                        v_ij, unit, (mu_inv, chi, dt, eta, zeta), (eps_i, T_i, ic_i, S_i),
+                        (eps_j, T_j, ic_j, S_j), pair, mat, noise, uni)
                     de = -delta
                     if not ok:
                         n_rej += 1
@@ -280,9 +350,39 @@ _TASK_METROPOLIS = _sweep_task_factory(SDPD_METROPOLIS)
 
 
 @nb.njit(inline="always")
-def _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-                cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, scheme,
-                counters, schedule):
+def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
+    """The sweep over the colours and tasks of the schedule.
+
+    Parameters
+    ----------
+    geo : tuple
+        ``(pos, L, periodic)``: positions, box lengths, periodic flags.
+    fields : tuple
+        ``(vel, masses, inv_mass, frozen, typeid, tags)``: per-particle fields (``vel``
+        updated).
+    nlist : tuple
+        ``(nbr, count, schedule)``: the half list, its row lengths and its pair order
+        ``(cell_start, task_cells, colour_start)``.
+    sph : tuple
+        ``(cut_sq, kernel, h, rho)``: squared cut-offs per type pair, smoothing kernel id
+        and length, densities.
+    eos : tuple
+        ``(eps, kind, row, table)``: internal energies (updated) and equations of state.
+    params : tuple
+        ``(visc, dt)``.
+    key : tuple
+        ``(seed, step)``.
+    scheme : int
+        A constant of the kernel (the branch is pruned).
+    counters : (NCOUNTERS,) int64
+        Accumulated in place.
+    """
+    pos = geo[0]
+    typeid, masses = fields[4], fields[1]
+    nbr, count, schedule = nlist
+    rho = sph[3]
+    eps, kind, row, table = eos
+    visc, dt = params
     cell_start, task_cells, colour_start = schedule
     ntask = task_cells.shape[0]
     part = np.zeros((ntask, 5), np.int64)
@@ -297,17 +397,18 @@ def _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, n
     for i in nb.prange(n):
         t = typeid[i]
         lin_c[i], lin_C[i] = eos_linear_energy(kind[t], row[t], table[t], masses[i], rho[i])
+    # (numba's parallel loops take flat tuples only: the nested groups are rebuilt here)
+    cells = (cell_start, task_cells)
+    pairs = (nbr, count)
+    eos_lin = (eps, kind, row, table, lin_c, lin_C)
+    task_params = (visc, dt, any_perp)
     for col in range(colour_start.shape[0] - 1):
         for t in nb.prange(colour_start[col], colour_start[col + 1]):
             if scheme == SDPD_METROPOLIS:  # pruned: scheme is a constant of the kernel
-                _TASK_METROPOLIS(t, cell_start, task_cells, part, pos, vel, masses, inv_mass,
-                                 frozen, typeid, tags, L, periodic, nbr, count, cut_sq, kernel,
-                                 h, rho, eps, kind, row, table, visc, dt, seed, step, any_perp,
-                                 lin_c, lin_C)
+                _TASK_METROPOLIS(t, cells, part, geo, fields, pairs, sph, eos_lin,
+                                 task_params, key)
             else:
-                _TASK_SSA(t, cell_start, task_cells, part, pos, vel, masses, inv_mass, frozen,
-                          typeid, tags, L, periodic, nbr, count, cut_sq, kernel, h, rho, eps,
-                          kind, row, table, visc, dt, seed, step, any_perp, lin_c, lin_C)
+                _TASK_SSA(t, cells, part, geo, fields, pairs, sph, eos_lin, task_params, key)
     first = counters[CNT_FIRST_TAG]
     for t in range(ntask):
         counters[CNT_MECH_MOVES] += part[t, 0]
@@ -317,6 +418,14 @@ def _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, n
         if first < 0:
             first = part[t, 4]
     counters[CNT_FIRST_TAG] = first
+
+
+def sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count, cut_sq,
+            kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, schedule):
+    """The argument groups of the kernel (:func:`_sweep_body`) from flat arguments."""
+    return ((pos, L, periodic), (vel, masses, inv_mass, frozen, typeid, tags),
+            (nbr, count, schedule), (cut_sq, kernel, h, rho), (eps, kind, row, table),
+            (visc, dt), (seed, step))
 
 
 def sdpd_sweep(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
@@ -346,33 +455,35 @@ def sdpd_sweep(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nb
         ``SDPD_SSA`` or ``SDPD_METROPOLIS``.
     counters : (NCOUNTERS,) int64
         Accumulated in place (layout :mod:`dissipy.forces.dpde_pair`).
+
+    The kernel (:func:`_sweep_kernel`) takes these arguments in the groups of
+    :func:`_sweep_body`.
     """
-    _sweep_kernel(int(scheme), False)(pos, vel, masses, inv_mass, frozen, typeid, tags, L,
-                                      periodic, nbr, count, cut_sq, kernel, h, rho, eps, kind,
-                                      row, table, visc, dt, seed, step, counters, schedule)
+    _sweep_kernel(int(scheme), False)(
+        *sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
+                 cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, schedule),
+        counters)
 
 
 def sdpd_sweep_parallel(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
                         count, cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed,
                         step, gaussian, scheme, counters, schedule):
     """:func:`sdpd_sweep` with the tasks of each colour on numba threads (same bits)."""
-    _sweep_kernel(int(scheme), True)(pos, vel, masses, inv_mass, frozen, typeid, tags, L,
-                                     periodic, nbr, count, cut_sq, kernel, h, rho, eps, kind,
-                                     row, table, visc, dt, seed, step, counters, schedule)
+    _sweep_kernel(int(scheme), True)(
+        *sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
+                 cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, schedule),
+        counters)
 
 
 @functools.cache
 def _sweep_kernel(scheme, threaded):
     """The compiled sweep of one scheme, serial or threaded (:mod:`dissipy.kernels`): an
-    S1 run compiles no Metropolis test, and the other way round."""
+    S1 run compiles no Metropolis test, and the other way round. Arguments: the groups of
+    :func:`_sweep_body` and ``counters``."""
     SCHEME, THREADED = scheme, threaded
 
-    def sdpd_sweep_kernel(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
-                          count, cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed,
-                          step, counters, schedule):
+    def sdpd_sweep_kernel(geo, fields, nlist, sph, eos, params, key, counters):
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
-        _sweep_body(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-                    cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, SCHEME,
-                    counters, schedule)
+        _sweep_body(geo, fields, nlist, sph, eos, params, key, SCHEME, counters)
 
     return specialised(sdpd_sweep_kernel, threaded)
