@@ -91,8 +91,12 @@ def _task_rows(schedule, t):
 
 
 @nb.njit(inline="always")
-def _density_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho,
-                  schedule):
+def _density_body(geo, fields, nlist, smoothing, rho):
+    """The density loop; the groups as in :func:`sdpd_density_kernel`."""
+    pos, L, periodic = geo
+    masses, typeid = fields
+    nbr, count, schedule = nlist
+    cut_sq, kernel, h = smoothing
     n = pos.shape[0]
     w0 = kernel_w(kernel, 0.0, h)
     for i in range(n):
@@ -117,28 +121,58 @@ def _density_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, 
 
 
 @nb.njit(cache=True)
+def sdpd_density_kernel(geo, fields, nlist, smoothing, rho):
+    """The serial density kernel.
+
+    Parameters
+    ----------
+    geo : tuple
+        ``(pos, L, periodic)``: positions, box lengths, periodic flags.
+    fields : tuple
+        ``(masses, typeid)``.
+    nlist : tuple
+        ``(nbr, count, schedule)``: the half list, its row lengths, its pair order.
+    smoothing : tuple
+        ``(cut_sq, kernel, h)``: squared ranges per type pair, kernel id, support radius.
+    rho : (N,) float64
+        Output (a plain argument: it is written in the ``prange`` body).
+    """
+    _density_body(geo, fields, nlist, smoothing, rho)
+
+
+@nb.njit(cache=True, parallel=True)
+def sdpd_density_parallel_kernel(geo, fields, nlist, smoothing, rho):
+    """:func:`sdpd_density_kernel` with the tasks of each colour on threads (same bits)."""
+    _density_body(geo, fields, nlist, smoothing, rho)
+
+
 def sdpd_density(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho,
                  schedule):
     """``rho_i = m_i W(0) + sum_{j != i} m_j W(r_ij)`` [mass/length^3] into ``rho``.
 
     ``cut_sq``: ``(nt, nt)`` squared ranges (``h^2`` for the SDPD pairs); ``kernel``:
-    :data:`dissipy.sdpd.smoothing.KERNELS` id; ``h`` the support radius [length].
+    :data:`dissipy.sdpd.smoothing.KERNELS` id; ``h`` the support radius [length]. The
+    kernel (:func:`sdpd_density_kernel`) takes the arguments in groups.
     """
-    _density_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho,
-                  schedule)
+    sdpd_density_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
+                        (cut_sq, kernel, h), rho)
 
 
-@nb.njit(cache=True, parallel=True)
 def sdpd_density_parallel(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h,
                           rho, schedule):
     """:func:`sdpd_density` with the tasks of each colour on threads (same bits)."""
-    _density_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho,
-                  schedule)
+    sdpd_density_parallel_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
+                                 (cut_sq, kernel, h), rho)
 
 
 @nb.njit(inline="always")
-def _forces_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho, P,
-                 forces, virial, schedule):
+def _forces_body(geo, fields, nlist, smoothing, state, forces, virial):
+    """The force loop; the groups as in :func:`sdpd_forces_kernel`."""
+    pos, L, periodic = geo
+    masses, typeid = fields
+    nbr, count, schedule = nlist
+    cut_sq, kernel, h = smoothing
+    rho, P = state
     n = pos.shape[0]
     for i in range(n):
         forces[i, 0] = 0.0
@@ -194,21 +228,35 @@ def _forces_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h
 
 
 @nb.njit(cache=True)
+def sdpd_forces_kernel(geo, fields, nlist, smoothing, state, forces, virial):
+    """The serial force kernel: ``geo``, ``fields``, ``nlist``, ``smoothing`` as in
+    :func:`sdpd_density_kernel`, ``state = (rho, P)`` (densities, pressures); the outputs
+    ``forces`` (N, 3) and ``virial`` (6,) are plain arguments (written in the ``prange``
+    body)."""
+    _forces_body(geo, fields, nlist, smoothing, state, forces, virial)
+
+
+@nb.njit(cache=True, parallel=True)
+def sdpd_forces_parallel_kernel(geo, fields, nlist, smoothing, state, forces, virial):
+    """:func:`sdpd_forces_kernel` with the tasks of each colour on threads (same bits)."""
+    _forces_body(geo, fields, nlist, smoothing, state, forces, virial)
+
+
 def sdpd_forces(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho, P,
                 forces, virial, schedule):
     """Conservative SPH forces into ``forces`` (overwritten) and their virial (6,).
 
     ``F_i = sum_j m_i m_j (P_i/rho_i^2 + P_j/rho_j^2) F(r_ij) r_ij`` [force], the gradient
     of ``-sum_i eps_i(S_i, rho_i(q))`` at fixed entropies; ``virial = sum_pairs r_ij (x)
-    F_ij`` in the order xx, yy, zz, xy, xz, yz [energy].
+    F_ij`` in the order xx, yy, zz, xy, xz, yz [energy]. The kernel
+    (:func:`sdpd_forces_kernel`) takes the arguments in groups.
     """
-    _forces_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho, P,
-                 forces, virial, schedule)
+    sdpd_forces_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
+                       (cut_sq, kernel, h), (rho, P), forces, virial)
 
 
-@nb.njit(cache=True, parallel=True)
 def sdpd_forces_parallel(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho,
                          P, forces, virial, schedule):
     """:func:`sdpd_forces` with the tasks of each colour on threads (same bits)."""
-    _forces_body(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho, P,
-                 forces, virial, schedule)
+    sdpd_forces_parallel_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
+                                (cut_sq, kernel, h), (rho, P), forces, virial)
