@@ -74,7 +74,7 @@ def row_order(n):
 
 
 @nb.njit(inline="always")
-def _dpd_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags):
+def _dpd_pair(v, e, chi, th, pair, inv_sqrt_dt, words, key, tags):
     """Isothermal DPD dissipative + random force of one pair (stage 3 of a row).
 
     ``F^D + F^R = (-gamma chi^2 (e.v) + sigma chi xi / sqrt(dt)) e
@@ -89,12 +89,14 @@ def _dpd_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags):
         ``e_ij`` (x, y, z).
     chi : float
         Weight ``chi(r_ij)``.
-    rows : tuple
-        ``(th, ti, tj)``: thermostat rows (nt, nt, NTHERMO) and the pair's types.
+    th : (nt, nt, NTHERMO) float64
+        Thermostat rows.
+    pair : tuple
+        ``(ti, tj, h)``: the pair's types and its column in the row's buffers.
     inv_sqrt_dt : float
         ``1/sqrt(dt)``.
-    blocks : tuple
-        ``(words, h)``: the row's noise blocks (4, capacity) uint64 and the pair's column.
+    words : (4, capacity) uint64
+        The row's noise blocks.
     key : tuple
         Noise key ``(seed, stream, step, gaussian)``.
     tags : tuple
@@ -107,8 +109,7 @@ def _dpd_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags):
     """
     vx, vy, vz = v
     ex, ey, ez = e
-    th, ti, tj = rows
-    words, h = blocks
+    ti, tj, h = pair
     tag_i, tag_j = tags
     seed, stream, step, gaussian = key
     ev = ex * vx + ey * vy + ez * vz
@@ -133,7 +134,7 @@ def _dpd_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags):
 
 
 @nb.njit(inline="always")
-def _dpde_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags, mu_inv, b):
+def _dpde_pair(v, e, chi, th, pair, inv_sqrt_dt, words, words_cond, key, tags, mu_inv, b):
     """DPDE force and heating rates of one pair (stage 3 of a row).
 
     The friction ``gamma_ij = sigma^2 (b_i + b_j) / 4`` (:func:`.dpde_pair.force_pair`)
@@ -143,11 +144,10 @@ def _dpde_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags, mu_inv, b):
 
     Parameters
     ----------
-    v, e, chi, rows, inv_sqrt_dt, tags
-        As in :func:`_dpd_pair` (``rows`` holds DPDE rows).
-    blocks : tuple
-        ``(words, words_cond, h)``: the row's ``STREAM_DPDE_MECH`` and ``STREAM_DPDE_COND``
-        blocks and the pair's column.
+    v, e, chi, th, pair, inv_sqrt_dt, tags
+        As in :func:`_dpd_pair` (``th`` holds DPDE rows).
+    words, words_cond : (4, capacity) uint64
+        The row's ``STREAM_DPDE_MECH`` and ``STREAM_DPDE_COND`` blocks.
     key : tuple
         Noise key ``(seed, stream, step, gaussian)`` (``stream``: the mechanical one).
     mu_inv : float
@@ -162,8 +162,7 @@ def _dpde_pair(v, e, chi, rows, inv_sqrt_dt, blocks, key, tags, mu_inv, b):
     rate_i, rate_j : float
         ``d eps_i/dt``, ``d eps_j/dt`` from this pair.
     """
-    th, ti, tj = rows
-    words, words_cond, h = blocks
+    ti, tj, h = pair
     tag_i, tag_j = tags
     b_i, b_j = b
     seed, stream, step, gaussian = key
@@ -220,10 +219,10 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     """
 
     @nb.njit(inline="always")
-    def _conservative(r, r2, inv_r, ti, tj, cons, want_laplacian, energy, laplacian):
+    def _conservative(r, r2, inv_r, ti, tj, styles, prm, tables, want_laplacian, energy,
+                      laplacian):
         """Stage 3a: ``F(r)`` of the conservative styles (along ``e_ij``); adds their energy
         and Laplacian to ``energy``, ``laplacian`` (in force order) and returns all three."""
-        _, styles, prm, tables = cons
         nforces = styles.shape[0] if STYLE < 0 else 1
         fc = 0.0  # conservative F(r), along e_ij
         for k in range(nforces):
@@ -247,7 +246,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         pos, L, periodic = geo
         vel, typeid, tags = fields
         nbr, count = pairs
-        cut_sq = cons[0]
+        cut_sq, styles, prm, tables = cons
         th, dt = thermo
         seed, step, gaussian = key
         inv_mass, eps, law_kind, law_row, law_table, deps, _ = dpde
@@ -305,8 +304,9 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                 r2 = hit_d[3, h]
                 r = math.sqrt(r2)
                 inv_r = 1.0 / r
-                fc, energy, laplacian = _conservative(r, r2, inv_r, ti, tj, cons,
-                                                      want_laplacian, energy, laplacian)
+                fc, energy, laplacian = _conservative(r, r2, inv_r, ti, tj, styles, prm,
+                                                      tables, want_laplacian, energy,
+                                                      laplacian)
                 a = fc * inv_r
                 fx = a * dx
                 fy = a * dy
@@ -323,7 +323,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                         chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
                         e = (dx * inv_r, dy * inv_r, dz * inv_r)
                         v = (vix - vel[j, 0], viy - vel[j, 1], viz - vel[j, 2])
-                        rows = (th, ti, tj)
+                        pair = (ti, tj, h)
                         tags_ij = (tag_i, tags[j])
                         if DPDE:
                             b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti],
@@ -337,15 +337,14 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                                     first_tag = (tag_i if not valid_inverse_temperature(b_i)
                                                  else tags[j])
                                 b_i = b_j = math.nan  # NaN forces: the caller stops the run
-                            gx, gy, gz, ri, rj = _dpde_pair(v, e, chi, rows, inv_sqrt_dt,
-                                                            (words, words_cond, h), noise,
-                                                            tags_ij,
+                            gx, gy, gz, ri, rj = _dpde_pair(v, e, chi, th, pair, inv_sqrt_dt,
+                                                            words, words_cond, noise, tags_ij,
                                                             inv_mass[i] + inv_mass[j],
                                                             (b_i, b_j))
                             rate_i += ri
                             deps[j] += rj
                         else:
-                            gx, gy, gz = _dpd_pair(v, e, chi, rows, inv_sqrt_dt, (words, h),
+                            gx, gy, gz = _dpd_pair(v, e, chi, th, pair, inv_sqrt_dt, words,
                                                    noise, tags_ij)
                         txx += dx * gx
                         tyy += dy * gy

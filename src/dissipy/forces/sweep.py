@@ -94,9 +94,10 @@ def _sweep_factory(SCHEME, PERP=False):
     * ``dpde = (eps, law_kind, law_row, law_table)``: internal energies (updated) and state
       laws (DPDE only; placeholders otherwise).
 
-    Per pair, the stages are :func:`_dpde_pair` (conduction, then the mechanical move) or
+    Per pair: the DPDE update (conduction, then the mechanical move; in the loop) or
     :func:`_dpd_pair` (the impulse along ``e_ij``, and :func:`_perp_impulse` in the
-    perpendicular plane); the per-pair helpers are inlined.
+    perpendicular plane); the per-pair helpers are inlined and take arrays as such (an
+    array taken from a tuple inside the pair loop costs a reference count per pair).
     """
 
     @nb.njit(inline="always")
@@ -136,11 +137,16 @@ def _sweep_factory(SCHEME, PERP=False):
         return da * ax + db * bx, da * ay + db * by, da * az + db * bz
 
     @nb.njit(inline="always")
-    def _dpd_pair(ti, tj, e, v, chi, mu_inv, params, words, h, key, tag_i, tag_j):
+    def _dpd_pair(pair, e, v, chi, mu_inv, th, coef, words, key, tags):
         """Isothermal DPD pair: the impulse ``p`` on ``i`` (``-p`` on ``j``) of the scheme's
         step (S1 or exact OU, :mod:`.fd_pair`) along ``e_ij``, plus the perpendicular part
-        when ``PERP``. ``e``, ``v``: ``e_ij`` and ``v_ij`` (3-tuples)."""
-        th, kT, dt, _ = params
+        when ``PERP``. ``pair = (ti, tj, h)`` (types, column in the row's buffers), ``e``,
+        ``v``: ``e_ij`` and ``v_ij`` (3-tuples), ``th`` the thermostat rows,
+        ``coef = (kT, dt)``, ``tags = (tag_i, tag_j)``. (Arrays are passed as such: taken
+        from a tuple in the pair loop, each would cost a reference count per pair.)"""
+        kT, dt = coef
+        ti, tj, h = pair
+        tag_i, tag_j = tags
         seed, stream, step, gaussian = key
         ex, ey, ez = e
         vx, vy, vz = v
@@ -161,149 +167,21 @@ def _sweep_factory(SCHEME, PERP=False):
             pz += qz
         return px, py, pz
 
-    @nb.njit(inline="always")
-    def _dpde_pair(pair, e, v, chi, m, row_i, blocks, fields, params, key, dpde, cnt):
-        """DPDE pair: conduction (if ``kappa > 0``), then the mechanical move.
-
-        Parameters
-        ----------
-        pair : tuple
-            ``(j, h, ti, tj)``: the partner's row, its column in the row's buffers, types.
-        e, v : tuple
-            ``e_ij`` and ``v_ij = v_i - v_j``.
-        chi : float
-            Weight ``chi(r_ij)``.
-        m : tuple
-            ``(1/m_i, 1/m_j)``.
-        row_i : tuple
-            ``(vix, viy, viz, eps_i, tag_i)``: particle ``i``'s values held in registers.
-        blocks : tuple
-            ``(words, words_cond, words_accept)``: the row's noise blocks on the mechanical,
-            conduction and acceptance streams.
-        fields, params, key, dpde
-            The groups of :func:`_sweep_factory`; ``vel[j]`` and ``eps[j]`` are updated.
-        cnt : tuple
-            The task's counters ``(mech, mech_rejected, mech_negative, cond, cond_rejected,
-            cond_negative, invalid, first_tag)``.
-
-        Returns
-        -------
-        vix, viy, viz, eps_i : float
-            Particle ``i``'s updated values.
-        cnt : tuple
-            The updated counters.
-        """
-        j, h, ti, tj = pair
-        mi, mj = m
-        vix, viy, viz, eps_i, tag_i = row_i
-        words, words_cond, words_accept = blocks
-        vel, _, _, tags = fields
-        th, _, dt, with_perp = params
-        seed, stream, step, gaussian = key
-        eps, law_kind, law_row, law_table = dpde
-        (n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid,
-         first_tag) = cnt
-        mu_inv = mi + mj
-        eps_j = eps[j]
-        b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps_i)
-        b_j = inverse_temperature(law_kind[tj], law_row[tj], law_table[tj], eps_j)
-        if not (valid_inverse_temperature(b_i) and valid_inverse_temperature(b_j)):
-            n_invalid += 1
-            if first_tag < 0:
-                first_tag = tag_i if not valid_inverse_temperature(b_i) else tags[j]
-            return (vix, viy, viz, eps_i, (n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej,
-                                           n_cond_neg, n_invalid, first_tag))
-        if SCHEME == DPDE_METROPOLIS:
-            u_mech = block_uniform(words_accept, 0, h)
-            u_cond = block_uniform(words_accept, 1, h)
-        else:
-            u_mech = u_cond = 0.5
-        kappa = th[ti, tj, DE_KAPPA]
-        if kappa > 0.0:
-            # conduction: zeta acts on the lower tag (antisymmetric noise)
-            zeta = block_noise(words_cond, h, seed, STREAM_DPDE_COND, step, tag_i, tags[j],
-                               gaussian)
-            if tag_i > tags[j]:
-                zeta = -zeta
-            n_cond += 1
-            alpha = th[ti, tj, DE_ALPHA]
-            if SCHEME == DPDE_SSA:
-                d = conduction_pair(kappa, alpha, chi, dt, b_i, b_j, zeta)
-                if eps_i + d > 0.0 and eps_j - d > 0.0:
-                    eps_i += d
-                    eps_j -= d
-                    b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps_i)
-                    b_j = inverse_temperature(law_kind[tj], law_row[tj], law_table[tj], eps_j)
-                else:
-                    n_cond_neg += 1
-                    if first_tag < 0:
-                        first_tag = tag_i if eps_i + d <= 0.0 else tags[j]
-            else:
-                d, ok, neg, c_i, c_j = metropolis_conduction_pair(
-                    (kappa, alpha, chi, dt), (eps_i, b_i), (eps_j, b_j),
-                    (law_kind[ti], law_row[ti], law_table[ti]),
-                    (law_kind[tj], law_row[tj], law_table[tj]), zeta, u_cond)
-                if ok:
-                    eps_i += d
-                    eps_j -= d
-                    b_i = c_i
-                    b_j = c_j
-                else:
-                    n_cond_rej += 1
-                    if neg:
-                        n_cond_neg += 1
-        sigma = th[ti, tj, DE_SIGMA]
-        sperp = th[ti, tj, DE_SIGMA_PERP]
-        if sigma > 0.0 or sperp > 0.0:
-            g, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i, tags[j],
-                                            gaussian, with_perp and sperp > 0.0)
-            n_mech += 1
-            apply = True
-            if SCHEME == DPDE_SSA:
-                px, py, pz, de_ = ssa_mech_pair(v, e, mu_inv, sigma, sperp, b_i, b_j, chi, dt,
-                                                (g, x1, x2, x3))
-                if not (eps_i + de_ > 0.0 and eps_j + de_ > 0.0):
-                    apply = False
-                    n_mech_neg += 1
-                    if first_tag < 0:
-                        first_tag = tag_i if not eps_i + de_ > 0.0 else tags[j]
-            else:
-                px, py, pz, de_, ok, neg, _, _ = metropolis_mech_pair(
-                    v, e, (mu_inv, sigma, sperp, chi, dt), (eps_i, b_i), (eps_j, b_j),
-                    (law_kind[ti], law_row[ti], law_table[ti]),
-                    (law_kind[tj], law_row[tj], law_table[tj]), (g, x1, x2, x3), u_mech)
-                if not ok:
-                    apply = False
-                    n_mech_rej += 1
-                    if neg:
-                        n_mech_neg += 1
-            if apply:
-                vix += px * mi
-                viy += py * mi
-                viz += pz * mi
-                vel[j, 0] -= px * mj
-                vel[j, 1] -= py * mj
-                vel[j, 2] -= pz * mj
-                eps_i += de_
-                eps_j += de_
-        eps[j] = eps_j
-        return (vix, viy, viz, eps_i, (n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej,
-                                       n_cond_neg, n_invalid, first_tag))
-
     @nb.njit(error_model="numpy")
     def _rows(lo, hi, geo, fields, pairs, params, key, dpde):
         """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters.
 
         The three passes of each row: gather the partners within the cut-off
         (:func:`gather_partners`), draw their noise blocks (:func:`pair_blocks`), then the
-        pair updates in list order (:func:`_dpde_pair` or :func:`_dpd_pair`).
+        pair updates in list order (the DPDE pair inline, or :func:`_dpd_pair`).
         """
         pos, L, periodic = geo
         vel, inv_mass, typeid, tags = fields
         nbr, count = pairs
-        th = params[0]
-        seed, stream, step, _ = key
-        eps = dpde[0]
+        th, kT, dt, with_perp = params
+        coef = (kT, dt)
+        seed, stream, step, gaussian = key
+        eps, law_kind, law_row, law_table = dpde
         # per-task buffers: the partners within the cut-off of one row and their noise blocks
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
@@ -312,7 +190,6 @@ def _sweep_factory(SCHEME, PERP=False):
         ndpde = cap if SCHEME >= DPDE_SSA else 0
         words_cond = np.empty((4, ndpde), np.uint64)
         words_accept = np.empty((4, ndpde if SCHEME == DPDE_METROPOLIS else 0), np.uint64)
-        blocks = (words, words_cond, words_accept)
         cut_sq = squared_cutoffs(th, TH_RCUT)
         any_kappa = False
         if SCHEME >= DPDE_SSA:
@@ -321,7 +198,8 @@ def _sweep_factory(SCHEME, PERP=False):
                     if th[a, b, DE_KAPPA] > 0.0:
                         any_kappa = True
         # DPDE counters, kept in registers
-        cnt = (0, 0, 0, 0, 0, 0, 0, -1)
+        n_mech = n_mech_rej = n_mech_neg = n_cond = n_cond_rej = n_cond_neg = n_invalid = 0
+        first_tag = -1
         for i in range(lo, hi):
             ti = typeid[i]
             mi = inv_mass[i]
@@ -359,13 +237,99 @@ def _sweep_factory(SCHEME, PERP=False):
                 mj = inv_mass[j]
                 v = (vix - vel[j, 0], viy - vel[j, 1], viz - vel[j, 2])
                 if SCHEME >= DPDE_SSA:
-                    vix, viy, viz, eps_i, cnt = _dpde_pair((j, h, ti, tj), e, v, chi, (mi, mj),
-                                                           (vix, viy, viz, eps_i, tag_i),
-                                                           blocks, fields, params, key, dpde,
-                                                           cnt)
+                    # ---------------------------------------------------------------- DPDE pair
+                    # conduction (if kappa > 0), then the mechanical move
+                    mu_inv = mi + mj
+                    eps_j = eps[j]
+                    b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps_i)
+                    b_j = inverse_temperature(law_kind[tj], law_row[tj], law_table[tj], eps_j)
+                    if not (valid_inverse_temperature(b_i) and valid_inverse_temperature(b_j)):
+                        n_invalid += 1
+                        if first_tag < 0:
+                            first_tag = tag_i if not valid_inverse_temperature(b_i) else tags[j]
+                        continue
+                    if SCHEME == DPDE_METROPOLIS:
+                        u_mech = block_uniform(words_accept, 0, h)
+                        u_cond = block_uniform(words_accept, 1, h)
+                    else:
+                        u_mech = u_cond = 0.5
+                    kappa = th[ti, tj, DE_KAPPA]
+                    if kappa > 0.0:
+                        # conduction: zeta acts on the lower tag (antisymmetric noise)
+                        zeta = block_noise(words_cond, h, seed, STREAM_DPDE_COND, step, tag_i,
+                                           tags[j], gaussian)
+                        if tag_i > tags[j]:
+                            zeta = -zeta
+                        n_cond += 1
+                        alpha = th[ti, tj, DE_ALPHA]
+                        if SCHEME == DPDE_SSA:
+                            d = conduction_pair(kappa, alpha, chi, dt, b_i, b_j, zeta)
+                            if eps_i + d > 0.0 and eps_j - d > 0.0:
+                                eps_i += d
+                                eps_j -= d
+                                b_i = inverse_temperature(law_kind[ti], law_row[ti],
+                                                          law_table[ti], eps_i)
+                                b_j = inverse_temperature(law_kind[tj], law_row[tj],
+                                                          law_table[tj], eps_j)
+                            else:
+                                n_cond_neg += 1
+                                if first_tag < 0:
+                                    first_tag = tag_i if eps_i + d <= 0.0 else tags[j]
+                        else:
+                            d, ok, neg, c_i, c_j = metropolis_conduction_pair(
+                                (kappa, alpha, chi, dt), (eps_i, b_i), (eps_j, b_j),
+                                (law_kind[ti], law_row[ti], law_table[ti]),
+                                (law_kind[tj], law_row[tj], law_table[tj]), zeta, u_cond)
+                            if ok:
+                                eps_i += d
+                                eps_j -= d
+                                b_i = c_i
+                                b_j = c_j
+                            else:
+                                n_cond_rej += 1
+                                if neg:
+                                    n_cond_neg += 1
+                    sigma = th[ti, tj, DE_SIGMA]
+                    sperp = th[ti, tj, DE_SIGMA_PERP]
+                    if sigma > 0.0 or sperp > 0.0:
+                        g, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i,
+                                                        tags[j], gaussian,
+                                                        with_perp and sperp > 0.0)
+                        n_mech += 1
+                        apply = True
+                        if SCHEME == DPDE_SSA:
+                            px, py, pz, de_ = ssa_mech_pair(v, e, mu_inv, sigma, sperp, b_i, b_j,
+                                                            chi, dt, (g, x1, x2, x3))
+                            if not (eps_i + de_ > 0.0 and eps_j + de_ > 0.0):
+                                apply = False
+                                n_mech_neg += 1
+                                if first_tag < 0:
+                                    first_tag = tag_i if not eps_i + de_ > 0.0 else tags[j]
+                        else:
+                            px, py, pz, de_, ok, neg, _, _ = metropolis_mech_pair(
+                                v, e, (mu_inv, sigma, sperp, chi, dt), (eps_i, b_i), (eps_j, b_j),
+                                (law_kind[ti], law_row[ti], law_table[ti]),
+                                (law_kind[tj], law_row[tj], law_table[tj]), (g, x1, x2, x3),
+                                u_mech)
+                            if not ok:
+                                apply = False
+                                n_mech_rej += 1
+                                if neg:
+                                    n_mech_neg += 1
+                        if apply:
+                            vix += px * mi
+                            viy += py * mi
+                            viz += pz * mi
+                            vel[j, 0] -= px * mj
+                            vel[j, 1] -= py * mj
+                            vel[j, 2] -= pz * mj
+                            eps_i += de_
+                            eps_j += de_
+                    eps[j] = eps_j
                     continue
-                px, py, pz = _dpd_pair(ti, tj, e, v, chi, mi + mj, params, words, h, key,
-                                       tag_i, tags[j])
+                # ------------------------------------------------------- isothermal DPD pair
+                px, py, pz = _dpd_pair((ti, tj, h), e, v, chi, mi + mj, th, coef, words, key,
+                                       (tag_i, tags[j]))
                 vix += px * mi
                 viy += py * mi
                 viz += pz * mi
@@ -377,7 +341,7 @@ def _sweep_factory(SCHEME, PERP=False):
             vel[i, 2] = viz
             if SCHEME >= DPDE_SSA:
                 eps[i] = eps_i
-        return cnt
+        return n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid, first_tag
 
     @nb.njit(inline="always")
     def _task(t, ipart, cells, geo, fields, pairs, params, key, dpde):

@@ -66,7 +66,8 @@ def _valid(T, C, frozen):
 
 
 @nb.njit(inline="always")
-def _metropolis_move(vel, unit, coef, state_i, state_j, pair, mat, noise, uniform):
+def _metropolis_move(vel, unit, coef, state_i, state_j, pair, kind, row, table, masses, rho,
+                     noise, uniform):
     """Proposal and test of one pair: ``(px, py, pz, delta, ok, negative, T_i', C_i', T_j',
     C_j')`` (``delta``: the loss of internal energy of each partner).
 
@@ -81,9 +82,11 @@ def _metropolis_move(vel, unit, coef, state_i, state_j, pair, mat, noise, unifor
         ``(eps_k, T_k, 1/C_k, S_k)``.
     pair : tuple
         ``(i, j, ti, tj, frozen_i, frozen_j)``.
-    mat : tuple
-        ``(kind, row, table, masses, rho)``: the equations of state (per type), masses and
-        densities (per particle).
+    kind, row, table
+        The equations of state (per type).
+    masses, rho : (N,) float64
+        Masses and densities. (Arrays are passed as such, not in a tuple: taken from a
+        tuple inside the pair loop, each would cost a reference count per pair.)
     noise : tuple
         ``(g, x1, x2, x3)``.
     uniform : float
@@ -97,7 +100,6 @@ def _metropolis_move(vel, unit, coef, state_i, state_j, pair, mat, noise, unifor
     eps_i, T_i, ic_i, S_i = state_i
     eps_j, T_j, ic_j, S_j = state_j
     i, j, ti, tj, fr_i, fr_j = pair
-    kind, row, table, masses, rho = mat
     ki, ri, tbi, m_i, rho_i = kind[ti], row[ti], table[ti], masses[i], rho[i]
     kj, rj, tbj, m_j, rho_j = kind[tj], row[tj], table[tj], masses[j], rho[j]
     s_par, s_perp, b_i, b_j, _ = fd_coefficients(eta, zeta, T_i, T_j, ic_i, ic_j)
@@ -162,7 +164,8 @@ def _metropolis_move(vel, unit, coef, state_i, state_j, pair, mat, noise, unifor
 
 
 @nb.njit(inline="always")
-def _ssa_move(vel, unit, coef, state, pair, mat, lin, noise):
+def _ssa_move(vel, unit, coef, state, pair, lin_c, lin_C, kind, row, table, masses, rho,
+              noise):
     """The S1 move of one pair at frozen coefficients and the partners' new ``(T, C)``:
     ``(px, py, pz, de, ok, T_i', C_i', T_j', C_j')`` (``de``: the gain of internal energy of
     each partner, :func:`dissipy.forces.dpde_pair.ssa_mech_pair`).
@@ -175,16 +178,14 @@ def _ssa_move(vel, unit, coef, state, pair, mat, lin, noise):
         ``(mu_inv, s_par, s_perp, b_i, b_j, chi, dt)`` (:func:`.pair.fd_coefficients`).
     state : tuple
         ``(eps_i, T_i, C_i, eps_j, T_j, C_j)``.
-    pair, mat, noise
+    pair, kind, row, table, masses, rho, noise
         As in :func:`_metropolis_move`.
-    lin : tuple
-        ``(lin_c, lin_C)``: the linear fast path of :func:`_temperature`.
+    lin_c, lin_C : (N,) float64
+        The linear fast path of :func:`_temperature`.
     """
     mu_inv, s_par, s_perp, b_i, b_j, chi, dt = coef
     eps_i, T_i, C_i, eps_j, T_j, C_j = state
     i, j, ti, tj, fr_i, fr_j = pair
-    kind, row, table, masses, rho = mat
-    lin_c, lin_C = lin
     px, py, pz, de = ssa_mech_pair(vel, unit, mu_inv, s_par, s_perp, b_i, b_j, math.sqrt(chi),
                                    dt, noise)
     T1i, C1i, T1j, C1j = T_i, C_i, T_j, C_j
@@ -234,8 +235,6 @@ def _sweep_task_factory(SCHEME):
         eps, kind, row, table, lin_c, lin_C = eos
         visc, dt, any_perp = params
         seed, step = key
-        mat = (kind, row, table, masses, rho)
-        lin = (lin_c, lin_C)
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
         hit_d = np.empty((4, cap))
@@ -301,7 +300,8 @@ def _sweep_task_factory(SCHEME):
                 if SCHEME == SDPD_SSA:
                     px, py, pz, de, ok, T1i, C1i, _, _ = _ssa_move(
                         v_ij, unit, (mu_inv, s_par, s_perp, b_i, b_j, chi, dt),
-                        (eps_i, T_i, C_i, eps_j, T_j, C_j), pair, mat, lin, noise)
+                        (eps_i, T_i, C_i, eps_j, T_j, C_j), pair, lin_c, lin_C, kind, row,
+                        table, masses, rho, noise)
                     if not ok:
                         n_neg += 1
                         if first < 0:
@@ -312,9 +312,10 @@ def _sweep_task_factory(SCHEME):
                         S_j = eos_entropy(kind[tj], row[tj], table[tj], masses[j], eps_j,
                                           rho[j])
                     uni = block_uniform(words_acc, 0, k)
-                    px, py, pz, delta, ok, neg, T1i, C1i, T1j, C1j = _metropolis_move(
+                    px, py, pz, delta, ok, neg, T1i, C1i, _, _ = _metropolis_move(
                         v_ij, unit, (mu_inv, chi, dt, eta, zeta), (eps_i, T_i, ic_i, S_i),
-                        (eps_j, T_j, ic_j, S_j), pair, mat, noise, uni)
+                        (eps_j, T_j, ic_j, S_j), pair, kind, row, table, masses, rho, noise,
+                        uni)
                     de = -delta
                     if not ok:
                         n_rej += 1
