@@ -81,12 +81,107 @@ def _sweep_factory(SCHEME, PERP=False):
     the tasks of one colour is a ``prange``: threads in the entries compiled with
     ``parallel=True``, a plain ``range`` in the serial ones; the order of the updates of
     every particle is the same either way.
+
+    Every function of the loop takes its arguments in groups (tuples, unpacked at no cost):
+
+    * ``geo = (pos, L, periodic)``: geometry (positions, box lengths, periodic flags);
+    * ``fields = (vel, inv_mass, typeid, tags)``: per-particle fields (``vel`` updated);
+    * ``nlist = (nbr, count, schedule)``: the half list, its row lengths and its pair order
+      ``schedule = (cell_start, task_cells, colour_start)``;
+    * ``params = (th, kT, dt, with_perp)``: parameter rows, ``k_B T`` (DPD; unused by DPDE),
+      the time step and whether a DPDE pair may have a perpendicular noise;
+    * ``key = (seed, stream, step, gaussian)``: the noise key;
+    * ``dpde = (eps, law_kind, law_row, law_table)``: internal energies (updated) and state
+      laws (DPDE only; placeholders otherwise).
+
+    Per pair: the DPDE update (conduction, then the mechanical move; in the loop) or
+    :func:`_dpd_pair` (the impulse along ``e_ij``, and :func:`_perp_impulse` in the
+    perpendicular plane); the per-pair helpers are inlined and take arrays as such (an
+    array taken from a tuple inside the pair loop costs a reference count per pair).
     """
 
+    @nb.njit(inline="always")
+    def _perp_impulse(e, v, u, chi, gperp, gp, mu_inv, kT, dt, x1, x2, x3):
+        """The impulse in the plane perpendicular to ``e_ij``.
+
+        The update is linear and isotropic there, so it is applied along ``a = w/|w|``
+        (``w``: in-plane relative velocity) and ``b = e x a``, with the in-plane noise
+        projected on them (each N(0, 1), independent). ``e = (ex, ey, ez)``, ``v = (vx, vy,
+        vz)``, ``u = e.v``; ``gperp``, ``gp``: perpendicular friction and noise amplitude.
+        """
+        ex, ey, ez = e
+        vx, vy, vz = v
+        wx = vx - u * ex
+        wy = vy - u * ey
+        wz = vz - u * ez
+        xe = x1 * ex + x2 * ey + x3 * ez
+        nx = x1 - xe * ex
+        ny = x2 - xe * ey
+        nz = x3 - xe * ez
+        wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if wn > 0.0:
+            ax, ay, az = wx / wn, wy / wn, wz / wn
+        else:  # any unit vector in the plane
+            an = math.sqrt(ex * ex + ey * ey)
+            if an == 0.0:
+                ax, ay, az = 1.0, 0.0, 0.0
+            else:
+                ax, ay, az = ey / an, -ex / an, 0.0
+        bx = ey * az - ez * ay
+        by = ez * ax - ex * az
+        bz = ex * ay - ey * ax
+        na = nx * ax + ny * ay + nz * az
+        nb_ = nx * bx + ny * by + nz * bz
+        da = _impulse(SCHEME, wn, mu_inv, gperp, gp, kT, chi, dt, na)
+        db = _impulse(SCHEME, 0.0, mu_inv, gperp, gp, kT, chi, dt, nb_)
+        return da * ax + db * bx, da * ay + db * by, da * az + db * bz
+
+    @nb.njit(inline="always")
+    def _dpd_pair(pair, e, v, chi, mu_inv, th, coef, words, key, tags):
+        """Isothermal DPD pair: the impulse ``p`` on ``i`` (``-p`` on ``j``) of the scheme's
+        step (S1 or exact OU, :mod:`.fd_pair`) along ``e_ij``, plus the perpendicular part
+        when ``PERP``. ``pair = (ti, tj, h)`` (types, column in the row's buffers), ``e``,
+        ``v``: ``e_ij`` and ``v_ij`` (3-tuples), ``th`` the thermostat rows,
+        ``coef = (kT, dt)``, ``tags = (tag_i, tag_j)``. (Arrays are passed as such: taken
+        from a tuple in the pair loop, each would cost a reference count per pair.)"""
+        kT, dt = coef
+        ti, tj, h = pair
+        tag_i, tag_j = tags
+        seed, stream, step, gaussian = key
+        ex, ey, ez = e
+        vx, vy, vz = v
+        u = ex * vx + ey * vy + ez * vz
+        gperp = th[ti, tj, TH_GAMMA_PERP] if PERP else 0.0
+        xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i, tag_j,
+                                         gaussian, gperp > 0.0)
+        dp = _impulse(SCHEME, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
+                      chi, dt, xi)
+        px = dp * ex
+        py = dp * ey
+        pz = dp * ez
+        if gperp > 0.0:
+            qx, qy, qz = _perp_impulse(e, v, u, chi, gperp, th[ti, tj, TH_SIGMA_PERP], mu_inv,
+                                       kT, dt, x1, x2, x3)
+            px += qx
+            py += qy
+            pz += qz
+        return px, py, pz
+
     @nb.njit(error_model="numpy")
-    def _rows(lo, hi, pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-              seed, step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table):
-        """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters."""
+    def _rows(lo, hi, geo, fields, pairs, params, key, dpde):
+        """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters.
+
+        The three passes of each row: gather the partners within the cut-off
+        (:func:`gather_partners`), draw their noise blocks (:func:`pair_blocks`), then the
+        pair updates in list order (the DPDE pair inline, or :func:`_dpd_pair`).
+        """
+        pos, L, periodic = geo
+        vel, inv_mass, typeid, tags = fields
+        nbr, count = pairs
+        th, kT, dt, with_perp = params
+        coef = (kT, dt)
+        seed, stream, step, gaussian = key
+        eps, law_kind, law_row, law_table = dpde
         # per-task buffers: the partners within the cut-off of one row and their noise blocks
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
@@ -138,16 +233,13 @@ def _sweep_factory(SCHEME, PERP=False):
                 r = math.sqrt(hit_d[3, h])
                 chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
                 inv_r = 1.0 / r
-                ex = dx * inv_r
-                ey = dy * inv_r
-                ez = dz * inv_r
+                e = (dx * inv_r, dy * inv_r, dz * inv_r)
                 mj = inv_mass[j]
-                mu_inv = mi + mj
-                vx = vix - vel[j, 0]
-                vy = viy - vel[j, 1]
-                vz = viz - vel[j, 2]
+                v = (vix - vel[j, 0], viy - vel[j, 1], viz - vel[j, 2])
                 if SCHEME >= DPDE_SSA:
                     # ---------------------------------------------------------------- DPDE pair
+                    # conduction (if kappa > 0), then the mechanical move
+                    mu_inv = mi + mj
                     eps_j = eps[j]
                     b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps_i)
                     b_j = inverse_temperature(law_kind[tj], law_row[tj], law_table[tj], eps_j)
@@ -206,9 +298,8 @@ def _sweep_factory(SCHEME, PERP=False):
                         n_mech += 1
                         apply = True
                         if SCHEME == DPDE_SSA:
-                            px, py, pz, de_ = ssa_mech_pair((vx, vy, vz), (ex, ey, ez), mu_inv,
-                                                            sigma, sperp, b_i, b_j, chi, dt,
-                                                            (g, x1, x2, x3))
+                            px, py, pz, de_ = ssa_mech_pair(v, e, mu_inv, sigma, sperp, b_i, b_j,
+                                                            chi, dt, (g, x1, x2, x3))
                             if not (eps_i + de_ > 0.0 and eps_j + de_ > 0.0):
                                 apply = False
                                 n_mech_neg += 1
@@ -216,8 +307,7 @@ def _sweep_factory(SCHEME, PERP=False):
                                     first_tag = tag_i if not eps_i + de_ > 0.0 else tags[j]
                         else:
                             px, py, pz, de_, ok, neg, _, _ = metropolis_mech_pair(
-                                (vx, vy, vz), (ex, ey, ez), (mu_inv, sigma, sperp, chi, dt),
-                                (eps_i, b_i), (eps_j, b_j),
+                                v, e, (mu_inv, sigma, sperp, chi, dt), (eps_i, b_i), (eps_j, b_j),
                                 (law_kind[ti], law_row[ti], law_table[ti]),
                                 (law_kind[tj], law_row[tj], law_table[tj]), (g, x1, x2, x3),
                                 u_mech)
@@ -238,46 +328,8 @@ def _sweep_factory(SCHEME, PERP=False):
                     eps[j] = eps_j
                     continue
                 # ------------------------------------------------------- isothermal DPD pair
-                u = ex * vx + ey * vy + ez * vz
-                gperp = th[ti, tj, TH_GAMMA_PERP] if PERP else 0.0
-                xi, x1, x2, x3 = dpd_block_noise(words, h, seed, stream, step, tag_i, tags[j],
-                                                 gaussian, gperp > 0.0)
-                dp = _impulse(SCHEME, u, mu_inv, th[ti, tj, TH_GAMMA], th[ti, tj, TH_SIGMA], kT,
-                              chi, dt, xi)
-                px = dp * ex
-                py = dp * ey
-                pz = dp * ez
-                if gperp > 0.0:
-                    # perpendicular plane: the update is linear and isotropic there, so apply it
-                    # along a = w/|w| (w: in-plane relative velocity) and b = e x a, with the
-                    # in-plane noise projected on them (each N(0, 1), independent)
-                    wx = vx - u * ex
-                    wy = vy - u * ey
-                    wz = vz - u * ez
-                    xe = x1 * ex + x2 * ey + x3 * ez
-                    nx = x1 - xe * ex
-                    ny = x2 - xe * ey
-                    nz = x3 - xe * ez
-                    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
-                    if wn > 0.0:
-                        ax, ay, az = wx / wn, wy / wn, wz / wn
-                    else:  # any unit vector in the plane
-                        an = math.sqrt(ex * ex + ey * ey)
-                        if an == 0.0:
-                            ax, ay, az = 1.0, 0.0, 0.0
-                        else:
-                            ax, ay, az = ey / an, -ex / an, 0.0
-                    bx = ey * az - ez * ay
-                    by = ez * ax - ex * az
-                    bz = ex * ay - ey * ax
-                    na = nx * ax + ny * ay + nz * az
-                    nb_ = nx * bx + ny * by + nz * bz
-                    gp = th[ti, tj, TH_SIGMA_PERP]
-                    da = _impulse(SCHEME, wn, mu_inv, gperp, gp, kT, chi, dt, na)
-                    db = _impulse(SCHEME, 0.0, mu_inv, gperp, gp, kT, chi, dt, nb_)
-                    px += da * ax + db * bx
-                    py += da * ay + db * by
-                    pz += da * az + db * bz
+                px, py, pz = _dpd_pair((ti, tj, h), e, v, chi, mi + mj, th, coef, words, key,
+                                       (tag_i, tags[j]))
                 vix += px * mi
                 viy += py * mi
                 viz += pz * mi
@@ -292,36 +344,30 @@ def _sweep_factory(SCHEME, PERP=False):
         return n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid, first_tag
 
     @nb.njit(inline="always")
-    def _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L, periodic,
-              nbr, count, th, kT, dt, seed, step, gaussian, stream, with_perp, eps, law_kind,
-              law_row, law_table):
-        """Run task ``t`` (a range of cells); store its counters in row ``t`` of ``ipart``."""
-        (n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid,
-         first_tag) = _rows(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]], pos, vel,
-                            inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-                            step, gaussian, stream, with_perp, eps, law_kind, law_row,
-                            law_table)
-        ipart[t, 0] = n_mech
-        ipart[t, 1] = n_mech_rej
-        ipart[t, 2] = n_mech_neg
-        ipart[t, 3] = n_cond
-        ipart[t, 4] = n_cond_rej
-        ipart[t, 5] = n_cond_neg
-        ipart[t, 6] = n_invalid
-        ipart[t, 7] = first_tag
+    def _task(t, ipart, cells, geo, fields, pairs, params, key, dpde):
+        """Run task ``t`` (the range of cells ``task_cells[t]`` of ``cells = (cell_start,
+        task_cells)``); store its counters in row ``t`` of ``ipart``. ``pairs = (nbr,
+        count)``."""
+        cell_start, task_cells = cells
+        cnt = _rows(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]], geo, fields,
+                    pairs, params, key, dpde)
+        for k in range(8):
+            ipart[t, k] = cnt[k]
 
     @nb.njit(inline="always")
-    def _sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt, seed,
-               step, gaussian, stream, with_perp, eps, law_kind, law_row, law_table, counters,
-               schedule):
+    def _sweep(geo, fields, nlist, params, key, dpde, counters):
+        """The sweep over the colours and tasks of ``nlist``'s schedule; the groups as in
+        :func:`_sweep_factory`, ``counters`` (NCOUNTERS,) int64 accumulated (DPDE)."""
+        # (numba's parallel loops take flat tuples only: the schedule is unpacked here)
+        nbr, count, schedule = nlist
         cell_start, task_cells, colour_start = schedule
+        pairs = (nbr, count)
+        cells = (cell_start, task_cells)
         ntask = task_cells.shape[0]
         ipart = np.zeros((ntask, 8), np.int64)
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
-                _task(t, cell_start, task_cells, ipart, pos, vel, inv_mass, typeid, tags, L,
-                      periodic, nbr, count, th, kT, dt, seed, step, gaussian, stream,
-                      with_perp, eps, law_kind, law_row, law_table)
+                _task(t, ipart, cells, geo, fields, pairs, params, key, dpde)
         if SCHEME >= DPDE_SSA:
             # reduction in task order (the same for any thread count)
             first_tag = counters[CNT_FIRST_TAG]
@@ -354,37 +400,28 @@ def _fd_kernel(scheme, perp, threaded):
 
     A specialised kernel (:mod:`dissipy.kernels`), compiled the first time a run needs it:
     numba prunes the branches of the other loops on the closure constants ``SCHEME`` and
-    ``PERP`` before inlining the one left.
+    ``PERP`` before inlining the one left. Arguments: the groups of :func:`_sweep_factory`,
+    with ``params = (th, kT, dt)``.
     """
     SCHEME, PERP, THREADED = scheme, perp, threaded
 
-    def fd_sweep_kernel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                        seed, step, gaussian, stream, schedule):
+    def fd_sweep_kernel(geo, fields, nlist, params, key):
         # DPDE arrays are not used by the DPD schemes (their code folds away)
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
-        eps = np.zeros(1)
-        law_kind = np.zeros(1, np.int64)
-        law_row = np.zeros((1, NLAW))
-        law_table = np.zeros((1, 2, NTABLE_COLUMNS))
+        dpde = (np.zeros(1), np.zeros(1, np.int64), np.zeros((1, NLAW)),
+                np.zeros((1, 2, NTABLE_COLUMNS)))
         counters = np.zeros(NCOUNTERS, np.int64)
+        th, kT, dt = params
         if SCHEME == SHARDLOW_S1:
             if PERP:
-                _SW_S1_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
-                            dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
-                            law_table, counters, schedule)
+                _SW_S1_PERP(geo, fields, nlist, (th, kT, dt, True), key, dpde, counters)
             else:
-                _SW_S1(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                       seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
-                       counters, schedule)
+                _SW_S1(geo, fields, nlist, (th, kT, dt, False), key, dpde, counters)
         else:
             if PERP:
-                _SW_OU_PERP(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT,
-                            dt, seed, step, gaussian, stream, True, eps, law_kind, law_row,
-                            law_table, counters, schedule)
+                _SW_OU_PERP(geo, fields, nlist, (th, kT, dt, True), key, dpde, counters)
             else:
-                _SW_OU(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                       seed, step, gaussian, stream, False, eps, law_kind, law_row, law_table,
-                       counters, schedule)
+                _SW_OU(geo, fields, nlist, (th, kT, dt, False), key, dpde, counters)
 
     return specialised(fd_sweep_kernel, threaded)
 
@@ -409,16 +446,17 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
 
     Runs the loop of :func:`_sweep_factory` specialised on compile-time constants (scheme,
     whether any pair has a perpendicular friction), so those tests fold away in the pair
-    loop; only the specialisation a run uses is compiled (:func:`_fd_kernel`).
+    loop; only the specialisation a run uses is compiled (:func:`_fd_kernel`, which takes
+    these arguments in groups).
 
     ``schedule`` is the list's ``(cell_start, task_cells, colour_start)``
     (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`): the pair order (module
     docstring). Serial; :func:`fd_sweep_parallel` gives the same bits.
     """
     perp, stream = _fd_arguments(th, scheme, second_half)
-    _fd_kernel(int(scheme), perp, False)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
-                                         count, th, kT, dt, seed, step, gaussian, stream,
-                                         schedule)
+    _fd_kernel(int(scheme), perp, False)(
+        (pos, L, periodic), (vel, inv_mass, typeid, tags), (nbr, count, schedule),
+        (th, float(kT), float(dt)), (seed, stream, step, bool(gaussian)))
 
 
 def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
@@ -429,30 +467,29 @@ def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
     (:attr:`dissipy.neighbor.verlet.NeighborList.colourable`).
     """
     perp, stream = _fd_arguments(th, scheme, second_half)
-    _fd_kernel(int(scheme), perp, True)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr,
-                                        count, th, kT, dt, seed, step, gaussian, stream,
-                                        schedule)
+    _fd_kernel(int(scheme), perp, True)(
+        (pos, L, periodic), (vel, inv_mass, typeid, tags), (nbr, count, schedule),
+        (th, float(kT), float(dt)), (seed, stream, step, bool(gaussian)))
 
 
 @functools.cache
 def _dpde_kernel(scheme, threaded):
     """The compiled DPDE sweep for one scheme (SSA or Metropolized), serial or threaded
-    (closure constants as in :func:`_fd_kernel`)."""
+    (closure constants as in :func:`_fd_kernel`). Arguments: the groups of
+    :func:`_sweep_factory`, with ``params = (de, dt, with_perp)``, ``key = (seed, step,
+    gaussian)`` (the kernel adds ``STREAM_DPDE_MECH``) and ``counters``."""
     SCHEME, THREADED = scheme, threaded
 
-    def dpde_sweep_kernel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
-                          law_kind, law_row, law_table, dt, seed, step, gaussian, with_perp,
-                          counters, schedule):
+    def dpde_sweep_kernel(geo, fields, nlist, dpde_params, key, dpde, counters):
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
-        kT = 1.0  # unused by the DPDE loops
+        de, dt, with_perp = dpde_params
+        params = (de, 1.0, dt, with_perp)  # kT: unused by the DPDE loops
+        seed, step, gaussian = key
+        noise = (seed, STREAM_DPDE_MECH, step, gaussian)
         if SCHEME == DPDE_SSA:
-            _SW_SSA(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, kT, dt,
-                    seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps, law_kind, law_row,
-                    law_table, counters, schedule)
+            _SW_SSA(geo, fields, nlist, params, noise, dpde, counters)
         else:
-            _SW_METROPOLIS(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, kT,
-                           dt, seed, step, gaussian, STREAM_DPDE_MECH, with_perp, eps,
-                           law_kind, law_row, law_table, counters, schedule)
+            _SW_METROPOLIS(geo, fields, nlist, params, noise, dpde, counters)
 
     return specialised(dpde_sweep_kernel, threaded)
 
@@ -484,20 +521,28 @@ def dpde_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, ep
     a move is rejected and counted, and the run goes on.
 
     ``schedule``: as :func:`fd_sweep`; :func:`dpde_sweep_parallel` gives the same bits on
-    threads.
+    threads. The kernel (:func:`_dpde_kernel`) takes these arguments in groups.
     """
-    _dpde_kernel(int(scheme), False)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
-                                     de, eps, law_kind, law_row, law_table, dt, seed, step,
-                                     gaussian, _any_perp(de), counters, schedule)
+    _dpde_kernel(int(scheme), False)(*_dpde_groups(
+        pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind, law_row,
+        law_table, dt, seed, step, gaussian, counters, schedule))
 
 
 def dpde_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps,
                         law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
                         counters, schedule):
     """:func:`dpde_sweep` with the tasks of each colour on numba threads (same result)."""
-    _dpde_kernel(int(scheme), True)(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
-                                    de, eps, law_kind, law_row, law_table, dt, seed, step,
-                                    gaussian, _any_perp(de), counters, schedule)
+    _dpde_kernel(int(scheme), True)(*_dpde_groups(
+        pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind, law_row,
+        law_table, dt, seed, step, gaussian, counters, schedule))
+
+
+def _dpde_groups(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, de, eps, law_kind,
+                 law_row, law_table, dt, seed, step, gaussian, counters, schedule):
+    """The argument groups of :func:`_dpde_kernel` from the flat arguments."""
+    return ((pos, L, periodic), (vel, inv_mass, typeid, tags), (nbr, count, schedule),
+            (de, float(dt), _any_perp(de)), (seed, step, bool(gaussian)),
+            (eps, law_kind, law_row, law_table), counters)
 
 
 def _any_perp(de):
