@@ -54,7 +54,7 @@ def test_warmup_threads_group_compiles_every_threaded_twin():
                 if k.targetoptions.get("parallel") and k.signatures}
     assert {"pair_forces_kernel", "pair_forces_dpde_kernel", "fd_sweep_kernel",
             "dpde_sweep_kernel"} <= threaded
-    assert ser.ser_step_parallel.signatures
+    assert ser.ser_step_parallel_kernel.signatures
     # the specialised kernels are counted under names that carry their constants
     names = list(wu._dispatchers())
     assert any(n.startswith("forces.driver.pair_forces_kernel(") and "threaded=True" in n
