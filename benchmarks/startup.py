@@ -188,7 +188,7 @@ def verdicts(results):
     """Lines saying which targets are met."""
     out = []
     first = results["cases"].get("first-run", {})
-    if "total" in first.get("cold", {}):
+    if first.get("cold", {}).get("total") is not None:
         c = first["cold"]
         out.append(f"first command, cold: {c['total']:.1f} s (target <= "
                    f"{TARGETS['first_run_total']:g}), peak {c['peak_MiB']:.0f} MiB (target <= "
