@@ -23,18 +23,38 @@ DPD with energy conservation (internal energies, a state law per type)::
     print(sim.thermo()["T_kin"], sim.thermo()["T_int"])
 """
 
+import importlib
+
 from ._numba_setup import ensure_numba_cache_dir
 
 ensure_numba_cache_dir()
 
-from . import analysis, dynamics, forces, statelaws  # noqa: E402
-from .errors import InputError, SimulationError  # noqa: E402
-from .simulation import Simulation  # noqa: E402
-from .state import (Box, State, lattice_state, random_state, set_internal_temperature,  # noqa: E402
-                    state_from_arrays)
-
 __version__ = "0.1.0"
+
+#: public names, loaded on first use (PEP 562): ``import dissipy`` stays light (no numba), so
+#: the command line starts at once and an interrupt during start-up is handled by ``main``
+_LAZY = {
+    "Box": "state", "State": "state", "random_state": "state", "lattice_state": "state",
+    "state_from_arrays": "state", "set_internal_temperature": "state",
+    "Simulation": "simulation", "InputError": "errors", "SimulationError": "errors",
+}
+_SUBMODULES = ("forces", "dynamics", "analysis", "statelaws")
 
 __all__ = ["Box", "State", "Simulation", "InputError", "SimulationError", "random_state",
            "lattice_state", "state_from_arrays", "set_internal_temperature", "forces",
            "dynamics", "analysis", "statelaws", "__version__"]
+
+
+def __getattr__(name):
+    if name in _SUBMODULES:
+        module = importlib.import_module(f".{name}", __name__)
+    elif name in _LAZY:
+        module = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    else:
+        raise AttributeError(f"module 'dissipy' has no attribute {name!r}")
+    globals()[name] = module
+    return module
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -22,6 +22,7 @@ once. A failure stops the run with the step, what happened and what to try (exit
 files written so far stay readable and the last good checkpoint is kept.
 """
 
+import errno
 import signal
 import threading
 import time
@@ -30,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis.thermo import kinetic_temperature
+from .analysis.thermo import energy_drift, kinetic_temperature
 from .config import build_simulation, load_file, load_text
 from .config.build import max_temperature
 from .config.errors import ConfigError, Problem
@@ -38,6 +39,7 @@ from .config.loader import dumps_resolved, parse_override
 from .units import UnitSystem
 from .errors import SimulationError
 from .io import outdir as od
+from .io.lock import RunLock, held_by
 from .io.checkpoint import read_checkpoint, restore, write_checkpoint
 from .io.writer import registered_writers
 from .triggers import Periodic
@@ -94,6 +96,36 @@ def _hint(exc: SimulationError) -> str:
             '"lattice")')
 
 
+class _EnergyDrift:
+    """Warns once when a DPDE run's ``abs(E_drift)`` first exceeds ``run.max_energy_drift``,
+    and at the end if it is still above (checked at the health-check steps)."""
+
+    def __init__(self, cfg, sim):
+        self.limit = cfg.run.max_energy_drift
+        self.active = energy_drift(sim) is not None
+        self.warned = False
+
+    def check(self, runner) -> None:
+        if not self.active or self.warned:
+            return
+        drift = energy_drift(runner.sim)
+        if drift is not None and not abs(drift) <= self.limit:
+            self.warned = True
+            runner.say(f"warning: the energy drift E_drift = {drift:.3g} at step "
+                       f"{runner.sim.step} exceeds run.max_energy_drift = {self.limit:g}: the "
+                       "scheme does not conserve the energy at this timestep; try a smaller "
+                       "dynamics.timestep, or dynamics.projection = true")
+
+    def final(self, runner) -> None:
+        if not self.warned:
+            self.check(runner)
+            return
+        drift = energy_drift(runner.sim)
+        if drift is not None and not abs(drift) <= self.limit:
+            runner.say(f"warning: the run ends with E_drift = {drift:.3g} (above "
+                       f"run.max_energy_drift = {self.limit:g})")
+
+
 class Runner:
     """Drive ``sim`` to ``cfg.run.steps``, writing outputs into ``directory``.
 
@@ -110,13 +142,17 @@ class Runner:
         ``start``/``update``/``close`` and ``interval`` as :class:`NullProgress`.
     """
 
-    def __init__(self, sim, cfg, directory, resumed=None, progress=None):
+    def __init__(self, sim, cfg, directory, resumed=None, progress=None, say=None):
         self.sim = sim
         self.cfg = cfg
         self.directory = Path(directory)
         self.units = UnitSystem(cfg.units)
         self.resumed = resumed
         self.progress = progress or NullProgress()
+        #: notes and warnings of the run (resume repairs, energy drift), also given to ``say``
+        self.notes = []
+        self._say = say
+        self.energy_drift = _EnergyDrift(cfg, sim)
         self.max_temperature = max_temperature(cfg, sim, self.units)
         #: the active writers, in registry order (built here: an input problem that only
         #: the simulation shows is reported before anything is written)
@@ -136,6 +172,13 @@ class Runner:
         self._output_seconds = 0.0
 
     # ------------------------------------------------------------------------------ setup
+    def say(self, text: str) -> None:
+        """A note or warning: printed at once through ``say``, else kept for the result."""
+        if self._say is not None:
+            self._say(text)
+        else:
+            self.notes.append(text)
+
     def _writers(self) -> list:
         out = []
         for name, cls in registered_writers().items():
@@ -190,6 +233,7 @@ class Runner:
                 f"{u.from_internal(t, 'temperature'):.6g} {u.label('temperature')} > "
                 f"run.max_temperature = {u.from_internal(self.max_temperature, 'temperature'):.6g}",
                 sim.step, kind="temperature")
+        self.energy_drift.check(self)
 
     def _write(self, k):
         sim = self.sim
@@ -241,12 +285,12 @@ class Runner:
         """Run to ``cfg.run.steps``; returns how it ended (never raises for a failed run)."""
         sim = self.sim
         end = self.cfg.run.steps
-        self._open()
-        previous = self._install_signals()
+        previous = self._install_signals()  # before the first file: nothing half-opened
         sim.callbacks.append(self._poll)
         t0 = time.perf_counter()
         first = sim.step
         try:
+            self._open()
             if self.resumed is None:
                 self._health()
                 self._outputs()
@@ -255,6 +299,7 @@ class Runner:
             self.progress.start(end, first, sim.state.n, "production")
             t_loop = time.perf_counter()
             while sim.step < end:
+                self._poll(sim)
                 sim.run(self._next_event(end) - sim.step, check_every=_NEVER)
                 s = sim.step
                 if any(t(s) for t in self.triggers) or s == end:
@@ -265,22 +310,11 @@ class Runner:
                 self._outputs(final=True)
             self.progress.close()
             self._stage_times(t_loop)
+            self.energy_drift.final(self)
             return RunResult(EXIT_OK, self._done_message(first, time.perf_counter() - t0),
                              sim.step, self.directory, timings=self.timings)
         except _Stop:
-            self.progress.close()
-            try:
-                self._health()  # never checkpoint a broken state
-            except SimulationError as exc:
-                return RunResult(EXIT_FAILED, self._failure_message(exc, sim.step), sim.step,
-                                 self.directory)
-            self._outputs(final=True)
-            name = signal.Signals(self._signal).name
-            return RunResult(128 + int(self._signal),
-                             f"interrupted by {name} at step {sim.step}; outputs and "
-                             f"checkpoint written to {self.directory}\n"
-                             f"continue with: dissipy run --resume {self.directory}",
-                             sim.step, self.directory)
+            return self._stopped_by_signal()
         except SimulationError as exc:
             self.progress.close()
             step = exc.step if exc.step is not None else sim.step
@@ -292,6 +326,16 @@ class Runner:
                         pass
             return RunResult(EXIT_FAILED, self._failure_message(exc, step), step,
                              self.directory)
+        except OSError as exc:  # a full disk, a lost file system, a quota
+            self.progress.close()
+            return RunResult(EXIT_FAILED, self._io_failure_message(exc), sim.step,
+                             self.directory)
+        except KeyboardInterrupt:  # a second signal: stop at once
+            self.progress.close()
+            return RunResult(128 + int(self._signal or signal.SIGINT),
+                             f"stopped at once by a second interrupt at step {sim.step}; "
+                             f"{self._checkpoint_words()}\n{self._continue_words()}",
+                             sim.step, self.directory)
         finally:
             if self._poll in sim.callbacks:
                 sim.callbacks.remove(self._poll)
@@ -299,7 +343,29 @@ class Runner:
                 signal.signal(s, h)
             for w in self.writers:
                 if w.is_open:
-                    w.close()
+                    try:
+                        w.close()
+                    except OSError:  # the disk is full: what was flushed is kept
+                        pass
+
+    def _stopped_by_signal(self) -> RunResult:
+        sim = self.sim
+        self.progress.close()
+        try:
+            self._health()  # never checkpoint a broken state
+        except SimulationError as exc:
+            return RunResult(EXIT_FAILED, self._failure_message(exc, sim.step), sim.step,
+                             self.directory)
+        try:
+            self._outputs(final=True)
+        except OSError as exc:
+            return RunResult(EXIT_FAILED, self._io_failure_message(exc), sim.step,
+                             self.directory)
+        name = signal.Signals(self._signal).name
+        return RunResult(128 + int(self._signal),
+                         f"interrupted by {name} at step {sim.step}; outputs and "
+                         f"checkpoint written to {self.directory}\n{self._continue_words()}",
+                         sim.step, self.directory)
 
     def _stage_times(self, t_loop):
         loop = time.perf_counter() - t_loop
@@ -312,6 +378,31 @@ class Runner:
         rate = steps * self.sim.state.n / seconds if seconds > 0 else float("inf")
         return (f"done: {steps} steps in {seconds:.3g} s ({rate:.3g} particle-steps/s); "
                 f"results in {self.directory}")
+
+    def _checkpoint_words(self) -> str:
+        d = self.directory
+        if self.last_checkpoint is None:
+            return "no checkpoint was written (the run cannot be resumed)"
+        return (f"the last good checkpoint is {d / od.CHECKPOINT} (step {self.last_checkpoint}); "
+                "outputs past it are dropped on resume")
+
+    def _continue_words(self) -> str:
+        if self.last_checkpoint is None:
+            return "start it again with: dissipy run ... --overwrite"
+        return f"continue with: dissipy run --resume {self.directory}"
+
+    def _io_failure_message(self, exc: OSError) -> str:
+        """What a write error (ENOSPC, EDQUOT, EIO, ...) did and what is safe on disk."""
+        where = f" while writing {exc.filename}" if getattr(exc, "filename", None) else ""
+        what = exc.strerror or str(exc)
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            fix = "free space (or raise the quota), then "
+        else:
+            fix = "fix the file system, then "
+        return (f"run stopped at step {self.sim.step}: {what}{where}\n"
+                f"safe on disk: {self._checkpoint_words()}; the files written so far are "
+                f"intact up to their last complete row or frame (a resume repairs a cut one)\n"
+                f"{fix}{self._continue_words()}")
 
     def _failure_message(self, exc, step) -> str:
         d = self.directory
@@ -336,21 +427,37 @@ def default_directory(cfg) -> Path:
 
 
 def start(cfg, directory=None, overwrite: bool = False, progress=None,
-          on_directory=None) -> RunResult:
+          on_directory=None, say=None) -> RunResult:
     """Build and run a validated input; :class:`ConfigError` before anything is written.
 
-    ``on_directory(directory, resumed)``, if given, is called once the output folder is
-    ready (the command line starts its ``run.log`` there).
+    The output folder is locked (:class:`dissipy.io.lock.RunLock`) from before its old results
+    are removed until the run ends: a folder in use by another run is refused, before the
+    simulation is built and again when the lock is taken. ``on_directory(directory,
+    resumed)``, if given, is called once the output folder is ready (the command line starts
+    its ``run.log`` there); ``say(text)`` receives notes and warnings as they happen
+    (default: :attr:`RunResult.notes`).
     """
     t0 = time.perf_counter()
-    sim = build_simulation(cfg, progress=progress)
     directory = Path(directory) if directory is not None else default_directory(cfg)
-    runner = Runner(sim, cfg, directory, progress=progress)
-    od.prepare_new(directory, overwrite, cfg.source)
-    if on_directory is not None:
-        on_directory(directory, False)
-    runner.timings["set-up"] = time.perf_counter() - t0
-    return runner.run()
+    lock = RunLock(directory, cfg.source)
+    holder = held_by(directory)
+    if holder is not None:
+        raise lock.refusal(holder)  # at once, not after building the system
+    sim = build_simulation(cfg, progress=progress)
+    runner = Runner(sim, cfg, directory, progress=progress, say=say)
+    od.prepare_new(directory, overwrite, cfg.source, lock=lock)
+    try:
+        if on_directory is not None:
+            on_directory(directory, False)
+        runner.timings["set-up"] = time.perf_counter() - t0
+        return _with_notes(runner.run(), runner)
+    finally:
+        lock.release()
+
+
+def _with_notes(result: RunResult, runner: Runner) -> RunResult:
+    result.notes = result.notes + runner.notes
+    return result
 
 
 def run_file(path, overrides=(), directory=None, overwrite=False, progress=None) -> RunResult:
@@ -361,14 +468,20 @@ def run_file(path, overrides=(), directory=None, overwrite=False, progress=None)
 RESUMABLE = ("run", "output")
 
 
-def resume(directory, overrides=(), progress=None, on_directory=None) -> RunResult:
+def resume(directory, overrides=(), progress=None, on_directory=None, say=None) -> RunResult:
     """Continue the run in ``directory`` from its checkpoint, to ``run.steps``.
 
     Only ``run.*`` and ``output.*`` keys may be overridden (e.g. ``run.steps`` to extend the
-    run); the physics is the checkpoint's.
+    run); the physics is the checkpoint's. The folder is locked for the whole run (a second
+    run in it is refused); ``say`` as in :func:`start`.
     """
-    t0 = time.perf_counter()
     directory = od.check_resume(directory)
+    with RunLock(directory, f"{directory / od.CHECKPOINT} (saved input)", "--resume"):
+        return _resume_locked(directory, overrides, progress, on_directory, say)
+
+
+def _resume_locked(directory, overrides, progress, on_directory, say) -> RunResult:
+    t0 = time.perf_counter()
     ckpath = directory / od.CHECKPOINT
     source = f"{ckpath} (saved input)"
     problems = []
@@ -411,8 +524,8 @@ def resume(directory, overrides=(), progress=None, on_directory=None) -> RunResu
             m.load_state_dict(saved["arrays"])
     if on_directory is not None:
         on_directory(directory, True)
-    run = Runner(sim, cfg, directory, resumed=ck, progress=progress)
+    run = Runner(sim, cfg, directory, resumed=ck, progress=progress, say=say)
     run.timings["set-up"] = time.perf_counter() - t0
-    result = run.run()
+    result = _with_notes(run.run(), run)
     result.notes = notes + result.notes
     return result

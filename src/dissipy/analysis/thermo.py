@@ -147,6 +147,24 @@ def internal_temperatures(sim) -> np.ndarray:
     return 1.0 / sim.integrator.inverse_temperatures(sim.state)
 
 
+def energy_drift(sim) -> float | None:
+    """``E_drift = (E_total - E_0) / abs(E_0)`` of a DPDE simulation (``None`` otherwise).
+
+    ``E_total = E_pot + E_kin + sum_i eps_i`` (plus the modifiers' energy terms, as the thermo
+    column ``E_conserved``), ``E_0`` its value at step 0; O(N), without a pair loop.
+    """
+    if not is_dpde(sim):
+        return None
+    e0 = sim.integrator.energy_reference
+    if not e0:
+        return None
+    s = sim.state
+    e = float(sim.potential_energy) + s.kinetic_energy() + float(s.internal_energy.sum())
+    if getattr(sim, "modifiers", None):
+        e += sim.modifier_energy()
+    return (e - e0) / abs(e0)
+
+
 def _rate(rejected, moves) -> float:
     return float(rejected) / float(moves) if moves else float("nan")
 

@@ -7,12 +7,14 @@ SIGINT/SIGTERM (a checkpoint was written; continue with ``dissipy run --resume D
 """
 
 import argparse
+import functools
+import signal
 import sys
 from importlib import resources
 from pathlib import Path
 
 from .. import __version__
-from ..errors import InputError
+from ..errors import InputError, SimulationError
 
 EXAMPLE = "groot_warren.toml"
 
@@ -23,7 +25,13 @@ def _parser():
         epilog="Input keys: docs/input.md. Exit codes: 0 ok, 1 run failed, 2 bad input, "
                "130/143 interrupted (resume with --resume DIR).")
     p.add_argument("--version", action="version", version=f"dissipy {__version__}")
+    p.add_argument("--debug", action="store_true",
+                   help="show the Python traceback of an error (for a bug report)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the Python traceback of an error (for a bug report)")
+    sub.add_parser = functools.partial(sub.add_parser, parents=[common])
 
     def add_set(q):
         q.add_argument("--set", dest="overrides", action="append", default=[],
@@ -124,13 +132,16 @@ def _run_logged(args, log) -> int:
     from .compilation import CompileNotice
     from .progress import choose
 
+    def say(text):
+        print(f"dissipy: {text}", file=log if args.quiet else sys.stderr, flush=True)
+
     with CompileNotice(log if args.quiet else sys.stderr) as notice:
         progress = choose(args.quiet, compile_seconds=lambda: notice.seconds)
         if args.resume:
             if args.input or args.output or args.overwrite:
                 return _error("--resume DIR continues the run in DIR: give no INPUT, --output "
                               "or --overwrite with it")
-            result = runner.resume(args.resume, args.overrides, progress, log.attach)
+            result = runner.resume(args.resume, args.overrides, progress, log.attach, say)
         else:
             if args.input is None:
                 ref = resources.files("dissipy") / "examples_data" / EXAMPLE
@@ -141,7 +152,7 @@ def _run_logged(args, log) -> int:
                     cfg = load_file(path, args.overrides)
             else:
                 cfg = load_file(args.input, args.overrides)
-            result = runner.start(cfg, args.output, args.overwrite, progress, log.attach)
+            result = runner.start(cfg, args.output, args.overwrite, progress, log.attach, say)
     for note in result.notes:
         print(note, file=sys.stderr)
     _log_timings(result, notice, log if args.quiet else sys.stderr)
@@ -259,18 +270,51 @@ def _warmup(args) -> int:
     return warmup_main(quiet=args.quiet, jobs=args.jobs)
 
 
+class _Terminated(BaseException):
+    """SIGTERM before a run took over the signals (start-up, building, equilibration)."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated
+
+
 def main(argv=None) -> int:
-    """Entry point of the ``dissipy`` command; returns the exit code."""
-    parser = _parser()
+    """Entry point of the ``dissipy`` command; returns the exit code.
+
+    Every failure ends with one message and an exit code (docs/running.md): 2 for a bad input
+    or command line, 1 for a failed run, a write error, too little memory or a bug, 130/143
+    for SIGINT/SIGTERM. A Python traceback is printed only with ``--debug``.
+    """
+    previous = signal.signal(signal.SIGTERM, _terminate)  # until a run installs its own
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version, usage errors
-        return int(exc.code or 0)
-    if args.command is None:
-        parser.print_help()
-        return 0
+        parser = _parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # --help, --version, usage errors
+            return int(exc.code or 0)
+        if args.command is None:
+            parser.print_help()
+            return 0
+        return _guarded(args)
+    except KeyboardInterrupt:  # at start-up, before the command ran
+        return _interrupted(signal.SIGINT)
+    except _Terminated:
+        return _interrupted(signal.SIGTERM)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupted(signum) -> int:
+    print(f"dissipy: interrupted by {signal.Signals(signum).name} before the run started "
+          "(during start-up, set-up or equilibration): no output was written", file=sys.stderr)
+    return 128 + int(signum)
+
+
+def _guarded(args) -> int:
+    """Run ``args.command``; turn every exception into one message and an exit code."""
     commands = {"run": _run, "validate": _validate, "plot": _plot, "parametrize": _parametrize,
                 "hugoniot": _hugoniot, "shock-compare": _shock_compare, "warmup": _warmup}
+    debug = getattr(args, "debug", False)
     try:
         if args.command in ("parametrize", "hugoniot", "shock-compare") and not args.quiet:
             # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
@@ -280,10 +324,41 @@ def main(argv=None) -> int:
                 return commands[args.command](args)
         return commands[args.command](args)
     except InputError as exc:  # ConfigError included: every problem, one screen
+        _traceback(debug)
         return _error(str(exc))
-    except KeyboardInterrupt:
-        print("dissipy: stopped by a second interrupt; no checkpoint written", file=sys.stderr)
-        return 130
+    except (KeyboardInterrupt, _Terminated) as exc:
+        _traceback(debug)
+        return _interrupted(signal.SIGINT if isinstance(exc, KeyboardInterrupt)
+                            else signal.SIGTERM)
+    except SimulationError as exc:
+        _traceback(debug)
+        print(f"dissipy: {exc}", file=sys.stderr)
+        return 1
+    except MemoryError as exc:
+        _traceback(debug)
+        print(f"dissipy: out of memory ({exc or 'an allocation failed'}); the system is too "
+              "large for this machine: fewer particles (system.box, system.fill), or a "
+              "machine with more memory", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        _traceback(debug)
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"dissipy: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback behind --debug
+        _traceback(debug)
+        print(f"dissipy: internal error ({type(exc).__name__}: {exc}); this is a bug in "
+              f"dissipy {__version__}: please report it with the output of the same command "
+              "run with --debug", file=sys.stderr)
+        return 1
+
+
+def _traceback(debug: bool) -> None:
+    if debug:
+        # lazy: only a --debug run prints a traceback
+        import traceback
+
+        traceback.print_exc()
 
 
 if __name__ == "__main__":

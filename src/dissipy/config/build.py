@@ -39,6 +39,7 @@ from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
 from ..statelaws import BoseEinsteinLaw, IdealLaw, StateLaws, TabulatedLaw
 from .checks import DEFAULT_SMOOTHING_RATIO, expand_types, sdpd_frozen_types, sdpd_types
 from .errors import ConfigError, Problem
+from .memory import check_memory
 from .schema import (SDPD_PARAMETER_KINDS, FileFill, IdealGasInput, IdealLawInput,
                      LangevinDynamics, LatticeFill, MieGruneisenInput, TabulatedLawInput,
                      TaitInput, given_parameters, is_dpde, is_sdpd, pair_entries,
@@ -673,6 +674,8 @@ def build_simulation(cfg, state=None, box=None, progress=None) -> Simulation:
     ConfigError
         With every problem the API objects reported.
     """
+    if state is None:
+        check_memory(cfg)  # before allocating: a run that cannot fit is refused
     if is_sdpd(cfg):
         return _build_sdpd_simulation(cfg, state, box)
     units = UnitSystem(cfg.units)

@@ -313,6 +313,7 @@ class Run(Strict):
     steps: NonNegInt                     # total number of steps from step 0
     check_every: PosInt = 100            # NaN / lost particle / temperature checks
     max_temperature: PosReal | None = None  # [temperature]; default 10 x the target
+    max_energy_drift: PosReal = 0.01     # |E_drift| above which a DPDE run warns (1 = 100 %)
 
 
 class Output(Strict):

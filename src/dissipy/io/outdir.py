@@ -35,18 +35,18 @@ def previous_results(path) -> list:
     return found
 
 
-def prepare_new(path, overwrite: bool = False, source: str = "output") -> Path:
-    """Create (or clear, with ``overwrite``) the directory of a new run; check it is writable."""
+def prepare_new(path, overwrite: bool = False, source: str = "output", lock=None) -> Path:
+    """Create (or clear, with ``overwrite``) the directory of a new run; check it is writable.
+
+    ``lock`` (a :class:`dissipy.io.lock.RunLock` of ``path``) is acquired before anything in
+    the folder is looked at or removed, and released again if the folder is refused.
+    """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ConfigError([Problem("output.directory", "exists and is not a directory",
                                    str(path))], source)
-    found = previous_results(path)
-    if found and not overwrite:
-        raise ConfigError([Problem("output.directory",
-                                   f"holds a previous run ({', '.join(found)}); choose another "
-                                   "--output, continue it with --resume, or pass --overwrite "
-                                   "to replace it", str(path))], source)
+    if previous_results(path) and not overwrite:
+        _refuse_previous(path, source)
     try:
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=path, prefix=".dissipy-write-test-"):
@@ -55,13 +55,34 @@ def prepare_new(path, overwrite: bool = False, source: str = "output") -> Path:
         why = exc.strerror or exc
         raise ConfigError([Problem("output.directory", f"cannot write there ({why})",
                                    str(path))], source) from None
+    if lock is not None:
+        lock.acquire()
+    try:
+        found = previous_results(path)  # again, under the lock
+        if found and not overwrite:
+            _refuse_previous(path, source)
+        _remove(path, found)
+    except BaseException:
+        if lock is not None:
+            lock.release()
+        raise
+    return path
+
+
+def _refuse_previous(path, source):
+    raise ConfigError([Problem("output.directory",
+                               f"holds a previous run ({', '.join(previous_results(path))}); "
+                               "choose another --output, continue it with --resume, or pass "
+                               "--overwrite to replace it", str(path))], source)
+
+
+def _remove(path, found):
     for name in found:
         if name == PROFILES + "/":
             for f in (path / PROFILES).glob("profile_*.csv"):
                 os.remove(f)
         else:
             os.remove(path / name)
-    return path
 
 
 def check_resume(path, source: str = "--resume") -> Path:
