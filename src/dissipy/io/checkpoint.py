@@ -1,10 +1,11 @@
 """Float64 checkpoints (HDF5): everything needed to continue a run exactly.
 
-Layout of ``checkpoint.h5`` (format ``"dissipy-checkpoint"``, version 1)::
+Layout of ``checkpoint.h5`` (format ``"dissipy-checkpoint"``, version 2)::
 
     /                 attrs: format, version, dissipy_version, step, noise_step, seed, units,
                              type_names (JSON), box (JSON), integrator (JSON), threads,
-                             input (the resolved input file, TOML), created
+                             input (the resolved input file, TOML), created,
+                             checksum_parts (JSON), checksum ("sha256:<hex>")
     /state/<field>    every field of dissipy.state.fields.FIELDS on the state whose
                       ``checkpoint`` flag is set, in the current row order (internal units)
     /neighbor         reference (N, 3): positions of the last list build; attrs capacity, builds
@@ -29,10 +30,31 @@ the whole dynamical state. The DPDE integrators (:mod:`dissipy.dynamics.dpde`) a
 Their compiled parameters and state laws are rebuilt from the saved input; the per-step
 scratch arrays (the SER work arrays) are rewritten before use.
 
-Files are written to ``<name>.tmp`` and renamed over the old one (:func:`os.replace`), so a
-checkpoint on disk is always complete.
+Checksum (version 2). Every part of the file has a SHA-256 digest: each group (its path),
+each dataset (path, dtype string, shape and raw bytes in C order) and each attribute of every
+group and dataset, the root included (object path, name and a canonical form of the value:
+dtype string, shape and bytes of an array, UTF-8 of a string), except ``checksum_parts`` and
+``checksum`` themselves. ``checksum_parts`` is the JSON ``{part: hex digest}`` (sorted keys;
+parts are named ``/state/positions``, ``/state/`` for a group and ``/neighbor@capacity``
+for an attribute) and ``checksum`` is ``"sha256:"`` and the digest of that JSON text. The
+digests are computed from what h5py reads back, on writing and on reading alike.
+:func:`read_checkpoint` recomputes them and raises :class:`DamagedCheckpointError` (naming the
+parts that differ) when the file changed after it was written; it then checks that the state
+makes sense (finite positions, velocities and masses, consistent shapes, type ids within the
+type names, a step >= 0). Version-1 files (no checksum) are still read, unverified
+(:attr:`Checkpoint.verified` is False).
+
+Writing. The whole file is built in memory (h5py on an :class:`io.BytesIO`), closed, and only
+then written with plain :func:`os.write` calls to ``<name>.tmp``, synced
+(:func:`os.fsync`), renamed over the old file (:func:`os.replace`) and the directory synced.
+So h5py never touches the disk, a checkpoint on disk is always complete, and a failed write
+(a full disk, a quota, an I/O error) removes the ``.tmp``, leaves the previous checkpoint as it
+was and raises a plain :class:`OSError` with its ``errno`` and ``filename``.
 """
 
+import errno
+import hashlib
+import io
 import json
 import os
 import time
@@ -50,12 +72,31 @@ from ..state.readers import type_ids
 from ..state.state import State
 
 FORMAT = "dissipy-checkpoint"
-VERSION = 1
+VERSION = 2
+#: root attributes that hold the checksum (left out of what it covers)
+CHECKSUM_ATTRS = ("checksum", "checksum_parts")
+
+
+class DamagedCheckpointError(InputError):
+    """A checkpoint file that is damaged (changed after it was written) or not a checkpoint.
+
+    Raised by :func:`read_checkpoint` when the checksum does not match, when h5py cannot open
+    the file or its structure is broken, or when the saved state makes no sense. ``parts``
+    lists the parts of the file found to differ (module docstring), where that can be told.
+    """
+
+    def __init__(self, message: str = "", *, parts: tuple = (), **kw):
+        super().__init__(message, **kw)
+        self.parts = tuple(parts)
 
 
 @dataclass
 class Checkpoint:
-    """Contents of a checkpoint file (see the module docstring)."""
+    """Contents of a checkpoint file (see the module docstring).
+
+    ``verified`` is True when the file carried a checksum and it matched; False for a
+    version-1 file (written by an older dissipy, without a checksum).
+    """
     step: int
     noise_step: int
     seed: int
@@ -73,6 +114,8 @@ class Checkpoint:
     integrator_state: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
     threads: int = 0
+    version: int = VERSION
+    verified: bool = False
 
     def state(self) -> State:
         """A new :class:`State` holding the saved fields (rows in the saved order)."""
@@ -82,6 +125,80 @@ class Checkpoint:
                      self.type_names, **f)
 
 
+# ------------------------------------------------------------------------------- checksum
+def _canonical(value) -> bytes:
+    """Bytes standing for an attribute or dataset value (dtype, shape and data)."""
+    if isinstance(value, str):
+        return b"str\0" + value.encode("utf-8", "surrogatepass")
+    if isinstance(value, bytes):
+        return b"bytes\0" + value
+    a = np.asarray(value)
+    if a.dtype.kind == "O":  # variable-length strings: no raw buffer to hash
+        data = repr(a.tolist()).encode("utf-8", "surrogatepass")
+    else:
+        data = np.ascontiguousarray(a).tobytes()
+    return b"\0".join([b"array", a.dtype.str.encode(), repr(a.shape).encode(), data])
+
+
+def _digest(*chunks: bytes) -> str:
+    h = hashlib.sha256()
+    for c in chunks:
+        h.update(len(c).to_bytes(8, "little"))
+        h.update(c)
+    return h.hexdigest()
+
+
+def _read_tree(f):
+    """``(groups, datasets, attrs)`` of an open h5py file: every object, as read back.
+
+    ``groups`` is a list of group paths (ending in ``/``), ``datasets`` maps a path to its
+    array and ``attrs`` maps an object path to its ``{name: value}``.
+    """
+    groups, datasets, attrs = ["/"], {}, {"/": {k: f.attrs[k] for k in f.attrs}}
+
+    def visit(name, obj):
+        path = "/" + name
+        if isinstance(obj, h5py.Dataset):
+            datasets[path] = obj[()]
+        elif isinstance(obj, h5py.Group):
+            groups.append(path + "/")
+        else:  # pragma: no cover - h5py visits groups and datasets only
+            raise TypeError(f"unexpected HDF5 object {path}")
+        attrs[path] = {k: obj.attrs[k] for k in obj.attrs}
+
+    f.visititems(visit)
+    return groups, datasets, attrs
+
+
+def _parts(groups, datasets, attrs) -> dict:
+    """``{part: hex digest}`` of everything the checksum covers (module docstring)."""
+    parts = {}
+    for g in groups:
+        parts[g] = _digest(b"group", g.encode())
+    for path, a in datasets.items():
+        a = np.asarray(a)
+        parts[path] = _digest(b"dataset", path.encode(), _canonical(a))
+    for path, values in attrs.items():
+        for name, v in values.items():
+            if path == "/" and name in CHECKSUM_ATTRS:
+                continue
+            key = f"{path}@{name}"
+            parts[key] = _digest(b"attribute", key.encode(), _canonical(v))
+    return dict(sorted(parts.items()))
+
+
+def _checksum(parts_json: str) -> str:
+    return "sha256:" + hashlib.sha256(parts_json.encode()).hexdigest()
+
+
+def _describe(part: str) -> str:
+    if "@" in part:
+        obj, name = part.rsplit("@", 1)
+        return f"the attribute {name!r} of {obj}"
+    return f"the group {part}" if part.endswith("/") else f"the dataset {part}"
+
+
+# --------------------------------------------------------------------------------- writing
 def _fsync_dir(path: Path) -> None:
     try:
         fd = os.open(path, os.O_RDONLY)
@@ -95,8 +212,25 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def _write_bytes(path: Path, data) -> None:
+    """Write ``data`` (bytes-like) to a new ``path`` with plain system calls, then fsync."""
+    view = memoryview(data).cast("B")
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0),
+                 0o666)
+    try:
+        done = 0
+        while done < len(view):
+            n = os.write(fd, view[done:])
+            if n <= 0:
+                raise OSError(errno.EIO, "write() wrote nothing", str(path))
+            done += n
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None = None) -> Path:
-    """Write ``sim`` to ``path`` atomically (temporary file, then rename).
+    """Write ``sim`` to ``path`` atomically (built in memory, one plain write, then rename).
 
     Parameters
     ----------
@@ -108,24 +242,49 @@ def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None 
         The unit system of the input.
     extra : dict, optional
         ``{name: {"arrays": {...}, "attrs": {...}}}`` of writer state.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        The file could not be written (``errno`` e.g. ENOSPC, EDQUOT, EIO; ``filename`` the
+        file that failed). The ``.tmp`` file is removed and the previous checkpoint at
+        ``path`` is left as it was.
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
+    image = _build(sim, input_text, units, extra)  # nothing touches the disk until here
     try:
-        _write(tmp, sim, input_text, units, extra)
+        try:
+            _write_bytes(tmp, image.getbuffer())
+            os.replace(tmp, path)
+        except OSError as exc:
+            if exc.errno is None or exc.filename is not None:
+                raise
+            raise OSError(exc.errno, exc.strerror, str(tmp)) from exc
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
         raise
-    os.replace(tmp, path)
+    finally:
+        image.close()
     _fsync_dir(path.parent)
     return path
 
 
-def _write(tmp, sim, input_text, units, extra):
+def _build(sim, input_text, units, extra) -> io.BytesIO:
+    """The checkpoint of ``sim`` as an HDF5 file image in memory (checksum included)."""
     import numba  # lazy: numba takes ~0.5 s to import; keeps this module light
 
     s = sim.state
-    with h5py.File(tmp, "w") as f:
+    image = io.BytesIO()
+    with h5py.File(image, "w") as f:
         f.attrs.update({
             "format": FORMAT, "version": VERSION, "dissipy_version": __version__,
             "step": int(sim.step), "noise_step": int(sim.noise_step), "seed": int(sim.seed),
@@ -157,44 +316,185 @@ def _write(tmp, sim, input_text, units, extra):
                 sub.create_dataset(k, data=np.asarray(a))
             sub.attrs.update(content.get("attrs", {}))
         f.flush()
-        try:
-            os.fsync(f.id.get_vfd_handle())
-        except (OSError, ValueError, TypeError):  # a driver without a plain descriptor
-            pass
+        # digests of what h5py reads back, so that reading computes them the same way
+        parts_json = json.dumps(_parts(*_read_tree(f)), sort_keys=True)
+        f.attrs["checksum_parts"] = parts_json
+        f.attrs["checksum"] = _checksum(parts_json)
+    return image
 
 
+# --------------------------------------------------------------------------------- reading
 def read_checkpoint(path) -> Checkpoint:
-    """Read a checkpoint written by :func:`write_checkpoint`; :class:`InputError` if invalid."""
+    """Read and verify a checkpoint written by :func:`write_checkpoint`.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    Checkpoint
+        ``verified`` is True when the checksum matched, False for a version-1 file.
+
+    Raises
+    ------
+    DamagedCheckpointError
+        The file cannot be opened, its structure is broken, its checksum does not match (it
+        changed after it was written) or its state makes no sense.
+    InputError
+        The file was written by a newer dissipy (a checkpoint version this one cannot read).
+    """
     path = Path(path)
+
+    def broken(what, exc=None):
+        detail = f" ({type(exc).__name__}: {exc})" if exc is not None else ""
+        return DamagedCheckpointError(f"{path}: damaged or not a dissipy checkpoint: "
+                                      f"{what}{detail}")
+
     try:
         f = h5py.File(path, "r")
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{path}: cannot open as a dissipy checkpoint ({exc})") from None
-    with f:
-        if f.attrs.get("format") != FORMAT:
-            raise InputError(f"{path}: not a dissipy checkpoint (no format attribute {FORMAT!r})")
-        if int(f.attrs["version"]) > VERSION:
-            raise InputError(f"{path}: checkpoint version {int(f.attrs['version'])} is newer "
-                             f"than this dissipy reads ({VERSION}); upgrade dissipy")
-        a = f.attrs
-        fields = {k: f["state"][k][()] for k in f["state"]}
-        missing = {"positions", "velocities", "masses", "typeid"} - set(fields)
-        if missing:
-            raise InputError(f"{path}: checkpoint lacks fields {sorted(missing)}")
-        sm = f["simulation"]
-        return Checkpoint(
-            step=int(a["step"]), noise_step=int(a["noise_step"]), seed=int(a["seed"]),
-            units=str(a["units"]), type_names=json.loads(a["type_names"]),
-            box=Box(**json.loads(a["box"])), fields=fields,
-            reference=f["neighbor"]["reference"][()],
-            capacity=int(f["neighbor"].attrs["capacity"]), input_text=str(a["input"]),
-            potential_energy=float(sm.attrs["potential_energy"]), virial=sm["virial"][()],
-            virial_has_thermostat=bool(sm.attrs["virial_has_thermostat"]),
-            integrator=json.loads(a["integrator"]),
-            integrator_state={k: f["integrator"][k][()] for k in f["integrator"]},
-            extra={name: {"arrays": {k: g[k][()] for k in g}, "attrs": dict(g.attrs)}
-                   for name, g in f["extra"].items()},
-            threads=int(a.get("threads", 0)))
+    except Exception as exc:  # noqa: BLE001 - h5py raises OSError, ValueError, ... on bad files
+        raise broken("cannot open it as an HDF5 file", exc) from None
+    try:
+        with f:
+            tree = _read_tree(f)
+    except Exception as exc:  # noqa: BLE001 - any failure of h5py here is a broken file
+        raise broken("cannot read its contents", exc) from None
+    groups, datasets, attrs = tree
+    a = attrs["/"]
+    if _plain(a.get("format")) != FORMAT:
+        raise broken(f"no format attribute {FORMAT!r}")
+    try:
+        version = int(a["version"])
+    except Exception as exc:  # noqa: BLE001 - missing or not an integer
+        raise broken("no valid version attribute", exc) from None
+    if "checksum" in a:
+        try:
+            _verify(path, tree)
+        except DamagedCheckpointError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - values h5py reads but that cannot be hashed
+            raise broken("cannot compute its checksum", exc) from None
+        verified = True
+    elif version > VERSION:
+        verified = False
+    elif version >= 2:
+        raise broken(f"a version-{version} checkpoint without its checksum attribute")
+    elif version == 1:
+        verified = False
+    else:
+        raise broken(f"version {version}")
+    if version > VERSION:
+        raise InputError(f"{path}: checkpoint version {version} is newer than this dissipy "
+                         f"reads ({VERSION}); upgrade dissipy")
+    try:
+        ck = _checkpoint(groups, datasets, attrs)
+    except DamagedCheckpointError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - missing groups/attrs, bad JSON, bad types
+        raise broken("its structure is broken", exc) from None
+    ck.version, ck.verified = version, verified
+    problem = _insane(ck)
+    if problem:
+        raise DamagedCheckpointError(f"{path}: damaged checkpoint: {problem}",
+                                     parts=(problem.split(":")[0],))
+    return ck
+
+
+def _plain(v):
+    """A string attribute as ``str`` (h5py may give bytes), anything else unchanged."""
+    return v.decode("utf-8", "replace") if isinstance(v, bytes) else v
+
+
+def _verify(path, tree) -> None:
+    """Raise :class:`DamagedCheckpointError` unless the checksum of ``tree`` matches."""
+    a = tree[2]["/"]
+    stored = _plain(a["checksum"])
+    parts = _parts(*tree)
+    if isinstance(stored, str) and _checksum(json.dumps(parts, sort_keys=True)) == stored:
+        return
+    head = (f"{path}: damaged checkpoint: its content changed after it was written (e.g. a "
+            f"disk or copy error), the checksum does not match")
+    try:
+        saved = json.loads(_plain(a["checksum_parts"]))
+        if not isinstance(saved, dict):
+            raise TypeError("checksum_parts is not a JSON object")
+    except Exception:  # noqa: BLE001 - the list of digests is damaged too: cannot tell more
+        raise DamagedCheckpointError(f"{head}; which part differs cannot be told") from None
+    differ = sorted(k for k in set(parts) | set(saved) if parts.get(k) != saved.get(k))
+    words = []
+    for k in differ[:8]:
+        state = "missing" if k not in parts else "unexpected" if k not in saved else "differs"
+        words.append(f"{_describe(k)} {state}")
+    if len(differ) > 8:
+        words.append(f"and {len(differ) - 8} more")
+    if not differ:  # every part is as written: the checksum attribute itself changed
+        differ, words = ["/@checksum"], ["the checksum attribute itself differs"]
+    raise DamagedCheckpointError(f"{head}: {'; '.join(words)}", parts=differ)
+
+
+def _checkpoint(groups, datasets, attrs) -> Checkpoint:
+    """A :class:`Checkpoint` from the read tree (KeyError etc. when the structure is broken)."""
+    a = attrs["/"]
+
+    def under(prefix):
+        return {p[len(prefix):]: v for p, v in datasets.items()
+                if p.startswith(prefix) and "/" not in p[len(prefix):]}
+
+    for g in ("/state/", "/neighbor/", "/simulation/", "/integrator/", "/extra/"):
+        if g not in groups:
+            raise KeyError(f"no group {g}")
+    fields = under("/state/")
+    missing = {"positions", "velocities", "masses", "typeid"} - set(fields)
+    if missing:
+        raise KeyError(f"no fields {sorted(missing)}")
+    extra_names = sorted(g[len("/extra/"):-1] for g in groups
+                         if g.startswith("/extra/") and g.count("/") == 3)
+    type_names = json.loads(_plain(a["type_names"]))
+    if not (isinstance(type_names, list) and all(isinstance(t, str) for t in type_names)):
+        raise TypeError("type_names is not a list of strings")
+    return Checkpoint(
+        step=int(a["step"]), noise_step=int(a["noise_step"]), seed=int(a["seed"]),
+        units=str(_plain(a["units"])), type_names=type_names,
+        box=Box(**json.loads(_plain(a["box"]))), fields=fields,
+        reference=datasets["/neighbor/reference"],
+        capacity=int(attrs["/neighbor"]["capacity"]), input_text=str(_plain(a["input"])),
+        potential_energy=float(attrs["/simulation"]["potential_energy"]),
+        virial=datasets["/simulation/virial"],
+        virial_has_thermostat=bool(attrs["/simulation"]["virial_has_thermostat"]),
+        integrator=json.loads(_plain(a["integrator"])),
+        integrator_state=under("/integrator/"),
+        extra={name: {"arrays": under(f"/extra/{name}/"), "attrs": dict(attrs[f"/extra/{name}"])}
+               for name in extra_names},
+        threads=int(a.get("threads", 0)))
+
+
+def _insane(ck: Checkpoint) -> str:
+    """What makes no sense in ``ck`` (``"<field>: why"``), or ``""``."""
+    pos = np.asarray(ck.fields["positions"])
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        return f"positions: shape {pos.shape}, not (N, 3)"
+    n = pos.shape[0]
+    for name, a in ck.fields.items():
+        spec = FIELDS.get(name)
+        a = np.asarray(a)
+        if spec is not None and a.shape != (n, *spec.shape):
+            return f"{name}: shape {a.shape}, not {(n, *spec.shape)} as positions say"
+        if spec is not None and a.dtype.kind != np.dtype(spec.dtype).kind:
+            return f"{name}: dtype {a.dtype}, not {np.dtype(spec.dtype)}"
+    for name in ("positions", "velocities", "masses"):
+        bad = ~np.isfinite(ck.fields[name])
+        if bad.any():
+            return f"{name}: {int(bad.sum())} values are not finite"
+    typeid = ck.fields["typeid"]
+    if n and (typeid.min() < 0 or typeid.max() >= len(ck.type_names)):
+        return (f"typeid: values in [{typeid.min()}, {typeid.max()}], not within the "
+                f"{len(ck.type_names)} type names")
+    if np.asarray(ck.reference).shape != (n, 3):
+        return f"reference: shape {np.asarray(ck.reference).shape}, not ({n}, 3)"
+    if ck.step < 0:
+        return f"step: {ck.step} < 0"
+    return ""
 
 
 def restore(sim, ck: Checkpoint) -> None:
