@@ -272,8 +272,6 @@ def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None 
         except OSError:
             pass
         raise
-    finally:
-        image.close()
     _fsync_dir(path.parent)
     return path
 
