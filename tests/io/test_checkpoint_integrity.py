@@ -51,6 +51,17 @@ def dataset_offset(path, name) -> int:
         return d.id.get_offset()
 
 
+def without_header(path):
+    """Drop the user block (the header) of ``path`` in place, as h5repack would: the HDF5
+    file alone, which then only the checksum attributes protect."""
+    with h5py.File(path, "r") as f:
+        userblock = f.userblock_size
+    data = path.read_bytes()
+    assert userblock and data.startswith(ckmod.HEADER_MAGIC)
+    path.write_bytes(data[userblock:])
+    return path
+
+
 def damaged_copy(path, tmp_path, offset, xor):
     data = bytearray(path.read_bytes())
     data[offset] ^= xor
@@ -141,21 +152,78 @@ def test_a_truncated_file_is_damaged(tmp_path, written, keep):
     n = int(len(data) * keep) if isinstance(keep, float) else keep % len(data)
     bad = tmp_path / "short.h5"
     bad.write_bytes(data[:n])
-    with pytest.raises(DamagedCheckpointError, match="damaged or not a dissipy checkpoint"):
+    with pytest.raises(DamagedCheckpointError, match="damaged") as info:
+        read_checkpoint(bad)
+    if n >= ckmod.USERBLOCK:  # the whole header is there: it tells how long the file was
+        assert f"the file has {n} bytes, not the {len(data)} written (truncated)" in str(
+            info.value)
+
+
+def test_h5py_never_parses_a_file_whose_digest_differs(tmp_path, written, monkeypatch):
+    path, _ = written
+    bad = damaged_copy(path, tmp_path, dataset_offset(path, "state/velocities"), 0x10)
+
+    def no_h5py(*a, **k):
+        raise AssertionError("h5py opened a damaged file")
+
+    monkeypatch.setattr(ckmod.h5py, "File", no_h5py)
+    with pytest.raises(DamagedCheckpointError, match="/state/velocities differs"):
         read_checkpoint(bad)
 
 
+def test_damaged_metadata_is_told_from_damaged_data(tmp_path, written):
+    path, _ = written
+    with h5py.File(path, "r") as f:
+        userblock = f.userblock_size
+    bad = damaged_copy(path, tmp_path, userblock + 20, 0x04)  # in the HDF5 superblock
+    with pytest.raises(DamagedCheckpointError, match="HDF5 metadata") as info:
+        read_checkpoint(bad)
+    assert info.value.parts == ()
+
+
+@pytest.mark.parametrize("offset", [0, 30, len(ckmod.HEADER_MAGIC) + 3, ckmod.HEADER_LINE + 5])
+def test_a_damaged_header_is_damage(tmp_path, written, offset):
+    path, _ = written
+    bad = damaged_copy(path, tmp_path, offset, 0x01)
+    with pytest.raises(DamagedCheckpointError, match="damaged"):
+        read_checkpoint(bad)
+
+
+def test_a_segfaulting_damage_of_the_metadata_is_an_error(tmp_path, written):
+    # this byte of the datatype of a string attribute made HDF5 2.0 crash (SIGSEGV) when it
+    # read the file: the digest must reject the file before h5py sees it
+    path, _ = written
+    offset = path.read_bytes().index(b"checksum_parts\0") + 17
+    bad = damaged_copy(path, tmp_path, offset, 0xFF)
+    code = ("import sys\nfrom dissipy.io.checkpoint import DamagedCheckpointError, "
+            "read_checkpoint\ntry:\n    read_checkpoint(sys.argv[1])\n"
+            "except DamagedCheckpointError as e:\n    print('damaged', e)\n")
+    run = subprocess.run([sys.executable, "-c", code, str(bad)], check=False,
+                         capture_output=True, text=True, timeout=60,
+                         env={**os.environ, "PYTHONPATH": str(Path(dp.__file__).parents[1])})
+    assert run.returncode == 0, (run.returncode, run.stderr)
+    assert run.stdout.startswith("damaged"), run.stdout
+
+
+# the checksum attributes, on a file without its header
 def test_a_missing_checksum_in_a_version_2_file_is_damage(tmp_path, written):
     path, _ = written
-    with h5py.File(path, "r+") as f:
+    with h5py.File(without_header(path), "r+") as f:
         del f.attrs["checksum"]
     with pytest.raises(DamagedCheckpointError, match="without its checksum"):
         read_checkpoint(path)
 
 
+def test_the_checksum_attributes_verify_a_file_without_its_header(tmp_path, written):
+    path, sim = written
+    ck = read_checkpoint(without_header(path))
+    assert ck.verified and ck.step == sim.step
+    assert np.array_equal(ck.fields["positions"], sim.state.positions)
+
+
 def test_a_damaged_checksum_attribute_is_named(tmp_path, written):
     path, _ = written
-    with h5py.File(path, "r+") as f:
+    with h5py.File(without_header(path), "r+") as f:
         f.attrs["checksum"] = "sha256:" + "0" * 64
     with pytest.raises(DamagedCheckpointError, match="checksum attribute itself"):
         read_checkpoint(path)
@@ -163,15 +231,24 @@ def test_a_damaged_checksum_attribute_is_named(tmp_path, written):
 
 def test_a_changed_attribute_is_named(tmp_path, written):
     path, _ = written
-    with h5py.File(path, "r+") as f:
+    with h5py.File(without_header(path), "r+") as f:
         f["neighbor"].attrs["capacity"] = int(f["neighbor"].attrs["capacity"]) + 1
-    with pytest.raises(DamagedCheckpointError, match="'capacity' of /neighbor differs"):
+    with pytest.raises(DamagedCheckpointError, match="'capacity' of /neighbor differs") as info:
+        read_checkpoint(path)
+    assert info.value.parts == ("/neighbor@capacity",)
+
+
+def test_a_changed_dataset_is_named_by_the_attributes(tmp_path, written):
+    path, _ = written
+    with h5py.File(without_header(path), "r+") as f:
+        f["state/masses"][7] = 2.0
+    with pytest.raises(DamagedCheckpointError, match="dataset /state/masses differs"):
         read_checkpoint(path)
 
 
 def test_a_broken_structure_is_damaged_not_a_raw_error(tmp_path, written):
     path, _ = written
-    with h5py.File(path, "r+") as f:  # an old-style file (no checksum) missing its list
+    with h5py.File(without_header(path), "r+") as f:  # old-style (no checksum), no list
         del f.attrs["checksum"], f.attrs["checksum_parts"]
         f.attrs["version"] = 1
         del f["neighbor"]
@@ -195,7 +272,7 @@ def test_a_state_that_makes_no_sense_is_damaged(tmp_path, written, field, value)
 def test_a_version_1_file_is_read_unverified(written):
     path, _ = written
     expected = read_checkpoint(path)
-    with h5py.File(path, "r+") as f:
+    with h5py.File(without_header(path), "r+") as f:
         del f.attrs["checksum"], f.attrs["checksum_parts"]
         f.attrs["version"] = 1
     ck = read_checkpoint(path)

@@ -75,6 +75,11 @@ FORMAT = "dissipy-checkpoint"
 VERSION = 2
 #: root attributes that hold the checksum (left out of what it covers)
 CHECKSUM_ATTRS = ("checksum", "checksum_parts")
+#: first line of the HDF5 user block, before the hex SHA-256 of the rest of the file
+HEADER_MAGIC = b"dissipy-checkpoint sha256:"
+HEADER_LINE = len(HEADER_MAGIC) + 64 + 1  # magic, digest, newline
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+USERBLOCK = 4096  # HDF5 user block (a power of 2 >= 512), larger when the table needs it
 
 
 class DamagedCheckpointError(InputError):
@@ -277,12 +282,44 @@ def write_checkpoint(path, sim, input_text: str, units: str, extra: dict | None 
 
 
 def _build(sim, input_text, units, extra) -> io.BytesIO:
-    """The checkpoint of ``sim`` as an HDF5 file image in memory (checksum included)."""
+    """The checkpoint of ``sim`` as a file image in memory: header, then HDF5 (module doc)."""
+    userblock = USERBLOCK
+    while True:
+        image = _hdf5_image(sim, input_text, units, extra, userblock)
+        if _fill_header(image, userblock):
+            return image
+        userblock *= 4  # the table of datasets did not fit: rare (hundreds of datasets)
+
+
+def _fill_header(image: io.BytesIO, userblock: int) -> bool:
+    """Write the header into the user block of ``image``; False if it does not fit."""
+    ranges = {}
+    with h5py.File(image, "r") as f:
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and obj.id.get_storage_size():
+                ranges["/" + name] = (int(obj.id.get_offset()), int(obj.id.get_storage_size()))
+
+        f.visititems(visit)
+    data = image.getbuffer()
+    table = {p: [off, n, hashlib.sha256(data[off:off + n]).hexdigest()]
+             for p, (off, n) in sorted(ranges.items())}
+    body = json.dumps({"size": len(data), "datasets": table}, sort_keys=True,
+                      separators=(",", ":")).encode() + b"\n"
+    if HEADER_LINE + len(body) > userblock:
+        return False
+    data[HEADER_LINE:userblock] = body + bytes(userblock - HEADER_LINE - len(body))
+    digest = hashlib.sha256(data[HEADER_LINE:]).hexdigest().encode()
+    data[:HEADER_LINE] = HEADER_MAGIC + digest + b"\n"
+    return True
+
+
+def _hdf5_image(sim, input_text, units, extra, userblock) -> io.BytesIO:
+    """The HDF5 file of ``sim`` in memory, after an empty user block (checksum attributes set)."""
     import numba  # lazy: numba takes ~0.5 s to import; keeps this module light
 
     s = sim.state
     image = io.BytesIO()
-    with h5py.File(image, "w") as f:
+    with h5py.File(image, "w", userblock_size=userblock) as f:
         f.attrs.update({
             "format": FORMAT, "version": VERSION, "dissipy_version": __version__,
             "step": int(sim.step), "noise_step": int(sim.noise_step), "seed": int(sim.seed),
@@ -349,6 +386,7 @@ def read_checkpoint(path) -> Checkpoint:
         return DamagedCheckpointError(f"{path}: damaged or not a dissipy checkpoint: "
                                       f"{what}{detail}")
 
+    image_verified = _check_image(path)  # h5py never parses a file whose digest differs
     try:
         f = h5py.File(path, "r")
     except Exception as exc:  # noqa: BLE001 - h5py raises OSError, ValueError, ... on bad files
@@ -374,8 +412,8 @@ def read_checkpoint(path) -> Checkpoint:
         except Exception as exc:  # noqa: BLE001 - values h5py reads but that cannot be hashed
             raise broken("cannot compute its checksum", exc) from None
         verified = True
-    elif version > VERSION:
-        verified = False
+    elif image_verified or version > VERSION:
+        verified = image_verified
     elif version >= 2:
         raise broken(f"a version-{version} checkpoint without its checksum attribute")
     elif version == 1:
@@ -399,6 +437,73 @@ def read_checkpoint(path) -> Checkpoint:
     return ck
 
 
+_DAMAGED = ("damaged checkpoint: its content changed after it was written (e.g. a disk or copy "
+            "error), the checksum does not match")
+
+
+def _check_image(path: Path) -> bool:
+    """Check the digest in the header of ``path`` before h5py reads it.
+
+    Returns True when the header's digest matches the rest of the file, False for a file
+    without a header that starts as an HDF5 file (version 1, or not a checkpoint). Raises
+    :class:`DamagedCheckpointError` otherwise, naming the datasets whose bytes differ from
+    the header's table when it can, and :class:`InputError` when the file cannot be read.
+    """
+    try:
+        fh = open(path, "rb")  # noqa: SIM115 - closed by the `with` below; open errors differ
+    except (FileNotFoundError, PermissionError, IsADirectoryError) as exc:
+        raise InputError(f"{path}: cannot open the checkpoint ({exc.strerror})") from None
+    except OSError as exc:
+        raise DamagedCheckpointError(f"{path}: damaged or not a dissipy checkpoint: cannot "
+                                     f"open it ({exc})") from None
+    try:
+        with fh:
+            head = fh.read(HEADER_LINE)
+            if head.startswith(HDF5_SIGNATURE):
+                return False
+            if not (len(head) == HEADER_LINE and head.startswith(HEADER_MAGIC)
+                    and head.endswith(b"\n")):
+                raise DamagedCheckpointError(
+                    f"{path}: damaged or not a dissipy checkpoint: cannot open it (it starts "
+                    f"with neither a dissipy checkpoint header nor an HDF5 signature)")
+            h, size = hashlib.sha256(), HEADER_LINE
+            while chunk := fh.read(1 << 20):
+                h.update(chunk)
+                size += len(chunk)
+            if h.hexdigest().encode() == head[len(HEADER_MAGIC):-1]:
+                return True
+            words, parts = _locate(fh, size)
+    except OSError as exc:  # a read error: the medium is damaged
+        raise DamagedCheckpointError(f"{path}: damaged checkpoint: cannot read it "
+                                     f"({exc})") from None
+    raise DamagedCheckpointError(f"{path}: {_DAMAGED}: {words}", parts=parts)
+
+
+def _locate(fh, size: int):
+    """``(words, parts)``: what differs from the header's table of ``fh`` (``size`` bytes)."""
+    try:
+        fh.seek(HEADER_LINE)
+        table = json.loads(fh.readline(1 << 24))
+        written, datasets = int(table["size"]), dict(table["datasets"])
+    except Exception:  # noqa: BLE001 - the header itself is damaged: cannot tell more
+        return "which part differs cannot be told (the header is damaged)", ()
+    differ = []
+    for p, (offset, n, digest) in sorted(datasets.items()):
+        fh.seek(offset)
+        if hashlib.sha256(fh.read(n)).hexdigest() != digest:
+            differ.append(p)
+    words = [f"the dataset {p} differs" for p in differ[:8]]
+    if len(differ) > 8:
+        words.append(f"and {len(differ) - 8} more")
+    if size != written:
+        words.insert(0, f"the file has {size} bytes, not the {written} written"
+                        + (" (truncated)" if size < written else ""))
+    if not words:
+        words = [("the HDF5 metadata, an attribute or the checksum differ (not the data of a "
+                  "dataset)")]
+    return "; ".join(words), tuple(differ)
+
+
 def _plain(v):
     """A string attribute as ``str`` (h5py may give bytes), anything else unchanged."""
     return v.decode("utf-8", "replace") if isinstance(v, bytes) else v
@@ -411,8 +516,7 @@ def _verify(path, tree) -> None:
     parts = _parts(*tree)
     if isinstance(stored, str) and _checksum(json.dumps(parts, sort_keys=True)) == stored:
         return
-    head = (f"{path}: damaged checkpoint: its content changed after it was written (e.g. a "
-            f"disk or copy error), the checksum does not match")
+    head = f"{path}: {_DAMAGED}"
     try:
         saved = json.loads(_plain(a["checksum_parts"]))
         if not isinstance(saved, dict):
