@@ -1,6 +1,7 @@
 """Float64 checkpoints (HDF5): everything needed to continue a run exactly.
 
-Layout of ``checkpoint.h5`` (format ``"dissipy-checkpoint"``, version 2)::
+Layout of ``checkpoint.h5`` (format ``"dissipy-checkpoint"``, version 2): a header in the
+HDF5 user block (see Checksums below; h5py and HDF5 tools skip it), then the HDF5 file::
 
     /                 attrs: format, version, dissipy_version, step, noise_step, seed, units,
                              type_names (JSON), box (JSON), integrator (JSON), threads,
@@ -30,22 +31,33 @@ the whole dynamical state. The DPDE integrators (:mod:`dissipy.dynamics.dpde`) a
 Their compiled parameters and state laws are rebuilt from the saved input; the per-step
 scratch arrays (the SER work arrays) are rewritten before use.
 
-Checksum (version 2). Every part of the file has a SHA-256 digest: each group (its path),
-each dataset (path, dtype string, shape and raw bytes in C order) and each attribute of every
-group and dataset, the root included (object path, name and a canonical form of the value:
-dtype string, shape and bytes of an array, UTF-8 of a string), except ``checksum_parts`` and
-``checksum`` themselves. ``checksum_parts`` is the JSON ``{part: hex digest}`` (sorted keys;
-parts are named ``/state/positions``, ``/state/`` for a group and ``/neighbor@capacity``
-for an attribute) and ``checksum`` is ``"sha256:"`` and the digest of that JSON text. The
-digests are computed from what h5py reads back, on writing and on reading alike.
-:func:`read_checkpoint` recomputes them and raises :class:`DamagedCheckpointError` (naming the
-parts that differ) when the file changed after it was written; it then checks that the state
-makes sense (finite positions, velocities and masses, consistent shapes, type ids within the
-type names, a step >= 0). Version-1 files (no checksum) are still read, unverified
-(:attr:`Checkpoint.verified` is False).
+Checksums (version 2). Two, so that a damaged file is recognised whatever h5py makes of it:
 
-Writing. The whole file is built in memory (h5py on an :class:`io.BytesIO`), closed, and only
-then written with plain :func:`os.write` calls to ``<name>.tmp``, synced
+* the header, the first 4096 bytes (more when needed: a power of 2): the line
+  ``dissipy-checkpoint sha256:<hex>`` holding the SHA-256 of the rest of the file (the
+  remainder of the header included), then the JSON ``{"size": <bytes of the file>,
+  "datasets": {path: [byte offset, byte count, SHA-256 of those bytes]}}`` and zero padding.
+  :func:`read_checkpoint` checks this digest before h5py opens the file, because HDF5 may
+  crash (a segmentation fault) on damaged metadata, and names the datasets whose bytes
+  differ, or says the file was truncated, from the table;
+* the ``checksum`` attributes, over the content as h5py reads it back (so they stay valid
+  for a file repacked without its header): every group (its path), every dataset (path,
+  dtype string, shape and raw bytes in C order) and every attribute of every group and
+  dataset, the root included (object path, name and a canonical form of the value: dtype
+  string, shape and bytes of an array, UTF-8 of a string), except ``checksum_parts`` and
+  ``checksum`` themselves, each has a SHA-256 digest; ``checksum_parts`` is the JSON
+  ``{part: hex digest}`` (sorted keys; parts are named ``/state/positions``, ``/state/``
+  for a group and ``/neighbor@capacity`` for an attribute) and ``checksum`` is
+  ``"sha256:"`` and the digest of that JSON text. They name the attribute that differs.
+
+A file that differs, that h5py cannot open or whose structure is broken raises
+:class:`DamagedCheckpointError` (an :class:`~dissipy.errors.InputError`); so does a state that
+makes no sense (positions, velocities or masses not finite, inconsistent shapes, type ids
+outside the type names, a negative step). Version-1 files (no checksum) are still read,
+unverified (:attr:`Checkpoint.verified` is False); h5py parses them unchecked, as before.
+
+Writing. The whole file is built in memory (h5py on an :class:`io.BytesIO`), closed, its header
+filled in, and only then written with plain :func:`os.write` calls to ``<name>.tmp``, synced
 (:func:`os.fsync`), renamed over the old file (:func:`os.replace`) and the directory synced.
 So h5py never touches the disk, a checkpoint on disk is always complete, and a failed write
 (a full disk, a quota, an I/O error) removes the ``.tmp``, leaves the previous checkpoint as it
@@ -297,7 +309,9 @@ def _fill_header(image: io.BytesIO, userblock: int) -> bool:
     with h5py.File(image, "r") as f:
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset) and obj.id.get_storage_size():
-                ranges["/" + name] = (int(obj.id.get_offset()), int(obj.id.get_storage_size()))
+                offset = obj.id.get_offset()  # None unless contiguous (h5py's default)
+                if offset is not None:
+                    ranges["/" + name] = (int(offset), int(obj.id.get_storage_size()))
 
         f.visititems(visit)
     data = image.getbuffer()
@@ -374,10 +388,13 @@ def read_checkpoint(path) -> Checkpoint:
     Raises
     ------
     DamagedCheckpointError
-        The file cannot be opened, its structure is broken, its checksum does not match (it
-        changed after it was written) or its state makes no sense.
+        The file cannot be opened as a checkpoint, its header digest or its checksum
+        attributes do not match (it changed after it was written: the message names the
+        dataset or attribute that differs when it can tell), its structure is broken or its
+        state makes no sense.
     InputError
-        The file was written by a newer dissipy (a checkpoint version this one cannot read).
+        The file does not exist or cannot be opened (permissions), or it was written by a
+        newer dissipy (a checkpoint version this one cannot read).
     """
     path = Path(path)
 
