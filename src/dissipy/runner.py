@@ -151,8 +151,18 @@ class Runner:
         tmp.write_text(self.input_text, encoding="utf-8")
         tmp.replace(d / od.RESOLVED)
         extra = self.resumed.extra if self.resumed is not None else {}
+        #: what the writers found and repaired in the outputs of a resumed run
+        self.resume_notes = []
         for w in self.writers:
-            w.open(d, self.units, resume_step=after)  # drops what was written past `after`
+            w.saved_state = extra.get(w.name)  # what it had written, checked by open()
+            try:
+                w.open(d, self.units, resume_step=after)  # drops what was written past `after`
+            except Exception:  # a writer refused its damaged file: close the files opened
+                for other in self.writers:
+                    if other.is_open:
+                        other.close()
+                raise
+            self.resume_notes.extend(w.notes)
             if w.name in extra:
                 w.load_state_dict(extra[w.name])
 
