@@ -5,6 +5,11 @@ header row naming each column with its unit (``T_kin [K]``), then one row per ou
 flushed as it is written (a run that stops leaves a readable file). Read it with
 :func:`read_thermo`, ``pandas.read_csv(path, comment="#")`` or
 ``numpy.genfromtxt(path, delimiter=",", names=True, skip_header=1)``.
+
+Resuming (:func:`check_resume`), the file is compared with the checkpoint's record of the
+rows written: a row cut mid-line or otherwise damaged, rows after the checkpoint's step and
+repeated steps are removed, missing rows are reported; a file whose header names other
+columns than the ones the checkpoint recorded is refused (move it away to start a new one).
 """
 
 import json
@@ -14,9 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..errors import InputError
 from .sections import ThermoOutput
 from .outdir import THERMO
-from .writer import Writer, register_writer
+from .writer import (StepRecord, Writer, compare_steps, describe_steps, register_writer,
+                     saved_steps)
 
 #: dimension of the columns of :func:`dissipy.analysis.thermo.thermo_quantities`
 COLUMN_DIMENSIONS = {"step": "1", "time": "time", "T_kin": "temperature",
@@ -106,6 +113,91 @@ def truncate_after(path, step: int) -> None:
         os.replace(tmp, path)
 
 
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def check_resume(path, resume_step: int, expected=None, columns=None) -> tuple:
+    """Make ``path`` hold the intact rows of steps ``<= resume_step``, once each.
+
+    ``expected``: the steps the checkpoint says were written, ``columns`` the column names it
+    recorded (``None``: no record). Returns ``(columns, steps, notes)``: the file's column
+    names (``None`` before the header row), the steps of the rows kept, and what was found and
+    done. Raises :class:`~dissipy.errors.InputError` when the header does not match
+    ``columns`` (the file cannot be continued).
+    """
+    path = Path(path)
+    label = path.name
+    parts = path.read_bytes().decode("utf-8", errors="replace").split("\n")
+    lines = [p + "\n" for p in parts[:-1]] + ([parts[-1]] if parts[-1] else [])
+    keep, notes, names, steps = [], [], None, []
+    seen = set()
+    late, repeated, damaged, cut = [], [], [], False
+    for number, line in enumerate(lines, 1):
+        if names is None:
+            if line.startswith("#") or not line.strip():
+                keep.append(line)
+                continue
+            cells = [c.strip() for c in line.strip().split(",")]
+            if not line.endswith("\n"):
+                notes.append(f"{label}: its header row was cut mid-line; removed it (a new "
+                             "one is written with the next row)")
+                break
+            if all(_is_number(c) for c in cells):
+                raise InputError(f"{path}: line {number} should be the header row (the column "
+                                 "names) but holds numbers; the file cannot be continued: move "
+                                 f"it away (e.g. to {label}.old) and resume again to start a "
+                                 f"new {label}")
+            names = [c.partition(" [")[0] for c in cells]
+            if columns is not None and names != list(columns):
+                raise InputError(f"{path}: its header names the columns {names}, but this run "
+                                 f"writes {list(columns)} (recorded in the checkpoint); it is "
+                                 "another run's file or a damaged one: move it away (e.g. to "
+                                 f"{label}.old) and resume again to start a new {label}")
+            keep.append(line)
+            continue
+        if not line.strip():
+            continue
+        if not line.endswith("\n"):
+            cut = True
+            continue
+        cells = line.strip().split(",")
+        if len(cells) != len(names) or not all(_is_number(c) for c in cells):
+            damaged.append(number)
+            continue
+        step = int(float(cells[0]))
+        if step > resume_step:
+            late.append(step)
+        elif step in seen:
+            repeated.append(step)
+        else:
+            keep.append(line)
+            steps.append(step)
+            seen.add(step)
+    if keep != lines:
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text("".join(keep), encoding="utf-8")
+        os.replace(tmp, path)
+    if cut:
+        notes.append(f"{label}: the last row was cut mid-line (a run killed while writing); "
+                     "removed it")
+    if damaged:
+        notes.append(f"{label}: line(s) {describe_steps(damaged)} are not rows of "
+                     f"{len(names)} numbers (damaged); removed them")
+    if late:
+        notes.append(f"{label}: {len(late)} row(s) after the checkpoint's step {resume_step} "
+                     f"dropped (steps {describe_steps(late)})")
+    if repeated:
+        notes.append(f"{label}: {len(repeated)} repeated row(s) of steps "
+                     f"{describe_steps(repeated)} dropped (the first of each kept)")
+    notes.extend(compare_steps(label, "rows", expected, steps, resume_step))
+    return names, steps, notes
+
+
 @register_writer
 class ThermoWriter(Writer):
     """Write thermo rows (``[output.thermo]``, ``thermo.csv``).
@@ -134,16 +226,34 @@ class ThermoWriter(Writer):
         self.resume_step = append_after
         self.columns = None
         self._file = None
+        #: the steps of the rows in the file (:meth:`state_dict`)
+        self.record = StepRecord()
 
     def open(self, directory=None, units=None, resume_step=None) -> None:
-        """Create the file (its unit comment line), or continue it after ``resume_step``."""
+        """Create the file (its unit comment line), or continue it after ``resume_step``
+        (checked against :attr:`saved_state`, see :func:`check_resume`; what was done goes
+        to :attr:`notes`)."""
         super().open(directory, units, resume_step)
         units = self.units
+        self.record = StepRecord()
+        saved = self.saved_state or {}
+        expected = saved_steps(saved)
+        recorded = str(saved.get("attrs", {}).get("columns", "")) or None
         if resume_step is not None and self.path.exists():
-            truncate_after(self.path, resume_step)
-            self.columns = read_thermo(self.path)[0] or None
+            self.columns, steps, notes = check_resume(
+                self.path, resume_step, expected, None if recorded is None
+                else recorded.split(","))
+            self.notes.extend(notes)
+            self.record = StepRecord(steps)
             self._file = open(self.path, "a", encoding="utf-8")
         else:
+            if resume_step is not None:
+                lost = [s for s in (expected or []) if s <= resume_step]
+                if lost or expected is None:
+                    what = (f"rows of steps {describe_steps(lost)} are lost" if lost else
+                            "the rows it held up to then are lost")
+                    self.note(f"{self.path.name} was missing: recreated it; {what} (the "
+                              f"checkpoint is at step {resume_step})")
             self._file = open(self.path, "w", encoding="utf-8")
             record = json.dumps(units.describe())
             self._file.write(f"# dissipy {__version__} thermo; units = {units.name}; {record}\n")
@@ -168,6 +278,15 @@ class ThermoWriter(Writer):
             cells.append(_format(x))
         self._file.write(",".join(cells) + "\n")
         self._file.flush()
+        self.record.add(row.get("step", len(self.record)))
+
+    def state_dict(self) -> dict:
+        """The steps of the rows written and the column names (``attrs`` ``rows``,
+        ``last_step``, ``columns``; ``arrays`` ``steps``), which a resumed run checks the file
+        against."""
+        state = self.record.state("rows")
+        state["attrs"]["columns"] = ",".join(self.columns or [])
+        return state
 
     def close(self) -> None:
         """Close the file."""
