@@ -20,10 +20,19 @@ although dissipy reorders its rows), in the input's units:
 
 Positions and other floats are stored in single precision, as HOOMD does; checkpoints hold
 the exact state.
+
+Resuming (:func:`check_resume`), the file is compared with the checkpoint's record of the
+frames written: frames whose data were cut off (a run killed while writing, a full disk) are
+removed so that the file reads again, frames after the checkpoint's step and repeated steps
+are dropped, missing frames are reported. A file that the ``gsd`` package cannot open at
+all (its header, index or name list damaged) is moved to ``trajectory.gsd.damaged`` and a
+new file is started, with a note saying which frames are lost. The file gets the
+permissions of the other outputs (``0o666`` less the umask; ``gsd`` creates ``0o640``).
 """
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +41,8 @@ from ..analysis.thermo import has_internal_temperatures, internal_temperatures
 from .sections import TrajectoryOutput
 from ..state.fields import FIELDS
 from .outdir import TRAJECTORY
-from .writer import Writer, register_writer
+from .writer import (StepRecord, Writer, compare_steps, describe_steps, register_writer,
+                     saved_steps, umask_mode)
 
 _STANDARD = {"positions", "velocities", "masses", "typeid", "image"}
 #: GSD name of the per-particle internal temperature of DPDE (derived, not a state field)
@@ -98,6 +108,150 @@ def truncate_after(path, step: int) -> None:
                 if int(frame.configuration.step) <= step:
                     out.append(frame)
     os.replace(tmp, path)
+    umask_mode(path)
+
+
+# GSD 2 file layout (gsd.h): the header, then the index of (frame, N, location, M, id, type,
+# flags) entries, sorted by frame, and the name list, wherever the header says.
+_INDEX = np.dtype([("frame", "<u8"), ("N", "<u8"), ("location", "<i8"), ("M", "<u4"),
+                   ("id", "<u2"), ("type", "u1"), ("flags", "u1")])
+_TYPE_SIZE = np.array([0, 1, 2, 4, 8, 1, 2, 4, 8, 4, 8, 1], dtype=np.uint64)
+_MAGIC = 0x65DF65DF65DF65DF
+
+
+class _Unreadable(Exception):
+    """The header, index or name list of a GSD file is damaged: nothing can be recovered."""
+
+
+def _complete_frames(path) -> tuple:
+    """``(complete, indexed)``: the frames whose every chunk lies inside the file, and the
+    frames the index lists. Raises :class:`_Unreadable` when the index cannot be read."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as f:
+        head = np.fromfile(f, dtype="<u8", count=5)
+        if head.size < 5 or int(head[0]) != _MAGIC:
+            raise _Unreadable("not a GSD file (its header is missing or damaged)")
+        location, allocated, names_at, names = (int(x) for x in head[1:5])
+        if (location + _INDEX.itemsize * allocated > size
+                or names_at + 64 * names > size):
+            raise _Unreadable("its index or name list lies past the end of the file")
+        f.seek(location)
+        index = np.fromfile(f, dtype=_INDEX, count=allocated)
+    used = index[index["location"] != 0]
+    if used.size == 0:
+        return 0, 0
+    indexed = int(used["frame"].max()) + 1
+    nbytes = used["N"] * used["M"].astype(np.uint64) * _TYPE_SIZE[np.minimum(used["type"], 11)]
+    bad = ((used["location"] < 0) | (used["type"] == 0) | (used["type"] > 11)
+           | (used["flags"] != 0)
+           | (used["location"].astype(np.uint64) + nbytes > np.uint64(size)))
+    complete = int(used["frame"][bad].min()) if bad.any() else indexed
+    return complete, indexed
+
+
+def _drop_frames_from(src, dst, first: int) -> None:
+    """Copy ``src`` to ``dst`` with the index entries of frames ``>= first`` cleared."""
+    shutil.copyfile(src, dst)
+    with open(dst, "r+b") as f:
+        head = np.fromfile(f, dtype="<u8", count=5)
+        location, allocated = int(head[1]), int(head[2])
+        f.seek(location)
+        index = np.fromfile(f, dtype=_INDEX, count=allocated)
+        index[(index["location"] != 0) & (index["frame"] >= first)] = 0
+        f.seek(location)
+        f.write(index.tobytes())
+
+
+def _frame_steps(traj) -> list:
+    """``configuration/step`` of every frame of an open ``gsd.hoomd`` trajectory."""
+    fl = traj.file
+    steps, default = [], 0
+    for i in range(len(traj)):
+        if fl.chunk_exists(frame=i, name="configuration/step"):
+            default = int(fl.read_chunk(frame=i, name="configuration/step")[0])
+        elif i:
+            default = steps[0]  # hoomd: an absent chunk has the value of frame 0
+        steps.append(default)
+    return steps
+
+
+def _damaged_name(path) -> Path:
+    """``<path>.damaged`` (``.damaged.1``, ... when taken)."""
+    cand = path.with_name(path.name + ".damaged")
+    k = 0
+    while cand.exists():
+        k += 1
+        cand = path.with_name(f"{path.name}.damaged.{k}")
+    return cand
+
+
+def check_resume(path, resume_step: int, expected=None) -> tuple:
+    """Make ``path`` hold the readable frames of steps ``<= resume_step``, once each.
+
+    ``expected``: the steps the checkpoint says were written (``None``: no record). Returns
+    ``(steps, notes)``: the steps of the frames kept (``None`` when the file was unreadable
+    and moved to ``<name>.damaged``) and what was found and done.
+    """
+    import gsd.hoomd  # lazy: gsd is needed only when a GSD file is read or written
+
+    path = Path(path)
+    label = path.name
+    notes = []
+    tmp = path.with_name(path.name + ".tmp")
+    patched = path.with_name(path.name + ".patched")
+    try:
+        try:
+            complete, indexed = _complete_frames(path)
+            source = path
+            if complete < indexed:
+                _drop_frames_from(path, patched, complete)
+                source = patched
+            with gsd.hoomd.open(str(source), "r") as t:
+                steps = _frame_steps(t)
+                keep, seen, late, repeated = [], set(), [], []
+                for i, s in enumerate(steps):
+                    if s > resume_step:
+                        late.append(s)
+                    elif s in seen:
+                        repeated.append(s)
+                    else:
+                        keep.append(i)
+                        seen.add(s)
+                if source is not path or len(keep) < len(steps):
+                    with gsd.hoomd.open(str(tmp), "w") as out:
+                        for i in keep:
+                            out.append(t[i])
+                else:
+                    tmp = None
+        except (_Unreadable, RuntimeError) as exc:  # what gsd raises for a damaged file
+            if tmp is not None:
+                tmp.unlink(missing_ok=True)
+            moved = _damaged_name(path)
+            os.replace(path, moved)
+            lost = [s for s in (expected or []) if s <= resume_step]
+            what = (f"frames of steps {describe_steps(lost)} are lost" if lost else
+                    "no frame was recorded before it" if expected is not None else
+                    f"its frames up to the checkpoint's step {resume_step} are lost")
+            notes.append(f"{label} could not be read ({exc}): moved it to {moved.name} and "
+                         f"started a new {label}; {what}")
+            return None, notes
+    finally:
+        patched.unlink(missing_ok=True)
+    if tmp is not None:
+        os.replace(tmp, path)
+        umask_mode(path)
+    kept = [steps[i] for i in keep]
+    if complete < indexed:
+        notes.append(f"{label}: the last {indexed - complete} frame(s) were cut (a run killed "
+                     f"while writing, or a full disk); removed them")
+    if late:
+        notes.append(f"{label}: {len(late)} frame(s) after the checkpoint's step "
+                     f"{resume_step} dropped (steps {describe_steps(late)})")
+    if repeated:
+        notes.append(f"{label}: {len(repeated)} repeated frame(s) of steps "
+                     f"{describe_steps(repeated)} dropped (the first of each kept)")
+    notes.extend(compare_steps(label, "frames", expected, kept, resume_step))
+    return kept, notes
 
 
 @register_writer
@@ -127,23 +281,46 @@ class GSDWriter(Writer):
         super().__init__(path, units, trigger)
         self.resume_step = append_after
         self._traj = None
+        #: the steps of the frames in the file (:meth:`state_dict`)
+        self.record = StepRecord()
 
     def open(self, directory=None, units=None, resume_step=None) -> None:
-        """Create the file, or continue it after ``resume_step``."""
+        """Create the file, or continue it after ``resume_step`` (checked against
+        :attr:`saved_state`, see :func:`check_resume`; what was done goes to :attr:`notes`)."""
         import gsd.hoomd  # lazy: gsd is needed only when a GSD file is read or written
 
         super().open(directory, units, resume_step)
+        self.record = StepRecord()
         mode = "w"
+        expected = saved_steps(self.saved_state)
         if resume_step is not None and self.path.exists():
-            truncate_after(self.path, resume_step)
-            mode = "r+"
+            steps, notes = check_resume(self.path, resume_step, expected)
+            self.notes.extend(notes)
+            if steps is not None:
+                self.record = StepRecord(steps)
+                mode = "r+"
+        elif resume_step is not None:
+            lost = [s for s in (expected or []) if s <= resume_step]
+            if lost or expected is None:
+                what = (f"frames of steps {describe_steps(lost)} are lost" if lost else
+                        "the frames it held up to then are lost")
+                self.note(f"{self.path.name} was missing: started a new one; {what} (the "
+                          f"checkpoint is at step {resume_step})")
         self._traj = gsd.hoomd.open(str(self.path), mode)
+        if mode == "w":
+            umask_mode(self.path)
 
     def write(self, sim) -> None:
         """Append the current frame of ``sim`` and flush it to disk."""
         self.ensure_open()
         self._traj.append(_frame(sim, self.units))
         self._traj.flush()
+        self.record.add(sim.step)
+
+    def state_dict(self) -> dict:
+        """The steps of the frames written (``attrs`` ``frames``, ``last_step``; ``arrays``
+        ``steps``), which a resumed run checks the file against."""
+        return self.record.state("frames")
 
     def close(self) -> None:
         """Close the file."""
