@@ -6,9 +6,14 @@ Per frame: the particle count; a comment line with ``Lattice``, ``Origin``, ``pb
 units. Positions are as stored (in ``[lo, lo + L)`` after each list rebuild). DPDE runs add
 ``internal_temperature:R:1`` (``T_i`` from the state laws, computed at write time) after
 ``internal_energy``.
+
+Resuming (:func:`check_resume`), the file is compared with the checkpoint's record of the
+frames written: a frame cut mid-write, frames after the checkpoint's step and repeated steps
+are removed, missing frames are reported.
 """
 
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -16,7 +21,8 @@ from ..analysis.thermo import has_internal_temperatures, internal_temperatures
 from .sections import EverySection
 from ..state.fields import FIELDS
 from .outdir import XYZ
-from .writer import Writer, register_writer
+from .writer import (StepRecord, Writer, compare_steps, describe_steps, register_writer,
+                     saved_steps)
 
 _NAMES = {"positions": "pos", "velocities": "velo", "masses": "mass", "tags": "id",
           "forces": "forces"}
@@ -67,14 +73,28 @@ class XYZWriter(Writer):
         super().__init__(path, units, trigger)
         self.resume_step = append_after
         self._file = None
+        #: the steps of the frames in the file (:meth:`state_dict`)
+        self.record = StepRecord()
 
     def open(self, directory=None, units=None, resume_step=None) -> None:
-        """Create the file, or continue it after ``resume_step``."""
+        """Create the file, or continue it after ``resume_step`` (checked against
+        :attr:`saved_state`, see :func:`check_resume`; what was done goes to :attr:`notes`)."""
         super().open(directory, units, resume_step)
+        self.record = StepRecord()
+        expected = saved_steps(self.saved_state)
         if resume_step is not None and self.path.exists():
-            truncate_after(self.path, resume_step)
+            steps, notes = check_resume(self.path, resume_step, expected)
+            self.notes.extend(notes)
+            self.record = StepRecord(steps)
             self._file = open(self.path, "a", encoding="utf-8")
         else:
+            if resume_step is not None:
+                lost = [s for s in (expected or []) if s <= resume_step]
+                if lost or expected is None:
+                    what = (f"frames of steps {describe_steps(lost)} are lost" if lost else
+                            "the frames it held up to then are lost")
+                    self.note(f"{self.path.name} was missing: started a new one; {what} (the "
+                              f"checkpoint is at step {resume_step})")
             self._file = open(self.path, "w", encoding="utf-8")
 
     def write(self, sim) -> None:
@@ -103,6 +123,12 @@ class XYZWriter(Writer):
                  for row in table]
         self._file.write(f"{s.n}\n{head}\n" + "\n".join(lines) + "\n")
         self._file.flush()
+        self.record.add(sim.step)
+
+    def state_dict(self) -> dict:
+        """The steps of the frames written (``attrs`` ``frames``, ``last_step``; ``arrays``
+        ``steps``), which a resumed run checks the file against."""
+        return self.record.state("frames")
 
     def close(self) -> None:
         """Close the file."""
@@ -139,3 +165,52 @@ def truncate_after(path, step: int) -> None:
     if cut < os.path.getsize(path):
         with open(path, "r+b") as f:
             f.truncate(cut)
+
+
+def check_resume(path, resume_step: int, expected=None) -> tuple:
+    """Make ``path`` hold the complete frames of steps ``<= resume_step``, once each.
+
+    ``expected``: the steps the checkpoint says were written (``None``: no record). Returns
+    ``(steps, notes)``: the steps of the frames kept and what was found and done.
+    """
+    path = Path(path)
+    label = path.name
+    frames = frame_steps(path)
+    size = os.path.getsize(path)
+    end = frames[-1][1] if frames else 0
+    keep, steps, late, repeated = [], [], [], []
+    seen = set()
+    for start, stop, step in frames:
+        if step > resume_step:
+            late.append(step)
+        elif step in seen:
+            repeated.append(step)
+        else:
+            keep.append((start, stop))
+            steps.append(step)
+            seen.add(step)
+    prefix = keep == [(a, b) for a, b, _ in frames[:len(keep)]]
+    if prefix:
+        cut = keep[-1][1] if keep else 0
+        if cut < size:
+            with open(path, "r+b") as f:
+                f.truncate(cut)
+    else:
+        tmp = path.with_name(path.name + ".tmp")
+        with open(path, "rb") as src, open(tmp, "wb") as out:
+            for start, stop in keep:
+                src.seek(start)
+                out.write(src.read(stop - start))
+        os.replace(tmp, path)
+    notes = []
+    if end < size:
+        notes.append(f"{label}: the last frame was cut mid-write (a run killed while "
+                     "writing); removed it")
+    if late:
+        notes.append(f"{label}: {len(late)} frame(s) after the checkpoint's step "
+                     f"{resume_step} dropped (steps {describe_steps(late)})")
+    if repeated:
+        notes.append(f"{label}: {len(repeated)} repeated frame(s) of steps "
+                     f"{describe_steps(repeated)} dropped (the first of each kept)")
+    notes.extend(compare_steps(label, "frames", expected, steps, resume_step))
+    return steps, notes
