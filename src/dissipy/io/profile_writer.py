@@ -33,11 +33,12 @@ import numpy as np
 from .. import __version__
 from .. import validation as v
 from ..units import UnitSystem
-from ..errors import InputError
+from ..errors import ConfigError, InputError, Problem
 from ..analysis.profiles import AXIS_NAMES, COLUMNS, Profile, bin_profile, parse_axis
 from .sections import ProfilesOutput
 from ..triggers import Periodic
-from .writer import Writer, register_writer
+from .writer import (StepRecord, Writer, compare_steps, describe_steps, register_writer,
+                     saved_steps)
 
 #: sub-directory of the run directory holding the profile files
 PROFILE_DIR = "profiles"
@@ -167,14 +168,33 @@ class ProfileWriter(Writer):
         self.hi = None if hi is None else v.real("profiles.hi", hi)
         self.units = units if units is not None else UnitSystem("reduced")
         self.last = None
+        #: the steps of the profiles written (:meth:`state_dict`)
+        self.record = StepRecord()
 
     @classmethod
     def from_config(cls, section, cfg, sim, units):
-        """Off when ``every`` is 0; neither ``bin_width`` nor ``bins``: bins of one cut-off."""
+        """Off when ``every`` is 0; neither ``bin_width`` nor ``bins``: bins of one cut-off.
+
+        Checked against the built box before any file is written: ``bin_width`` and
+        ``bins`` are not both given, and ``bin_width`` is not longer than the box along
+        ``axis``.
+        """
         if not section.every:
             return None
         width = None if section.bin_width is None else units.to_internal(section.bin_width,
                                                                           "length")
+        problems = []
+        if width is not None and section.bins is not None:
+            problems.append(Problem("output.profiles.bins", "give bin_width or bins, not both",
+                                    section.bins))
+        a = parse_axis("output.profiles.axis", section.axis)
+        length = float(sim.box.hi[a] - sim.box.lo[a])
+        if width is not None and width > length:
+            problems.append(Problem("output.profiles.bin_width", f"longer than the box along "
+                                    f"{section.axis} ({units.from_internal(length, 'length'):g}"
+                                    f" {units.label('length')})", section.bin_width))
+        if problems:
+            raise ConfigError(problems, cfg.source)
         if width is None and section.bins is None:
             width = sim.r_cut
         return cls(axis=section.axis, bin_width=width, bins=section.bins, units=units,
@@ -182,10 +202,33 @@ class ProfileWriter(Writer):
 
     def open(self, directory=None, units=None, resume_step=None) -> None:
         """Set the run directory; profiles past ``resume_step`` belong to lost steps and are
-        removed."""
+        removed. Resuming, the profiles on disk are compared with the checkpoint's record
+        (:attr:`saved_state`); what was found and done goes to :attr:`notes`."""
         super().open(directory, units, resume_step)
-        if resume_step is not None:
-            self.remove_after(resume_step)
+        self.record = StepRecord()
+        if resume_step is None:
+            return
+        label = f"{PROFILE_DIR}/"
+        stale = sorted(self.profile_dir.glob("profile_*.csv.tmp"))
+        for path in stale:
+            path.unlink()
+        if stale:
+            self.note(f"{label}: removed {len(stale)} half-written profile(s) "
+                      f"({', '.join(p.name for p in stale)}; a run killed while writing)")
+        removed = self.remove_after(resume_step)
+        if removed:
+            late = [int(_NAME.match(p.name).group(1)) for p in removed]
+            self.note(f"{label}: {len(removed)} profile(s) after the checkpoint's step "
+                      f"{resume_step} removed (steps {describe_steps(late)})")
+        steps = [s for _, s in _profile_files(self.profile_dir)]
+        self.record = StepRecord(steps)
+        self.notes.extend(compare_steps(label, "profiles", saved_steps(self.saved_state),
+                                        steps, resume_step))
+
+    def state_dict(self) -> dict:
+        """The steps of the profiles written (``attrs`` ``frames``, ``last_step``; ``arrays``
+        ``steps``), which a resumed run checks the files against."""
+        return self.record.state("frames")
 
     @property
     def directory(self) -> Path:
@@ -207,7 +250,9 @@ class ProfileWriter(Writer):
                               bins=self.bins, lo=self.lo, hi=self.hi)
         self.profile_dir.mkdir(parents=True, exist_ok=True)
         self.last = profile
-        return write_profile(profile_path(self.directory, profile.step), profile, self.units)
+        path = write_profile(profile_path(self.directory, profile.step), profile, self.units)
+        self.record.add(profile.step)
+        return path
 
     def remove_after(self, step: int) -> list:
         """Delete profile files of steps after ``step`` (continuing a run from a checkpoint).

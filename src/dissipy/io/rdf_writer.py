@@ -73,6 +73,29 @@ class RDFSampler:
         self.acc.n_frames = int(d["attrs"]["n_frames"])
 
 
+def _selection_problems(section, sim) -> list:
+    """Problems of ``[output.rdf]``'s particle selection in the built system."""
+    s = sim.state
+    off = " (or set output.rdf.every = 0)"
+    if section.types is None:
+        if s.n < 2:
+            return [Problem("output.rdf", f"g(r) of all particles needs at least 2 particles; "
+                            f"the system has {s.n}{off}")]
+        return []
+    names = list(s.type_names)
+    count = {t: int(np.count_nonzero(s.typeid == names.index(t))) if t in names else 0
+             for t in section.types}
+    a, b = section.types
+    if a == b:
+        if count[a] < 2:
+            return [Problem("output.rdf.types", f"a same-type g(r) needs at least 2 particles "
+                            f"of type {a!r}; the system has {count[a]}{off}", section.types)]
+        return []
+    return [Problem("output.rdf.types", f"no particle of type {t!r} in the system: a g(r) "
+                    f"between types {a!r} and {b!r} needs at least one of each{off}",
+                    section.types) for t in (a, b) if count[t] == 0]
+
+
 @register_writer
 class RDFWriter(Writer):
     """g(r) as an operation (``[output.rdf]``, ``rdf.csv``): :meth:`write` samples the
@@ -110,25 +133,40 @@ class RDFWriter(Writer):
 
     @classmethod
     def from_config(cls, section, cfg, sim, units):
-        """Off when ``every`` is 0; ``r_max`` defaults to ``min(3 r_cut, 0.99 L/2)``."""
+        """Off when ``every`` is 0; ``r_max`` defaults to ``min(3 r_cut, 0.99 L/2)``.
+
+        What only the built system can check is checked here, before any file is written:
+        ``r_max`` against the box, and that the particles selected (``types``, default all)
+        make a g(r): two of one set, or one of each of two sets.
+        """
         if not section.every:
             return None
+        problems = []
         limit = sim.box.max_cutoff()
         if section.r_max is None:
             r = min(3.0 * sim.r_cut, 0.99 * limit)
         else:
             r = units.to_internal(section.r_max, "length")
             if r >= limit:
-                raise ConfigError([Problem("output.rdf.r_max", f"must be below half the "
-                                           f"shortest periodic box edge "
-                                           f"({units.from_internal(limit, 'length'):g})",
-                                           section.r_max)], cfg.source)
+                problems.append(Problem("output.rdf.r_max", f"must be below half the "
+                                        f"shortest periodic box edge "
+                                        f"({units.from_internal(limit, 'length'):g})",
+                                        section.r_max))
+        problems.extend(_selection_problems(section, sim))
+        if problems:
+            raise ConfigError(problems, cfg.source)
         return cls(r, section.bins, section.types, units=units,
                    trigger=Periodic(section.every))
 
     def open(self, directory=None, units=None, resume_step=None) -> None:
-        """Set where ``rdf.csv`` goes (written by :meth:`flush`)."""
+        """Set where ``rdf.csv`` goes (written by :meth:`flush`); resuming, a missing file is
+        noted (it is written again from the checkpoint's average at the next flush)."""
         super().open(directory, units, resume_step)
+        saved = (self.saved_state or {}).get("attrs", {})
+        if resume_step is not None and not self.path.exists() and saved.get("n_frames", 0):
+            self.note(f"{self.path.name} was missing: it is written again from the "
+                      f"checkpoint's average of {int(saved['n_frames'])} frames at the next "
+                      "output")
         self.sampler = RDFSampler(self.path, self.units, self.r_max, self.bins, self.type_pair)
         self.sampler.acc = self.acc
 
