@@ -1,0 +1,313 @@
+"""Resume over damaged outputs: each writer compares its file with the checkpoint's record,
+repairs what it can and says so (``Runner.resume_notes``), or refuses; the rows and frames
+left afterwards are those of an uninterrupted run, never invented or repeated."""
+
+import os
+import shutil
+import stat
+from pathlib import Path
+
+import gsd.hoomd
+import h5py
+import numpy as np
+import pytest
+
+from dissipy import runner
+from dissipy.errors import ConfigError, InputError
+from dissipy.io.thermo_csv import read_thermo
+from dissipy.io.xyz import frame_steps
+
+ROOT = Path(__file__).resolve().parents[2]
+GROOT = ROOT / "examples" / "groot_warren.toml"
+OUTPUTS = ["system.box=4.0", "output.rdf.r_max=1.5", "output.thermo.every=5",
+           "output.trajectory.every=10", "output.xyz.every=10", "output.profiles.every=10",
+           "output.checkpoint.every=20", "run.check_every=5"]
+
+
+def _set(steps):
+    return OUTPUTS + [f"run.steps={steps}"]
+
+
+@pytest.fixture(scope="module")
+def killed(tmp_path_factory):
+    """``(run, ref)``: ``ref`` an uninterrupted run to step 40; ``run`` the same outputs with
+    the checkpoint of step 20 (a run killed after step 40 whose last checkpoint is at 20)."""
+    base = tmp_path_factory.mktemp("killed")
+    assert runner.run_file(GROOT, _set(40), base / "ref").exit_code == 0
+    assert runner.run_file(GROOT, _set(20),
+                           base / "early").exit_code == 0
+    shutil.copytree(base / "ref", base / "run")
+    shutil.copyfile(base / "early" / "checkpoint.h5", base / "run" / "checkpoint.h5")
+    return base / "run", base / "ref"
+
+
+@pytest.fixture
+def run_dir(killed, tmp_path):
+    """A fresh copy of the killed run, and the reference run's directory."""
+    template, ref = killed
+    d = tmp_path / "run"
+    shutil.copytree(template, d)
+    return d, ref
+
+
+def _resume(directory, monkeypatch):
+    """Resume ``directory``; returns ``(result, notes)`` (the runner's ``resume_notes``)."""
+    seen = []
+
+    class Spy(runner.Runner):
+        def _open(self):
+            super()._open()
+            seen.append(self)
+
+    monkeypatch.setattr(runner, "Runner", Spy)
+    result = runner.resume(directory, ["run.steps=40"])  # the checkpoint says 20
+    assert result.exit_code == 0, result.message
+    return result, seen[0].resume_notes
+
+
+def _rows(path):
+    return {int(r[0]): r for r in read_thermo(path)[2]}
+
+
+def _thermo_steps(path):
+    return [int(r[0]) for r in read_thermo(path)[2]]
+
+
+def _frames(path):
+    with gsd.hoomd.open(str(path)) as t:
+        return {int(f.configuration.step): (f.particles.position.copy(),
+                                            f.particles.velocity.copy()) for f in t}
+
+
+def _gsd_steps(path):
+    with gsd.hoomd.open(str(path)) as t:
+        return [int(f.configuration.step) for f in t]
+
+
+def _same_rows(run, ref):
+    """Every row of ``run`` equals the reference row of its step (NaN-aware), once each."""
+    steps = _thermo_steps(run / "thermo.csv")
+    assert len(steps) == len(set(steps)) and steps == sorted(steps)
+    want = _rows(ref / "thermo.csv")
+    for s, row in _rows(run / "thermo.csv").items():
+        np.testing.assert_array_equal(np.array(row), np.array(want[s]))
+    return steps
+
+
+def _same_frames(run, ref):
+    steps = _gsd_steps(run / "trajectory.gsd")
+    assert len(steps) == len(set(steps)) and steps == sorted(steps)
+    want = _frames(ref / "trajectory.gsd")
+    for s, (pos, vel) in _frames(run / "trajectory.gsd").items():
+        np.testing.assert_array_equal(pos, want[s][0])
+        np.testing.assert_array_equal(vel, want[s][1])
+    return steps
+
+
+def _one(notes, *words):
+    found = [n for n in notes if all(w in n for w in words)]
+    assert len(found) == 1, (words, notes)
+    return found[0]
+
+
+def test_outputs_after_the_checkpoint_are_dropped_and_said(run_dir, monkeypatch):
+    d, ref = run_dir
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "thermo.csv", "4 row(s) after the checkpoint's step 20 dropped", "25–40")
+    _one(notes, "trajectory.gsd", "2 frame(s) after the checkpoint's step 20 dropped")
+    _one(notes, "trajectory.xyz", "2 frame(s) after the checkpoint's step 20 dropped")
+    _one(notes, "profiles/", "2 profile(s) after the checkpoint's step 20 removed")
+    assert not [n for n in notes if "missing" in n or "cut" in n], notes
+    assert _same_rows(d, ref) == list(range(0, 45, 5))
+    assert _same_frames(d, ref) == [0, 10, 20, 30, 40]
+    assert (d / "trajectory.xyz").read_bytes() == (ref / "trajectory.xyz").read_bytes()
+
+
+def test_a_clean_resume_says_nothing(run_dir, monkeypatch):
+    d, ref = run_dir
+    shutil.copyfile(ref / "checkpoint.h5", d / "checkpoint.h5")  # at step 40
+    seen = []
+
+    class Spy(runner.Runner):
+        def _open(self):
+            super()._open()
+            seen.append(self)
+
+    monkeypatch.setattr(runner, "Runner", Spy)
+    assert runner.resume(d, ["run.steps=50"]).exit_code == 0
+    assert seen[0].resume_notes == []
+    assert _thermo_steps(d / "thermo.csv") == list(range(0, 55, 5))
+
+
+def test_thermo_deleted_is_recreated_and_the_lost_rows_named(run_dir, monkeypatch):
+    d, ref = run_dir
+    (d / "thermo.csv").unlink()
+    _, notes = _resume(d, monkeypatch)
+    note = _one(notes, "thermo.csv was missing", "recreated")
+    assert "0–20 (5)" in note and "step 20" in note
+    assert _same_rows(d, ref) == [25, 30, 35, 40]
+    assert (d / "thermo.csv").read_text().startswith("# dissipy")
+
+
+def test_a_row_cut_mid_line_is_removed(run_dir, monkeypatch):
+    d, ref = run_dir
+    path = d / "thermo.csv"
+    text = path.read_text()
+    path.write_text(text[:len(text) - 12])  # the last row (step 40) loses its end
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "thermo.csv", "last row was cut mid-line", "removed")
+    assert _same_rows(d, ref) == list(range(0, 45, 5))
+
+
+def test_a_deleted_middle_row_is_reported_not_invented(run_dir, monkeypatch):
+    d, ref = run_dir
+    path = d / "thermo.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    gone = [ln for ln in lines if ln.startswith("10,")]
+    assert len(gone) == 1
+    path.write_text("".join(ln for ln in lines if ln not in gone))
+    _, notes = _resume(d, monkeypatch)
+    note = _one(notes, "thermo.csv", "rows of steps 10 are missing")
+    assert "1 of the 5" in note
+    assert _same_rows(d, ref) == [0, 5, 15, 20, 25, 30, 35, 40]
+
+
+def test_a_repeated_row_keeps_the_first(run_dir, monkeypatch):
+    d, ref = run_dir
+    path = d / "thermo.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    row = next(ln for ln in lines if ln.startswith("15,"))
+    lines.insert(lines.index(row) + 1, row)
+    path.write_text("".join(lines))
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "thermo.csv", "1 repeated row(s) of steps 15")
+    assert _same_rows(d, ref) == list(range(0, 45, 5))
+
+
+def test_a_thermo_file_of_other_columns_is_refused(run_dir):
+    d, _ = run_dir
+    path = d / "thermo.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    k = next(i for i, ln in enumerate(lines) if not ln.startswith("#"))
+    lines[k] = lines[k].replace("T_kin", "T_other")
+    before = "".join(lines)
+    path.write_text(before)
+    with pytest.raises(InputError, match=r"thermo\.csv.*T_other.*move it away"):
+        runner.resume(d, ["run.steps=40"])
+    assert path.read_text() == before  # untouched
+
+
+def test_a_checkpoint_without_the_record_skips_the_count_check(run_dir, monkeypatch):
+    d, ref = run_dir
+    with h5py.File(d / "checkpoint.h5", "r+") as f:
+        for name in ("thermo", "trajectory", "xyz", "profiles"):
+            del f[f"extra/{name}"]  # as a checkpoint of an older dissipy
+    path = d / "thermo.csv"
+    path.write_text("".join(ln for ln in path.read_text().splitlines(keepends=True)
+                            if not ln.startswith("10,")))
+    _, notes = _resume(d, monkeypatch)
+    assert not [n for n in notes if "missing" in n], notes
+    assert _same_rows(d, ref) == [0, 5, 15, 20, 25, 30, 35, 40]
+
+
+def test_trajectory_deleted_is_restarted_and_the_lost_frames_named(run_dir, monkeypatch):
+    d, ref = run_dir
+    (d / "trajectory.gsd").unlink()
+    _, notes = _resume(d, monkeypatch)
+    note = _one(notes, "trajectory.gsd was missing")
+    assert "0–20 (3)" in note
+    assert _same_frames(d, ref) == [30, 40]
+
+
+# the GSD 2 index entry (gsd.h), to find where a frame's data lie in the file
+_ENTRY = np.dtype([("frame", "<u8"), ("N", "<u8"), ("location", "<i8"), ("M", "<u4"),
+                   ("id", "<u2"), ("type", "u1"), ("flags", "u1")])
+
+
+def _cut_inside_frame(path, step):
+    """Truncate ``path`` in the middle of the data of the frame of ``step``."""
+    k = _gsd_steps(path).index(step)
+    head = np.fromfile(path, "<u8", count=3)
+    index = np.fromfile(path, _ENTRY, count=int(head[2]), offset=int(head[1]))
+    mine = index[(index["location"] != 0) & (index["frame"] == k)]
+    lo, hi = int(mine["location"].min()), int(mine["location"].max())
+    assert int(head[1]) + _ENTRY.itemsize * int(head[2]) < lo < hi  # the index lies before
+    data = path.read_bytes()
+    path.write_bytes(data[:(lo + hi) // 2])
+
+
+def test_trajectory_cut_mid_frame_reads_again(run_dir, monkeypatch):
+    d, ref = run_dir
+    path = d / "trajectory.gsd"
+    _cut_inside_frame(path, 10)
+    with pytest.raises(RuntimeError):  # what gsd says of the cut file
+        _frames(path)
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "trajectory.gsd", "frame(s) were cut", "removed")
+    _one(notes, "trajectory.gsd", "frames of steps 10, 20 are missing")
+    assert _same_frames(d, ref) == [0, 30, 40]
+
+
+def test_an_unreadable_trajectory_is_moved_aside(run_dir, monkeypatch):
+    d, ref = run_dir
+    path = d / "trajectory.gsd"
+    damaged = path.read_bytes()[:300]
+    path.write_bytes(damaged)
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "trajectory.gsd could not be read", "trajectory.gsd.damaged", "0–20 (3)")
+    assert (d / "trajectory.gsd.damaged").read_bytes() == damaged
+    assert _same_frames(d, ref) == [30, 40]
+
+
+def test_xyz_cut_mid_frame_is_removed(run_dir, monkeypatch):
+    d, ref = run_dir
+    path = d / "trajectory.xyz"
+    frames = frame_steps(path)
+    start, stop, step = frames[1]
+    assert step == 10
+    data = path.read_bytes()
+    path.write_bytes(data[:(start + stop) // 2])  # killed while writing step 10
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "trajectory.xyz", "last frame was cut mid-write")
+    _one(notes, "trajectory.xyz", "frames of steps 10, 20 are missing")
+    full = (ref / "trajectory.xyz").read_bytes()
+    want = {s: full[a:b] for a, b, s in frame_steps(ref / "trajectory.xyz")}
+    got = path.read_bytes()
+    assert [(s, got[a:b]) for a, b, s in frame_steps(path)] == [(s, want[s])
+                                                                 for s in (0, 30, 40)]
+
+
+def test_trajectory_follows_the_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        assert runner.run_file(GROOT, _set(10),
+                               tmp_path / "o").exit_code == 0
+    finally:
+        os.umask(old)
+    mode = stat.S_IMODE(os.stat(tmp_path / "o" / "trajectory.gsd").st_mode)
+    assert mode == 0o644
+    assert stat.S_IMODE(os.stat(tmp_path / "o" / "thermo.csv").st_mode) == 0o644
+
+
+@pytest.mark.parametrize("extra", [[], ["output.rdf.types=['A', 'A']"]])
+def test_rdf_of_one_particle_fails_before_any_file(tmp_path, extra):
+    text = GROOT.read_text()
+    assert "density = 3.0" in text
+    one = tmp_path / "one.toml"
+    one.write_text(text.replace("density = 3.0", "n = 1"))
+    out = tmp_path / "o"
+    with pytest.raises(ConfigError) as exc:
+        runner.run_file(one, ["output.rdf.every=5"] + extra, out)
+    paths = [p.path for p in exc.value.problems]
+    assert paths == (["output.rdf.types"] if extra else ["output.rdf"])
+    assert "at least 2" in str(exc.value)
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_profile_bins_wider_than_the_box_fail_before_any_file(tmp_path):
+    out = tmp_path / "o"
+    with pytest.raises(ConfigError) as exc:
+        runner.run_file(GROOT, ["output.profiles.every=5", "output.profiles.bin_width=6.0"],
+                        out)
+    assert [p.path for p in exc.value.problems] == ["output.profiles.bin_width"]
+    assert not out.exists() or not any(out.iterdir())
