@@ -14,6 +14,8 @@ import pytest
 
 from dissipy import runner
 from dissipy.errors import ConfigError, InputError
+from dissipy.units import UnitSystem
+from dissipy.io.gsd_writer import GSDWriter
 from dissipy.io.thermo_csv import read_thermo
 from dissipy.io.xyz import frame_steps
 
@@ -224,14 +226,22 @@ _ENTRY = np.dtype([("frame", "<u8"), ("N", "<u8"), ("location", "<i8"), ("M", "<
                    ("id", "<u2"), ("type", "u1"), ("flags", "u1")])
 
 
-def _cut_inside_frame(path, step):
-    """Truncate ``path`` in the middle of the data of the frame of ``step``."""
-    k = _gsd_steps(path).index(step)
+def _frame_bytes(path):
+    """``(index_end, [(lo, hi) of each frame's chunks])`` from the file's GSD index."""
     head = np.fromfile(path, "<u8", count=3)
     index = np.fromfile(path, _ENTRY, count=int(head[2]), offset=int(head[1]))
-    mine = index[(index["location"] != 0) & (index["frame"] == k)]
-    lo, hi = int(mine["location"].min()), int(mine["location"].max())
-    assert int(head[1]) + _ENTRY.itemsize * int(head[2]) < lo < hi  # the index lies before
+    used = index[index["location"] != 0]
+    spans = [(int(used["location"][used["frame"] == k].min()),
+              int(used["location"][used["frame"] == k].max()))
+             for k in range(int(used["frame"].max()) + 1)]
+    return int(head[1]) + _ENTRY.itemsize * int(head[2]), spans
+
+
+def _cut_inside_frame(path, step):
+    """Truncate ``path`` in the middle of the data of the frame of ``step``."""
+    index_end, spans = _frame_bytes(path)
+    lo, hi = spans[_gsd_steps(path).index(step)]
+    assert index_end < lo < hi  # the index lies before: the cut leaves it whole
     data = path.read_bytes()
     path.write_bytes(data[:(lo + hi) // 2])
 
@@ -243,7 +253,7 @@ def test_trajectory_cut_mid_frame_reads_again(run_dir, monkeypatch):
     with pytest.raises(RuntimeError):  # what gsd says of the cut file
         _frames(path)
     _, notes = _resume(d, monkeypatch)
-    _one(notes, "trajectory.gsd", "frame(s) were cut", "removed")
+    _one(notes, "trajectory.gsd", "the file was cut", "its first 1 frame(s) was unreadable")
     _one(notes, "trajectory.gsd", "frames of steps 10, 20 are missing")
     assert _same_frames(d, ref) == [0, 30, 40]
 
@@ -311,3 +321,40 @@ def test_profile_bins_wider_than_the_box_fail_before_any_file(tmp_path):
                         out)
     assert [p.path for p in exc.value.problems] == ["output.profiles.bin_width"]
     assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("after_checkpoint", [True, False])
+def test_a_long_trajectory_cut_mid_frame_keeps_the_frames_before(tmp_path, example_sim,
+                                                                 after_checkpoint):
+    _, sim = example_sim("groot_warren", "system.box=4.0")
+    w = GSDWriter()
+    w.open(tmp_path, UnitSystem("reduced"))
+    saved = None
+    for _ in range(41):
+        w.write(sim)
+        if sim.step == 30:
+            saved = w.state_dict()  # what the checkpoint of step 30 keeps
+        sim.run(1)
+    w.close()
+    path = tmp_path / "trajectory.gsd"
+    index_end, spans = _frame_bytes(path)
+    assert index_end > spans[0][1]  # gsd moved its index after the first frames (a long file)
+    # the first frame after the index, or one after the checkpoint's step
+    first = next(k for k, (lo, _) in enumerate(spans) if lo > index_end)
+    assert first <= 30
+    cut_step = 35 if after_checkpoint else first
+    want = _frames(path)
+    _cut_inside_frame(path, cut_step)
+    again = GSDWriter()
+    again.saved_state = saved
+    again.open(tmp_path, UnitSystem("reduced"), resume_step=30)
+    again.close()
+    _one(again.notes, "trajectory.gsd", "the file was cut")
+    kept = list(range(31)) if after_checkpoint else list(range(first))
+    if not after_checkpoint:
+        _one(again.notes, f"frames of steps {first}", "are missing")
+    got = _frames(path)
+    assert sorted(got) == kept
+    for s in kept:
+        np.testing.assert_array_equal(got[s][0], want[s][0])
+        np.testing.assert_array_equal(got[s][1], want[s][1])

@@ -23,10 +23,12 @@ the exact state.
 
 Resuming (:func:`check_resume`), the file is compared with the checkpoint's record of the
 frames written: frames whose data were cut off (a run killed while writing, a full disk) are
-removed so that the file reads again, frames after the checkpoint's step and repeated steps
-are dropped, missing frames are reported. A file that the ``gsd`` package cannot open at
-all (its header, index or name list damaged) is moved to ``trajectory.gsd.damaged`` and a
-new file is started, with a note saying which frames are lost. The file gets the
+removed so that the file reads again (the ``gsd`` package refuses a file whose index lists
+data past its end: the repaired file gets a new index of the complete frames), frames after
+the checkpoint's step and repeated steps are dropped, missing frames are reported. A file
+that cannot be repaired (its header or name list damaged, or cut before its index) is moved
+to ``trajectory.gsd.damaged`` and a new file is started, with a note saying which frames
+are lost. The file gets the
 permissions of the other outputs (``0o666`` less the umask; ``gsd`` creates ``0o640``).
 """
 
@@ -123,43 +125,52 @@ class _Unreadable(Exception):
     """The header, index or name list of a GSD file is damaged: nothing can be recovered."""
 
 
-def _complete_frames(path) -> tuple:
-    """``(complete, indexed)``: the frames whose every chunk lies inside the file, and the
-    frames the index lists. Raises :class:`_Unreadable` when the index cannot be read."""
+def _read_index(path) -> tuple:
+    """``(index, complete, damaged)``: the index entries that can be read, the number of
+    leading frames whose every chunk lies inside the file, and whether anything after them
+    is lost (chunks past the end, or the index itself cut). Raises :class:`_Unreadable` when
+    nothing can be recovered."""
     size = os.path.getsize(path)
     with open(path, "rb") as f:
         head = np.fromfile(f, dtype="<u8", count=5)
         if head.size < 5 or int(head[0]) != _MAGIC:
             raise _Unreadable("not a GSD file (its header is missing or damaged)")
         location, allocated, names_at, names = (int(x) for x in head[1:5])
-        if (location + _INDEX.itemsize * allocated > size
-                or names_at + 64 * names > size):
+        if names_at + 64 * names > size or location >= size:
             raise _Unreadable("its index or name list lies past the end of the file")
+        readable = min(allocated, (size - location) // _INDEX.itemsize)
         f.seek(location)
-        index = np.fromfile(f, dtype=_INDEX, count=allocated)
-    used = index[index["location"] != 0]
-    if used.size == 0:
-        return 0, 0
-    indexed = int(used["frame"].max()) + 1
-    nbytes = used["N"] * used["M"].astype(np.uint64) * _TYPE_SIZE[np.minimum(used["type"], 11)]
-    bad = ((used["location"] < 0) | (used["type"] == 0) | (used["type"] > 11)
-           | (used["flags"] != 0)
-           | (used["location"].astype(np.uint64) + nbytes > np.uint64(size)))
-    complete = int(used["frame"][bad].min()) if bad.any() else indexed
-    return complete, indexed
+        index = np.fromfile(f, dtype=_INDEX, count=readable)
+    used = np.flatnonzero(index["location"] != 0)
+    index_cut = readable < allocated and used.size > 0 and used[-1] == readable - 1
+    e = index[used]
+    if e.size == 0:
+        return index, 0, index_cut
+    nbytes = e["N"] * e["M"].astype(np.uint64) * _TYPE_SIZE[np.minimum(e["type"], 11)]
+    bad = ((e["location"] < 0) | (e["type"] == 0) | (e["type"] > 11) | (e["flags"] != 0)
+           | (e["location"].astype(np.uint64) + nbytes > np.uint64(size)))
+    frames = int(e["frame"].max()) + 1
+    complete = frames - 1 if index_cut else frames  # the last listed frame may go on
+    if bad.any():
+        complete = min(complete, int(e["frame"][bad].min()))
+    return index, complete, complete < frames or index_cut
 
 
-def _drop_frames_from(src, dst, first: int) -> None:
-    """Copy ``src`` to ``dst`` with the index entries of frames ``>= first`` cleared."""
+def _repaired_copy(src, dst, index, first: int) -> None:
+    """Copy ``src`` to ``dst`` with a new index, at its end, listing the frames before
+    ``first`` only."""
     shutil.copyfile(src, dst)
+    keep = index[(index["location"] != 0) & (index["frame"] < first)]
+    new = np.zeros(max(len(index), 1), dtype=_INDEX)
+    new[:keep.size] = keep
     with open(dst, "r+b") as f:
-        head = np.fromfile(f, dtype="<u8", count=5)
-        location, allocated = int(head[1]), int(head[2])
-        f.seek(location)
-        index = np.fromfile(f, dtype=_INDEX, count=allocated)
-        index[(index["location"] != 0) & (index["frame"] >= first)] = 0
-        f.seek(location)
-        f.write(index.tobytes())
+        f.seek(0, os.SEEK_END)
+        end = f.tell()
+        at = -(-end // 8) * 8
+        f.write(b"\0" * (at - end))
+        f.write(new.tobytes())
+        f.seek(8)
+        f.write(np.array([at, new.size], dtype="<u8").tobytes())
 
 
 def _frame_steps(traj) -> list:
@@ -201,10 +212,10 @@ def check_resume(path, resume_step: int, expected=None) -> tuple:
     patched = path.with_name(path.name + ".patched")
     try:
         try:
-            complete, indexed = _complete_frames(path)
+            index, complete, damaged = _read_index(path)
             source = path
-            if complete < indexed:
-                _drop_frames_from(path, patched, complete)
+            if damaged:
+                _repaired_copy(path, patched, index, complete)
                 source = patched
             with gsd.hoomd.open(str(source), "r") as t:
                 steps = _frame_steps(t)
@@ -241,9 +252,9 @@ def check_resume(path, resume_step: int, expected=None) -> tuple:
         os.replace(tmp, path)
         umask_mode(path)
     kept = [steps[i] for i in keep]
-    if complete < indexed:
-        notes.append(f"{label}: the last {indexed - complete} frame(s) were cut (a run killed "
-                     f"while writing, or a full disk); removed them")
+    if damaged:
+        notes.append(f"{label}: the file was cut (a run killed while writing, a full disk): "
+                     f"what followed its first {complete} frame(s) was unreadable; removed it")
     if late:
         notes.append(f"{label}: {len(late)} frame(s) after the checkpoint's step "
                      f"{resume_step} dropped (steps {describe_steps(late)})")
