@@ -358,3 +358,26 @@ def test_a_long_trajectory_cut_mid_frame_keeps_the_frames_before(tmp_path, examp
     for s in kept:
         np.testing.assert_array_equal(got[s][0], want[s][0])
         np.testing.assert_array_equal(got[s][1], want[s][1])
+
+
+def test_a_deleted_rdf_file_is_written_again_from_the_checkpoint(run_dir, monkeypatch):
+    d, ref = run_dir
+    (d / "rdf.csv").unlink()
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "rdf.csv was missing", "2 frames")
+    assert (d / "rdf.csv").read_text() == (ref / "rdf.csv").read_text()
+
+
+def test_profiles_missing_and_half_written_are_said(run_dir, monkeypatch):
+    d, ref = run_dir
+    profiles = d / "profiles"
+    (profiles / "profile_000000010.csv").unlink()
+    (profiles / "profile_000000030.csv.tmp").write_text("# dissipy 0.1.0 shock pro")
+    _, notes = _resume(d, monkeypatch)
+    _one(notes, "profiles/", "removed 1 half-written profile", "profile_000000030.csv.tmp")
+    _one(notes, "profiles/", "2 profile(s) after the checkpoint's step 20 removed")
+    _one(notes, "profiles/", "profiles of steps 10 are missing")
+    names = sorted(p.name for p in profiles.iterdir())
+    assert names == [f"profile_{s:09d}.csv" for s in (0, 20, 30, 40)]
+    for name in names:
+        assert (profiles / name).read_text() == (ref / "profiles" / name).read_text()
