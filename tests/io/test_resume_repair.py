@@ -194,7 +194,8 @@ def test_a_thermo_file_of_other_columns_is_refused(run_dir):
     lines[k] = lines[k].replace("T_kin", "T_other")
     before = "".join(lines)
     path.write_text(before)
-    with pytest.raises(InputError, match=r"thermo\.csv.*T_other.*move it away"):
+    with pytest.raises(InputError,
+                       match=r"thermo\.csv.*column 3 is .T_other., not .T_kin.*move it away"):
         runner.resume(d, ["run.steps=40"])
     assert path.read_text() == before  # untouched
 

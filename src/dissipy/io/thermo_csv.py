@@ -121,6 +121,16 @@ def _is_number(cell: str) -> bool:
     return True
 
 
+def _difference(names, columns) -> str:
+    """``"column 3 is 'T_zz', not 'T_kin'; ..."``: where a header differs from ``columns``."""
+    columns = list(columns)
+    diff = [f"column {k + 1} is {a!r}, not {b!r}"
+            for k, (a, b) in enumerate(zip(names, columns)) if a != b][:3]
+    if len(names) != len(columns):
+        diff.append(f"{len(names)} columns, not {len(columns)}")
+    return "; ".join(diff)
+
+
 def check_resume(path, resume_step: int, expected=None, columns=None) -> tuple:
     """Make ``path`` hold the intact rows of steps ``<= resume_step``, once each.
 
@@ -154,10 +164,10 @@ def check_resume(path, resume_step: int, expected=None, columns=None) -> tuple:
                                  f"new {label}")
             names = [c.partition(" [")[0] for c in cells]
             if columns is not None and names != list(columns):
-                raise InputError(f"{path}: its header names the columns {names}, but this run "
-                                 f"writes {list(columns)} (recorded in the checkpoint); it is "
-                                 "another run's file or a damaged one: move it away (e.g. to "
-                                 f"{label}.old) and resume again to start a new {label}")
+                raise InputError(f"{path}: its header row is not that of this run's columns "
+                                 f"(recorded in the checkpoint): {_difference(names, columns)}; "
+                                 "it is another run's file or a damaged one: move it away (e.g. "
+                                 f"to {label}.old) and resume again to start a new {label}")
             keep.append(line)
             continue
         if not line.strip():
