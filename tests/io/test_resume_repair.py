@@ -14,10 +14,11 @@ import pytest
 
 from dissipy import runner
 from dissipy.errors import ConfigError, InputError
-from dissipy.units import UnitSystem
 from dissipy.io.gsd_writer import GSDWriter
 from dissipy.io.thermo_csv import read_thermo
+from dissipy.io.writer import StepRecord
 from dissipy.io.xyz import frame_steps
+from dissipy.units import UnitSystem
 
 ROOT = Path(__file__).resolve().parents[2]
 GROOT = ROOT / "examples" / "groot_warren.toml"
@@ -382,3 +383,11 @@ def test_profiles_missing_and_half_written_are_said(run_dir, monkeypatch):
     assert names == [f"profile_{s:09d}.csv" for s in (0, 20, 30, 40)]
     for name in names:
         assert (profiles / name).read_text() == (ref / "profiles" / name).read_text()
+
+
+def test_the_step_record_round_trips_compactly():
+    steps = [0, 5, 10, 15, 20, 27, 30, 40, 50, 60, 61]
+    record = StepRecord(steps)
+    again = StepRecord.from_array(record.to_array())
+    assert again.steps() == steps and len(again) == 11 and again.last == 61
+    assert StepRecord(range(0, 10**6, 10)).to_array().shape == (1, 3)
