@@ -316,6 +316,19 @@ def test_rdf_of_one_particle_fails_before_any_file(tmp_path, extra):
     assert not out.exists() or not any(out.iterdir())
 
 
+def test_rdf_between_a_type_without_particles_fails_before_any_file(tmp_path):
+    out = tmp_path / "o"
+    with pytest.raises(ConfigError) as exc:
+        runner.run_file(GROOT, ["system.types=['A','B']", "system.masses={A=1.0,B=1.0}",
+                                "system.fill.fractions={A=1.0,B=0.0}",
+                                "pair.soft[0].types=['*','*']",
+                                "dynamics.thermostat[0].types=['*','*']",
+                                "output.rdf.types=['A','B']"], out)
+    assert [p.path for p in exc.value.problems] == ["output.rdf.types"]
+    assert "no particle of type 'B'" in str(exc.value)
+    assert not out.exists() or not any(out.iterdir())
+
+
 def test_profile_bins_wider_than_the_box_fail_before_any_file(tmp_path):
     out = tmp_path / "o"
     with pytest.raises(ConfigError) as exc:
