@@ -280,7 +280,7 @@ def test_xyz_cut_mid_frame_is_removed(run_dir, monkeypatch):
     data = path.read_bytes()
     path.write_bytes(data[:(start + stop) // 2])  # killed while writing step 10
     _, notes = _resume(d, monkeypatch)
-    _one(notes, "trajectory.xyz", "last frame was cut mid-write")
+    _one(notes, "trajectory.xyz", "the frame after step 0 was cut mid-write")
     _one(notes, "trajectory.xyz", "frames of steps 10, 20 are missing")
     full = (ref / "trajectory.xyz").read_bytes()
     want = {s: full[a:b] for a, b, s in frame_steps(ref / "trajectory.xyz")}

@@ -204,8 +204,9 @@ def check_resume(path, resume_step: int, expected=None) -> tuple:
         os.replace(tmp, path)
     notes = []
     if end < size:
-        notes.append(f"{label}: the last frame was cut mid-write (a run killed while "
-                     "writing); removed it")
+        after = f"after step {frames[-1][2]} " if frames else ""
+        notes.append(f"{label}: the frame {after}was cut mid-write (a run killed while "
+                     "writing); removed it and whatever followed")
     if late:
         notes.append(f"{label}: {len(late)} frame(s) after the checkpoint's step "
                      f"{resume_step} dropped (steps {describe_steps(late)})")
