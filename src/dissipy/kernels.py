@@ -19,12 +19,32 @@ kernel calls must be module globals: a closure cell holding a jitted function wo
 the cache key in every process. The serial and the threaded (``parallel=True``) kernel of
 one specialisation share their source, so the factory must also close over ``threaded``
 (it reads it in the body), or both would get the same cache key.
+
+A function a factory compiles as a call of its own (not inlined) must also be named after
+the factory's constants (:func:`named_after`): numba names its machine code after the
+qualified name and a per-process counter, so two specialisations compiled by two processes
+can get the same symbol; a third process that loads both from the cache then links the
+second kernel to the first one's function (an LJ run computing soft forces;
+``tests/forces/test_kernel_cache_names.py``).
 """
 
 import numba as nb
 
 #: every kernel built in this process (for ``dissipy warmup``'s report)
 BUILT = []
+
+
+def named_after(**constants):
+    """Decorator: add ``constants`` to a factory closure's qualified name (module docstring),
+    before it is given to ``numba.njit``: ``@nb.njit(...)`` above ``@named_after(style=STYLE)``.
+    """
+    suffix = "__" + "_".join(f"{k}{v}" for k, v in constants.items())
+
+    def rename(py_func):
+        py_func.__qualname__ += suffix.replace("-", "m")
+        return py_func
+
+    return rename
 
 
 def specialised(py_func, threaded: bool, error_model: str = "numpy"):

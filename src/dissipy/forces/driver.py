@@ -46,7 +46,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..kernels import specialised
+from ..kernels import named_after, specialised
 from ..random.batch import block_noise, pair_blocks
 from ..random.dpd_noise import dpd_block_noise
 from ..random.philox import STREAM_DPD_FORCE, STREAM_DPDE_COND, STREAM_DPDE_MECH
@@ -372,6 +372,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     # measured (one thread, N = 24 000, threaded kernel): the conservative-only loop is 1.5x
     # faster as a plain call than inlined (4.3 vs 6.6 ms), the loop with the DPD noise 1.3x
     # slower (12 vs 9 ms), so only the latter is inlined
+    _rows = named_after(dpde=DPDE, style=STYLE, thermostat=THERMOSTAT)(_rows)
     _rows = nb.njit(inline="always" if THERMOSTAT else "never", error_model="numpy")(_rows)
 
     @nb.njit(inline="always")

@@ -34,7 +34,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..kernels import specialised
+from ..kernels import named_after, specialised
 from ..random.batch import block_noise, block_uniform, pair_blocks
 from ..random.dpd_noise import dpd_block_noise
 from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_MECH,
@@ -168,6 +168,7 @@ def _sweep_factory(SCHEME, PERP=False):
         return px, py, pz
 
     @nb.njit(error_model="numpy")
+    @named_after(scheme=SCHEME, perp=PERP)
     def _rows(lo, hi, geo, fields, pairs, params, key, dpde):
         """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters.
 

@@ -33,7 +33,7 @@ import numpy as np
 from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
                                 CNT_MECH_REJECTED, perp_ou_move, ssa_mech_pair)
 from ..forces.partners import gather_partners
-from ..kernels import specialised
+from ..kernels import named_after, specialised
 from ..random.batch import block_uniform, pair_blocks
 from ..random.philox import STREAM_SDPD_ACCEPT
 from .eos_kernels import eos_entropy, eos_linear_energy, eos_state
@@ -205,6 +205,7 @@ def _sweep_task_factory(SCHEME):
     """
 
     @nb.njit(error_model="numpy")
+    @named_after(scheme=SCHEME)
     def _sweep_task(t, cells, part, geo, fields, pairs, sph, eos, params, key):
         """The rows of task ``t``, in order; its counters into row ``t`` of ``part``.
 
