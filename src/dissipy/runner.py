@@ -40,7 +40,7 @@ from .units import UnitSystem
 from .errors import SimulationError
 from .io import outdir as od
 from .io.lock import RunLock, held_by
-from .io.checkpoint import read_checkpoint, restore, write_checkpoint
+from .io.checkpoint import DamagedCheckpointError, read_checkpoint, restore, write_checkpoint
 from .io.writer import registered_writers
 from .triggers import Periodic
 
@@ -206,6 +206,8 @@ class Runner:
                         other.close()
                 raise
             self.resume_notes.extend(w.notes)
+            for note in w.notes:
+                self.say(f"resume: {note}")
             if w.name in extra:
                 w.load_state_dict(extra[w.name])
 
@@ -403,7 +405,9 @@ class Runner:
 
     def _io_failure_message(self, exc: OSError) -> str:
         """What a write error (ENOSPC, EDQUOT, EIO, ...) did and what is safe on disk."""
-        where = f" while writing {exc.filename}" if getattr(exc, "filename", None) else ""
+        name = str(getattr(exc, "filename", None) or "")
+        name = name[:-4] if name.endswith(".tmp") else name  # the file being replaced
+        where = f" while writing {name}" if name else ""
         what = exc.strerror or str(exc)
         if exc.errno in (errno.ENOSPC, errno.EDQUOT):
             fix = "free space (or raise the quota), then "
@@ -508,10 +512,17 @@ def _resume_locked(directory, overrides, progress, on_directory, say) -> RunResu
         raise ConfigError(problems, source)
     try:
         ck = read_checkpoint(ckpath)
+    except DamagedCheckpointError as exc:
+        raise ConfigError([Problem("--resume", f"{exc}; the run cannot continue from it "
+                                   "exactly: start it again (dissipy run INPUT --overwrite), "
+                                   "or restore checkpoint.h5 from a copy")], source) from None
     except Exception as exc:  # noqa: BLE001 - any unreadable file is an input problem
         raise ConfigError([Problem("--resume", str(exc))], source) from None
     cfg = load_text(ck.input_text, source, overrides, check_files=False)
     notes = []
+    if not ck.verified:
+        notes.append(f"note: {ckpath} has no checksum (written by an older dissipy): it is "
+                     "read without verification")
     import numba  # lazy: numba takes ~0.5 s to import; keeps this module light
 
     if ck.threads and ck.threads != numba.get_num_threads():

@@ -4,7 +4,7 @@ Every output is a :class:`Writer` (``dissipy.io.writer``) with a trigger; the wr
 registered here (in this order) are the ``[output.<name>]`` tables of the input file.
 """
 
-from .checkpoint import Checkpoint, read_checkpoint, write_checkpoint
+from .checkpoint import Checkpoint, DamagedCheckpointError, read_checkpoint, write_checkpoint
 from .writer import Writer, register_writer, registered_writers
 from ..triggers import Periodic, Trigger
 # the [output.<name>] writers: importing a module registers its writer
@@ -14,6 +14,6 @@ from .xyz import XYZWriter
 from .rdf_writer import RDFSampler, RDFWriter
 from .profile_writer import ProfileWriter
 
-__all__ = ["Checkpoint", "read_checkpoint", "write_checkpoint", "Writer", "register_writer",
+__all__ = ["Checkpoint", "DamagedCheckpointError", "read_checkpoint", "write_checkpoint", "Writer", "register_writer",
            "registered_writers", "Periodic", "Trigger", "GSDWriter", "ThermoWriter",
            "read_thermo", "XYZWriter", "RDFSampler", "RDFWriter", "ProfileWriter"]
