@@ -190,6 +190,8 @@ class Runner:
     def _open(self):
         d = self.directory
         after = self.resumed.step if self.resumed is not None else None
+        # a checkpoint half-written by a killed run (the folder is ours: we hold its lock)
+        (d / (od.CHECKPOINT + ".tmp")).unlink(missing_ok=True)
         tmp = d / (od.RESOLVED + ".tmp")
         tmp.write_text(self.input_text, encoding="utf-8")
         tmp.replace(d / od.RESOLVED)
