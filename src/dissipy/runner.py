@@ -36,13 +36,13 @@ from .config import build_simulation, load_file, load_text
 from .config.build import max_temperature
 from .config.errors import ConfigError, Problem
 from .config.loader import dumps_resolved, parse_override
-from .units import UnitSystem
 from .errors import SimulationError
 from .io import outdir as od
-from .io.lock import RunLock, held_by
 from .io.checkpoint import DamagedCheckpointError, read_checkpoint, restore, write_checkpoint
+from .io.lock import RunLock, held_by
 from .io.writer import registered_writers
 from .triggers import Periodic
+from .units import UnitSystem
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 _NEVER = 2**62
@@ -408,7 +408,7 @@ class Runner:
     def _io_failure_message(self, exc: OSError) -> str:
         """What a write error (ENOSPC, EDQUOT, EIO, ...) did and what is safe on disk."""
         name = str(getattr(exc, "filename", None) or "")
-        name = name[:-4] if name.endswith(".tmp") else name  # the file being replaced
+        name = name.removesuffix(".tmp")  # the file being replaced
         where = f" while writing {name}" if name else ""
         what = exc.strerror or str(exc)
         if exc.errno in (errno.ENOSPC, errno.EDQUOT):
@@ -428,7 +428,7 @@ class Runner:
               "no checkpoint was written before the failure (see output.checkpoint.every)")
         text = str(exc)
         prefix = f"step {step}: "
-        text = text[len(prefix):] if text.startswith(prefix) else text
+        text = text.removeprefix(prefix)
         return (f"run failed at step {step}: {text}\n"
                 f"what to try: {_hint(exc)}\n"
                 f"files written so far ({kept}) are complete up to the failure; {ck}")

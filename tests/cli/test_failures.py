@@ -200,7 +200,7 @@ def test_an_interrupt_during_equilibration_is_one_message(tmp_path, signum):
         if line.startswith("equilibration: step"):
             break
     proc.send_signal(signum)
-    out, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=120)
     err = "".join(lines) + err
     assert proc.returncode == 128 + signum, err
     assert f"interrupted by {signal.Signals(signum).name} before the run started" in err

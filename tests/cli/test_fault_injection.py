@@ -23,7 +23,6 @@ import random
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import gsd.hoomd

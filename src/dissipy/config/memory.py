@@ -67,7 +67,7 @@ def expected_particles(cfg) -> tuple[int, str, object] | None:
     fluid = getattr(s, "sdpd_fluid", None)
     if fluid is not None:
         spacing = (fluid.particle_mass / fluid.density) ** (1.0 / 3.0)
-        n = math.prod(max(int(round(b / spacing)), 1) for b in s.box)
+        n = math.prod(max(round(b / spacing), 1) for b in s.box)
         return n, "system.box", list(s.box)
     fill = s.fill
     method = getattr(fill, "method", None)
