@@ -263,3 +263,12 @@ def test_an_error_writing_outside_the_run_loop_is_one_message(cli, tmp_path, mon
     monkeypatch.setattr("dissipy.cli.plot.plot_directory", full)
     code, _, err = cli("plot", tmp_path)
     assert code == 1 and err.strip() == "dissipy: No space left on device: somewhere/plot.png"
+
+
+# ------------------------------------------------- 6. checks that need the built system
+def test_a_check_of_the_built_system_fails_before_any_file(cli, tmp_path):
+    d = tmp_path / "run"
+    code, _, err = cli("run", GROOT, "-o", d, "-q", "--set",
+                       'system.fill={method = "random", n = 1}', "--set", "output.rdf.every=5")
+    assert code == 2 and "output.rdf" in err and "Traceback" not in err
+    assert not d.exists() or not any(d.iterdir())

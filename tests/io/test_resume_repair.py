@@ -203,7 +203,13 @@ def test_a_thermo_file_of_other_columns_is_refused(run_dir):
 
 def test_a_checkpoint_without_the_record_skips_the_count_check(run_dir, monkeypatch):
     d, ref = run_dir
-    with h5py.File(d / "checkpoint.h5", "r+") as f:
+    ck = d / "checkpoint.h5"
+    with h5py.File(ck, "r") as f:
+        userblock = f.userblock_size
+    ck.write_bytes(ck.read_bytes()[userblock:])  # a version-1 file: no header, no checksum
+    with h5py.File(ck, "r+") as f:
+        del f.attrs["checksum"], f.attrs["checksum_parts"]
+        f.attrs["version"] = 1
         for name in ("thermo", "trajectory", "xyz", "profiles"):
             del f[f"extra/{name}"]  # as a checkpoint of an older dissipy
     path = d / "thermo.csv"

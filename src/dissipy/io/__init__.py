@@ -14,6 +14,7 @@ from .xyz import XYZWriter
 from .rdf_writer import RDFSampler, RDFWriter
 from .profile_writer import ProfileWriter
 
-__all__ = ["Checkpoint", "DamagedCheckpointError", "read_checkpoint", "write_checkpoint", "Writer", "register_writer",
-           "registered_writers", "Periodic", "Trigger", "GSDWriter", "ThermoWriter",
-           "read_thermo", "XYZWriter", "RDFSampler", "RDFWriter", "ProfileWriter"]
+__all__ = ["Checkpoint", "DamagedCheckpointError", "read_checkpoint", "write_checkpoint",
+           "Writer", "register_writer", "registered_writers", "Periodic", "Trigger",
+           "GSDWriter", "ThermoWriter", "read_thermo", "XYZWriter", "RDFSampler", "RDFWriter",
+           "ProfileWriter"]

@@ -43,7 +43,7 @@ from ..analysis.thermo import has_internal_temperatures, internal_temperatures
 from .sections import TrajectoryOutput
 from ..state.fields import FIELDS
 from .outdir import TRAJECTORY
-from .writer import (StepRecord, Writer, compare_steps, describe_steps, register_writer,
+from .writer import (StepRecord, Writer, describe_steps, dropped_and_compared, register_writer,
                      saved_steps, umask_mode)
 
 _STANDARD = {"positions", "velocities", "masses", "typeid", "image"}
@@ -255,13 +255,8 @@ def check_resume(path, resume_step: int, expected=None) -> tuple:
     if damaged:
         notes.append(f"{label}: the file was cut (a run killed while writing, a full disk): "
                      f"what followed its first {complete} frame(s) was unreadable; removed it")
-    if late:
-        notes.append(f"{label}: {len(late)} frame(s) after the checkpoint's step "
-                     f"{resume_step} dropped (steps {describe_steps(late)})")
-    if repeated:
-        notes.append(f"{label}: {len(repeated)} repeated frame(s) of steps "
-                     f"{describe_steps(repeated)} dropped (the first of each kept)")
-    notes.extend(compare_steps(label, "frames", expected, kept, resume_step))
+    notes += dropped_and_compared(label, "frame", late, repeated, expected, kept,
+                                  resume_step)
     return kept, notes
 
 

@@ -22,7 +22,7 @@ from .. import __version__
 from ..errors import InputError
 from .sections import ThermoOutput
 from .outdir import THERMO
-from .writer import (StepRecord, Writer, compare_steps, describe_steps, register_writer,
+from .writer import (StepRecord, Writer, describe_steps, dropped_and_compared, register_writer,
                      saved_steps)
 
 #: dimension of the columns of :func:`dissipy.analysis.thermo.thermo_quantities`
@@ -198,13 +198,8 @@ def check_resume(path, resume_step: int, expected=None, columns=None) -> tuple:
     if damaged:
         notes.append(f"{label}: line(s) {describe_steps(damaged)} are not rows of "
                      f"{len(names)} numbers (damaged); removed them")
-    if late:
-        notes.append(f"{label}: {len(late)} row(s) after the checkpoint's step {resume_step} "
-                     f"dropped (steps {describe_steps(late)})")
-    if repeated:
-        notes.append(f"{label}: {len(repeated)} repeated row(s) of steps "
-                     f"{describe_steps(repeated)} dropped (the first of each kept)")
-    notes.extend(compare_steps(label, "rows", expected, steps, resume_step))
+    notes += dropped_and_compared(label, "row", late, repeated, expected, steps,
+                                  resume_step)
     return names, steps, notes
 
 

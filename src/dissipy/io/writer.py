@@ -230,6 +230,21 @@ def describe_steps(steps, limit: int = 6) -> str:
     return ", ".join(parts)
 
 
+def dropped_and_compared(label: str, noun: str, late, repeated, expected, kept,
+                         resume_step) -> list:
+    """The notes of a repaired file: ``late`` rows or frames (``noun``: ``"row"``,
+    ``"frame"``) after the checkpoint's step and ``repeated`` ones dropped, then
+    :func:`compare_steps` of the steps ``kept``."""
+    notes = []
+    if late:
+        notes.append(f"{label}: {len(late)} {noun}(s) after the checkpoint's step "
+                     f"{resume_step} dropped (steps {describe_steps(late)})")
+    if repeated:
+        notes.append(f"{label}: {len(repeated)} repeated {noun}(s) of steps "
+                     f"{describe_steps(repeated)} dropped (the first of each kept)")
+    return notes + compare_steps(label, noun + "s", expected, kept, resume_step)
+
+
 def compare_steps(label: str, what: str, expected, found, resume_step) -> list:
     """Notes on the steps ``found`` in a file against those ``expected`` by the checkpoint's
     record (both up to ``resume_step``): which are missing, which are not in the record."""

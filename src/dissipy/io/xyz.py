@@ -21,7 +21,7 @@ from ..analysis.thermo import has_internal_temperatures, internal_temperatures
 from .sections import EverySection
 from ..state.fields import FIELDS
 from .outdir import XYZ
-from .writer import (StepRecord, Writer, compare_steps, describe_steps, register_writer,
+from .writer import (StepRecord, Writer, describe_steps, dropped_and_compared, register_writer,
                      saved_steps)
 
 _NAMES = {"positions": "pos", "velocities": "velo", "masses": "mass", "tags": "id",
@@ -207,11 +207,6 @@ def check_resume(path, resume_step: int, expected=None) -> tuple:
         after = f"after step {frames[-1][2]} " if frames else ""
         notes.append(f"{label}: the frame {after}was cut mid-write (a run killed while "
                      "writing); removed it and whatever followed")
-    if late:
-        notes.append(f"{label}: {len(late)} frame(s) after the checkpoint's step "
-                     f"{resume_step} dropped (steps {describe_steps(late)})")
-    if repeated:
-        notes.append(f"{label}: {len(repeated)} repeated frame(s) of steps "
-                     f"{describe_steps(repeated)} dropped (the first of each kept)")
-    notes.extend(compare_steps(label, "frames", expected, steps, resume_step))
+    notes += dropped_and_compared(label, "frame", late, repeated, expected, steps,
+                                  resume_step)
     return steps, notes
