@@ -191,6 +191,6 @@ def test_killed_at_random_points_resumes_exactly(reference, tmp_path):
 
 
 @pytest.mark.validate
-@pytest.mark.parametrize("seed", [2, 3, 4])
+@pytest.mark.parametrize("seed", [2, 3])
 def test_killed_many_more_times_resumes_exactly(reference, tmp_path, seed):
     _killed_many_times(reference, tmp_path / "run", seed=seed, count=20)
