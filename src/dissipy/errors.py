@@ -19,6 +19,7 @@ from dataclasses import dataclass
 SIMULATION_ERROR_KINDS = (
     "nan",              # positions or velocities became NaN or infinite
     "left_box",         # a particle left the box along a non-periodic axis
+    "force",            # a pair force became NaN or infinite (e.g. two particles at r = 0)
     "temperature",      # the kinetic temperature exceeded run.max_temperature
     "internal_energy",  # an internal energy left the domain of its state law (DPDE, SDPD)
     "modifier",         # a wall, a reaction or a Hugoniostat cannot go on

@@ -31,7 +31,7 @@ from .forces.thermostat import NTHERMO
 from .neighbor.verlet import NeighborList
 from .state.box import Box
 from .state.state import State
-from .forces.driver import pair_forces, pair_forces_parallel
+from .forces.driver import NFLAGS, blowup_error, pair_forces, pair_forces_parallel
 from .dynamics.modifiers import Modifier
 from .operations import Operations
 from .molecules.topology import Topology
@@ -166,6 +166,8 @@ class Simulation:
                                   exclude_same_molecule=topology is not None)
         self.potential_energy = 0.0
         self.virial = np.zeros((2, 6))
+        #: the blow-up flags of the last pair-force evaluation (dissipy.forces.driver.FL_*)
+        self.force_flags = np.zeros(NFLAGS, np.int64)
         self.virial_has_thermostat = False
         self.inv_mass = 1.0 / state.masses
         self.callbacks = []
@@ -217,7 +219,12 @@ class Simulation:
             self.row_of_tag[tags] = np.arange(self.state.n)
 
     def compute_forces(self, velocities, with_thermostat: bool):
-        """Pair forces into ``state.forces``; the thermostat part uses ``velocities``."""
+        """Pair forces into ``state.forces``; the thermostat part uses ``velocities``.
+
+        Raises :class:`SimulationError` (at the step being computed) when the kernel flags a
+        blow-up: a NaN or infinite pair force (e.g. two particles at the same position) or
+        position (:func:`dissipy.forces.driver.blowup_error`).
+        """
         s = self.state
         with_th = bool(with_thermostat and self.integrator.thermostat is not None)
         th = self.integrator.thermostat
@@ -227,8 +234,10 @@ class Simulation:
             self.nlist.nbr, self.nlist.count, self.cut_sq, self.styles, self.pair_params,
             self.tables, with_th, self.thermostat_params, self.integrator.timestep, self.seed,
             self._noise_step, th.gaussian if th is not None else True, False, s.forces,
-            self.virial, self.nlist.schedule)
+            self.virial, self.nlist.schedule, self.force_flags)
         self.virial_has_thermostat = with_th
+        if self.force_flags[0]:
+            raise blowup_error(self.force_flags, self._noise_step)
         if self.bonded is not None:
             self.potential_energy += self.bonded_forces(s.forces)
         self.potential_energy += self.extra_forces(s.forces)

@@ -30,7 +30,7 @@ from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJE
                                 CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
                                 CNT_MECH_REJECTED, NCOUNTERS)
 from ..forces.dpde_thermostat import DE_RCUT, DPDEThermostat
-from ..forces.driver import pair_forces_dpde, pair_forces_dpde_parallel
+from ..forces.driver import blowup_error, pair_forces_dpde, pair_forces_dpde_parallel
 from ..forces.ser import ser_step, ser_step_parallel
 from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep, dpde_sweep_parallel
 from ..statelaws import StateLaws
@@ -69,6 +69,7 @@ class _DPDEIntegrator(Integrator):
     thermostat_in_force = False
     metropolized = False
     sequential = False   # pair moves one at a time (a refused move is simply not applied)
+    _blowup = None       # a SimulationError flagged by the DPDE force loop, raised by check()
 
     def __init__(self, timestep, thermostat, laws, projection: bool = False):
         super().__init__(timestep, None)
@@ -196,6 +197,9 @@ class _DPDEIntegrator(Integrator):
             raise SimulationError(f"internal energy <= 0: {what}; {HINT}", step,
                                   kind="internal_energy")
         self._checked = c.copy()
+        if self._blowup is not None:  # flagged by the DPDE force loop (DPDEVerlet)
+            err, self._blowup = self._blowup, None
+            raise err
 
     def project(self, sim) -> None:
         """Rescale ``eps_i <- lambda eps_i`` so that the total energy equals ``E_0`` exactly.
@@ -417,7 +421,10 @@ class DPDEVerlet(_DPDEIntegrator):
             sim.pair_params, sim.tables, self.params, s.internal_energy, self.law_kind,
             self.law_row, self.law_table, self.timestep, sim.seed, sim.noise_step,
             self.thermostat.gaussian, s.forces, sim.virial, s.internal_energy_rate,
-            self.counters, sim.nlist.schedule)
+            self.counters, sim.nlist.schedule, sim.force_flags)
+        # raised by check(), after the internal-energy errors (an invalid internal energy
+        # also gives NaN forces: that is the error to report)
+        self._blowup = blowup_error(sim.force_flags, sim.noise_step)
         sim.potential_energy += sim.extra_forces(s.forces)
         sim.virial_has_thermostat = True
 

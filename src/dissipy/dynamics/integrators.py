@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import validation as v
 from ..errors import InputError
+from ..forces.driver import blowup_error
 from ..forces.sweep import EXACT_OU, SHARDLOW_S1, fd_sweep, fd_sweep_parallel
 from ..forces.thermostat import TH_RCUT, DPDThermostat
 from .steps import drift, kick, ou_velocities, predicted_velocities
@@ -162,7 +163,9 @@ class _SweepThenVerlet(Integrator):
         sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
               sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
               self.thermostat.kT, h, sim.seed, sim.step, self.thermostat.gaussian,
-              self.scheme, second_half, sim.nlist.schedule)
+              self.scheme, second_half, sim.nlist.schedule, sim.force_flags)
+        if sim.force_flags[0]:  # a velocity became NaN or infinite (e.g. a pair at r = 0)
+            raise blowup_error(sim.force_flags, sim.step + 1)
 
     def step(self, sim):
         """One step (see the class docstring for the order)."""

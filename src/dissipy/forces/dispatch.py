@@ -13,7 +13,7 @@ from .styles import STYLE_IDS, exp6, lj, soft, table
 SOFT, LJ, EXP6, TABLE = (STYLE_IDS[m.STYLE.name] for m in (soft, lj, exp6, table))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")  # r = 0 gives inf/NaN (flagged), not an exception
 def _other_pair(style, r, prm, tables):
     # styles with transcendental functions or table look-ups: a real call, so that their
     # register needs do not slow down the inlined soft/LJ path of the loop drivers

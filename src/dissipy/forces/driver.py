@@ -46,6 +46,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..errors import SimulationError
 from ..kernels import specialised
 from ..random.batch import block_noise, pair_blocks
 from ..random.dpd_noise import dpd_block_noise
@@ -56,9 +57,35 @@ from .dispatch import LJ, SOFT, conservative_pair
 from .dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, NCOUNTERS, force_pair,
                         valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA
-from .partners import gather_partners
+from .partners import (BAD_COINCIDENT, BAD_POSITION, FL_BAD_ROWS, FL_PARTNER, FL_TAG,
+                       FL_WHAT, NFLAGS, diagnose_row, gather_partners)
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
+
+
+def blowup_error(flags, step):
+    """The :class:`~dissipy.SimulationError` that the blow-up ``flags`` of a pair kernel or
+    sweep call (:data:`dissipy.forces.partners.NFLAGS`) report at ``step`` (``None`` when
+    they report nothing)."""
+    n = int(flags[FL_BAD_ROWS])
+    if n == 0:
+        return None
+    tag, what = int(flags[FL_TAG]), int(flags[FL_WHAT])
+    others = f" ({n - 1} more particle(s) affected)" if n > 1 else ""
+    if what == BAD_COINCIDENT:
+        return SimulationError(
+            f"particles tag {tag} and tag {int(flags[FL_PARTNER])} are at the same position "
+            f"(r = 0: their pair force has no direction, it became NaN){others}; reduce the "
+            "timestep, or start from a configuration without coincident particles",
+            step, kind="force")
+    if what == BAD_POSITION:
+        return SimulationError(
+            f"the position of particle tag {tag} became NaN or infinite{others}; reduce the "
+            "timestep or check the pair parameters", step, kind="nan")
+    return SimulationError(
+        f"the pair force on (or the velocity of) particle tag {tag} became NaN or infinite "
+        f"(an overflow, or NaN velocities){others}; reduce the timestep or check the pair "
+        "parameters", step, kind="force")
 
 
 def row_order(n):
@@ -211,7 +238,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     * ``key = (seed, step, gaussian)``: the noise key (the loop adds the stream);
     * ``dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)``: DPDE fields,
       state laws and outputs (read, and ``deps``, ``counters`` written, only when ``DPDE``);
-    * ``out = (forces, virial)``: outputs.
+    * ``out = (forces, virial, flags)``: outputs (``flags``: the blow-up flags ``FL_*``).
 
     An array written in a ``prange`` body must not come from a tuple built in the kernel:
     numba's parallel passes do not see that the tuple's element is the array, and drop the
@@ -273,6 +300,9 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         inv_sqrt_dt = 1.0 / math.sqrt(dt) if THERMOSTAT else 0.0
         n_invalid = 0
         first_tag = -1
+        n_bad = 0  # rows whose position or summed pair force is NaN or infinite
+        bad_tag = bad_partner = -1
+        bad_what = 0
         for i in range(lo, hi):
             ti = typeid[i]
             vix = vel[i, 0]
@@ -361,13 +391,21 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                 forces[j, 0] -= fx
                 forces[j, 1] -= fy
                 forces[j, 2] -= fz
+            # blow-up check, one test per row (a NaN or inf pair force of row i makes its
+            # sum non-finite; a pair at r = 0 gives 0 * inf = NaN); diagnosed off the hot path
+            if not (math.isfinite(fix + fiy + fiz)
+                    and math.isfinite(pos[i, 0] + pos[i, 1] + pos[i, 2])):
+                n_bad += 1
+                if bad_tag < 0:
+                    bad_tag = tag_i
+                    bad_what, bad_partner = diagnose_row(i, pos, tags, hit_j, hit_d, nh)
             forces[i, 0] += fix
             forces[i, 1] += fiy
             forces[i, 2] += fiz
             if DPDE:
                 deps[i] += rate_i
         return (energy, laplacian, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz,
-                n_invalid, first_tag)
+                n_invalid, first_tag, n_bad, bad_tag, bad_partner, bad_what)
 
     # measured (one thread, N = 24 000, threaded kernel): the conservative-only loop is 1.5x
     # faster as a plain call than inlined (4.3 vs 6.6 ms), the loop with the DPD noise 1.3x
@@ -387,7 +425,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         c0 = task_cells[t, 0]
         c1 = task_cells[t, 1]
         (e, lap, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz, n_invalid,
-         first_tag) = _rows(cell_start[c0], cell_start[c1], geo, fields, pairs, cons, thermo,
+         first_tag, n_bad, bad_tag, bad_partner, bad_what) = _rows(cell_start[c0], cell_start[c1], geo, fields, pairs, cons, thermo,
                             key, dpde, want_laplacian, out)
         part[t, 0] = e
         part[t, 1] = lap
@@ -405,6 +443,10 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         part[t, 13] = tyz
         ipart[t, 0] = n_invalid
         ipart[t, 1] = first_tag
+        ipart[t, 2] = n_bad
+        ipart[t, 3] = bad_tag
+        ipart[t, 4] = bad_partner
+        ipart[t, 5] = bad_what
 
     @nb.njit(inline="always")
     def _pair_loop(geo, fields, nlist, cons, thermo, key, dpde, want_laplacian, out):
@@ -439,8 +481,9 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         want_laplacian : bool
             Whether to sum the Laplacian of the potential energy.
         out : tuple
-            ``(forces, virial)``: forces (N, 3); ``virial`` (2, 6): ``[conservative, all]``
-            virial sums ``(xx, yy, zz, xy, xz, yz)``.
+            ``(forces, virial, flags)``: forces (N, 3); ``virial`` (2, 6): ``[conservative,
+            all]`` virial sums ``(xx, yy, zz, xy, xz, yz)``; ``flags`` (NFLAGS,) int64: the
+            blow-up flags ``FL_*`` (overwritten; :func:`blowup_error` reads them).
 
         Returns
         -------
@@ -453,7 +496,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         cell_start, task_cells, colour_start = schedule
         pairs = (nbr, count)
         cells = (cell_start, task_cells)
-        forces, virial = out
+        forces, virial, flags = out
         deps = dpde[5]
         counters = dpde[6]
         ntask = task_cells.shape[0]
@@ -461,7 +504,7 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         if DPDE:
             deps[:] = 0.0
         part = np.zeros((ntask, 14))
-        ipart = np.zeros((ntask, 2), np.int64)
+        ipart = np.zeros((ntask, 6), np.int64)
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
                 _task(t, part, ipart, cells, geo, fields, pairs, cons, thermo, key, dpde,
@@ -472,6 +515,9 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         tot = np.zeros(12)
         n_invalid = 0
         first_tag = counters[CNT_FIRST_TAG]
+        flags[FL_BAD_ROWS] = 0
+        flags[FL_TAG] = flags[FL_PARTNER] = -1
+        flags[FL_WHAT] = 0
         for t in range(ntask):
             energy += part[t, 0]
             laplacian += part[t, 1]
@@ -480,6 +526,12 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
             n_invalid += ipart[t, 0]
             if first_tag < 0:
                 first_tag = ipart[t, 1]
+            if ipart[t, 2] > 0:
+                if flags[FL_BAD_ROWS] == 0:
+                    flags[FL_TAG] = ipart[t, 3]
+                    flags[FL_PARTNER] = ipart[t, 4]
+                    flags[FL_WHAT] = ipart[t, 5]
+                flags[FL_BAD_ROWS] += ipart[t, 2]
         if DPDE:
             counters[CNT_INVALID] += n_invalid
             counters[CNT_FIRST_TAG] = first_tag
@@ -577,7 +629,7 @@ def _groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm
 
 def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                 with_thermostat, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                schedule):
+                schedule, flags=None):
     """Accumulate pair forces into ``forces`` (zeroed here); return ``(energy, laplacian)``.
 
     The loop body (:func:`_pair_loop_factory`) is compiled with compile-time constants for
@@ -590,16 +642,21 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
     :func:`pair_forces_parallel` gives the same bits on threads. See
     :func:`_pair_loop_factory` for the parameters (this entry takes them flat, as its
     callers hold them, and groups them for the kernel).
+
+    ``flags`` (optional, ``(NFLAGS,)`` int64) receives the blow-up flags ``FL_*``: rows
+    whose position or summed pair force is NaN or infinite (e.g. two particles at
+    ``r = 0``); :func:`blowup_error` turns them into a :class:`~dissipy.SimulationError`.
+    The kernel never raises.
     """
     return _dpd_kernel(_style_hint(styles), bool(with_thermostat), False)(
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  th, dt, seed, step, gaussian, schedule),
-        bool(want_laplacian), (forces, virial))
+        bool(want_laplacian), (forces, virial, _flags(flags)))
 
 
 def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
                          tables, with_thermostat, th, dt, seed, step, gaussian, want_laplacian,
-                         forces, virial, schedule):
+                         forces, virial, schedule, flags=None):
     """:func:`pair_forces` with the tasks of each colour on numba threads (same result).
 
     ``schedule`` is required and must come from a coloured grid
@@ -608,7 +665,12 @@ def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq
     return _dpd_kernel(_style_hint(styles), bool(with_thermostat), True)(
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  th, dt, seed, step, gaussian, schedule),
-        bool(want_laplacian), (forces, virial))
+        bool(want_laplacian), (forces, virial, _flags(flags)))
+
+
+def _flags(flags):
+    """The kernels' ``flags`` output: the caller's array, or a scratch one."""
+    return np.zeros(NFLAGS, np.int64) if flags is None else flags
 
 
 def _dpde_style_hint(styles):
@@ -617,7 +679,7 @@ def _dpde_style_hint(styles):
 
 def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
                      prm, tables, de, eps, law_kind, law_row, law_table, dt, seed, step,
-                     gaussian, forces, virial, deps, counters, schedule):
+                     gaussian, forces, virial, deps, counters, schedule, flags=None):
     """Conservative + DPDE dissipative/random forces, and the heating rates ``deps``.
 
     As :func:`pair_forces` with the thermostat on, but ``de`` holds DPDE rows
@@ -625,20 +687,22 @@ def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, 
     energies ``eps`` through the state laws, and ``deps`` (N,) receives ``d eps_i/dt``
     (zeroed here). Noise: ``STREAM_DPDE_MECH`` (and ``STREAM_DPDE_COND``, oriented to act on
     the lower tag) at level ``step``. A pair with an invalid internal temperature is skipped
-    and counted in ``counters[CNT_INVALID]``. ``schedule``: as :func:`pair_forces`.
+    and counted in ``counters[CNT_INVALID]``. ``schedule``, ``flags``: as :func:`pair_forces`.
     """
     return _dpde_kernel(_dpde_style_hint(styles), False)(
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  de, dt, seed, step, gaussian, schedule),
-        (inv_mass, eps, law_kind, law_row, law_table, deps, counters), (forces, virial))
+        (inv_mass, eps, law_kind, law_row, law_table, deps, counters),
+        (forces, virial, _flags(flags)))
 
 
 def pair_forces_dpde_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
                               cut_sq, styles, prm, tables, de, eps, law_kind, law_row,
                               law_table, dt, seed, step, gaussian, forces, virial, deps,
-                              counters, schedule):
+                              counters, schedule, flags=None):
     """:func:`pair_forces_dpde` with the tasks of each colour on numba threads (same result)."""
     return _dpde_kernel(_dpde_style_hint(styles), True)(
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  de, dt, seed, step, gaussian, schedule),
-        (inv_mass, eps, law_kind, law_row, law_table, deps, counters), (forces, virial))
+        (inv_mass, eps, law_kind, law_row, law_table, deps, counters),
+        (forces, virial, _flags(flags)))

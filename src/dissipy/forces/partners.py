@@ -7,6 +7,8 @@ branch-free (every candidate is written, the count advances only for a hit), whi
 the unpredictable cut-off branch from the pair loop.
 """
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -61,3 +63,29 @@ def squared_cutoffs(rows, slot):
         for b in range(nt):
             out[a, b] = rows[a, b, slot] * rows[a, b, slot]
     return out
+
+
+#: the blow-up flags a pair loop (force loop or sweep) writes into ``flags`` (``int64``,
+#: ``NFLAGS``; reset by each call): the number of rows whose position or summed pair force
+#: (sweep: velocity) is NaN or infinite, the tag of the first (in pair order), the tag of
+#: its partner at ``r = 0`` (-1 if none) and what happened there (``BAD_*``)
+FL_BAD_ROWS, FL_TAG, FL_PARTNER, FL_WHAT = range(4)
+NFLAGS = 4
+#: what happened at the first bad row (``flags[FL_WHAT]``)
+BAD_COINCIDENT = 1  # a partner at r = 0: the pair force has no direction
+BAD_POSITION = 2    # the particle's position is NaN or infinite
+BAD_FORCE = 3       # a pair force (or a sweep's velocity) is NaN or infinite
+
+
+@nb.njit(cache=True, error_model="numpy")
+def diagnose_row(i, pos, tags, hit_j, hit_d, nh):
+    """``(BAD_*, partner tag)`` of row ``i``, whose summed pair force (or velocity, in a
+    sweep) or position is not finite; ``hit_j``, ``hit_d``, ``nh``: its gathered partners
+    (the cold path of the pair loops: a plain call)."""
+    if not (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1])
+            and math.isfinite(pos[i, 2])):
+        return BAD_POSITION, -1
+    for h in range(nh):
+        if hit_d[3, h] == 0.0:
+            return BAD_COINCIDENT, tags[hit_j[h]]
+    return BAD_FORCE, -1

@@ -48,7 +48,8 @@ from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CN
                         metropolis_mech_pair, ssa_mech_pair, valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA, DE_SIGMA, DE_SIGMA_PERP
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
-from .partners import gather_partners, squared_cutoffs
+from .partners import (FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS, diagnose_row,
+                       gather_partners, squared_cutoffs)
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
@@ -200,6 +201,9 @@ def _sweep_factory(SCHEME, PERP=False):
         # DPDE counters, kept in registers
         n_mech = n_mech_rej = n_mech_neg = n_cond = n_cond_rej = n_cond_neg = n_invalid = 0
         first_tag = -1
+        n_bad = 0  # rows whose position or velocity is NaN or infinite after their pairs
+        bad_tag = bad_partner = -1
+        bad_what = 0
         for i in range(lo, hi):
             ti = typeid[i]
             mi = inv_mass[i]
@@ -341,7 +345,15 @@ def _sweep_factory(SCHEME, PERP=False):
             vel[i, 2] = viz
             if SCHEME >= DPDE_SSA:
                 eps[i] = eps_i
-        return n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid, first_tag
+            # blow-up check, one test per row (a pair at r = 0 gives a NaN impulse)
+            if not (math.isfinite(vix + viy + viz)
+                    and math.isfinite(pos[i, 0] + pos[i, 1] + pos[i, 2])):
+                n_bad += 1
+                if bad_tag < 0:
+                    bad_tag = tag_i
+                    bad_what, bad_partner = diagnose_row(i, pos, tags, hit_j, hit_d, nh)
+        return (n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid,
+                first_tag, n_bad, bad_tag, bad_partner, bad_what)
 
     @nb.njit(inline="always")
     def _task(t, ipart, cells, geo, fields, pairs, params, key, dpde):
@@ -351,20 +363,21 @@ def _sweep_factory(SCHEME, PERP=False):
         cell_start, task_cells = cells
         cnt = _rows(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]], geo, fields,
                     pairs, params, key, dpde)
-        for k in range(8):
+        for k in range(12):
             ipart[t, k] = cnt[k]
 
     @nb.njit(inline="always")
-    def _sweep(geo, fields, nlist, params, key, dpde, counters):
+    def _sweep(geo, fields, nlist, params, key, dpde, counters, flags):
         """The sweep over the colours and tasks of ``nlist``'s schedule; the groups as in
-        :func:`_sweep_factory`, ``counters`` (NCOUNTERS,) int64 accumulated (DPDE)."""
+        :func:`_sweep_factory`, ``counters`` (NCOUNTERS,) int64 accumulated (DPDE),
+        ``flags`` (NFLAGS,) int64 the blow-up flags (:mod:`.partners`, overwritten)."""
         # (numba's parallel loops take flat tuples only: the schedule is unpacked here)
         nbr, count, schedule = nlist
         cell_start, task_cells, colour_start = schedule
         pairs = (nbr, count)
         cells = (cell_start, task_cells)
         ntask = task_cells.shape[0]
-        ipart = np.zeros((ntask, 8), np.int64)
+        ipart = np.zeros((ntask, 12), np.int64)
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
                 _task(t, ipart, cells, geo, fields, pairs, params, key, dpde)
@@ -382,6 +395,16 @@ def _sweep_factory(SCHEME, PERP=False):
                 if first_tag < 0:
                     first_tag = ipart[t, 7]
             counters[CNT_FIRST_TAG] = first_tag
+        flags[FL_BAD_ROWS] = 0
+        flags[FL_TAG] = flags[FL_PARTNER] = -1
+        flags[FL_WHAT] = 0
+        for t in range(ntask):
+            if ipart[t, 8] > 0:
+                if flags[FL_BAD_ROWS] == 0:
+                    flags[FL_TAG] = ipart[t, 9]
+                    flags[FL_PARTNER] = ipart[t, 10]
+                    flags[FL_WHAT] = ipart[t, 11]
+                flags[FL_BAD_ROWS] += ipart[t, 8]
 
     return _sweep
 
@@ -405,7 +428,7 @@ def _fd_kernel(scheme, perp, threaded):
     """
     SCHEME, PERP, THREADED = scheme, perp, threaded
 
-    def fd_sweep_kernel(geo, fields, nlist, params, key):
+    def fd_sweep_kernel(geo, fields, nlist, params, key, flags):
         # DPDE arrays are not used by the DPD schemes (their code folds away)
         cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
         dpde = (np.zeros(1), np.zeros(1, np.int64), np.zeros((1, NLAW)),
@@ -414,14 +437,14 @@ def _fd_kernel(scheme, perp, threaded):
         th, kT, dt = params
         if SCHEME == SHARDLOW_S1:
             if PERP:
-                _SW_S1_PERP(geo, fields, nlist, (th, kT, dt, True), key, dpde, counters)
+                _SW_S1_PERP(geo, fields, nlist, (th, kT, dt, True), key, dpde, counters, flags)
             else:
-                _SW_S1(geo, fields, nlist, (th, kT, dt, False), key, dpde, counters)
+                _SW_S1(geo, fields, nlist, (th, kT, dt, False), key, dpde, counters, flags)
         else:
             if PERP:
-                _SW_OU_PERP(geo, fields, nlist, (th, kT, dt, True), key, dpde, counters)
+                _SW_OU_PERP(geo, fields, nlist, (th, kT, dt, True), key, dpde, counters, flags)
             else:
-                _SW_OU(geo, fields, nlist, (th, kT, dt, False), key, dpde, counters)
+                _SW_OU(geo, fields, nlist, (th, kT, dt, False), key, dpde, counters, flags)
 
     return specialised(fd_sweep_kernel, threaded)
 
@@ -437,7 +460,7 @@ def _fd_arguments(th, scheme, second_half):
 
 
 def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-             seed, step, gaussian, scheme, second_half, schedule):
+             seed, step, gaussian, scheme, second_half, schedule, flags=None):
     """Apply one fluctuation/dissipation step of length ``dt`` to every pair, in order.
 
     The noise stream is ``STREAM_SHARDLOW`` (S1) or ``STREAM_PETERS`` (exact OU); with
@@ -452,15 +475,21 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
     ``schedule`` is the list's ``(cell_start, task_cells, colour_start)``
     (:attr:`dissipy.neighbor.verlet.NeighborList.schedule`): the pair order (module
     docstring). Serial; :func:`fd_sweep_parallel` gives the same bits.
+
+    ``flags`` (optional, ``(NFLAGS,)`` int64) receives the blow-up flags of
+    :mod:`.partners` (rows whose velocity or position is NaN or infinite after their pairs,
+    e.g. a pair at ``r = 0``); :func:`dissipy.forces.driver.blowup_error` reads them. The
+    kernel never raises.
     """
     perp, stream = _fd_arguments(th, scheme, second_half)
     _fd_kernel(int(scheme), perp, False)(
         (pos, L, periodic), (vel, inv_mass, typeid, tags), (nbr, count, schedule),
-        (th, float(kT), float(dt)), (seed, stream, step, bool(gaussian)))
+        (th, float(kT), float(dt)), (seed, stream, step, bool(gaussian)),
+        np.zeros(NFLAGS, np.int64) if flags is None else flags)
 
 
 def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, dt,
-                      seed, step, gaussian, scheme, second_half, schedule):
+                      seed, step, gaussian, scheme, second_half, schedule, flags=None):
     """:func:`fd_sweep` with the tasks of each colour on numba threads (same result).
 
     ``schedule`` is required and must come from a coloured grid
@@ -469,7 +498,8 @@ def fd_sweep_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
     perp, stream = _fd_arguments(th, scheme, second_half)
     _fd_kernel(int(scheme), perp, True)(
         (pos, L, periodic), (vel, inv_mass, typeid, tags), (nbr, count, schedule),
-        (th, float(kT), float(dt)), (seed, stream, step, bool(gaussian)))
+        (th, float(kT), float(dt)), (seed, stream, step, bool(gaussian)),
+        np.zeros(NFLAGS, np.int64) if flags is None else flags)
 
 
 @functools.cache
@@ -486,10 +516,11 @@ def _dpde_kernel(scheme, threaded):
         params = (de, 1.0, dt, with_perp)  # kT: unused by the DPDE loops
         seed, step, gaussian = key
         noise = (seed, STREAM_DPDE_MECH, step, gaussian)
+        flags = np.zeros(NFLAGS, np.int64)  # (the DPDE schemes report through counters)
         if SCHEME == DPDE_SSA:
-            _SW_SSA(geo, fields, nlist, params, noise, dpde, counters)
+            _SW_SSA(geo, fields, nlist, params, noise, dpde, counters, flags)
         else:
-            _SW_METROPOLIS(geo, fields, nlist, params, noise, dpde, counters)
+            _SW_METROPOLIS(geo, fields, nlist, params, noise, dpde, counters, flags)
 
     return specialised(dpde_sweep_kernel, threaded)
 
