@@ -1,7 +1,7 @@
 """Numerical blow-ups end in a SimulationError (with a kind and a step), never a raw exception.
 
-The pair kernels never raise: they flag rows whose summed pair force or position is NaN or
-infinite (two particles at r = 0 give 0 * inf = NaN), and :class:`dissipy.Simulation` turns
+The pair kernels never raise: they flag particles whose force (sweeps: velocity) or position
+is NaN or infinite (two particles at r = 0 give 0 * inf = NaN), and :class:`dissipy.Simulation` turns
 the flags into :class:`dissipy.SimulationError`; the sweeps and the state checks already
 report theirs. One blow-up per integrator family, the flags of the public
 :func:`dissipy.forces.driver.pair_forces` on hand-made pairs, and the command line.
@@ -27,8 +27,11 @@ from dissipy.forces.driver import (
     NFLAGS,
     blowup_error,
     pair_forces,
+    pair_forces_parallel,
     row_order,
 )
+from dissipy.forces.sweep import SHARDLOW_S1, fd_sweep, fd_sweep_parallel
+from dissipy.neighbor.verlet import NeighborList
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -72,16 +75,17 @@ def test_a_normal_pair_gives_the_soft_force_and_no_flag():
 
 
 def test_a_pair_at_zero_distance_is_flagged_with_its_tags():
-    forces, _, flags = _pair_call([[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [2.0, 1.0, 1.0]])
-    assert flags[FL_BAD_ROWS] == 1
+    forces, _, flags = _pair_call([[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.5, 1.0, 1.0]])
+    assert flags[FL_BAD_ROWS] == 2          # both particles of the pair (NaN forces)
     assert flags[FL_WHAT] == BAD_COINCIDENT
     assert (flags[FL_TAG], flags[FL_PARTNER]) == (10, 11)
-    assert np.isnan(forces[:2]).any()
+    assert np.isnan(forces[:2]).all() and np.isfinite(forces[2]).all()
     err = blowup_error(flags, 7)
     assert isinstance(err, dp.SimulationError)
     assert (err.kind, err.step) == ("force", 7)
     assert "force" in SIMULATION_ERROR_KINDS
     assert "tag 10 and tag 11 are at the same position" in str(err)
+    assert "(1 more particle(s) affected)" in str(err)
     assert str(err).startswith("step 7: ")
 
 
@@ -91,6 +95,41 @@ def test_a_nan_position_is_flagged():
     assert (flags[FL_WHAT], flags[FL_TAG]) == (BAD_POSITION, 11)
     err = blowup_error(flags, 2)
     assert err.kind == "nan" and "position of particle tag 11" in str(err)
+
+
+def test_the_threaded_kernels_flag_the_same_pair():
+    """Large runs take the threaded force loop and sweep: same flags as the serial ones."""
+    box = dp.Box.cubic(8.0)
+    s = dp.random_state(box, density=3.0, types=["A"], temperature=1.0, seed=1)
+    s.positions[7] = s.positions[3]
+    nl = NeighborList(1.0, 0.4)
+    nl.build(s, box, 0)
+    assert nl.colourable
+    soft = dp.forces.SoftRepulsion()
+    soft.params[("A", "A")] = {"a": 25.0, "r_cut": 1.0}
+    th = dp.forces.DPDThermostat(kT=1.0)
+    th.params[("A", "A")] = {"gamma": 4.5, "r_cut": 1.0}
+    prm, rows = soft.compile(["A"])[None], th.compile(["A"])
+    found = []
+    for kernel in (pair_forces, pair_forces_parallel):
+        flags = np.zeros(NFLAGS, np.int64)
+        kernel(s.positions, s.velocities, s.typeid, s.tags, box.L, box.periodic_array, nl.nbr,
+               nl.count, np.ones((1, 1)), np.array([soft.style_id], np.int64), prm,
+               soft.tables(), True, rows, 0.04, 3, 5, True, False, np.zeros((s.n, 3)),
+               np.zeros((2, 6)), nl.schedule, flags)
+        found.append(flags.tolist())
+    for sweep in (fd_sweep, fd_sweep_parallel):
+        flags = np.zeros(NFLAGS, np.int64)
+        sweep(s.positions, s.velocities.copy(), 1.0 / s.masses, s.typeid, s.tags, box.L,
+              box.periodic_array, nl.nbr, nl.count, rows, 1.0, 0.04, 3, 5, True, SHARDLOW_S1,
+              False, nl.schedule, flags)
+        found.append(flags.tolist())
+    assert found[0][FL_WHAT] == BAD_COINCIDENT
+    assert sorted(found[0][FL_TAG:FL_PARTNER + 1]) == [3, 7]
+    assert found[0][FL_BAD_ROWS] >= 1
+    assert found[1] == found[0]
+    assert found[3] == found[2] and found[2][FL_WHAT] == BAD_COINCIDENT
+    assert sorted(found[2][FL_TAG:FL_PARTNER + 1]) == [3, 7]
 
 
 def _soft_sim(integrator, state_seed=1):

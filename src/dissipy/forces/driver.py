@@ -58,7 +58,7 @@ from .dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, NCOUNTERS, force_pair,
                         valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA
 from .partners import (BAD_COINCIDENT, BAD_POSITION, FL_BAD_ROWS, FL_PARTNER, FL_TAG,
-                       FL_WHAT, NFLAGS, diagnose_row, gather_partners)
+                       FL_WHAT, NFLAGS, gather_partners, scan_rows)
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
@@ -300,9 +300,8 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         inv_sqrt_dt = 1.0 / math.sqrt(dt) if THERMOSTAT else 0.0
         n_invalid = 0
         first_tag = -1
-        n_bad = 0  # rows whose position or summed pair force is NaN or infinite
-        bad_tag = bad_partner = -1
-        bad_what = 0
+        # blow-up sentinel: the sum of every row's force and position (NaN or inf if one is)
+        check = 0.0
         for i in range(lo, hi):
             ti = typeid[i]
             vix = vel[i, 0]
@@ -391,19 +390,17 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
                 forces[j, 0] -= fx
                 forces[j, 1] -= fy
                 forces[j, 2] -= fz
-            # blow-up check, one test per row (a NaN or inf pair force of row i makes its
-            # sum non-finite; a pair at r = 0 gives 0 * inf = NaN); diagnosed off the hot path
-            if not (math.isfinite(fix + fiy + fiz)
-                    and math.isfinite(pos[i, 0] + pos[i, 1] + pos[i, 2])):
-                n_bad += 1
-                if bad_tag < 0:
-                    bad_tag = tag_i
-                    bad_what, bad_partner = diagnose_row(i, pos, tags, hit_j, hit_d, nh)
+            # (a pair at r = 0 gives 0 * inf = NaN)
+            check += (fix + fiy + fiz) + (pos[i, 0] + pos[i, 1] + pos[i, 2])
             forces[i, 0] += fix
             forces[i, 1] += fiy
             forces[i, 2] += fiz
             if DPDE:
                 deps[i] += rate_i
+        n_bad = bad_tag = bad_partner = bad_what = 0
+        if not math.isfinite(check):  # cold: find the rows (their forces are final here)
+            n_bad, bad_tag, bad_partner, bad_what = scan_rows(lo, hi, pos, forces, typeid, tags,
+                                                              nbr, count, cut_sq, L, periodic)
         return (energy, laplacian, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz,
                 n_invalid, first_tag, n_bad, bad_tag, bad_partner, bad_what)
 
@@ -425,8 +422,9 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         c0 = task_cells[t, 0]
         c1 = task_cells[t, 1]
         (e, lap, cxx, cyy, czz, cxy, cxz, cyz, txx, tyy, tzz, txy, txz, tyz, n_invalid,
-         first_tag, n_bad, bad_tag, bad_partner, bad_what) = _rows(cell_start[c0], cell_start[c1], geo, fields, pairs, cons, thermo,
-                            key, dpde, want_laplacian, out)
+         first_tag, n_bad, bad_tag, bad_partner, bad_what) = _rows(
+            cell_start[c0], cell_start[c1], geo, fields, pairs, cons, thermo, key, dpde,
+            want_laplacian, out)
         part[t, 0] = e
         part[t, 1] = lap
         part[t, 2] = cxx
@@ -643,9 +641,10 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
     :func:`_pair_loop_factory` for the parameters (this entry takes them flat, as its
     callers hold them, and groups them for the kernel).
 
-    ``flags`` (optional, ``(NFLAGS,)`` int64) receives the blow-up flags ``FL_*``: rows
-    whose position or summed pair force is NaN or infinite (e.g. two particles at
-    ``r = 0``); :func:`blowup_error` turns them into a :class:`~dissipy.SimulationError`.
+    ``flags`` (optional, ``(NFLAGS,)`` int64) receives the blow-up flags ``FL_*`` of
+    :mod:`.partners`: particles found with a NaN or infinite force or position (e.g. two
+    particles at ``r = 0``); :func:`blowup_error` turns them into a
+    :class:`~dissipy.SimulationError`.
     The kernel never raises.
     """
     return _dpd_kernel(_style_hint(styles), bool(with_thermostat), False)(

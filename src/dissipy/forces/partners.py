@@ -66,26 +66,52 @@ def squared_cutoffs(rows, slot):
 
 
 #: the blow-up flags a pair loop (force loop or sweep) writes into ``flags`` (``int64``,
-#: ``NFLAGS``; reset by each call): the number of rows whose position or summed pair force
-#: (sweep: velocity) is NaN or infinite, the tag of the first (in pair order), the tag of
-#: its partner at ``r = 0`` (-1 if none) and what happened there (``BAD_*``)
+#: ``NFLAGS``; reset by each call): the number of particles found with a NaN or infinite
+#: position or force (sweep: velocity; each task checks its rows when it ends), the tag of
+#: the first (in pair order), the tag of its partner at ``r = 0`` (-1 if none) and what
+#: happened there (``BAD_*``)
 FL_BAD_ROWS, FL_TAG, FL_PARTNER, FL_WHAT = range(4)
 NFLAGS = 4
-#: what happened at the first bad row (``flags[FL_WHAT]``)
+#: what happened at the first bad particle (``flags[FL_WHAT]``)
 BAD_COINCIDENT = 1  # a partner at r = 0: the pair force has no direction
 BAD_POSITION = 2    # the particle's position is NaN or infinite
 BAD_FORCE = 3       # a pair force (or a sweep's velocity) is NaN or infinite
 
 
 @nb.njit(cache=True, error_model="numpy")
-def diagnose_row(i, pos, tags, hit_j, hit_d, nh):
-    """``(BAD_*, partner tag)`` of row ``i``, whose summed pair force (or velocity, in a
-    sweep) or position is not finite; ``hit_j``, ``hit_d``, ``nh``: its gathered partners
-    (the cold path of the pair loops: a plain call)."""
-    if not (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1])
-            and math.isfinite(pos[i, 2])):
-        return BAD_POSITION, -1
-    for h in range(nh):
-        if hit_d[3, h] == 0.0:
-            return BAD_COINCIDENT, tags[hit_j[h]]
-    return BAD_FORCE, -1
+def scan_rows(lo, hi, pos, vec, typeid, tags, nbr, count, cut_sq, L, periodic):
+    """The blow-up flags of rows ``lo`` to ``hi - 1``: ``(number of rows whose position or
+    ``vec`` row (forces, or a sweep's velocities) is not finite, tag, partner tag, BAD_*)``.
+
+    The reported row is the first bad one with a listed partner at ``r = 0`` (the cause: its
+    NaN spreads to its partners' forces, and in a sweep further on), else the first bad row
+    (partner -1). The cold path of the pair loops: they sum every row's force (velocity) and
+    position into one number per task, branch-free, and call this only when that sum is not
+    finite.
+    """
+    cap = nbr.shape[1]
+    hit_j = np.empty(cap, np.int64)
+    hit_d = np.empty((4, cap))
+    n_bad = 0
+    tag = partner = -1
+    what = 0
+    for i in range(lo, hi):
+        pos_ok = (math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1])
+                  and math.isfinite(pos[i, 2]))
+        if pos_ok and math.isfinite(vec[i, 0] + vec[i, 1] + vec[i, 2]):
+            continue
+        n_bad += 1
+        if what == BAD_COINCIDENT:
+            continue
+        if not pos_ok:
+            if tag < 0:
+                tag, what = tags[i], BAD_POSITION
+            continue
+        nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
+        for h in range(nh):
+            if hit_d[3, h] == 0.0:
+                tag, partner, what = tags[i], tags[hit_j[h]], BAD_COINCIDENT
+                break
+        if tag < 0:
+            tag, what = tags[i], BAD_FORCE
+    return n_bad, tag, partner, what

@@ -48,8 +48,8 @@ from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CN
                         metropolis_mech_pair, ssa_mech_pair, valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA, DE_SIGMA, DE_SIGMA_PERP
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
-from .partners import (FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS, diagnose_row,
-                       gather_partners, squared_cutoffs)
+from .partners import (FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS, gather_partners,
+                       scan_rows, squared_cutoffs)
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
@@ -201,9 +201,8 @@ def _sweep_factory(SCHEME, PERP=False):
         # DPDE counters, kept in registers
         n_mech = n_mech_rej = n_mech_neg = n_cond = n_cond_rej = n_cond_neg = n_invalid = 0
         first_tag = -1
-        n_bad = 0  # rows whose position or velocity is NaN or infinite after their pairs
-        bad_tag = bad_partner = -1
-        bad_what = 0
+        # blow-up sentinel: the sum of every row's velocity and position (NaN or inf if one is)
+        check = 0.0
         for i in range(lo, hi):
             ti = typeid[i]
             mi = inv_mass[i]
@@ -345,13 +344,12 @@ def _sweep_factory(SCHEME, PERP=False):
             vel[i, 2] = viz
             if SCHEME >= DPDE_SSA:
                 eps[i] = eps_i
-            # blow-up check, one test per row (a pair at r = 0 gives a NaN impulse)
-            if not (math.isfinite(vix + viy + viz)
-                    and math.isfinite(pos[i, 0] + pos[i, 1] + pos[i, 2])):
-                n_bad += 1
-                if bad_tag < 0:
-                    bad_tag = tag_i
-                    bad_what, bad_partner = diagnose_row(i, pos, tags, hit_j, hit_d, nh)
+            # (a pair at r = 0 gives a NaN impulse)
+            check += (vix + viy + viz) + (pos[i, 0] + pos[i, 1] + pos[i, 2])
+        n_bad = bad_tag = bad_partner = bad_what = 0
+        if not math.isfinite(check):  # cold: find the rows (the task's velocities are final)
+            n_bad, bad_tag, bad_partner, bad_what = scan_rows(lo, hi, pos, vel, typeid, tags,
+                                                              nbr, count, cut_sq, L, periodic)
         return (n_mech, n_mech_rej, n_mech_neg, n_cond, n_cond_rej, n_cond_neg, n_invalid,
                 first_tag, n_bad, bad_tag, bad_partner, bad_what)
 
@@ -477,8 +475,8 @@ def fd_sweep(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, th, kT, 
     docstring). Serial; :func:`fd_sweep_parallel` gives the same bits.
 
     ``flags`` (optional, ``(NFLAGS,)`` int64) receives the blow-up flags of
-    :mod:`.partners` (rows whose velocity or position is NaN or infinite after their pairs,
-    e.g. a pair at ``r = 0``); :func:`dissipy.forces.driver.blowup_error` reads them. The
+    :mod:`.partners` (particles found with a NaN or infinite velocity or position, e.g.
+    after a pair at ``r = 0``); :func:`dissipy.forces.driver.blowup_error` reads them. The
     kernel never raises.
     """
     perp, stream = _fd_arguments(th, scheme, second_half)
