@@ -113,11 +113,12 @@ def test_nan_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path):
     r, _ = _runner_with_hook(GROOT, tmp_path / "o", ["run.steps=60"] + EVERY, hook)
     result = r.run()
     assert result.exit_code == 1
-    assert "step 25" in result.message and "NaN" in result.message
+    # the next step's Shardlow sweep meets the NaN velocity and flags it (kind "force")
+    assert "step 24" in result.message and "NaN" in result.message
     assert "what to try" in result.message and "step 20" in result.message
     assert read_checkpoint(tmp_path / "o" / "checkpoint.h5").step == 20
     steps = [row[0] for row in read_thermo(tmp_path / "o" / "thermo.csv")[2]]
-    assert steps[-1] == 25
+    assert steps[-1] == 23  # the state the failing step started from (NaN), for diagnosis
     with gsd.hoomd.open(tmp_path / "o" / "trajectory.gsd") as t:
         assert [f.configuration.step for f in t] == [0, 10, 20]
 
