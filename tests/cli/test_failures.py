@@ -42,6 +42,13 @@ def _cmd(*args):
     return [sys.executable, "-m", "dissipy.cli.main", *map(str, args)]
 
 
+def _default_sigint():
+    """In the child: SIGINT as in a terminal. A process started in the background of a
+    non-interactive shell (a CI job, ``nohup``) inherits SIGINT ignored, and Python keeps it
+    so: an interrupt test would then test nothing."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _same_end(a: Path, b: Path):
     """The two run folders end in the same state, bit for bit, with the same thermo rows."""
     ca, cb = read_checkpoint(a / "checkpoint.h5"), read_checkpoint(b / "checkpoint.h5")
@@ -193,7 +200,8 @@ def test_an_interrupt_during_equilibration_is_one_message(tmp_path, signum):
     d = tmp_path / "run"
     proc = subprocess.Popen(_cmd("run", DPDE, "-o", d, "--set",
                                  "system.fill.equilibrate_steps=200000"),
-                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
     lines = []
     for line in proc.stderr:  # progress lines: the equilibration has begun
         lines.append(line)
@@ -211,7 +219,8 @@ def test_an_interrupt_during_equilibration_is_one_message(tmp_path, signum):
 @pytest.mark.parametrize("delay", [0.1, 0.3, 0.6])
 def test_an_interrupt_during_start_up_is_one_message(tmp_path, delay):
     proc = subprocess.Popen(_cmd("run", GROOT, "-o", tmp_path / "run"),
-                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
