@@ -306,12 +306,7 @@ class GSDWriter(Writer):
                 self.record = StepRecord(steps)
                 mode = "r+"
         elif resume_step is not None:
-            lost = [s for s in (expected or []) if s <= resume_step]
-            if lost or expected is None:
-                what = (f"frames of steps {describe_steps(lost)} are lost" if lost else
-                        "the frames it held up to then are lost")
-                self.note(f"{self.path.name} was missing: started a new one; {what} (the "
-                          f"checkpoint is at step {resume_step})")
+            self.note_missing(expected, resume_step, "frames", "started a new one")
         self._traj = gsd.hoomd.open(str(self.path), mode)
         if mode == "w":
             umask_mode(self.path)

@@ -253,12 +253,7 @@ class ThermoWriter(Writer):
             self._file = open(self.path, "a", encoding="utf-8")
         else:
             if resume_step is not None:
-                lost = [s for s in (expected or []) if s <= resume_step]
-                if lost or expected is None:
-                    what = (f"rows of steps {describe_steps(lost)} are lost" if lost else
-                            "the rows it held up to then are lost")
-                    self.note(f"{self.path.name} was missing: recreated it; {what} (the "
-                              f"checkpoint is at step {resume_step})")
+                self.note_missing(expected, resume_step, "rows", "recreated it")
             self._file = open(self.path, "w", encoding="utf-8")
             record = json.dumps(units.describe())
             self._file.write(f"# dissipy {__version__} thermo; units = {units.name}; {record}\n")

@@ -117,6 +117,17 @@ class Writer(ABC):
         """Add ``text`` to :attr:`notes` (what :meth:`open` found and did)."""
         self.notes.append(text)
 
+    def note_missing(self, expected, resume_step, noun: str, done: str) -> None:
+        """The note of a file that a resumed run found missing: which of the ``expected``
+        steps (the checkpoint's record; ``None`` when it has none) up to ``resume_step`` are
+        lost. ``noun``: ``"rows"``, ``"frames"``; ``done``: what was done about it."""
+        lost = [s for s in (expected or []) if s <= resume_step]
+        if lost or expected is None:
+            what = (f"{noun} of steps {describe_steps(lost)} are lost" if lost else
+                    f"the {noun} it held up to then are lost")
+            self.note(f"{self.path.name} was missing: {done}; {what} (the checkpoint is at "
+                      f"step {resume_step})")
+
     def ensure_open(self) -> None:
         """Open with the defaults if :meth:`open` was not called (a writer used directly)."""
         if not self.is_open:

@@ -21,7 +21,7 @@ from ..analysis.thermo import has_internal_temperatures, internal_temperatures
 from .sections import EverySection
 from ..state.fields import FIELDS
 from .outdir import XYZ
-from .writer import (StepRecord, Writer, describe_steps, dropped_and_compared, register_writer,
+from .writer import (StepRecord, Writer, dropped_and_compared, register_writer,
                      saved_steps)
 
 _NAMES = {"positions": "pos", "velocities": "velo", "masses": "mass", "tags": "id",
@@ -89,12 +89,7 @@ class XYZWriter(Writer):
             self._file = open(self.path, "a", encoding="utf-8")
         else:
             if resume_step is not None:
-                lost = [s for s in (expected or []) if s <= resume_step]
-                if lost or expected is None:
-                    what = (f"frames of steps {describe_steps(lost)} are lost" if lost else
-                            "the frames it held up to then are lost")
-                    self.note(f"{self.path.name} was missing: started a new one; {what} (the "
-                              f"checkpoint is at step {resume_step})")
+                self.note_missing(expected, resume_step, "frames", "started a new one")
             self._file = open(self.path, "w", encoding="utf-8")
 
     def write(self, sim) -> None:
