@@ -70,10 +70,15 @@ class Simulation:
     modifiers : sequence of Modifier, optional
         Walls, pistons, reactions, energy controls (:mod:`dissipy.dynamics.modifiers`),
         applied in the order given.
+    domain : dissipy.parallel.Domain, optional
+        Split the run over MPI ranks (:mod:`dissipy.parallel`): every rank builds the same
+        simulation from the same whole state; from the first neighbour-list build on,
+        ``state`` holds the rank's particles and ghost copies, and the trajectory is the
+        single-process one bit for bit. None: one process.
     """
 
     def __init__(self, state: State, box: Box, forces=(), integrator=None, seed=None,
-                 skin: float = 0.4, topology=None, modifiers=()):
+                 skin: float = 0.4, topology=None, modifiers=(), domain=None):
         if not isinstance(state, State):
             raise InputError(f"state: expected a dissipy State, got {type(state).__name__}")
         if not isinstance(box, Box):
@@ -178,6 +183,11 @@ class Simulation:
         for m in self.modifiers:
             with _raised_by(m):
                 m.attach(self)
+        #: the MPI domain decomposition (dissipy.parallel.Domain), or None (one process)
+        self.domain = domain
+        if domain is not None:
+            domain.check_supported(self)
+            domain.attach(self)
         self.update_neighbors(force=True)
         integrator.initial_forces(self)
 
@@ -205,6 +215,12 @@ class Simulation:
         moved more than half the skin (the step every integrator takes after its drift)."""
         for m in self.modifiers:
             m.after_drift(self)
+        if self.domain is not None:
+            if not force and not self.domain.needs_rebuild(self):
+                return False
+            self.domain.rebuild(self, initial=self.nlist.reference is None)
+            self._rows_changed()
+            return True
         if not force and not self.nlist.needs_rebuild(self.state):
             return False
         self.nlist.build(self.state, self.box, self.step)
@@ -228,6 +244,13 @@ class Simulation:
         s = self.state
         with_th = bool(with_thermostat and self.integrator.thermostat is not None)
         th = self.integrator.thermostat
+        if self.domain is not None:
+            self.potential_energy, _ = self.domain.pair_forces(
+                self, velocities, with_th, s.forces, self.virial, self.force_flags)
+            self.virial_has_thermostat = with_th
+            if self.force_flags[0]:
+                raise blowup_error(self.force_flags, self._noise_step)
+            return
         kernel = pair_forces_parallel if self.nlist.threaded() else pair_forces
         self.potential_energy, _ = kernel(
             s.positions, velocities, s.typeid, s.tags, self.box.L, self.box.periodic_array,
@@ -285,7 +308,10 @@ class Simulation:
         self.state = state
         self.step = v.integer("step", step, minimum=0)
         self._noise_step = self.step if noise_step is None else int(noise_step)
-        self.nlist.restore(state, self.box, reference, capacity)
+        if self.domain is not None:  # this rank's rows of the whole saved state
+            self.domain.restore(self, state, reference, capacity)
+        else:
+            self.nlist.restore(state, self.box, reference, capacity)
         self._rows_changed()
         self.potential_energy = float(potential_energy)
         if virial is not None:
@@ -323,7 +349,10 @@ class Simulation:
     def check_finite(self):
         """Raise :class:`SimulationError` if positions or velocities are not finite."""
         s = self.state
-        if not (np.isfinite(s.velocities).all() and np.isfinite(s.positions).all()):
+        ok = bool(np.isfinite(s.velocities).all() and np.isfinite(s.positions).all())
+        if self.domain is not None:
+            ok = self.domain.check_finite(ok)
+        if not ok:
             raise SimulationError("positions or velocities became NaN or infinite; reduce the "
                                   "timestep or check the pair parameters", self.step, kind="nan")
 
@@ -334,5 +363,11 @@ class Simulation:
         return self.step * self.integrator.timestep
 
     def thermo(self) -> dict:
-        """Current observables (see :func:`dissipy.analysis.thermo.thermo_quantities`)."""
+        """Current observables (see :func:`dissipy.analysis.thermo.thermo_quantities`).
+
+        Distributed (``domain``): collective, the dict on rank 0 and None on the others.
+        """
+        if self.domain is not None:
+            view = self.domain.global_view(self)
+            return None if view is None else view.thermo()
         return thermo_mod.thermo_quantities(self)

@@ -51,6 +51,8 @@ def configurational_temperature(sim) -> float:
     """
     if not len(sim.forces):
         return float("nan")
+    if getattr(sim, "domain_t_conf", None) is not None:  # computed over all MPI ranks
+        return sim.domain_t_conf
     s = sim.state
     f = np.zeros_like(s.positions)
     virial = np.zeros((2, 6))

@@ -663,11 +663,13 @@ def max_temperature(cfg, sim, units: UnitSystem) -> float:
     return 10.0 * t0 if t0 > 0 else float("inf")
 
 
-def build_simulation(cfg, state=None, box=None, progress=None) -> Simulation:
+def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> Simulation:
     """A ready :class:`~dissipy.Simulation` for ``cfg``; ``state``/``box`` replace the fill.
 
     A given ``state`` is used as it is (a resumed run: for DPDE it holds its internal
-    energies already). ``progress`` reports the fill's equilibration, if any.
+    energies already). ``progress`` reports the fill's equilibration, if any. ``domain``
+    (:class:`dissipy.parallel.Domain`) splits the run over MPI ranks; every rank calls this
+    with the same input and builds the same whole state first.
 
     Raises
     ------
@@ -677,6 +679,9 @@ def build_simulation(cfg, state=None, box=None, progress=None) -> Simulation:
     if state is None:
         check_memory(cfg)  # before allocating: a run that cannot fit is refused
     if is_sdpd(cfg):
+        if domain is not None:
+            raise ConfigError([Problem("system.sdpd_fluid", "SDPD does not run on several "
+                                       "processes yet; run it on one process")], cfg.source)
         return _build_sdpd_simulation(cfg, state, box)
     units = UnitSystem(cfg.units)
     problems = []
@@ -699,7 +704,8 @@ def build_simulation(cfg, state=None, box=None, progress=None) -> Simulation:
     try:
         return Simulation(state, box, forces=forces, integrator=integrator, seed=seed,
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
-                          modifiers=modifiers)
+                          modifiers=modifiers, domain=domain)
     except (InputError, SimulationError) as exc:
-        where = simulation_error_key(exc, modifiers)
+        where = getattr(exc, "param", None) if domain is not None else None
+        where = where or simulation_error_key(exc, modifiers)
         raise ConfigError([Problem(where, str(exc))], cfg.source) from None

@@ -160,10 +160,15 @@ class _SweepThenVerlet(Integrator):
     def _sweep(self, sim, h, second_half):
         s = sim.state
         sweep = fd_sweep_parallel if sim.nlist.threaded() else fd_sweep
-        sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
-              sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.thermostat_params,
-              self.thermostat.kT, h, sim.seed, sim.step, self.thermostat.gaussian,
-              self.scheme, second_half, sim.nlist.schedule, sim.force_flags)
+        before = (s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+                  sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count,
+                  sim.thermostat_params, self.thermostat.kT, h, sim.seed, sim.step,
+                  self.thermostat.gaussian, self.scheme, second_half)
+        if sim.domain is not None:  # colour by colour, velocities exchanged after each
+            sim.domain.sweep(sim, sweep, before, (sim.force_flags,), [s.velocities],
+                             sim.force_flags, sim.step + 1)
+            return
+        sweep(*before, sim.nlist.schedule, sim.force_flags)
         if sim.force_flags[0]:  # a velocity became NaN or infinite (e.g. a pair at r = 0)
             raise blowup_error(sim.force_flags, sim.step + 1)
 

@@ -211,6 +211,50 @@ def _dpde_pair(v, e, chi, th, pair, inv_sqrt_dt, words, words_cond, key, tags, m
     return gx, gy, gz, rate + q, rate - q
 
 
+#: columns of the per-task partial sums of the force loop: energy, Laplacian, the 6 + 6
+#: virial entries (conservative, dissipative + random); and the integer ones: invalid DPDE
+#: pairs, their first tag, and the blow-up flags (rows, tag, partner, what)
+NPART, NIPART = 14, 6
+
+
+@nb.njit(cache=True)
+def reduce_task_parts(part, ipart, first_tag, flags, virial):
+    """Sum the per-task partial sums of a force loop in task order.
+
+    ``part`` (ntasks, NPART), ``ipart`` (ntasks, NIPART) as the loop leaves them (rows in
+    the schedule's task order; a distributed run gathers every rank's rows into that order
+    first, so the sums are the same bits on any number of ranks). Writes ``virial`` (2, 6)
+    and the blow-up ``flags`` (the first flagged task's particle, the count of all);
+    returns ``(energy, laplacian, n_invalid, first_tag)`` (``first_tag``: the given one if
+    set, else the first task's).
+    """
+    energy = 0.0
+    laplacian = 0.0
+    tot = np.zeros(12)
+    n_invalid = 0
+    flags[FL_BAD_ROWS] = 0
+    flags[FL_TAG] = flags[FL_PARTNER] = -1
+    flags[FL_WHAT] = 0
+    for t in range(part.shape[0]):
+        energy += part[t, 0]
+        laplacian += part[t, 1]
+        for k in range(12):
+            tot[k] += part[t, 2 + k]
+        n_invalid += ipart[t, 0]
+        if first_tag < 0:
+            first_tag = ipart[t, 1]
+        if ipart[t, 2] > 0:
+            if flags[FL_BAD_ROWS] == 0:
+                flags[FL_TAG] = ipart[t, 3]
+                flags[FL_PARTNER] = ipart[t, 4]
+                flags[FL_WHAT] = ipart[t, 5]
+            flags[FL_BAD_ROWS] += ipart[t, 2]
+    for k in range(6):
+        virial[0, k] = tot[k]
+        virial[1, k] = tot[k] + tot[6 + k]
+    return energy, laplacian, n_invalid, first_tag
+
+
 def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     """The generic pair loop, specialised on closure constants.
 
@@ -238,7 +282,9 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
     * ``key = (seed, step, gaussian)``: the noise key (the loop adds the stream);
     * ``dpde = (inv_mass, eps, law_kind, law_row, law_table, deps, counters)``: DPDE fields,
       state laws and outputs (read, and ``deps``, ``counters`` written, only when ``DPDE``);
-    * ``out = (forces, virial, flags)``: outputs (``flags``: the blow-up flags ``FL_*``).
+    * ``out = (forces, virial, flags, part, ipart, zero)``: outputs (``flags``: the blow-up
+      flags ``FL_*``; ``part``/``ipart``: per-task partial sums; ``zero``: zero the forces
+      first).
 
     An array written in a ``prange`` body must not come from a tuple built in the kernel:
     numba's parallel passes do not see that the tuple's element is the array, and drop the
@@ -480,9 +526,14 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         want_laplacian : bool
             Whether to sum the Laplacian of the potential energy.
         out : tuple
-            ``(forces, virial, flags)``: forces (N, 3); ``virial`` (2, 6): ``[conservative,
-            all]`` virial sums ``(xx, yy, zz, xy, xz, yz)``; ``flags`` (NFLAGS,) int64: the
-            blow-up flags ``FL_*`` (overwritten; :func:`blowup_error` reads them).
+            ``(forces, virial, flags, part, ipart, zero)``: forces (N, 3); ``virial``
+            (2, 6): ``[conservative, all]`` virial sums ``(xx, yy, zz, xy, xz, yz)``;
+            ``flags`` (NFLAGS,) int64: the blow-up flags ``FL_*`` (overwritten;
+            :func:`blowup_error` reads them); ``part`` (ntasks, NPART) and ``ipart``
+            (ntasks, NIPART): each task's partial sums (overwritten; reduced here in task
+            order by :func:`reduce_task_parts`, and by a distributed run across ranks);
+            ``zero``: whether ``forces`` (and ``deps``) are zeroed first (False: add to
+            them, as a distributed run does colour after colour).
 
         Returns
         -------
@@ -495,48 +546,24 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
         cell_start, task_cells, colour_start = schedule
         pairs = (nbr, count)
         cells = (cell_start, task_cells)
-        forces, virial, flags = out
+        forces, virial, flags, part, ipart, zero = out
         deps = dpde[5]
         counters = dpde[6]
-        ntask = task_cells.shape[0]
-        forces[:, :] = 0.0
-        if DPDE:
-            deps[:] = 0.0
-        part = np.zeros((ntask, 14))
-        ipart = np.zeros((ntask, 6), np.int64)
+        if zero:
+            forces[:, :] = 0.0
+            if DPDE:
+                deps[:] = 0.0
+        part[:, :] = 0.0
+        ipart[:, :] = 0
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
                 _task(t, part, ipart, cells, geo, fields, pairs, cons, thermo, key, dpde,
                       want_laplacian, out)
-        # reduction in task order (the same for any thread count)
-        energy = 0.0
-        laplacian = 0.0
-        tot = np.zeros(12)
-        n_invalid = 0
-        first_tag = counters[CNT_FIRST_TAG]
-        flags[FL_BAD_ROWS] = 0
-        flags[FL_TAG] = flags[FL_PARTNER] = -1
-        flags[FL_WHAT] = 0
-        for t in range(ntask):
-            energy += part[t, 0]
-            laplacian += part[t, 1]
-            for k in range(12):
-                tot[k] += part[t, 2 + k]
-            n_invalid += ipart[t, 0]
-            if first_tag < 0:
-                first_tag = ipart[t, 1]
-            if ipart[t, 2] > 0:
-                if flags[FL_BAD_ROWS] == 0:
-                    flags[FL_TAG] = ipart[t, 3]
-                    flags[FL_PARTNER] = ipart[t, 4]
-                    flags[FL_WHAT] = ipart[t, 5]
-                flags[FL_BAD_ROWS] += ipart[t, 2]
+        energy, laplacian, n_invalid, first_tag = reduce_task_parts(
+            part, ipart, counters[CNT_FIRST_TAG], flags, virial)
         if DPDE:
             counters[CNT_INVALID] += n_invalid
             counters[CNT_FIRST_TAG] = first_tag
-        for k in range(6):
-            virial[0, k] = tot[k]
-            virial[1, k] = tot[k] + tot[6 + k]
         return energy, laplacian
 
     return _pair_loop
@@ -628,7 +655,7 @@ def _groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm
 
 def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                 with_thermostat, th, dt, seed, step, gaussian, want_laplacian, forces, virial,
-                schedule, flags=None):
+                schedule, flags=None, parts=None, zero=True):
     """Accumulate pair forces into ``forces`` (zeroed here); return ``(energy, laplacian)``.
 
     The loop body (:func:`_pair_loop_factory`) is compiled with compile-time constants for
@@ -651,12 +678,12 @@ def pair_forces(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
     return _dpd_kernel(_style_hint(styles), bool(with_thermostat), False)(
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  th, dt, seed, step, gaussian, schedule),
-        bool(want_laplacian), (forces, virial, _flags(flags)))
+        bool(want_laplacian), _out(forces, virial, flags, schedule, parts, zero))
 
 
 def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm,
                          tables, with_thermostat, th, dt, seed, step, gaussian, want_laplacian,
-                         forces, virial, schedule, flags=None):
+                         forces, virial, schedule, flags=None, parts=None, zero=True):
     """:func:`pair_forces` with the tasks of each colour on numba threads (same result).
 
     ``schedule`` is required and must come from a coloured grid
@@ -665,12 +692,18 @@ def pair_forces_parallel(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq
     return _dpd_kernel(_style_hint(styles), bool(with_thermostat), True)(
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  th, dt, seed, step, gaussian, schedule),
-        bool(want_laplacian), (forces, virial, _flags(flags)))
+        bool(want_laplacian), _out(forces, virial, flags, schedule, parts, zero))
 
 
-def _flags(flags):
-    """The kernels' ``flags`` output: the caller's array, or a scratch one."""
-    return np.zeros(NFLAGS, np.int64) if flags is None else flags
+def _out(forces, virial, flags, schedule, parts, zero):
+    """The kernels' ``out`` group: ``flags`` (the caller's array, or a scratch one), the
+    per-task partial sums (``parts = (part, ipart)`` of the caller, or scratch ones sized
+    for the schedule's tasks) and whether to zero the forces first."""
+    if parts is None:
+        ntask = schedule[1].shape[0]
+        parts = (np.empty((ntask, NPART)), np.empty((ntask, NIPART), np.int64))
+    return (forces, virial, np.zeros(NFLAGS, np.int64) if flags is None else flags,
+            parts[0], parts[1], bool(zero))
 
 
 def _dpde_style_hint(styles):
@@ -679,7 +712,8 @@ def _dpde_style_hint(styles):
 
 def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, cut_sq, styles,
                      prm, tables, de, eps, law_kind, law_row, law_table, dt, seed, step,
-                     gaussian, forces, virial, deps, counters, schedule, flags=None):
+                     gaussian, forces, virial, deps, counters, schedule, flags=None, parts=None,
+                     zero=True):
     """Conservative + DPDE dissipative/random forces, and the heating rates ``deps``.
 
     As :func:`pair_forces` with the thermostat on, but ``de`` holds DPDE rows
@@ -693,16 +727,16 @@ def pair_forces_dpde(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count, 
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  de, dt, seed, step, gaussian, schedule),
         (inv_mass, eps, law_kind, law_row, law_table, deps, counters),
-        (forces, virial, _flags(flags)))
+        _out(forces, virial, flags, schedule, parts, zero))
 
 
 def pair_forces_dpde_parallel(pos, vel, inv_mass, typeid, tags, L, periodic, nbr, count,
                               cut_sq, styles, prm, tables, de, eps, law_kind, law_row,
                               law_table, dt, seed, step, gaussian, forces, virial, deps,
-                              counters, schedule, flags=None):
+                              counters, schedule, flags=None, parts=None, zero=True):
     """:func:`pair_forces_dpde` with the tasks of each colour on numba threads (same result)."""
     return _dpde_kernel(_dpde_style_hint(styles), True)(
         *_groups(pos, vel, typeid, tags, L, periodic, nbr, count, cut_sq, styles, prm, tables,
                  de, dt, seed, step, gaussian, schedule),
         (inv_mass, eps, law_kind, law_row, law_table, deps, counters),
-        (forces, virial, _flags(flags)))
+        _out(forces, virial, flags, schedule, parts, zero))

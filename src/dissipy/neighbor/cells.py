@@ -193,3 +193,17 @@ def sort_by_cell(pos, tags, lo, L, ncell):
         for a in range(cell_start[c], cell_start[c + 1]):
             sorted_cell[a] = c
     return perm, cell_start, sorted_cell
+
+
+@nb.njit(cache=True)
+def cell_of_rows(pos, lo, L, ncell):
+    """Cell index of every row, as :func:`sort_by_cell` bins them (a distributed run uses it
+    to find the pencil, hence the owner rank, of each particle)."""
+    n = pos.shape[0]
+    out = np.empty(n, np.int64)
+    for i in range(n):
+        cx = _cell_index(pos[i, 0], lo[0], L[0], ncell[0])
+        cy = _cell_index(pos[i, 1], lo[1], L[1], ncell[1])
+        cz = _cell_index(pos[i, 2], lo[2], L[2], ncell[2])
+        out[i] = cx + ncell[0] * (cy + ncell[1] * cz)
+    return out

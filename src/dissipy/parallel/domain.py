@@ -1,0 +1,404 @@
+"""A simulation split over MPI ranks, with the same bits as one process.
+
+How the trajectory stays the one of a single process, whatever the number of ranks:
+
+* **The same cell grid and pair order.** Every rank uses the global cell grid and the
+  global coloured schedule of :mod:`dissipy.neighbor.cells` (colour, task, row, partner);
+  a rank runs the tasks (pencils) it owns (:mod:`.decomposition`). Its rows are its
+  particles and ghost copies of the pencils its tasks touch, sorted by (cell, tag) as one
+  process sorts them, so each owned row has the partner list of the single-process run, in
+  the same order, with the same periodic shifts.
+* **A halo exchange after every colour.** Within a colour each particle is updated by one
+  task at most (the colouring), hence by one rank. After each colour the rank that ran the
+  touching task sends the rows of every pencil its tasks touch to every other rank holding
+  that pencil, which overwrite their copies: before the next colour every copy of every
+  particle has the same bits as the single process has at that point. This is the parallel
+  Shardlow sweep of Larentzos et al., Comput. Phys. Commun. 185, 1987 (2014), and the
+  force loop goes the same way (a force accumulator is updated colour after colour as in
+  one process, so each force is summed in the single-process order).
+* **Per-particle steps on every copy.** Kicks, drifts and the other per-particle updates
+  act on all local rows, ghosts included: the same arithmetic on the same bits, so ghosts
+  need no exchange between neighbour-list rebuilds.
+* **Reductions in task order.** The force loop's per-task partial sums (energy, virial,
+  Laplacian, blow-up flags) are gathered from all ranks into the global task order and
+  summed as one process sums them (:func:`dissipy.forces.driver.reduce_task_parts`).
+  Outputs gather the owned rows on rank 0 and sort them by (cell of the last build, tag):
+  the single-process row order, so thermo columns, trajectories and checkpoints are the
+  files of one process.
+* **Rebuilds at the same steps.** The rebuild test is a maximum over all ranks; particles
+  then move to the rank owning their new pencil and the ghost copies are sent again.
+
+Pencils run along x, so the cuts are along y and z only (a long box should have its long
+axis along y or z to use many ranks).
+"""
+
+import numpy as np
+
+from ..errors import InputError, SimulationError
+from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
+                             pair_forces_parallel, reduce_task_parts)
+from ..neighbor.cells import cell_of_rows
+from ..state.geometry import wrap_positions
+from ..state.state import State
+from .decomposition import Decomposition
+
+
+def take_rows(state: State, rows) -> dict:
+    """The fields of ``state`` at ``rows``, as a dict of arrays (to send or to join)."""
+    return {name: np.ascontiguousarray(getattr(state, name)[rows])
+            for name in state.field_names()}
+
+
+def state_from_fields(fields: dict, type_names) -> State:
+    """A :class:`State` holding ``fields`` as they are (no check, no copy)."""
+    new = State.__new__(State)
+    new.type_names = list(type_names)
+    for name, value in fields.items():
+        setattr(new, name, value)
+    return new
+
+
+def join_fields(parts: list) -> dict:
+    """Concatenate dicts of arrays with the same keys, in the order given."""
+    parts = [p for p in parts if p]
+    keys = parts[0].keys()
+    return {k: np.concatenate([p[k] for p in parts]) for k in keys}
+
+
+def _index_of(ranges) -> np.ndarray:
+    """Rows of a list of ``(start, stop)`` ranges, in order."""
+    if not ranges:
+        return np.zeros(0, np.int64)
+    return np.concatenate([np.arange(a, b, dtype=np.int64) for a, b in ranges])
+
+
+class GlobalView:
+    """What rank 0 sees of a distributed simulation at an output step.
+
+    ``state`` is the whole system in the row order one process would have (owned rows of
+    every rank, sorted by (cell of the last build, tag)); ``nlist.reference`` the positions
+    of the last build in that order. Every other attribute is the simulation's own (step,
+    box, integrator, the energy and virial of the last force evaluation, summed in task
+    order). Writers and checkpoints take it as they take a :class:`~dissipy.Simulation`.
+    """
+
+    def __init__(self, sim, state, reference, t_conf):
+        self._sim = sim
+        self.state = state
+        #: the configurational temperature computed over all ranks (thermo reads it)
+        self.domain_t_conf = t_conf
+        nl = sim.nlist
+
+        class _List:
+            capacity = nl.capacity
+            builds = nl.builds
+
+        _List.reference = reference
+        self.nlist = _List
+
+    def __getattr__(self, name):
+        return getattr(self._sim, name)
+
+    def thermo(self) -> dict:
+        from ..analysis.thermo import thermo_quantities  # noqa: PLC0415 (cycle: thermo -> driver)
+        return thermo_quantities(self)
+
+
+class Domain:
+    """The part of a simulation that one rank holds, and the exchanges between ranks.
+
+    Parameters
+    ----------
+    comm : dissipy.parallel.comm.Comm
+        The communicator (:func:`dissipy.parallel.world`).
+    grid : (int, int), optional
+        The rank grid ``(P_y, P_z)``; default: chosen from the cell grid.
+
+    Attach it with ``Simulation(..., domain=Domain(world()))``; every rank builds the same
+    simulation (the same full initial state), and the domain keeps each rank's part from the
+    first neighbour-list build on.
+    """
+
+    def __init__(self, comm, grid=None):
+        self.comm = comm
+        self.user_grid = None if grid is None else tuple(int(g) for g in grid)
+        self.decomp = None
+        self.n_global = 0
+        self.owned = np.zeros(0, bool)
+        self.row_cell = np.zeros(0, np.int64)
+        self.bytes_sent = 0
+        self.messages_sent = 0
+
+    @property
+    def rank(self) -> int:
+        return self.comm.rank
+
+    @property
+    def size(self) -> int:
+        return self.comm.size
+
+    # ------------------------------------------------------------------------ set-up
+    #: the integrators that run distributed (the others are refused, naming the key)
+    SUPPORTED_INTEGRATORS = ("velocity_verlet", "groot_warren", "shardlow", "peters",
+                             "langevin")
+
+    def check_supported(self, sim) -> None:
+        """Refuse, before anything runs, what does not run on several ranks yet."""
+        name = getattr(sim.integrator, "name", "")
+        if name not in self.SUPPORTED_INTEGRATORS:
+            raise InputError(
+                f"dynamics.integrator = {name!r} does not run on several processes yet; "
+                f"distributed runs support {list(self.SUPPORTED_INTEGRATORS)} (run it on one "
+                "process)", param="dynamics.integrator")
+        if sim.modifiers:
+            raise InputError(
+                f"modifiers {[m.name for m in sim.modifiers]} (walls, pistons, reactions, "
+                "energy controls) do not run on several processes yet; run on one process",
+                param="modifiers")
+        if sim.topology is not None:
+            raise InputError("molecular topologies (bonds, angles) do not run on several "
+                             "processes; run on one process", param="topology")
+
+    def attach(self, sim) -> None:
+        """Decompose the cell grid of ``sim``'s neighbour list (its full initial state)."""
+        box = sim.box
+        ncell, *_ = sim.nlist._grid_for(box)
+        grid = sim.nlist._grid
+        if not grid[8]:
+            raise InputError(
+                f"the box {list(box.lengths)} holds {list(map(int, ncell))} cells of the list "
+                f"radius {sim.nlist.r_list:g}: a run on several processes needs at least 3 "
+                "cells along every axis; use a larger box or one process", param="system.box")
+        self.ncell = np.asarray(ncell, np.int64)
+        self.task_cells, self.colour_start = grid[6], grid[7]
+        self.decomp = Decomposition(ncell, box.periodic, self.size, box.lengths,
+                                    self.user_grid)
+        nx = int(self.ncell[0])
+        task_pencil = self.task_cells[:, 0] // nx
+        self.ncolours = self.colour_start.shape[0] - 1
+        d = self.decomp
+        self.local_tasks, self.send_pencils, self.recv_pencils = [], [], []
+        for c in range(self.ncolours):
+            ids = np.arange(self.colour_start[c], self.colour_start[c + 1])
+            pens = task_pencil[ids]
+            self.local_tasks.append(ids[d.owner[pens] == self.rank])
+            touched = [d.touched(r, pens) for r in range(self.size)]
+            sends, recvs = {}, {}
+            for q in range(self.size):
+                if q == self.rank:
+                    continue
+                s = touched[self.rank][d.held[q, touched[self.rank]]]
+                r = touched[q][d.held[self.rank, touched[q]]]
+                if s.size:
+                    sends[q] = s
+                if r.size:
+                    recvs[q] = r
+            self.send_pencils.append(sends)
+            self.recv_pencils.append(recvs)
+        self.n_global = sim.state.n
+
+    # ------------------------------------------------------------------------ rebuilds
+    def needs_rebuild(self, sim) -> bool:
+        """The neighbour-list test of every rank, combined (the same answer everywhere)."""
+        return bool(self.comm.allreduce_max(bool(sim.nlist.needs_rebuild(sim.state))))
+
+    def rebuild(self, sim, initial: bool = False) -> None:
+        """Wrap, send particles to the rank owning their pencil, send ghost copies, rebuild.
+
+        ``initial``: ``sim.state`` is the whole system (the same on every rank); each rank
+        keeps the pencils it holds. Otherwise each rank sends its owned particles to every
+        rank holding their new pencil.
+        """
+        s, box = sim.state, sim.box
+        lost, first = wrap_positions(s.positions, s.image, box.lo_array, box.L,
+                                     box.periodic_array)
+        report = (int(lost), int(s.tags[first]) if lost else -1,
+                  s.positions[first].tolist() if lost else None)
+        reports = self.comm.allgather(report) if self.size > 1 else [report]
+        lost_all = sum(r[0] for r in reports)
+        if lost_all:
+            _, tag, q = next(r for r in reports if r[0])
+            raise SimulationError(
+                f"{lost_all} particle(s) left the box along a non-periodic axis (first: tag "
+                f"{tag} at {q}, box lo {list(box.lo)} hi {list(box.hi)}); reduce the "
+                "timestep or add walls", sim.step, kind="left_box")
+        pencil = cell_of_rows(s.positions, box.lo_array, box.L, self.ncell) // self.ncell[0]
+        held = self.decomp.held
+        if initial:
+            local = take_rows(s, np.flatnonzero(held[self.rank, pencil]))
+        else:
+            rows = np.flatnonzero(self.owned)
+            mine = pencil[rows]
+            sends = [take_rows(s, rows[held[q, mine]]) for q in range(self.size)]
+            local = join_fields(self.comm.alltoall(sends))
+        sim.state = state_from_fields(local, s.type_names)
+        sim.nlist.build(sim.state, box, sim.step)
+        self._after_build(sim)
+
+    def restore(self, sim, state, reference, capacity: int) -> None:
+        """Take this rank's rows of a whole saved ``state`` (single-process row order) and
+        rebuild the list from the saved ``reference`` positions (:meth:`NeighborList.restore`)."""
+        box = sim.box
+        ref = np.ascontiguousarray(reference, dtype=np.float64)
+        pencil = cell_of_rows(ref, box.lo_array, box.L, self.ncell) // self.ncell[0]
+        rows = np.flatnonzero(self.decomp.held[self.rank, pencil])
+        sim.state = state_from_fields(take_rows(state, rows), state.type_names)
+        sim.nlist.restore(sim.state, box, ref[rows], capacity)
+        self._after_build(sim)
+
+    def _after_build(self, sim) -> None:
+        cell_start = sim.nlist.schedule[0]
+        nx = int(self.ncell[0])
+        self.row_cell = np.repeat(np.arange(cell_start.shape[0] - 1), np.diff(cell_start))
+        self.owned = self.decomp.owner[self.row_cell // nx] == self.rank
+        pencil_rows = cell_start[::nx]
+        self.schedules, self.send_rows, self.recv_rows = [], [], []
+        for c in range(self.ncolours):
+            ids = self.local_tasks[c]
+            self.schedules.append((cell_start, np.ascontiguousarray(self.task_cells[ids]),
+                                   np.array([0, ids.size], np.int64)))
+            self.send_rows.append({q: _index_of([(pencil_rows[p], pencil_rows[p + 1])
+                                                 for p in pens])
+                                   for q, pens in self.send_pencils[c].items()})
+            self.recv_rows.append({q: _index_of([(pencil_rows[p], pencil_rows[p + 1])
+                                                 for p in pens])
+                                   for q, pens in self.recv_pencils[c].items()})
+
+    # ------------------------------------------------------------------------ exchanges
+    def exchange(self, arrays, colour: int) -> None:
+        """Send the rows that this rank's tasks of ``colour`` may have updated, in every
+        array of ``arrays`` (float64, rows first), to the other ranks holding them, and
+        overwrite the copies they sent here."""
+        if self.size == 1:
+            return
+        sends, recvs = {}, {}
+        width = sum(int(np.prod(a.shape[1:])) for a in arrays)
+        for q, rows in self.send_rows[colour].items():
+            sends[q] = np.concatenate([a[rows].reshape(rows.size, -1) for a in arrays],
+                                      axis=1).ravel()
+            self.bytes_sent += sends[q].nbytes
+            self.messages_sent += 1
+        for q, rows in self.recv_rows[colour].items():
+            recvs[q] = np.empty(rows.size * width)
+        self.comm.exchange(sends, recvs)
+        for q, rows in self.recv_rows[colour].items():
+            buf = recvs[q].reshape(rows.size, width)
+            k = 0
+            for a in arrays:
+                w = int(np.prod(a.shape[1:]))
+                a[rows] = buf[:, k:k + w].reshape((rows.size,) + a.shape[1:])
+                k += w
+
+    def reduce_parts(self, parts, flags, virial):
+        """Sum the per-task partial sums of every rank in the global task order."""
+        ids = np.concatenate([p[0] for p in parts])
+        part = np.concatenate([p[1] for p in parts])
+        ipart = np.concatenate([p[2] for p in parts])
+        if self.size > 1:
+            every = self.comm.allgather((ids, part, ipart))
+            ids = np.concatenate([e[0] for e in every])
+            part = np.concatenate([e[1] for e in every])
+            ipart = np.concatenate([e[2] for e in every])
+        ntask = self.task_cells.shape[0]
+        full = np.zeros((ntask, NPART))
+        ifull = np.zeros((ntask, NIPART), np.int64)
+        full[ids] = part
+        ifull[ids] = ipart
+        return reduce_task_parts(full, ifull, -1, flags, virial)
+
+    # ------------------------------------------------------------------------ pair loops
+    def pair_forces(self, sim, velocities, with_thermostat, forces, virial, flags,
+                    want_laplacian=False, step=None):
+        """The force loop colour by colour with a halo exchange of ``forces`` after each;
+        returns ``(energy, laplacian)`` summed in task order over all ranks."""
+        s = sim.state
+        th = sim.integrator.thermostat
+        kernel = pair_forces_parallel if sim.nlist.threaded() else pair_forces
+        forces[:, :] = 0.0
+        parts = []
+        for c in range(self.ncolours):
+            sched = self.schedules[c]
+            nt = sched[1].shape[0]
+            part = np.zeros((nt, NPART))
+            ipart = np.zeros((nt, NIPART), np.int64)
+            if nt:
+                kernel(s.positions, velocities, s.typeid, s.tags, sim.box.L,
+                       sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
+                       sim.styles, sim.pair_params, sim.tables, with_thermostat,
+                       sim.thermostat_params, sim.integrator.timestep, sim.seed,
+                       sim.noise_step if step is None else step,
+                       th.gaussian if th is not None else True, want_laplacian, forces,
+                       virial, sched, flags, parts=(part, ipart), zero=False)
+            self.exchange([forces], c)
+            parts.append((self.local_tasks[c], part, ipart))
+        energy, laplacian, _, _ = self.reduce_parts(parts, flags, virial)
+        return energy, laplacian
+
+    def sweep(self, sim, kernel, args_before, args_after, arrays, flags, step):
+        """A sequential pair sweep colour by colour, exchanging ``arrays`` (the fields the
+        sweep updates) after each colour; raises the first blow-up any rank flagged.
+
+        ``kernel(*args_before, schedule, *args_after)`` runs the sweep over ``schedule``.
+        """
+        first = np.zeros(NFLAGS, np.int64)
+        for c in range(self.ncolours):
+            sched = self.schedules[c]
+            if sched[1].shape[0]:
+                kernel(*args_before, sched, *args_after)
+                if flags[0] and not first[0]:
+                    first[:] = flags
+            self.exchange(arrays, c)
+        every = self.comm.allgather(first) if self.size > 1 else [first]
+        bad = next((f for f in every if f[0]), None)
+        if bad is not None:
+            raise blowup_error(bad, step)
+        flags[:] = 0
+
+    def check_finite(self, local_ok: bool) -> bool:
+        """Whether every rank's positions and velocities are finite."""
+        return not self.comm.allreduce_max(not local_ok)
+
+    # ------------------------------------------------------------------------ outputs
+    def configurational_temperature_parts(self, sim):
+        """Conservative forces with the Laplacian (for ``T_conf``): the force array of the
+        local rows and the Laplacian summed over all ranks."""
+        f = np.zeros_like(sim.state.positions)
+        _, lap = self.pair_forces(sim, sim.state.velocities, False, f, np.zeros((2, 6)),
+                                  np.zeros(NFLAGS, np.int64), want_laplacian=True, step=0)
+        return f, lap
+
+    def gather(self, sim, extra=None):
+        """The whole state on rank 0 in single-process row order (None on the others);
+        ``extra``: per-row arrays to gather along (returned in a dict)."""
+        s = sim.state
+        rows = np.flatnonzero(self.owned)
+        payload = take_rows(s, rows)
+        payload["_cell"] = self.row_cell[rows]
+        payload["_reference"] = sim.nlist.reference[rows]
+        for k, a in (extra or {}).items():
+            payload["_x_" + k] = np.ascontiguousarray(a[rows])
+        every = self.comm.gather(payload, root=0)
+        if self.rank != 0:
+            return None
+        merged = join_fields(every)
+        order = np.lexsort((merged["tags"], merged.pop("_cell")))
+        merged = {k: np.ascontiguousarray(a[order]) for k, a in merged.items()}
+        reference = merged.pop("_reference")
+        extras = {k[3:]: merged.pop(k) for k in list(merged) if k.startswith("_x_")}
+        return state_from_fields(merged, s.type_names), reference, extras
+
+    def global_view(self, sim):
+        """Collective: a :class:`GlobalView` of ``sim`` on rank 0, None elsewhere."""
+        extra, lap = {}, 0.0
+        if len(sim.forces):
+            f, lap = self.configurational_temperature_parts(sim)
+            extra["t_conf_forces"] = f
+        got = self.gather(sim, extra)
+        if got is None:
+            return None
+        state, reference, extras = got
+        t_conf = float("nan")
+        if "t_conf_forces" in extras:
+            f = extras["t_conf_forces"]
+            t_conf = float(np.einsum("ij,ij->", f, f) / lap) if lap != 0 else float("nan")
+        return GlobalView(sim, state, reference, t_conf)
