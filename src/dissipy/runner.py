@@ -496,7 +496,10 @@ def resume(directory, overrides=(), progress=None, on_directory=None, say=None) 
         return _resume_locked(directory, overrides, progress, on_directory, say)
 
 
-def _resume_locked(directory, overrides, progress, on_directory, say) -> RunResult:
+def _resume_locked(directory, overrides, progress, on_directory, say, build=None,
+                   runner_cls=None) -> RunResult:
+    """The resume itself; ``build(cfg, state, box)`` and ``runner_cls`` are the distributed
+    run's own (:mod:`dissipy.runner_mpi`), by default the single-process ones."""
     t0 = time.perf_counter()
     ckpath = directory / od.CHECKPOINT
     source = f"{ckpath} (saved input)"
@@ -536,7 +539,10 @@ def _resume_locked(directory, overrides, progress, on_directory, say) -> RunResu
                          f"and run.steps = {cfg.run.steps}; extend it with --set "
                          f"run.steps={ck.step + max(cfg.run.steps, 1)}", ck.step, directory,
                          notes)
-    sim = build_simulation(cfg, state=ck.state(), box=ck.box)
+    if build is None:
+        sim = build_simulation(cfg, state=ck.state(), box=ck.box)
+    else:
+        sim = build(cfg, ck.state(), ck.box)
     restore(sim, ck)
     for m in sim.modifiers:
         saved = ck.extra.get(f"modifier_{m.name}")
@@ -547,7 +553,7 @@ def _resume_locked(directory, overrides, progress, on_directory, say) -> RunResu
             m.load_state_dict(saved["arrays"])
     if on_directory is not None:
         on_directory(directory, True)
-    run = Runner(sim, cfg, directory, resumed=ck, progress=progress, say=say)
+    run = (runner_cls or Runner)(sim, cfg, directory, resumed=ck, progress=progress, say=say)
     run.timings["set-up"] = time.perf_counter() - t0
     result = _with_notes(run.run(), run)
     result.notes = notes + result.notes

@@ -117,31 +117,69 @@ def _error(text: str) -> int:
     return 2
 
 
+def _mpi_comm():
+    """The MPI communicator when ``mpiexec`` started several processes, else None."""
+    # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
+    from ..parallel.comm import launched_by_mpi, world
+
+    if not launched_by_mpi():
+        return None
+    comm = world()
+    return comm if comm.size > 1 else None
+
+
 def _run(args) -> int:
     # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from ..io.runlog import RunLog, capture
 
+    try:
+        comm = _mpi_comm()
+    except ImportError as exc:
+        return _error(str(exc))
+    if comm is not None and comm.rank != 0:
+        return _run_quiet_rank(args, comm)
     with capture(RunLog()) as log:
-        return _run_logged(args, log)
+        return _run_logged(args, log, comm)
 
 
-def _run_logged(args, log) -> int:
+def _run_quiet_rank(args, comm) -> int:
+    """A rank other than 0 of a distributed run: the same calls, nothing printed (rank 0
+    says everything, and every failure reaches all ranks)."""
+    import contextlib  # lazy, as above
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        return _run_logged(args, None, comm)
+
+
+def _run_logged(args, log, comm=None) -> int:
     # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
     from .. import runner
     from ..config import load_file
     from .compilation import CompileNotice
     from .progress import choose
 
-    def say(text):
-        print(f"dissipy: {text}", file=log if args.quiet else sys.stderr, flush=True)
+    if comm is not None:  # lazy: only a distributed run needs it
+        from .. import runner_mpi
 
-    with CompileNotice(log if args.quiet else sys.stderr) as notice:
-        progress = choose(args.quiet, compile_seconds=lambda: notice.seconds)
+    quiet = args.quiet or log is None
+    sink = log if quiet and log is not None else sys.stderr
+    attach = log.attach if log is not None else None
+
+    def say(text):
+        print(f"dissipy: {text}", file=sink, flush=True)
+
+    with CompileNotice(sink) as notice:
+        progress = choose(quiet, compile_seconds=lambda: notice.seconds)
         if args.resume:
             if args.input or args.output or args.overwrite:
                 return _error("--resume DIR continues the run in DIR: give no INPUT, --output "
                               "or --overwrite with it")
-            result = runner.resume(args.resume, args.overrides, progress, log.attach, say)
+            if comm is not None:
+                result = runner_mpi.resume(args.resume, comm, args.overrides, progress,
+                                           attach, say)
+            else:
+                result = runner.resume(args.resume, args.overrides, progress, attach, say)
         else:
             if args.input is None:
                 ref = resources.files("dissipy") / "examples_data" / EXAMPLE
@@ -152,14 +190,18 @@ def _run_logged(args, log) -> int:
                     cfg = load_file(path, args.overrides)
             else:
                 cfg = load_file(args.input, args.overrides)
-            result = runner.start(cfg, args.output, args.overwrite, progress, log.attach, say)
+            if comm is not None:
+                result = runner_mpi.start(cfg, comm, args.output, args.overwrite, progress,
+                                          attach, say)
+            else:
+                result = runner.start(cfg, args.output, args.overwrite, progress, attach, say)
     for note in result.notes:
         print(note, file=sys.stderr)
-    _log_timings(result, notice, log if args.quiet else sys.stderr)
+    _log_timings(result, notice, sink)
     if result.exit_code == 0:
-        if not args.quiet:
+        if not quiet:
             print(result.message)
-        else:
+        elif log is not None:
             log.feed(result.message + "\n")
     else:
         print(f"dissipy: {result.message}", file=sys.stderr)
@@ -347,10 +389,32 @@ def _guarded(args) -> int:
         return 1
     except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback behind --debug
         _traceback(debug)
-        print(f"dissipy: internal error ({type(exc).__name__}: {exc}); this is a bug in "
+        rank = _failed_rank()
+        print(f"dissipy: {rank}internal error ({type(exc).__name__}: {exc}); this is a bug in "
               f"dissipy {__version__}: please report it with the output of the same command "
-              "run with --debug", file=sys.stderr)
+              "run with --debug", file=sys.__stderr__, flush=True)
+        if rank:  # the other ranks may wait for this one: end the whole job now
+            _abort_job(1)
         return 1
+
+
+def _failed_rank() -> str:
+    """``"rank R of P: "`` in a distributed run (the failure may be this rank's alone)."""
+    from ..parallel.comm import launched_by_mpi, world  # lazy, as the commands
+
+    if not launched_by_mpi():
+        return ""
+    comm = world()
+    return f"rank {comm.rank} of {comm.size}: " if comm.size > 1 else ""
+
+
+def _abort_job(code: int) -> None:
+    """Stop every rank of the MPI job (the files already written stay as they are)."""
+    from ..parallel.comm import world  # lazy, as the commands
+
+    print(f"dissipy: stopping all {world().size} processes; the last checkpoint written, if "
+          "any, resumes the run (dissipy run --resume DIR)", file=sys.__stderr__, flush=True)
+    world().abort(code)
 
 
 def _traceback(debug: bool) -> None:

@@ -99,6 +99,14 @@ class GlobalView:
     def __getattr__(self, name):
         return getattr(self._sim, name)
 
+    def check_finite(self) -> None:
+        """As :meth:`dissipy.Simulation.check_finite`, on the gathered state (no
+        communication: the ranks checked theirs before gathering)."""
+        s = self.state
+        if not (np.isfinite(s.velocities).all() and np.isfinite(s.positions).all()):
+            raise SimulationError("positions or velocities became NaN or infinite; reduce the "
+                                  "timestep or check the pair parameters", self.step, kind="nan")
+
     def thermo(self) -> dict:
         from ..analysis.thermo import thermo_quantities  # noqa: PLC0415 (cycle: thermo -> driver)
         return thermo_quantities(self)

@@ -1,0 +1,214 @@
+"""``dissipy run`` on several MPI ranks: one run, rank 0 writes every file.
+
+Every rank builds the same simulation (:mod:`dissipy.parallel`) and runs the step loop;
+rank 0 alone owns the output folder (its lock, the writers, the checkpoint and the log). At
+an output or health-check step all ranks gather the owned rows on rank 0
+(:meth:`dissipy.parallel.Domain.global_view`), which writes what one process would write.
+Whatever rank 0 does alone is collective in its outcome: an exception there (a refused
+folder, a full disk) is sent to every rank and raised on each, so all ranks take the same
+path and end together. Signals: a SIGINT or SIGTERM on any rank is seen by all at the next
+step (one reduction per step), and the run checkpoints and stops as one process does.
+"""
+
+import pickle
+import signal
+import time
+from pathlib import Path
+
+from .config import build_simulation
+from .io import outdir as od
+from .io.lock import RunLock, held_by
+from .parallel import Domain
+from .runner import (NullProgress, Runner, RunResult, _resume_locked, _Stop, _with_notes,
+                     default_directory)
+
+
+def on_root(comm, fn):
+    """Run ``fn()`` on rank 0; return its value on every rank, or raise its exception on
+    every rank (a copy where it can be pickled, else a RuntimeError with its text)."""
+    value, error = None, None
+    if comm.rank == 0:
+        try:
+            value = fn()
+        except BaseException as exc:  # noqa: BLE001 - handed to every rank
+            error = exc
+    if comm.size == 1:
+        if error is not None:
+            raise error
+        return value
+    payload = None
+    if error is not None:
+        try:
+            payload = pickle.dumps(error)
+            pickle.loads(payload)
+        except Exception:  # noqa: BLE001 - an exception that does not travel
+            payload = pickle.dumps(RuntimeError(str(error)))
+    payload, value = comm.bcast((payload, value if error is None else None))
+    if payload is not None:
+        if error is not None:
+            raise error
+        raise pickle.loads(payload)
+    return value
+
+
+class _Progress:
+    """Rank 0's progress, updated at output and health-check steps only (every rank must
+    stop its step loop at the same steps, and a progress interval could differ)."""
+
+    interval = None
+
+    def __init__(self, inner):
+        self._inner = inner
+
+    def start(self, *a, **k):
+        self._inner.start(*a, **k)
+
+    def update(self, done):
+        self._inner.update(done)
+
+    def close(self):
+        self._inner.close()
+
+
+class DistributedRunner(Runner):
+    """:class:`~dissipy.runner.Runner` for a simulation with a domain (module docstring)."""
+
+    def __init__(self, sim, cfg, directory, resumed=None, progress=None, say=None):
+        self.domain = sim.domain
+        self.comm = sim.domain.comm
+        root = self.comm.rank == 0
+        progress = _Progress(progress or NullProgress()) if root else NullProgress()
+        view = self.domain.global_view(sim)  # collective: the whole system on rank 0
+        if root:
+            on_root(self.comm, lambda: Runner.__init__(self, view, cfg, directory, resumed,
+                                                       progress, say))
+        else:
+            on_root(self.comm, lambda: None)
+            Runner.__init__(self, sim, cfg, directory, resumed, progress, None)
+        # the loop stops at the same steps on every rank: rank 0's triggers everywhere
+        self.triggers = self.comm.bcast(self.triggers)
+        self.sim = sim
+        self._in_view = False
+
+    def _writers(self) -> list:
+        return super()._writers() if self.comm.rank == 0 else []
+
+    # every file operation on rank 0, its outcome on all ranks
+    def _open(self):
+        on_root(self.comm, super()._open)
+
+    def _root_view(self, fn):
+        """Collective: gather the system, run ``fn`` on rank 0 with ``self.sim`` its view."""
+        if self._in_view:
+            return fn()
+        view = self.domain.global_view(self.sim)
+
+        def act():
+            real, self.sim, self._in_view = self.sim, view, True
+            try:
+                return fn()
+            finally:
+                self.sim, self._in_view = real, False
+
+        return on_root(self.comm, act)
+
+    def _health(self):
+        if not self._in_view:
+            self.sim.check_finite()  # collective, before gathering a broken state
+        self._root_view(lambda: Runner._health(self))
+
+    def _write_due(self, final):
+        if self._in_view:
+            return Runner._write_due(self, final)
+        s = self.sim.step
+        due = any(w.trigger(s) or (final and w.final) for w in self.writers)
+        due = due or (self.checkpoint_trigger is not None and self.checkpoint_trigger(s))
+        if self.comm.bcast(due or final):
+            try:
+                self._root_view(lambda: Runner._write_due(self, final))
+            finally:
+                self.last_checkpoint = self.comm.bcast(self.last_checkpoint)
+
+    def _write(self, k):
+        self._root_view(lambda: Runner._write(self, k))
+
+    def _checkpoint(self):
+        if self._in_view:
+            return Runner._checkpoint(self)
+        try:
+            self._root_view(lambda: Runner._checkpoint(self))
+        finally:
+            self.last_checkpoint = self.comm.bcast(self.last_checkpoint)
+
+    def _poll(self, sim):
+        signum = self.comm.allreduce_max(int(self._signal or 0))
+        if signum:
+            self._signal = signum
+            raise _Stop
+
+    def _install_signals(self):
+        previous = super()._install_signals()
+
+        def handler(signum, frame):  # no KeyboardInterrupt mid-collective: ranks would hang
+            self._signal = self._signal or signum
+
+        for s in previous:
+            signal.signal(s, handler)
+        return previous
+
+    def _done_message(self, first, seconds) -> str:
+        steps = self.sim.step - first
+        rate = steps * self.domain.n_global / seconds if seconds > 0 else float("inf")
+        py, pz = self.domain.decomp.grid
+        return (f"done: {steps} steps in {seconds:.3g} s ({rate:.3g} particle-steps/s on "
+                f"{self.comm.size} processes, a {py} x {pz} grid across y and z); results "
+                f"in {self.directory}")
+
+
+def start(cfg, comm, directory=None, overwrite=False, progress=None, on_directory=None,
+          say=None, grid=None) -> RunResult:
+    """:func:`dissipy.runner.start` on the ranks of ``comm`` (every rank calls it)."""
+    t0 = time.perf_counter()
+    directory = Path(directory) if directory is not None else default_directory(cfg)
+    root = comm.rank == 0
+    lock = RunLock(directory, cfg.source) if root else None
+
+    def probe():
+        holder = held_by(directory)
+        if holder is not None:
+            raise lock.refusal(holder)
+
+    on_root(comm, probe)
+    sim = build_simulation(cfg, progress=progress if root else None,
+                           domain=Domain(comm, grid))
+    runner = DistributedRunner(sim, cfg, directory, progress=progress, say=say)
+    on_root(comm, lambda: od.prepare_new(directory, overwrite, cfg.source, lock=lock))
+    try:
+        if on_directory is not None and root:
+            on_directory(directory, False)
+        runner.timings["set-up"] = time.perf_counter() - t0
+        return _with_notes(runner.run(), runner)
+    finally:
+        if root:
+            lock.release()
+
+
+def resume(directory, comm, overrides=(), progress=None, on_directory=None, say=None,
+           grid=None) -> RunResult:
+    """:func:`dissipy.runner.resume` on the ranks of ``comm``: the checkpoint (written by any
+    number of processes) continues bit for bit on these."""
+    root = comm.rank == 0
+    directory = on_root(comm, lambda: od.check_resume(directory))
+    lock = RunLock(directory, f"{directory / od.CHECKPOINT} (saved input)", "--resume") \
+        if root else None
+    on_root(comm, lambda: lock.acquire())
+    try:
+        return _resume_locked(
+            directory, overrides, progress if root else None,
+            on_directory if root else None, say if root else None,
+            build=lambda cfg, state, box: build_simulation(cfg, state=state, box=box,
+                                                           domain=Domain(comm, grid)),
+            runner_cls=DistributedRunner)
+    finally:
+        if root:
+            lock.release()
