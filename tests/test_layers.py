@@ -32,10 +32,10 @@ LAYERS = {
              "input_types"),
     "engine": ("state", "neighbor", "random", "forces", "dynamics", "statelaws", "analysis",
                "sdpd", "molecules", "reaction", "shock", "parametrize", "simulation",
-               "operations"),
+               "operations", "parallel"),
     "io": ("io",),
     "config": ("config",),
-    "runner": ("runner",),
+    "runner": ("runner", "runner_mpi"),
     "workflows": ("workflows",),
     "cli": ("cli",),
 }

@@ -1,0 +1,51 @@
+"""Run under ``mpiexec -n P`` (or alone, P = 1) by test_mpi.py: for each integrator given,
+build the bundled example (a box of 8: 1536 particles, 5 x 6 x 6 cells), run it and print one
+JSON line on rank 0 with the final whole state (hashed) and the thermo series.
+
+Usage: python mpi_script.py STEPS INTEGRATOR [INTEGRATOR ...]
+"""
+
+import hashlib
+import json
+import sys
+from importlib import resources
+
+import numpy as np
+
+from dissipy.config.build import build_simulation
+from dissipy.config.loader import load_file
+from dissipy.parallel import Domain, world
+
+
+def main():
+    steps = int(sys.argv[1])
+    comm = world()
+    out = {}
+    for integrator in sys.argv[2:]:
+        cfg = load_file(resources.files("dissipy") / "examples_data" / "groot_warren.toml",
+                        ["system.box=8", f"dynamics.integrator={integrator}"])
+        sim = build_simulation(cfg, domain=Domain(comm) if comm.size > 1 else None)
+        series = []
+        for _ in range(steps // 5):
+            sim.run(5)
+            th = sim.thermo()
+            if th is not None:
+                series.append([th[k] for k in ("E_pot", "E_kin", "pressure", "T_conf",
+                                               "pressure_all", "p_x")])
+        if sim.domain is not None:  # collective: the whole state on rank 0
+            got = sim.domain.gather(sim)
+            state = got[0] if got is not None else None
+        else:
+            state = sim.state
+        if comm.rank == 0:
+            h = hashlib.sha256()
+            for name in state.field_names():
+                h.update(np.ascontiguousarray(getattr(state, name)).tobytes())
+            out[integrator] = {"state": h.hexdigest(), "thermo": repr(series),
+                               "n": int(state.n), "builds": int(sim.nlist.builds)}
+    if comm.rank == 0:
+        print("RESULT " + json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

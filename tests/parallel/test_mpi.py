@@ -1,0 +1,145 @@
+"""Distributed runs under ``mpiexec`` (2 and 4 processes on the 2 cores of CI: oversubscribed,
+so small systems): the same bits as one process.
+
+* Every DPD integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
+  Groot-Warren), through the Python API: the final whole state (every field, hashed) and
+  the thermo series (energy, pressure, T_conf, the all-forces pressure, momentum) on P = 2
+  and P = 4 equal those of one process, bit for bit.
+* ``dissipy run`` under ``mpiexec``: a run started on 2 processes and resumed on 4, and one
+  started on 1 and resumed on 3, write thermo.csv, trajectory.gsd and rdf.csv byte for byte
+  as a single-process run split at the same step.
+* Failures: an error raised on rank 1 alone ends the whole job (no hang) with one message
+  naming the rank; an input that does not run distributed is refused on every rank with
+  exit 2 before any file.
+
+Skipped where mpi4py or mpiexec is missing (``pip install ".[mpi]"`` brings both).
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+mpi4py = pytest.importorskip("mpi4py")
+MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which(
+    "mpiexec")
+if MPIEXEC is None:
+    pytest.skip("no mpiexec (pip install '.[mpi]')", allow_module_level=True)
+
+HERE = Path(__file__).parent
+SCRIPT = HERE / "mpi_script.py"
+INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren")
+TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
+
+
+def _env():
+    env = dict(os.environ)
+    env["NUMBA_NUM_THREADS"] = "1"  # P ranks x 1 thread on 2 cores
+    env.pop("PMI_SIZE", None)
+    return env
+
+
+def _launch(nproc, args, cwd=None):
+    cmd = ([MPIEXEC, "-n", str(nproc)] if nproc > 1 else []) + args
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, env=_env(),
+                          cwd=cwd)
+
+
+def _results(nproc, steps=20):
+    proc = _launch(nproc, [sys.executable, str(SCRIPT), str(steps), *INTEGRATORS])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("RESULT "))
+    return json.loads(line[len("RESULT "):])
+
+
+@pytest.fixture(scope="module")
+def one_process():
+    return _results(1)
+
+
+@pytest.mark.parametrize("nproc", [2, 4])
+def test_every_integrator_bit_identical_to_one_process(one_process, nproc):
+    got = _results(nproc)
+    for integrator in INTEGRATORS:
+        ref, res = one_process[integrator], got[integrator]
+        assert res["n"] == ref["n"] == 1536
+        assert res["builds"] == ref["builds"]  # rebuilt at the same steps
+        assert res["thermo"] == ref["thermo"], integrator
+        assert res["state"] == ref["state"], integrator
+    # the four schemes differ from each other (the comparison is not of a constant)
+    assert len({one_process[k]["state"] for k in INTEGRATORS}) == len(INTEGRATORS)
+
+
+def _dissipy(nproc, *args, cwd):
+    return _launch(nproc, [sys.executable, "-m", "dissipy.cli.main", *args], cwd=cwd)
+
+
+EXAMPLE = ["--set", "system.box=8", "--set", "output.trajectory.every=5"]
+
+
+def _run_split(tmp_path, name, first, second):
+    """Run 15 steps on ``first`` processes, resume to 30 on ``second``."""
+    d = tmp_path / name
+    p = _dissipy(first, "run", *EXAMPLE, "--set", "run.steps=15", "--output", str(d),
+                 "--quiet", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    p = _dissipy(second, "run", "--resume", str(d), "--set", "run.steps=30", "--quiet",
+                 cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return d
+
+
+def test_command_line_resume_across_process_counts(tmp_path):
+    ref = _run_split(tmp_path, "serial", 1, 1)
+    for name, first, second in (("p2_p4", 2, 4), ("p1_p3", 1, 3)):
+        d = _run_split(tmp_path, name, first, second)
+        for f in ("thermo.csv", "trajectory.gsd", "rdf.csv"):
+            assert (d / f).read_bytes() == (ref / f).read_bytes(), (name, f)
+    assert len((ref / "thermo.csv").read_text().splitlines()) > 3
+
+
+FAILING_RANK = """
+import sys
+from dissipy.parallel import world
+from dissipy.parallel.domain import Domain
+from dissipy.cli.main import main
+
+calls = [0]
+original = Domain.exchange
+
+def exchange(self, arrays, colour):
+    calls[0] += 1
+    if world().rank == 1 and calls[0] == 40:
+        raise RuntimeError("injected fault on one rank")
+    return original(self, arrays, colour)
+
+Domain.exchange = exchange
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_error_on_one_rank_ends_the_job_with_one_message(tmp_path):
+    script = tmp_path / "fail.py"
+    script.write_text(FAILING_RANK)
+    p = _launch(2, [sys.executable, str(script), "run", *EXAMPLE, "--set", "run.steps=50",
+                    "--output", str(tmp_path / "out")], cwd=tmp_path)
+    assert p.returncode != 0
+    err = p.stderr
+    assert "rank 1 of 2: internal error (RuntimeError: injected fault on one rank)" in err
+    assert "stopping all 2 processes" in err
+    assert "Traceback" not in err
+    # what rank 0 had written stays: the first checkpoint (step 0) and the input
+    assert (tmp_path / "out" / "checkpoint.h5").exists()
+
+
+def test_unsupported_input_refused_on_every_rank(tmp_path):
+    example = HERE.parents[1] / "examples" / "dpde_relaxation.toml"
+    p = _dissipy(2, "run", str(example), "--output", str(tmp_path / "dpde"), cwd=tmp_path)
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert "does not run on several processes yet" in p.stderr
+    assert p.stderr.count("does not run on several processes") == 1  # rank 0 alone says it
+    assert not (tmp_path / "dpde").exists()
