@@ -136,20 +136,10 @@ def _run(args) -> int:
         comm = _mpi_comm()
     except ImportError as exc:
         return _error(str(exc))
-    if comm is not None and comm.rank != 0:
-        return _run_quiet_rank(args, comm)
+    if comm is not None and comm.rank != 0:  # prints nothing (main), writes no log
+        return _run_logged(args, None, comm)
     with capture(RunLog()) as log:
         return _run_logged(args, log, comm)
-
-
-def _run_quiet_rank(args, comm) -> int:
-    """A rank other than 0 of a distributed run: the same calls, nothing printed (rank 0
-    says everything, and every failure reaches all ranks)."""
-    import contextlib  # lazy, as above
-    import io
-
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-        return _run_logged(args, None, comm)
 
 
 def _run_logged(args, log, comm=None) -> int:
@@ -159,7 +149,8 @@ def _run_logged(args, log, comm=None) -> int:
     from .compilation import CompileNotice
     from .progress import choose
 
-    if comm is not None:  # lazy: only a distributed run needs it
+    if comm is not None:
+        # lazy: only a distributed run needs it
         from .. import runner_mpi
 
     quiet = args.quiet or log is None
@@ -337,6 +328,13 @@ def main(argv=None) -> int:
         if args.command is None:
             parser.print_help()
             return 0
+        if _quiet_rank():  # a distributed run: rank 0 says everything
+            import contextlib  # lazy, as the commands
+            import io
+
+            with contextlib.redirect_stdout(io.StringIO()), \
+                    contextlib.redirect_stderr(io.StringIO()):
+                return _guarded(args)
         return _guarded(args)
     except KeyboardInterrupt:  # at start-up, before the command ran
         return _interrupted(signal.SIGINT)
@@ -392,10 +390,23 @@ def _guarded(args) -> int:
         rank = _failed_rank()
         print(f"dissipy: {rank}internal error ({type(exc).__name__}: {exc}); this is a bug in "
               f"dissipy {__version__}: please report it with the output of the same command "
-              "run with --debug", file=sys.__stderr__, flush=True)
+              "run with --debug", file=sys.__stderr__ if rank else sys.stderr, flush=True)
         if rank:  # the other ranks may wait for this one: end the whole job now
             _abort_job(1)
         return 1
+
+
+def _quiet_rank() -> bool:
+    """Whether this is a rank other than 0 of a job started by an MPI launcher (it prints
+    nothing but the failures of its own, to the real stderr)."""
+    from ..parallel.comm import launched_by_mpi, world  # lazy, as the commands
+
+    if not launched_by_mpi():
+        return False
+    try:
+        return world().rank != 0
+    except ImportError:  # reported by the command (which extra to install)
+        return False
 
 
 def _failed_rank() -> str:
