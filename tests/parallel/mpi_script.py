@@ -9,6 +9,7 @@ import hashlib
 import json
 import sys
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -16,22 +17,28 @@ from dissipy.config.build import build_simulation
 from dissipy.config.loader import load_file
 from dissipy.parallel import Domain, world
 
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
 
 def main():
     steps = int(sys.argv[1])
     comm = world()
     out = {}
-    for integrator in sys.argv[2:]:
-        cfg = load_file(resources.files("dissipy") / "examples_data" / "groot_warren.toml",
-                        ["system.box=8", f"dynamics.integrator={integrator}"])
+    for spec in sys.argv[2:]:
+        # "INTEGRATOR" on the bundled example, or "EXAMPLE.toml:INTEGRATOR" (examples/)
+        example, _, integrator = spec.rpartition(":")
+        path = (EXAMPLES / example if example
+                else resources.files("dissipy") / "examples_data" / "groot_warren.toml")
+        cfg = load_file(path, ["system.box=8", f"dynamics.integrator={integrator}"])
         sim = build_simulation(cfg, domain=Domain(comm) if comm.size > 1 else None)
         series = []
         for _ in range(steps // 5):
             sim.run(5)
             th = sim.thermo()
             if th is not None:
-                series.append([th[k] for k in ("E_pot", "E_kin", "pressure", "T_conf",
-                                               "pressure_all", "p_x")])
+                series.append([th.get(k) for k in (
+                    "E_pot", "E_kin", "pressure", "T_conf", "pressure_all", "p_x", "E_drift",
+                    "T_int", "E_int", "rejected", "rejection_rate")])
         if sim.domain is not None:  # collective: the whole state on rank 0
             got = sim.domain.gather(sim)
             state = got[0] if got is not None else None
@@ -41,7 +48,7 @@ def main():
             h = hashlib.sha256()
             for name in state.field_names():
                 h.update(np.ascontiguousarray(getattr(state, name)).tobytes())
-            out[integrator] = {"state": h.hexdigest(), "thermo": repr(series),
+            out[spec] = {"state": h.hexdigest(), "thermo": repr(series),
                                "n": int(state.n), "builds": int(sim.nlist.builds)}
     if comm.rank == 0:
         print("RESULT " + json.dumps(out))

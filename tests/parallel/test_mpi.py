@@ -1,10 +1,12 @@
 """Distributed runs under ``mpiexec`` (2 and 4 processes on the 2 cores of CI: oversubscribed,
 so small systems): the same bits as one process.
 
-* Every DPD integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
-  Groot-Warren), through the Python API: the final whole state (every field, hashed) and
-  the thermo series (energy, pressure, T_conf, the all-forces pressure, momentum) on P = 2
-  and P = 4 equal those of one process, bit for bit.
+* Every integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
+  Groot-Warren; DPDE Shardlow-like and Metropolized, whose example rejects moves), through
+  the Python API: the final whole state (every field, hashed) and the thermo series
+  (energy, pressure, T_conf, the all-forces pressure, momentum; for DPDE E_drift, T_int,
+  E_int and the rejection counts) on P = 2 and P = 4 equal those of one process, bit for
+  bit.
 * ``dissipy run`` under ``mpiexec``: a run started on 2 processes and resumed on 4, and one
   started on 1 and resumed on 3, write thermo.csv, trajectory.gsd and rdf.csv byte for byte
   as a single-process run split at the same step.
@@ -32,7 +34,8 @@ if MPIEXEC is None:
 
 HERE = Path(__file__).parent
 SCRIPT = HERE / "mpi_script.py"
-INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren")
+INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
+               "dpde_relaxation.toml:dpde_shardlow", "dpde_relaxation.toml:dpde_metropolis")
 TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
 
 
@@ -66,7 +69,7 @@ def test_every_integrator_bit_identical_to_one_process(one_process, nproc):
     got = _results(nproc)
     for integrator in INTEGRATORS:
         ref, res = one_process[integrator], got[integrator]
-        assert res["n"] == ref["n"] == 1536
+        assert res["n"] == ref["n"] == 1536  # both examples at a box of 8
         assert res["builds"] == ref["builds"]  # rebuilt at the same steps
         assert res["thermo"] == ref["thermo"], integrator
         assert res["state"] == ref["state"], integrator

@@ -141,6 +141,8 @@ class _DPDEIntegrator(Integrator):
     @staticmethod
     def total_energy(sim) -> float:
         """``E_pot + E_kin + sum_i eps_i`` [energy] (``E_pot`` of the last force evaluation)."""
+        if getattr(sim, "domain", None) is not None:  # the sums of one process, over all ranks
+            return sim.domain.root_value(sim, _DPDEIntegrator.total_energy)
         s = sim.state
         return float(sim.potential_energy) + s.kinetic_energy() + float(s.internal_energy.sum())
 
@@ -271,11 +273,20 @@ class _DPDESweep(_DPDEIntegrator):
     def _sweep(self, sim):
         s = sim.state
         sweep = dpde_sweep_parallel if sim.nlist.threaded() else dpde_sweep
-        sweep(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
-              sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, self.params,
-              s.internal_energy, self.law_kind, self.law_row, self.law_table,
-              self.timestep, sim.seed, sim.step, self.thermostat.gaussian, self.scheme,
-              self.counters, sim.nlist.schedule)
+        before = (s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+                  sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, self.params,
+                  s.internal_energy, self.law_kind, self.law_row, self.law_table,
+                  self.timestep, sim.seed, sim.step, self.thermostat.gaussian, self.scheme)
+        if sim.domain is not None:
+            # colour by colour, velocities and internal energies exchanged after each; each
+            # rank counts its own pairs, and the counts are summed over the ranks
+            local = new_counters()
+            sim.domain.sweep(sim, sweep, before + (local,), (),
+                             [s.velocities, s.internal_energy], np.zeros(1, np.int64),
+                             sim.step + 1)
+            sim.domain.add_counters(self.counters, local)
+            return
+        sweep(*before, self.counters, sim.nlist.schedule)
 
     def step(self, sim):
         """One step (see the class docstring for the order)."""

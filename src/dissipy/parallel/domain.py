@@ -35,6 +35,7 @@ axis along y or z to use many ranks).
 import numpy as np
 
 from ..errors import InputError, SimulationError
+from ..forces.dpde_pair import CNT_FIRST_TAG
 from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
                              pair_forces_parallel, reduce_task_parts)
 from ..neighbor.cells import cell_of_rows
@@ -85,6 +86,7 @@ class GlobalView:
     def __init__(self, sim, state, reference, t_conf):
         self._sim = sim
         self.state = state
+        self.domain = None  # the view is one whole system: nothing distributed in it
         #: the configurational temperature computed over all ranks (thermo reads it)
         self.domain_t_conf = t_conf
         nl = sim.nlist
@@ -148,7 +150,7 @@ class Domain:
     # ------------------------------------------------------------------------ set-up
     #: the integrators that run distributed (the others are refused, naming the key)
     SUPPORTED_INTEGRATORS = ("velocity_verlet", "groot_warren", "shardlow", "peters",
-                             "langevin")
+                             "langevin", "dpde_shardlow", "dpde_metropolis")
 
     def check_supported(self, sim) -> None:
         """Refuse, before anything runs, what does not run on several ranks yet."""
@@ -158,6 +160,11 @@ class Domain:
                 f"dynamics.integrator = {name!r} does not run on several processes yet; "
                 f"distributed runs support {list(self.SUPPORTED_INTEGRATORS)} (run it on one "
                 "process)", param="dynamics.integrator")
+        if getattr(sim.integrator, "projection", False):
+            raise InputError("dynamics.projection = true does not run on several processes "
+                             "yet (it needs the whole system's energies every step); run it "
+                             "on one process, or without the projection",
+                             param="dynamics.projection")
         if sim.modifiers:
             raise InputError(
                 f"modifiers {[m.name for m in sim.modifiers]} (walls, pistons, reactions, "
@@ -361,6 +368,26 @@ class Domain:
         if bad is not None:
             raise blowup_error(bad, step)
         flags[:] = 0
+
+    def add_counters(self, counters, local) -> None:
+        """Add every rank's DPDE move counters ``local`` (:mod:`dissipy.forces.dpde_pair`)
+        to ``counters``: integer sums (exact in any order); the first flagged tag is the
+        lowest rank's when none was set before."""
+        every = self.comm.allgather(local) if self.size > 1 else [local]
+        for k in range(counters.shape[0]):
+            if k == CNT_FIRST_TAG:
+                continue
+            counters[k] += sum(int(e[k]) for e in every)
+        if counters[CNT_FIRST_TAG] < 0:
+            counters[CNT_FIRST_TAG] = next((int(e[CNT_FIRST_TAG]) for e in every
+                                            if e[CNT_FIRST_TAG] >= 0), -1)
+
+    def root_value(self, sim, fn):
+        """Collective: ``fn(view)`` computed on rank 0's :class:`GlobalView` (the sums of a
+        single process), the same value on every rank."""
+        view = self.global_view(sim)
+        value = fn(view) if view is not None else None
+        return self.comm.bcast(value)
 
     def check_finite(self, local_ok: bool) -> bool:
         """Whether every rank's positions and velocities are finite."""
