@@ -9,7 +9,8 @@ so small systems): the same bits as one process.
   bit.
 * ``dissipy run`` under ``mpiexec``: a run started on 2 processes and resumed on 4, and one
   started on 1 and resumed on 3, write thermo.csv, trajectory.gsd and rdf.csv byte for byte
-  as a single-process run split at the same step.
+  as a single-process run split at the same step; a piston shock (moving and fixed walls,
+  DPDE) writes the files of one process on 3.
 * Failures: an error raised on rank 1 alone ends the whole job (no hang) with one message
   naming the rank; an input that does not run distributed is refused on every rank with
   exit 2 before any file.
@@ -105,6 +106,32 @@ def test_command_line_resume_across_process_counts(tmp_path):
     assert len((ref / "thermo.csv").read_text().splitlines()) > 3
 
 
+PISTON = ["--set", "system.box=[24.0,6.0,6.0]", "--set", "dynamics.integrator=dpde_metropolis",
+          "--set", "run.steps=60", "--set", "system.fill.equilibrate_steps=50",
+          "--set", "output.thermo.every=10", "--set", "output.trajectory.every=20",
+          "--set", "output.profiles.every=20", "--set", "output.checkpoint.every=30"]
+
+
+def test_piston_shock_bit_identical(tmp_path):
+    """A piston (a moving wall) drives a shock through a DPDE fluid closed by a fixed wall,
+    x not periodic: every file (thermo with the walls' work and impulse, the trajectory,
+    the profiles along x) is the single-process one on 3 processes."""
+    example = HERE.parents[1] / "examples" / "shock_dpde.toml"
+    out = {}
+    for nproc in (1, 3):
+        d = tmp_path / f"p{nproc}"
+        p = _dissipy(nproc, "run", str(example), *PISTON, "--output", str(d), "--quiet",
+                     cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-3000:]
+        out[nproc] = {f.relative_to(d).as_posix(): f.read_bytes() for f in d.rglob("*")
+                      if f.is_file() and f.name not in ("run.log", "checkpoint.h5",
+                                                        ".dissipy.lock")}
+    assert set(out[1]) == set(out[3]) and len([k for k in out[1] if "profile" in k]) == 4
+    for name, data in out[1].items():
+        assert out[3][name] == data, name
+    assert b"piston_work" in out[1]["thermo.csv"]
+
+
 FAILING_RANK = """
 import sys
 from dissipy.parallel import world
@@ -141,7 +168,8 @@ def test_error_on_one_rank_ends_the_job_with_one_message(tmp_path):
 
 def test_unsupported_input_refused_on_every_rank(tmp_path):
     example = HERE.parents[1] / "examples" / "dpde_relaxation.toml"
-    p = _dissipy(2, "run", str(example), "--output", str(tmp_path / "dpde"), cwd=tmp_path)
+    p = _dissipy(2, "run", str(example), "--set", "dynamics.integrator=dpde_ser",
+                 "--output", str(tmp_path / "dpde"), cwd=tmp_path)
     assert p.returncode == 2, p.stderr[-2000:]
     assert "does not run on several processes yet" in p.stderr
     assert p.stderr.count("does not run on several processes") == 1  # rank 0 alone says it

@@ -155,8 +155,19 @@ class Wall(Modifier):
                                   f"the box at time {self._limit:g}; use a longer box or fewer "
                                   "steps", sim.step + 1)
         s = sim.state
-        n, j = reflect(s.positions, s.velocities, s.masses, AXES[self.axis],
-                       self.position(t), self.velocity, SIDES[self.side])
+        a, x_wall = AXES[self.axis], self.position(t)
+        counted = None
+        if getattr(sim, "domain", None) is not None:
+            # every rank reflects its rows (ghost copies too: the same bits); the impulse is
+            # summed over the particles each rank owns, in the single-process row order
+            behind = SIDES[self.side] * (s.positions[:, a] - x_wall) < 0.0
+            v = s.velocities[behind, a]
+            counted = sim.domain.ordered_sum(sim, behind,
+                                             s.masses[behind] * ((2.0 * self.velocity - v) - v))
+        n, j = reflect(s.positions, s.velocities, s.masses, a, x_wall, self.velocity,
+                       SIDES[self.side])
+        if counted is not None:
+            n, j = counted
         self.reflections += int(n)
         self.impulse += float(j)
         self.work += self.velocity * float(j)

@@ -39,6 +39,7 @@ from ..forces.dpde_pair import CNT_FIRST_TAG
 from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
                              pair_forces_parallel, reduce_task_parts)
 from ..neighbor.cells import cell_of_rows
+from ..neighbor.verlet import NeighborList
 from ..state.geometry import wrap_positions
 from ..state.state import State
 from .decomposition import Decomposition
@@ -73,6 +74,29 @@ def _index_of(ranges) -> np.ndarray:
     return np.concatenate([np.arange(a, b, dtype=np.int64) for a, b in ranges])
 
 
+class _WholeList:
+    """The neighbour list of a :class:`GlobalView`: the reference positions, capacity and
+    build count of the distributed list (what a checkpoint saves), and, only when an output
+    asks for the pairs themselves (per-particle virials of the profiles), the list one
+    process would have, rebuilt on rank 0 from the reference positions."""
+
+    def __init__(self, sim, state, reference):
+        self.reference = reference
+        self.capacity = sim.nlist.capacity
+        self.builds = sim.nlist.builds
+        self._sim, self._state, self._whole = sim, state, None
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if self._whole is None:
+            nl = self._sim.nlist
+            whole = NeighborList(nl.r_cut, nl.skin, nl.exclude_same_molecule)
+            whole.restore(self._state, self._sim.box, self.reference, self.capacity)
+            self._whole = whole
+        return getattr(self._whole, name)
+
+
 class GlobalView:
     """What rank 0 sees of a distributed simulation at an output step.
 
@@ -89,14 +113,7 @@ class GlobalView:
         self.domain = None  # the view is one whole system: nothing distributed in it
         #: the configurational temperature computed over all ranks (thermo reads it)
         self.domain_t_conf = t_conf
-        nl = sim.nlist
-
-        class _List:
-            capacity = nl.capacity
-            builds = nl.builds
-
-        _List.reference = reference
-        self.nlist = _List
+        self.nlist = _WholeList(sim, state, reference)
 
     def __getattr__(self, name):
         return getattr(self._sim, name)
@@ -165,10 +182,11 @@ class Domain:
                              "yet (it needs the whole system's energies every step); run it "
                              "on one process, or without the projection",
                              param="dynamics.projection")
-        if sim.modifiers:
+        others = [m.name for m in sim.modifiers if type(m).__name__ != "Wall"]
+        if others:
             raise InputError(
-                f"modifiers {[m.name for m in sim.modifiers]} (walls, pistons, reactions, "
-                "energy controls) do not run on several processes yet; run on one process",
+                f"modifiers {others} (reactions, energy controls, the Hugoniostat) do not run "
+                "on several processes yet (walls and pistons do); run on one process",
                 param="modifiers")
         if sim.topology is not None:
             raise InputError("molecular topologies (bonds, angles) do not run on several "
@@ -381,6 +399,23 @@ class Domain:
         if counters[CNT_FIRST_TAG] < 0:
             counters[CNT_FIRST_TAG] = next((int(e[CNT_FIRST_TAG]) for e in every
                                             if e[CNT_FIRST_TAG] >= 0), -1)
+
+    def ordered_sum(self, sim, mask, terms):
+        """``(count, sum)`` of the per-row ``terms`` of the rows in ``mask`` (``terms`` holds
+        one value per selected row), over the rows every rank owns, added one by one in the
+        single-process row order (the order of a kernel's running sum): the same bits on
+        any number of ranks. For the few rows a wall reflects in a step."""
+        rows = np.flatnonzero(mask)
+        own = self.owned[rows]
+        mine = (self.row_cell[rows[own]], sim.state.tags[rows[own]], np.asarray(terms)[own])
+        every = self.comm.allgather(mine) if self.size > 1 else [mine]
+        cells = np.concatenate([e[0] for e in every])
+        tags = np.concatenate([e[1] for e in every])
+        values = np.concatenate([e[2] for e in every])
+        total = 0.0
+        for x in values[np.lexsort((tags, cells))]:
+            total += float(x)
+        return int(values.size), total
 
     def root_value(self, sim, fn):
         """Collective: ``fn(view)`` computed on rank 0's :class:`GlobalView` (the sums of a
