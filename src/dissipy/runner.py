@@ -332,12 +332,7 @@ class Runner:
         except SimulationError as exc:
             self.progress.close()
             step = exc.step if exc.step is not None else sim.step
-            for k, w in enumerate(self.writers):
-                if w.at_failure and self.last.get(k) != sim.step:
-                    try:
-                        self._write(k)  # the failing step, for diagnosis
-                    except Exception:  # noqa: BLE001 - the state may be unusable
-                        pass
+            self._write_at_failure()
             return RunResult(EXIT_FAILED, self._failure_message(exc, step), step,
                              self.directory)
         except OSError as exc:  # a full disk, a lost file system, a quota
@@ -361,6 +356,15 @@ class Runner:
                         w.close()
                     except OSError:  # the disk is full: what was flushed is kept
                         pass
+
+    def _write_at_failure(self) -> None:
+        """Write the failing step with the writers that ask for it, for diagnosis."""
+        for k, w in enumerate(self.writers):
+            if w.at_failure and self.last.get(k) != self.sim.step:
+                try:
+                    self._write(k)
+                except Exception:  # noqa: BLE001 - the state may be unusable
+                    pass
 
     def _stopped_by_signal(self) -> RunResult:
         sim = self.sim

@@ -140,6 +140,12 @@ class DistributedRunner(Runner):
         finally:
             self.last_checkpoint = self.comm.bcast(self.last_checkpoint)
 
+    def _write_at_failure(self) -> None:
+        try:  # one collective gather, then rank 0 writes what the writers ask for
+            self._root_view(lambda: Runner._write_at_failure(self))
+        except Exception:  # noqa: BLE001 - the state may be unusable (the run failed)
+            pass
+
     def _poll(self, sim):
         signum = self.comm.allreduce_max(int(self._signal or 0))
         if signum:

@@ -245,8 +245,12 @@ class Simulation:
         with_th = bool(with_thermostat and self.integrator.thermostat is not None)
         th = self.integrator.thermostat
         if self.domain is not None:
-            self.potential_energy, _ = self.domain.pair_forces(
-                self, velocities, with_th, s.forces, self.virial, self.force_flags)
+            # the whole system's energy and virial are summed at output steps only
+            # (Domain.global_view); on the ranks they are NaN in between
+            self.domain.last_parts = self.domain.pair_forces(
+                self, velocities, with_th, s.forces, self.force_flags)
+            self.potential_energy = float("nan")
+            self.virial[:] = np.nan
             self.virial_has_thermostat = with_th
             if self.force_flags[0]:
                 raise blowup_error(self.force_flags, self._noise_step)
@@ -310,6 +314,7 @@ class Simulation:
         self._noise_step = self.step if noise_step is None else int(noise_step)
         if self.domain is not None:  # this rank's rows of the whole saved state
             self.domain.restore(self, state, reference, capacity)
+            self.domain.last_parts = None  # the saved energy and virial hold until the next
         else:
             self.nlist.restore(state, self.box, reference, capacity)
         self._rows_changed()

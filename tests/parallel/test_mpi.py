@@ -132,6 +132,67 @@ def test_piston_shock_bit_identical(tmp_path):
     assert b"piston_work" in out[1]["thermo.csv"]
 
 
+def test_blow_up_ends_every_rank_with_the_message_of_one_process(tmp_path):
+    """Velocity Verlet at dt = 1 explodes; 2 processes stop at the same step with the
+    single-process message (the same health check on the gathered system), exit 1."""
+    args = ["run", "--set", "system.box=8", "--set", "dynamics.integrator=velocity_verlet",
+            "--set", "dynamics.timestep=1.0", "--quiet"]
+    said = {}
+    for nproc in (1, 2):
+        d = tmp_path / f"p{nproc}"
+        p = _dissipy(nproc, *args, "--output", str(d), cwd=tmp_path)
+        assert p.returncode == 1, p.stderr[-2000:]
+        said[nproc] = p.stderr.replace(str(d), "DIR")
+        assert (d / "checkpoint.h5").exists()
+    assert "run failed at step" in said[1] and said[2] == said[1]
+
+
+def _wait_for_rows(path, rows, proc, timeout=300):
+    import time  # noqa: PLC0415 (this test only)
+
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout and proc.poll() is None:
+        if path.exists() and len(path.read_text().splitlines()) >= rows:
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def test_sigint_under_mpiexec_checkpoints_and_resumes_exactly(tmp_path):
+    """SIGINT to mpiexec (which forwards it to every rank) while a 2-process run goes:
+    exit 130 with the single-process message, a checkpoint at the step every rank stopped
+    at; resumed on 1 process to 30 steps past it, thermo.csv equals an uninterrupted run's."""
+    import signal  # noqa: PLC0415 (this test only)
+
+    from dissipy.io.checkpoint import read_checkpoint  # noqa: PLC0415
+
+    d = tmp_path / "int"
+    cmd = [MPIEXEC, "-n", "2", sys.executable, "-m", "dissipy.cli.main", "run",
+           "--set", "system.box=8", "--set", "run.steps=100000", "--set",
+           "output.thermo.every=2", "--set", "output.trajectory.every=1000",
+           "--output", str(d), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=_env(), cwd=tmp_path, preexec_fn=lambda: signal.signal(
+                                signal.SIGINT, signal.SIG_DFL))
+    assert _wait_for_rows(d / "thermo.csv", 8, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 130, err[-2000:]
+    assert "interrupted by SIGINT at step" in err
+    step = read_checkpoint(d / "checkpoint.h5").step
+    assert 0 < step < 100000
+    end = step + 30
+    p = _dissipy(1, "run", "--resume", str(d), "--set", f"run.steps={end}", "--quiet",
+                 cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    ref = tmp_path / "ref"
+    p = _dissipy(1, "run", "--set", "system.box=8", "--set", f"run.steps={end}", "--set",
+                 "output.thermo.every=2", "--set", "output.trajectory.every=1000",
+                 "--output", str(ref), "--quiet", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert (d / "thermo.csv").read_text() == (ref / "thermo.csv").read_text()
+
+
 FAILING_RANK = """
 import sys
 from dissipy.parallel import world

@@ -34,6 +34,10 @@ class Comm:
         """The sum of the integers ``value`` of all ranks (exact, any order)."""
         raise NotImplementedError
 
+    def allreduce_sum_array(self, values: np.ndarray) -> np.ndarray:
+        """The element-wise sum of the int64 arrays ``values`` of all ranks (exact)."""
+        raise NotImplementedError
+
     def allgather(self, obj) -> list:
         """Every rank's ``obj``, in rank order, on every rank."""
         raise NotImplementedError
@@ -72,6 +76,9 @@ class SerialComm(Comm):
     def allreduce_sum_int(self, value: int) -> int:
         return int(value)
 
+    def allreduce_sum_array(self, values: np.ndarray) -> np.ndarray:
+        return np.array(values, dtype=np.int64)
+
     def allgather(self, obj) -> list:
         return [obj]
 
@@ -104,6 +111,12 @@ class MPIComm(Comm):
 
     def allreduce_sum_int(self, value: int) -> int:
         return int(self._comm.allreduce(int(value), op=self._mpi.SUM))
+
+    def allreduce_sum_array(self, values: np.ndarray) -> np.ndarray:
+        send = np.ascontiguousarray(values, dtype=np.int64)
+        out = np.empty_like(send)
+        self._comm.Allreduce(send, out, op=self._mpi.SUM)
+        return out
 
     def allgather(self, obj) -> list:
         return self._comm.allgather(obj)

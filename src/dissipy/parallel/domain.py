@@ -155,6 +155,9 @@ class Domain:
         self.row_cell = np.zeros(0, np.int64)
         self.bytes_sent = 0
         self.messages_sent = 0
+        #: this rank's per-task partial sums of the last force evaluation (None: none since
+        #: the start or a restore; the simulation's energy and virial are then the saved ones)
+        self.last_parts = None
 
     @property
     def rank(self) -> int:
@@ -322,32 +325,44 @@ class Domain:
                 a[rows] = buf[:, k:k + w].reshape((rows.size,) + a.shape[1:])
                 k += w
 
-    def reduce_parts(self, parts, flags, virial):
-        """Sum the per-task partial sums of every rank in the global task order."""
-        ids = np.concatenate([p[0] for p in parts])
-        part = np.concatenate([p[1] for p in parts])
-        ipart = np.concatenate([p[2] for p in parts])
+    def reduce_parts(self, parts, flags, virial, root_only=False):
+        """Sum the per-task partial sums ``parts`` (this rank's ``(task ids, part, ipart)``
+        of each colour) of every rank in the global task order
+        (:func:`dissipy.forces.driver.reduce_task_parts`): on every rank, or with
+        ``root_only`` on rank 0 alone (``None`` elsewhere)."""
+        mine = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+                np.concatenate([p[2] for p in parts]))
         if self.size > 1:
-            every = self.comm.allgather((ids, part, ipart))
-            ids = np.concatenate([e[0] for e in every])
-            part = np.concatenate([e[1] for e in every])
-            ipart = np.concatenate([e[2] for e in every])
+            every = (self.comm.gather(mine, root=0) if root_only else self.comm.allgather(mine))
+            if every is None:
+                return None
+        else:
+            every = [mine]
         ntask = self.task_cells.shape[0]
         full = np.zeros((ntask, NPART))
         ifull = np.zeros((ntask, NIPART), np.int64)
-        full[ids] = part
-        ifull[ids] = ipart
+        for ids, part, ipart in every:
+            full[ids] = part
+            ifull[ids] = ipart
         return reduce_task_parts(full, ifull, -1, flags, virial)
 
     # ------------------------------------------------------------------------ pair loops
-    def pair_forces(self, sim, velocities, with_thermostat, forces, virial, flags,
+    def pair_forces(self, sim, velocities, with_thermostat, forces, flags,
                     want_laplacian=False, step=None):
-        """The force loop colour by colour with a halo exchange of ``forces`` after each;
-        returns ``(energy, laplacian)`` summed in task order over all ranks."""
+        """The force loop colour by colour with a halo exchange of ``forces`` after each.
+
+        Returns this rank's per-task partial sums (``[(task ids, part, ipart)]`` per colour):
+        the energy, virial and Laplacian of the whole system are their sum in task order,
+        which :meth:`global_view` takes at output steps (a gather, not a collective of every
+        step). Every step costs one integer reduction: the number of particles flagged by a
+        blow-up, and only when it is not zero are the flags summed in task order into
+        ``flags`` (the first flagged particle, as one process reports it).
+        """
         s = sim.state
         th = sim.integrator.thermostat
         kernel = pair_forces_parallel if sim.nlist.threaded() else pair_forces
         forces[:, :] = 0.0
+        virial = np.zeros((2, 6))
         parts = []
         for c in range(self.ncolours):
             sched = self.schedules[c]
@@ -364,8 +379,12 @@ class Domain:
                        virial, sched, flags, parts=(part, ipart), zero=False)
             self.exchange([forces], c)
             parts.append((self.local_tasks[c], part, ipart))
-        energy, laplacian, _, _ = self.reduce_parts(parts, flags, virial)
-        return energy, laplacian
+        bad = sum(int(p[2][:, 2].sum()) for p in parts)
+        flags[:] = 0
+        flags[1] = flags[2] = -1
+        if self.comm.allreduce_sum_int(bad):
+            self.reduce_parts(parts, flags, virial)
+        return parts
 
     def sweep(self, sim, kernel, args_before, args_after, arrays, flags, step):
         """A sequential pair sweep colour by colour, exchanging ``arrays`` (the fields the
@@ -381,24 +400,25 @@ class Domain:
                 if flags[0] and not first[0]:
                     first[:] = flags
             self.exchange(arrays, c)
-        every = self.comm.allgather(first) if self.size > 1 else [first]
-        bad = next((f for f in every if f[0]), None)
-        if bad is not None:
-            raise blowup_error(bad, step)
+        if self.comm.allreduce_sum_int(int(first[0])):  # rare: who flagged what
+            every = self.comm.allgather(first) if self.size > 1 else [first]
+            raise blowup_error(next(f for f in every if f[0]), step)
         flags[:] = 0
 
     def add_counters(self, counters, local) -> None:
         """Add every rank's DPDE move counters ``local`` (:mod:`dissipy.forces.dpde_pair`)
         to ``counters``: integer sums (exact in any order); the first flagged tag is the
         lowest rank's when none was set before."""
-        every = self.comm.allgather(local) if self.size > 1 else [local]
+        counts = local.copy()
+        counts[CNT_FIRST_TAG] = 0
+        total = self.comm.allreduce_sum_array(counts)
         for k in range(counters.shape[0]):
-            if k == CNT_FIRST_TAG:
-                continue
-            counters[k] += sum(int(e[k]) for e in every)
-        if counters[CNT_FIRST_TAG] < 0:
-            counters[CNT_FIRST_TAG] = next((int(e[CNT_FIRST_TAG]) for e in every
-                                            if e[CNT_FIRST_TAG] >= 0), -1)
+            if k != CNT_FIRST_TAG:
+                counters[k] += int(total[k])
+        flagged = local[CNT_FIRST_TAG] >= 0
+        if counters[CNT_FIRST_TAG] < 0 and self.comm.allreduce_sum_int(int(flagged)):
+            every = self.comm.allgather(int(local[CNT_FIRST_TAG]))
+            counters[CNT_FIRST_TAG] = next(t for t in every if t >= 0)
 
     def ordered_sum(self, sim, mask, terms):
         """``(count, sum)`` of the per-row ``terms`` of the rows in ``mask`` (``terms`` holds
@@ -431,11 +451,11 @@ class Domain:
     # ------------------------------------------------------------------------ outputs
     def configurational_temperature_parts(self, sim):
         """Conservative forces with the Laplacian (for ``T_conf``): the force array of the
-        local rows and the Laplacian summed over all ranks."""
+        local rows and this rank's per-task partial sums."""
         f = np.zeros_like(sim.state.positions)
-        _, lap = self.pair_forces(sim, sim.state.velocities, False, f, np.zeros((2, 6)),
-                                  np.zeros(NFLAGS, np.int64), want_laplacian=True, step=0)
-        return f, lap
+        parts = self.pair_forces(sim, sim.state.velocities, False, f,
+                                 np.zeros(NFLAGS, np.int64), want_laplacian=True, step=0)
+        return f, parts
 
     def gather(self, sim, extra=None):
         """The whole state on rank 0 in single-process row order (None on the others);
@@ -458,11 +478,27 @@ class Domain:
         return state_from_fields(merged, s.type_names), reference, extras
 
     def global_view(self, sim):
-        """Collective: a :class:`GlobalView` of ``sim`` on rank 0, None elsewhere."""
-        extra, lap = {}, 0.0
+        """Collective: a :class:`GlobalView` of ``sim`` on rank 0, None elsewhere.
+
+        Gathers the owned rows, and the per-task partial sums of the last force evaluation
+        (:attr:`last_parts`) and of a conservative evaluation for ``T_conf``, which rank 0
+        sums in task order: the energy, virial and ``T_conf`` of one process.
+        """
+        extra, lap_parts = {}, None
         if len(sim.forces):
-            f, lap = self.configurational_temperature_parts(sim)
+            f, lap_parts = self.configurational_temperature_parts(sim)
             extra["t_conf_forces"] = f
+        energy = virial = None
+        if self.last_parts is not None:
+            virial = np.zeros((2, 6))
+            got = self.reduce_parts(self.last_parts, np.zeros(NFLAGS, np.int64), virial,
+                                    root_only=True)
+            energy = None if got is None else got[0]
+        lap = 0.0
+        if lap_parts is not None:
+            got = self.reduce_parts(lap_parts, np.zeros(NFLAGS, np.int64), np.zeros((2, 6)),
+                                    root_only=True)
+            lap = 0.0 if got is None else got[1]
         got = self.gather(sim, extra)
         if got is None:
             return None
@@ -471,4 +507,7 @@ class Domain:
         if "t_conf_forces" in extras:
             f = extras["t_conf_forces"]
             t_conf = float(np.einsum("ij,ij->", f, f) / lap) if lap != 0 else float("nan")
-        return GlobalView(sim, state, reference, t_conf)
+        view = GlobalView(sim, state, reference, t_conf)
+        if energy is not None:  # else: restored from a checkpoint, no evaluation since
+            view.potential_energy, view.virial = float(energy), virial
+        return view
