@@ -485,7 +485,7 @@ def run_file(path, overrides=(), directory=None, overwrite=False, progress=None)
     return start(load_file(path, overrides), directory, overwrite, progress)
 
 
-RESUMABLE = ("run", "output")
+RESUMABLE = ("run", "output", "parallel")
 
 
 def resume(directory, overrides=(), progress=None, on_directory=None, say=None) -> RunResult:
@@ -515,7 +515,8 @@ def _resume_locked(directory, overrides, progress, on_directory, say, build=None
             continue  # reported by the loader
         if keys[0] not in RESUMABLE or keys[:2] == ["output", "directory"]:
             problems.append(Problem("--set", "a resumed run continues the checkpoint's physics; "
-                                    "only run.* and output.* (not output.directory) may change",
+                                    "only run.*, output.* (not output.directory) and "
+                                    "parallel.* may change",
                                     text))
     if problems:
         raise ConfigError(problems, source)

@@ -186,7 +186,7 @@ def start(cfg, comm, directory=None, overwrite=False, progress=None, on_director
 
     on_root(comm, probe)
     sim = build_simulation(cfg, progress=progress if root else None,
-                           domain=Domain(comm, grid))
+                           domain=Domain(comm, grid or cfg.parallel.grid))
     runner = DistributedRunner(sim, cfg, directory, progress=progress, say=say)
     on_root(comm, lambda: od.prepare_new(directory, overwrite, cfg.source, lock=lock))
     try:
@@ -212,9 +212,18 @@ def resume(directory, comm, overrides=(), progress=None, on_directory=None, say=
         return _resume_locked(
             directory, overrides, progress if root else None,
             on_directory if root else None, say if root else None,
-            build=lambda cfg, state, box: build_simulation(cfg, state=state, box=box,
-                                                           domain=Domain(comm, grid)),
+            build=lambda cfg, state, box: build_simulation(
+                cfg, state=state, box=box, domain=Domain(comm, _resume_grid(comm, grid, cfg))),
             runner_cls=DistributedRunner)
     finally:
         if root:
             lock.release()
+
+
+def _resume_grid(comm, grid, cfg):
+    """The rank grid of a resumed run: the one given, else the saved input's when it was
+    made for this number of processes (a run saved on P resumes on any P')."""
+    grid = grid or cfg.parallel.grid
+    if grid is not None and grid[0] * grid[1] != comm.size:
+        return None
+    return grid

@@ -137,7 +137,7 @@ def test_exploding_temperature_and_lost_particles_from_the_command_line(cli, tmp
 def test_resume_rules(cli, tmp_path):
     assert cli("run", GROOT, "-o", tmp_path / "o", "-q", "--set", "run.steps=10")[0] == 0
     code, _, err = cli("run", "--resume", tmp_path / "o", "--set", "dynamics.timestep=0.01")
-    assert code == 2 and "only run.* and output.*" in err
+    assert code == 2 and "only run.*, output.*" in err
     code, out, _ = cli("run", "--resume", tmp_path / "o")
     assert code == 0 and "nothing to do" in out
     code, out, err = cli("run", "--resume", tmp_path / "o", "-q", "--set", "run.steps=20")

@@ -227,6 +227,20 @@ def test_error_on_one_rank_ends_the_job_with_one_message(tmp_path):
     assert (tmp_path / "out" / "checkpoint.h5").exists()
 
 
+def test_rank_grid_from_the_input(tmp_path):
+    """parallel.grid = [2, 2] on 4 processes is used (the done line names the grid, the files
+    are those of the default grid); one that does not multiply to 4 is refused, exit 2."""
+    ok = _dissipy(4, "run", "--set", "system.box=8", "--set", "run.steps=10", "--set",
+                  "parallel.grid=[2,2]", "--output", str(tmp_path / "g"), cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    assert "a 2 x 2 grid across y and z" in ok.stdout
+    bad = _dissipy(4, "run", "--set", "system.box=8", "--set", "run.steps=10", "--set",
+                   "parallel.grid=[3,1]", "--output", str(tmp_path / "b"), cwd=tmp_path)
+    assert bad.returncode == 2
+    assert "parallel.grid" in bad.stderr and "must equal the number of processes" in bad.stderr
+    assert not (tmp_path / "b").exists()
+
+
 def test_unsupported_input_refused_on_every_rank(tmp_path):
     example = HERE.parents[1] / "examples" / "dpde_relaxation.toml"
     p = _dissipy(2, "run", str(example), "--set", "dynamics.integrator=dpde_ser",

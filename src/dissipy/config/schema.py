@@ -307,6 +307,14 @@ class Neighbor(Strict):
     skin: NonNegReal = 0.4               # [length]; give it explicitly in real/metal
 
 
+class Parallel(Strict):
+    """Distributed runs (``mpiexec -n P dissipy run``); ignored on one process."""
+
+    # the rank grid [P_y, P_z] across y and z (P_y P_z = P); default: the grid with the
+    # fewest ghost pencils
+    grid: Annotated[list[PosInt], Field(min_length=2, max_length=2)] | None = None
+
+
 class Run(Strict):
     """Run length and health checks."""
 
@@ -507,6 +515,7 @@ class ConfigBase(Strict):
     system: System
     dynamics: Dynamics
     neighbor: Neighbor = Neighbor()
+    parallel: Parallel = Parallel()
     run: Run
     output: Output = Output()
     walls: list[WallInput] = []
