@@ -2,7 +2,8 @@
 so small systems): the same bits as one process.
 
 * Every integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
-  Groot-Warren; DPDE Shardlow-like and Metropolized, whose example rejects moves), through
+  Groot-Warren; DPDE Shardlow-like, Metropolized (whose example rejects moves) and velocity
+  Verlet with explicit heating rates), through
   the Python API: the final whole state (every field, hashed) and the thermo series
   (energy, pressure, T_conf, the all-forces pressure, momentum; for DPDE E_drift, T_int,
   E_int and the rejection counts) on P = 2 and P = 4 equal those of one process, bit for
@@ -36,7 +37,8 @@ if MPIEXEC is None:
 HERE = Path(__file__).parent
 SCRIPT = HERE / "mpi_script.py"
 INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
-               "dpde_relaxation.toml:dpde_shardlow", "dpde_relaxation.toml:dpde_metropolis")
+               "dpde_relaxation.toml:dpde_shardlow", "dpde_relaxation.toml:dpde_metropolis",
+               "dpde_relaxation.toml:dpde_verlet")
 TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
 
 

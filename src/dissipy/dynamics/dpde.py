@@ -426,6 +426,9 @@ class DPDEVerlet(_DPDEIntegrator):
     def _forces(self, sim):
         s = sim.state
         kernel = pair_forces_dpde_parallel if sim.nlist.threaded() else pair_forces_dpde
+        if sim.domain is not None:
+            self._forces_distributed(sim, kernel)
+            return
         sim.potential_energy, _ = kernel(
             s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
             sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq, sim.styles,
@@ -437,6 +440,31 @@ class DPDEVerlet(_DPDEIntegrator):
         # also gives NaN forces: that is the error to report)
         self._blowup = blowup_error(sim.force_flags, sim.noise_step)
         sim.potential_energy += sim.extra_forces(s.forces)
+        sim.virial_has_thermostat = True
+
+    def _forces_distributed(self, sim, kernel):
+        """:meth:`_forces` on MPI ranks: forces and heating rates accumulated colour by
+        colour and exchanged after each (:meth:`dissipy.parallel.Domain.pair_loop`), the
+        pair counts summed over the ranks."""
+        s = sim.state
+        local = new_counters()
+        virial = np.zeros((2, 6))
+
+        def run_colour(sched, parts):
+            kernel(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
+                   sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
+                   sim.styles, sim.pair_params, sim.tables, self.params, s.internal_energy,
+                   self.law_kind, self.law_row, self.law_table, self.timestep, sim.seed,
+                   sim.noise_step, self.thermostat.gaussian, s.forces, virial,
+                   s.internal_energy_rate, local, sched, sim.force_flags, parts=parts,
+                   zero=False)
+
+        sim.domain.last_parts = sim.domain.pair_loop(
+            run_colour, [s.forces, s.internal_energy_rate], sim.force_flags)
+        sim.domain.add_counters(self.counters, local)
+        self._blowup = blowup_error(sim.force_flags, sim.noise_step)
+        sim.potential_energy = float("nan")  # summed at output steps (Domain.global_view)
+        sim.virial[:] = np.nan
         sim.virial_has_thermostat = True
 
     def initial_forces(self, sim) -> None:
@@ -457,11 +485,20 @@ class DPDEVerlet(_DPDEIntegrator):
         self._forces(sim)
         kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
         advance(s.internal_energy, s.internal_energy_rate, 0.5 * dt)
-        negative = int(np.count_nonzero(~(s.internal_energy > 0.0)))
-        if negative:
-            self.counters[CNT_MECH_NEGATIVE] += negative
-            if self.counters[CNT_FIRST_TAG] < 0:
-                self.counters[CNT_FIRST_TAG] = s.tags[np.flatnonzero(~(s.internal_energy > 0))[0]]
+        bad = ~(s.internal_energy > 0.0)
+        if sim.domain is not None:  # each particle counted once, by its owner
+            bad &= sim.domain.owned
+            local = new_counters()
+            local[CNT_MECH_NEGATIVE] = int(np.count_nonzero(bad))
+            if local[CNT_MECH_NEGATIVE]:
+                local[CNT_FIRST_TAG] = s.tags[np.flatnonzero(bad)[0]]
+            sim.domain.add_counters(self.counters, local)
+        else:
+            negative = int(np.count_nonzero(bad))
+            if negative:
+                self.counters[CNT_MECH_NEGATIVE] += negative
+                if self.counters[CNT_FIRST_TAG] < 0:
+                    self.counters[CNT_FIRST_TAG] = s.tags[np.flatnonzero(bad)[0]]
         self._finish(sim)
 
 

@@ -170,7 +170,7 @@ class Domain:
     # ------------------------------------------------------------------------ set-up
     #: the integrators that run distributed (the others are refused, naming the key)
     SUPPORTED_INTEGRATORS = ("velocity_verlet", "groot_warren", "shardlow", "peters",
-                             "langevin", "dpde_shardlow", "dpde_metropolis")
+                             "langevin", "dpde_shardlow", "dpde_metropolis", "dpde_verlet")
 
     def check_supported(self, sim) -> None:
         """Refuse, before anything runs, what does not run on several ranks yet."""
@@ -347,22 +347,20 @@ class Domain:
         return reduce_task_parts(full, ifull, -1, flags, virial)
 
     # ------------------------------------------------------------------------ pair loops
-    def pair_forces(self, sim, velocities, with_thermostat, forces, flags,
-                    want_laplacian=False, step=None):
-        """The force loop colour by colour with a halo exchange of ``forces`` after each.
+    def pair_loop(self, run_colour, arrays, flags):
+        """A force loop colour by colour: ``arrays`` (the accumulators: forces, DPDE heating
+        rates) zeroed, ``run_colour(schedule, parts)`` run for each colour on this rank's
+        tasks, the accumulators exchanged after each colour.
 
         Returns this rank's per-task partial sums (``[(task ids, part, ipart)]`` per colour):
         the energy, virial and Laplacian of the whole system are their sum in task order,
         which :meth:`global_view` takes at output steps (a gather, not a collective of every
-        step). Every step costs one integer reduction: the number of particles flagged by a
+        step). Every call costs one integer reduction: the number of particles flagged by a
         blow-up, and only when it is not zero are the flags summed in task order into
         ``flags`` (the first flagged particle, as one process reports it).
         """
-        s = sim.state
-        th = sim.integrator.thermostat
-        kernel = pair_forces_parallel if sim.nlist.threaded() else pair_forces
-        forces[:, :] = 0.0
-        virial = np.zeros((2, 6))
+        for a in arrays:
+            a[...] = 0.0
         parts = []
         for c in range(self.ncolours):
             sched = self.schedules[c]
@@ -370,21 +368,34 @@ class Domain:
             part = np.zeros((nt, NPART))
             ipart = np.zeros((nt, NIPART), np.int64)
             if nt:
-                kernel(s.positions, velocities, s.typeid, s.tags, sim.box.L,
-                       sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
-                       sim.styles, sim.pair_params, sim.tables, with_thermostat,
-                       sim.thermostat_params, sim.integrator.timestep, sim.seed,
-                       sim.noise_step if step is None else step,
-                       th.gaussian if th is not None else True, want_laplacian, forces,
-                       virial, sched, flags, parts=(part, ipart), zero=False)
-            self.exchange([forces], c)
+                run_colour(sched, (part, ipart))
+            self.exchange(arrays, c)
             parts.append((self.local_tasks[c], part, ipart))
         bad = sum(int(p[2][:, 2].sum()) for p in parts)
         flags[:] = 0
         flags[1] = flags[2] = -1
         if self.comm.allreduce_sum_int(bad):
-            self.reduce_parts(parts, flags, virial)
+            self.reduce_parts(parts, flags, np.zeros((2, 6)))
         return parts
+
+    def pair_forces(self, sim, velocities, with_thermostat, forces, flags,
+                    want_laplacian=False, step=None):
+        """The DPD force loop (:func:`dissipy.forces.driver.pair_forces`) by :meth:`pair_loop`."""
+        s = sim.state
+        th = sim.integrator.thermostat
+        kernel = pair_forces_parallel if sim.nlist.threaded() else pair_forces
+        virial = np.zeros((2, 6))
+
+        def run_colour(sched, parts):
+            kernel(s.positions, velocities, s.typeid, s.tags, sim.box.L,
+                   sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
+                   sim.styles, sim.pair_params, sim.tables, with_thermostat,
+                   sim.thermostat_params, sim.integrator.timestep, sim.seed,
+                   sim.noise_step if step is None else step,
+                   th.gaussian if th is not None else True, want_laplacian, forces,
+                   virial, sched, flags, parts=parts, zero=False)
+
+        return self.pair_loop(run_colour, [forces], flags)
 
     def sweep(self, sim, kernel, args_before, args_after, arrays, flags, step):
         """A sequential pair sweep colour by colour, exchanging ``arrays`` (the fields the
