@@ -3,7 +3,7 @@ so small systems): the same bits as one process.
 
 * Every integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
   Groot-Warren; DPDE Shardlow-like, Metropolized (whose example rejects moves) and velocity
-  Verlet with explicit heating rates), through
+  Verlet with explicit heating rates; SER, all pairs at once), through
   the Python API: the final whole state (every field, hashed) and the thermo series
   (energy, pressure, T_conf, the all-forces pressure, momentum; for DPDE E_drift, T_int,
   E_int and the rejection counts) on P = 2 and P = 4 equal those of one process, bit for
@@ -38,7 +38,7 @@ HERE = Path(__file__).parent
 SCRIPT = HERE / "mpi_script.py"
 INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
                "dpde_relaxation.toml:dpde_shardlow", "dpde_relaxation.toml:dpde_metropolis",
-               "dpde_relaxation.toml:dpde_verlet")
+               "dpde_relaxation.toml:dpde_verlet", "dpde_relaxation.toml:dpde_ser")
 TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
 
 
@@ -108,15 +108,14 @@ def test_command_line_resume_across_process_counts(tmp_path):
     assert len((ref / "thermo.csv").read_text().splitlines()) > 3
 
 
-PISTON = ["--set", "system.box=[24.0,6.0,6.0]", "--set", "dynamics.integrator=dpde_metropolis",
-          "--set", "run.steps=60", "--set", "system.fill.equilibrate_steps=50",
+PISTON = ["--set", "system.box=[24.0,6.0,6.0]", "--set", "run.steps=60", "--set", "system.fill.equilibrate_steps=50",
           "--set", "output.thermo.every=10", "--set", "output.trajectory.every=20",
           "--set", "output.profiles.every=20", "--set", "output.checkpoint.every=30"]
 
 
 def test_piston_shock_bit_identical(tmp_path):
-    """A piston (a moving wall) drives a shock through a DPDE fluid closed by a fixed wall,
-    x not periodic: every file (thermo with the walls' work and impulse, the trajectory,
+    """A piston (a moving wall) drives a shock through a DPDE fluid (SER, the example's
+    scheme) closed by a fixed wall, x not periodic: every file (thermo with the walls' work and impulse, the trajectory,
     the profiles along x) is the single-process one on 3 processes."""
     example = HERE.parents[1] / "examples" / "shock_dpde.toml"
     out = {}
@@ -245,7 +244,7 @@ def test_rank_grid_from_the_input(tmp_path):
 
 def test_unsupported_input_refused_on_every_rank(tmp_path):
     example = HERE.parents[1] / "examples" / "dpde_relaxation.toml"
-    p = _dissipy(2, "run", str(example), "--set", "dynamics.integrator=dpde_ser",
+    p = _dissipy(2, "run", str(example), "--set", "dynamics.projection=true",
                  "--output", str(tmp_path / "dpde"), cwd=tmp_path)
     assert p.returncode == 2, p.stderr[-2000:]
     assert "does not run on several processes yet" in p.stderr

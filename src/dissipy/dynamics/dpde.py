@@ -29,9 +29,10 @@ from ..errors import InputError, SimulationError
 from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
                                 CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
                                 CNT_MECH_REJECTED, NCOUNTERS)
-from ..forces.dpde_thermostat import DE_RCUT, DPDEThermostat
+from ..forces.dpde_thermostat import DE_RCUT, DE_SIGMA_PERP, DPDEThermostat
 from ..forces.driver import blowup_error, pair_forces_dpde, pair_forces_dpde_parallel
-from ..forces.ser import ser_step, ser_step_parallel
+from ..forces.ser import (ser_pass_kernel, ser_pass_parallel_kernel, ser_step,
+                          ser_step_parallel)
 from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep, dpde_sweep_parallel
 from ..statelaws import StateLaws
 from .integrators import Integrator
@@ -384,6 +385,10 @@ class DPDESER(_DPDEIntegrator):
         if self._work is None or self._work[0].shape[0] != s.n:
             self._work = (np.empty(s.n), np.empty((s.n, 3)), np.empty(s.n))
         beta, dp, deps = self._work
+        if sim.domain is not None:
+            self._ser_distributed(sim, beta, dp, deps)
+            self._finish(sim)
+            return
         ser = ser_step_parallel if sim.nlist.threaded() else ser_step
         ser(s.positions, s.velocities, sim.inv_mass, s.typeid, s.tags, sim.box.L,
             sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, self.params,
@@ -391,6 +396,52 @@ class DPDESER(_DPDEIntegrator):
             sim.seed, sim.step, self.thermostat.gaussian, beta, dp, deps, self.counters,
             sim.nlist.schedule)
         self._finish(sim)
+
+
+    def _ser_distributed(self, sim, beta, dp, deps):
+        """The SER step on MPI ranks, as :func:`dissipy.forces.ser.ser_step` does it on one
+        process: ``1/T_i`` on every row, pass 1 colour by colour with ``dp`` exchanged after
+        each, pass 2 likewise with ``deps``, then both applied to every row; the counts
+        (invalid, moves, negative energies) taken over the owned rows and summed over the
+        ranks."""
+        s, dom = sim.state, sim.domain
+        local = new_counters()
+        inverse_temperatures(s.internal_energy, s.typeid, self.law_kind, self.law_row,
+                             self.law_table, beta)
+        invalid = ~((beta > 0.0) & (beta < np.inf)) & dom.owned
+        if dom.comm.allreduce_sum_int(int(np.count_nonzero(invalid))):
+            local[CNT_INVALID] = int(np.count_nonzero(invalid))
+            if local[CNT_INVALID]:
+                local[CNT_FIRST_TAG] = s.tags[np.flatnonzero(invalid)[0]]
+            dom.add_counters(self.counters, local)
+            return  # as one process: nothing changed, the check stops the run
+        dp[:] = 0.0
+        deps[:] = 0.0
+        kernel = ser_pass_parallel_kernel if sim.nlist.threaded() else ser_pass_kernel
+        de = self.params
+        with_perp = bool((de[..., DE_SIGMA_PERP] > 0.0).any())
+        geo = (s.positions, sim.box.L, sim.box.periodic_array)
+        fields = (s.velocities, sim.inv_mass, s.typeid, s.tags)
+        params = (de, float(self.timestep), with_perp)
+        key = (sim.seed, sim.step, bool(self.thermostat.gaussian))
+        work = (beta, dp, deps)
+        moves = [0, 0]
+        for second, array in ((False, dp), (True, deps)):
+            for c in range(dom.ncolours):
+                sched = dom.schedules[c]
+                if sched[1].shape[0]:
+                    moves[second] += int(kernel(second, geo, fields,
+                                                (sim.nlist.nbr, sim.nlist.count, sched),
+                                                params, key, work))
+                dom.exchange([array], c)
+        s.velocities += dp * sim.inv_mass[:, None]
+        s.internal_energy += deps
+        negative = ~(s.internal_energy > 0.0) & dom.owned
+        local[CNT_MECH_MOVES], local[CNT_COND_MOVES] = moves
+        local[CNT_MECH_NEGATIVE] = int(np.count_nonzero(negative))
+        if local[CNT_MECH_NEGATIVE]:
+            local[CNT_FIRST_TAG] = s.tags[np.flatnonzero(negative)[0]]
+        dom.add_counters(self.counters, local)
 
 
 class DPDEVerlet(_DPDEIntegrator):

@@ -216,10 +216,24 @@ def _ser_factory():
                     counters[CNT_FIRST_TAG] = tags[i]
                     break
 
-    return body
+    return body, _ser_pass
 
 
-_SER = _ser_factory()
+_SER, _SER_PASS = _ser_factory()
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ser_pass_kernel(second, geo, fields, nlist, params, key, work):
+    """Pass 1 (``second`` False: ``dp``) or 2 (``deps``) of SER alone over ``nlist``'s
+    schedule, adding to ``work`` (not zeroed); returns its pair moves. A distributed run
+    calls it colour by colour (:meth:`dissipy.parallel.Domain.ser_step`)."""
+    return _SER_PASS(second, geo, fields, nlist, params, key, work)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def ser_pass_parallel_kernel(second, geo, fields, nlist, params, key, work):
+    """:func:`ser_pass_kernel` with the tasks of a colour on numba threads (same bits)."""
+    return _SER_PASS(second, geo, fields, nlist, params, key, work)
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -170,7 +170,8 @@ class Domain:
     # ------------------------------------------------------------------------ set-up
     #: the integrators that run distributed (the others are refused, naming the key)
     SUPPORTED_INTEGRATORS = ("velocity_verlet", "groot_warren", "shardlow", "peters",
-                             "langevin", "dpde_shardlow", "dpde_metropolis", "dpde_verlet")
+                             "langevin", "dpde_shardlow", "dpde_metropolis", "dpde_verlet",
+                             "dpde_ser")
 
     def check_supported(self, sim) -> None:
         """Refuse, before anything runs, what does not run on several ranks yet."""
