@@ -118,12 +118,16 @@ def _faults(rng, count):
     return out
 
 
-def _attempt(directory: Path, fault: str | None):
+def _settings(end):
+    return [f"run.steps={end}" if s.startswith("run.steps=") else s for s in SETTINGS]
+
+
+def _attempt(directory: Path, fault: str | None, end=END):
     if (directory / "checkpoint.h5").exists():
         args = ["run", "--resume", str(directory), "-q"]
     else:
         args = ["run", str(GROOT), "-o", str(directory), "--overwrite", "-q",
-                *sum((["--set", s] for s in SETTINGS), [])]
+                *sum((["--set", s] for s in _settings(end)), [])]
     env = dict(os.environ, FAULT=fault or "none:0")
     proc = subprocess.Popen([sys.executable, "-c", FAULT, *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -142,10 +146,10 @@ def _frames(path):
                 for f in t]
 
 
-def _check_same(reference: Path, directory: Path):
+def _check_same(reference: Path, directory: Path, end=END):
     a, b = read_checkpoint(reference / "checkpoint.h5"), read_checkpoint(directory /
                                                                          "checkpoint.h5")
-    assert a.step == b.step == END
+    assert a.step == b.step == end
     for k in ("positions", "velocities"):
         assert np.array_equal(a.fields[k], b.fields[k]), k
     ta, tb = read_thermo(reference / "thermo.csv"), read_thermo(directory / "thermo.csv")
@@ -164,12 +168,25 @@ def reference(tmp_path_factory):
     return d
 
 
-def _killed_many_times(reference, directory, seed, count):
+#: the validate tier's run: three times longer, so that most of its 20 fault points are
+#: reached before the run ends (on a fast machine a 240-step attempt often finishes before a
+#: timed kill, and the run was over after a handful of faults)
+END_LONG = 3 * END
+
+
+@pytest.fixture(scope="module")
+def reference_long(tmp_path_factory):
+    d = tmp_path_factory.mktemp("fault_ref_long") / "run"
+    assert runner.run_file(GROOT, _settings(END_LONG), d).exit_code == 0
+    return d
+
+
+def _killed_many_times(reference, directory, seed, count, end=END):
     rng = random.Random(seed)
     faults = _faults(rng, count)
     killed = 0
     for fault in faults + [None] * 3:
-        code, out, err = _attempt(directory, fault)
+        code, out, err = _attempt(directory, fault, end)
         assert "Traceback" not in err, (fault, err)
         if code == -signal.SIGKILL:
             killed += 1
@@ -181,7 +198,7 @@ def _killed_many_times(reference, directory, seed, count):
         pytest.fail("the run did not finish")
     # most faults hit (a fault point past the end of a short remaining run does not)
     assert killed >= count // 2, (killed, faults)
-    _check_same(reference, directory)
+    _check_same(reference, directory, end)
     # the resumes said what they repaired (rows and frames past the checkpoint at least)
     assert "dissipy: resume: " in (directory / "run.log").read_text()
 
@@ -192,5 +209,5 @@ def test_killed_at_random_points_resumes_exactly(reference, tmp_path):
 
 @pytest.mark.validate
 @pytest.mark.parametrize("seed", [2, 3])
-def test_killed_many_more_times_resumes_exactly(reference, tmp_path, seed):
-    _killed_many_times(reference, tmp_path / "run", seed=seed, count=20)
+def test_killed_many_more_times_resumes_exactly(reference_long, tmp_path, seed):
+    _killed_many_times(reference_long, tmp_path / "run", seed=seed, count=20, end=END_LONG)

@@ -410,3 +410,33 @@ def test_the_step_record_round_trips_compactly():
     again = StepRecord.from_array(record.to_array())
     assert again.steps() == steps and len(again) == 11 and again.last == 61
     assert StepRecord(range(0, 10**6, 10)).to_array().shape == (1, 3)
+
+
+def test_gsd_cut_right_after_its_index_moved_keeps_every_frame(tmp_path):
+    """gsd moves a full index to the end of the file with room to grow (here after frames
+    15, 29 and 57 of this system). A kill that cuts the file's last bytes just then removes
+    only unused index entries, but gsd refuses the file as corrupt: the repair must give it
+    a new index and keep every frame, not move it to .damaged (found by the fault-injection
+    test on a fast machine)."""
+    from dissipy.config.build import build_simulation  # noqa: PLC0415 (this test only)
+    from dissipy.config.loader import load_file  # noqa: PLC0415
+    from dissipy.io.gsd_writer import check_resume  # noqa: PLC0415
+
+    sim = build_simulation(load_file(GROOT, ["system.box=4"]))
+    w = GSDWriter(tmp_path / "t.gsd")
+    w.open(tmp_path)
+    cut = tmp_path / "cut.gsd"
+    moved = 0
+    for k in range(60):
+        w.write(sim)
+        size = os.path.getsize(w.path)
+        shutil.copyfile(w.path, cut)
+        os.truncate(cut, size - min(700, size // 3))
+        steps, notes = check_resume(cut, sim.step)
+        assert steps is not None, (k, notes)
+        # the frame being written when the bytes were cut may be lost, no earlier one
+        assert steps[:k] == list(range(0, 2 * k, 2)), (k, steps)
+        moved += any("index" in n or "cut" in n for n in notes)
+        sim.run(2)
+    w.close()
+    assert moved  # the cuts did damage some files, which were repaired

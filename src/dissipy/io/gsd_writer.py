@@ -143,9 +143,13 @@ def _read_index(path) -> tuple:
         index = np.fromfile(f, dtype=_INDEX, count=readable)
     used = np.flatnonzero(index["location"] != 0)
     index_cut = readable < allocated and used.size > 0 and used[-1] == readable - 1
+    # an index that runs past the end of the file (gsd moves a full index to the end, with
+    # room to grow: a cut there removes unused entries only) is refused by gsd as corrupt:
+    # the file needs the new index of a repaired copy even when no entry was lost
+    past_end = readable < allocated
     e = index[used]
     if e.size == 0:
-        return index, 0, index_cut
+        return index, 0, index_cut or past_end
     nbytes = e["N"] * e["M"].astype(np.uint64) * _TYPE_SIZE[np.minimum(e["type"], 11)]
     bad = ((e["location"] < 0) | (e["type"] == 0) | (e["type"] > 11) | (e["flags"] != 0)
            | (e["location"].astype(np.uint64) + nbytes > np.uint64(size)))
@@ -153,7 +157,7 @@ def _read_index(path) -> tuple:
     complete = frames - 1 if index_cut else frames  # the last listed frame may go on
     if bad.any():
         complete = min(complete, int(e["frame"][bad].min()))
-    return index, complete, complete < frames or index_cut
+    return index, complete, complete < frames or index_cut or past_end
 
 
 def _repaired_copy(src, dst, index, first: int) -> None:
