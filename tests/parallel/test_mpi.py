@@ -162,7 +162,8 @@ def _wait_for_rows(path, rows, proc, timeout=300):
 def test_sigint_under_mpiexec_checkpoints_and_resumes_exactly(tmp_path):
     """SIGINT to mpiexec (which forwards it to every rank) while a 2-process run goes:
     exit 130 with the single-process message, a checkpoint at the step every rank stopped
-    at; resumed on 1 process to 30 steps past it, thermo.csv equals an uninterrupted run's."""
+    at; resumed on 1 process to 30 steps past it, thermo.csv equals that of one process
+    stopped at the same step and resumed to the same end."""
     import signal  # noqa: PLC0415 (this test only)
 
     from dissipy.io.checkpoint import read_checkpoint  # noqa: PLC0415
@@ -186,10 +187,15 @@ def test_sigint_under_mpiexec_checkpoints_and_resumes_exactly(tmp_path):
     p = _dissipy(1, "run", "--resume", str(d), "--set", f"run.steps={end}", "--quiet",
                  cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
+    # the reference: one process stopped at the same step (a stop writes its last row, on
+    # the thermo schedule or not) and resumed to the same end
     ref = tmp_path / "ref"
-    p = _dissipy(1, "run", "--set", "system.box=8", "--set", f"run.steps={end}", "--set",
+    p = _dissipy(1, "run", "--set", "system.box=8", "--set", f"run.steps={step}", "--set",
                  "output.thermo.every=2", "--set", "output.trajectory.every=1000",
                  "--output", str(ref), "--quiet", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    p = _dissipy(1, "run", "--resume", str(ref), "--set", f"run.steps={end}", "--quiet",
+                 cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert (d / "thermo.csv").read_text() == (ref / "thermo.csv").read_text()
 
