@@ -8,6 +8,7 @@ SIGINT/SIGTERM (a checkpoint was written; continue with ``dissipy run --resume D
 
 import argparse
 import functools
+import os
 import signal
 import sys
 from importlib import resources
@@ -347,6 +348,13 @@ def main(argv=None) -> int:
 def _interrupted(signum) -> int:
     print(f"dissipy: interrupted by {signal.Signals(signum).name} before the run started "
           "(during start-up, set-up or equilibration): no output was written", file=sys.stderr)
+    if __name__ == "__main__" or sys.argv[0].endswith("dissipy"):
+        # the command itself (not main() called from Python): end here. An interrupt that
+        # landed inside numba's start-up can make the interpreter's own shutdown end the
+        # process by SIGINT (exit -2) after this message; nothing is left to write
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(128 + int(signum))
     return 128 + int(signum)
 
 
