@@ -114,7 +114,7 @@ def _faults(rng, count):
         elif kind == "thermo":
             out.append(f"thermo:{rng.randint(1, 12)}")
         else:
-            out.append(f"time:{rng.uniform(0.2, 2.5):.2f}")
+            out.append(f"time:{rng.uniform(0.2, 1.2):.2f}")  # within a 720-step run here
     return out
 
 
@@ -168,7 +168,7 @@ def reference(tmp_path_factory):
     return d
 
 
-#: the validate tier's run: three times longer, so that most of its 20 fault points are
+#: the run of both tiers: three times longer than END, so that most fault points are
 #: reached before the run ends (on a fast machine a 240-step attempt often finishes before a
 #: timed kill, and the run was over after a handful of faults)
 END_LONG = 3 * END
@@ -203,8 +203,8 @@ def _killed_many_times(reference, directory, seed, count, end=END):
     assert "dissipy: resume: " in (directory / "run.log").read_text()
 
 
-def test_killed_at_random_points_resumes_exactly(reference, tmp_path):
-    _killed_many_times(reference, tmp_path / "run", seed=1, count=8)
+def test_killed_at_random_points_resumes_exactly(reference_long, tmp_path):
+    _killed_many_times(reference_long, tmp_path / "run", seed=1, count=8, end=END_LONG)
 
 
 @pytest.mark.validate
