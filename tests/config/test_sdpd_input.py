@@ -418,8 +418,8 @@ def test_an_interrupted_sdpd_run_resumes_bit_for_bit(tmp_path, overrides):
     for name in a.integrator_state:
         assert np.array_equal(a.integrator_state[name], b.integrator_state[name],
                               equal_nan=True), name
-    assert a.extra["modifier_drive"]["arrays"]["work"] == b.extra["modifier_drive"]["arrays"][
-        "work"]
+    assert np.array_equal(a.extra["modifier_drive"]["arrays"]["work"],  # per pencil
+                          b.extra["modifier_drive"]["arrays"]["work"])
     ref_rows = read_thermo(tmp_path / "ref" / "thermo.csv")[2]
     rows = [row for row in read_thermo(tmp_path / "run" / "thermo.csv")[2] if row[0] != 17]
     np.testing.assert_array_equal(np.array(rows), np.array(ref_rows))  # E_drift, work, ...

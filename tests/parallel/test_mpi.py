@@ -3,15 +3,18 @@ so small systems): the same bits as one process.
 
 * Every integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
   Groot-Warren; DPDE Shardlow-like, Metropolized (whose example rejects moves) and velocity
-  Verlet with explicit heating rates; SER, all pairs at once), through
+  Verlet with explicit heating rates; SER, all pairs at once; SDPD Shardlow-like,
+  Metropolized and SER, with their densities and equation-of-state values), through
   the Python API: the final whole state (every field, hashed) and the thermo series
   (energy, pressure, T_conf, the all-forces pressure, momentum; for DPDE E_drift, T_int,
-  E_int and the rejection counts) on P = 2 and P = 4 equal those of one process, bit for
-  bit.
+  E_int and the rejection counts; for SDPD E_total, rho_mean, P_eos, the pair moves) on
+  P = 2 and P = 4 equal those of one process, bit for bit.
 * ``dissipy run`` under ``mpiexec``: a run started on 2 processes and resumed on 4, and one
   started on 1 and resumed on 3, write thermo.csv, trajectory.gsd and rdf.csv byte for byte
   as a single-process run split at the same step; a piston shock (moving and fixed walls,
   DPDE) writes the files of one process on 3.
+* SDPD between frozen walls, driven by a body force, started on 2 processes and resumed on
+  3, writes the files of one process.
 * Failures: an error raised on rank 1 alone ends the whole job (no hang) with one message
   naming the rank; an input that does not run distributed is refused on every rank with
   exit 2 before any file.
@@ -38,7 +41,12 @@ HERE = Path(__file__).parent
 SCRIPT = HERE / "mpi_script.py"
 INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
                "dpde_relaxation.toml:dpde_shardlow", "dpde_relaxation.toml:dpde_metropolis",
-               "dpde_relaxation.toml:dpde_verlet", "dpde_relaxation.toml:dpde_ser")
+               "dpde_relaxation.toml:dpde_verlet", "dpde_relaxation.toml:dpde_ser",
+               # SDPD: 1728 particles, 4 x 4 x 4 cells of the smoothing length (densities
+               # exchanged colour by colour before the equation of state is evaluated)
+               "sdpd_equilibrium_K1.toml:sdpd_shardlow@12",
+               "sdpd_equilibrium_K1.toml:sdpd_metropolis@12",
+               "sdpd_equilibrium_K1.toml:sdpd_ser@12")
 TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
 
 
@@ -72,7 +80,7 @@ def test_every_integrator_bit_identical_to_one_process(one_process, nproc):
     got = _results(nproc)
     for integrator in INTEGRATORS:
         ref, res = one_process[integrator], got[integrator]
-        assert res["n"] == ref["n"] == 1536  # both examples at a box of 8
+        assert res["n"] == ref["n"] == (1728 if "sdpd" in integrator else 1536)
         assert res["builds"] == ref["builds"]  # rebuilt at the same steps
         assert res["thermo"] == ref["thermo"], integrator
         assert res["state"] == ref["state"], integrator
@@ -131,6 +139,37 @@ def test_piston_shock_bit_identical(tmp_path):
     for name, data in out[1].items():
         assert out[3][name] == data, name
     assert b"piston_work" in out[1]["thermo.csv"]
+
+
+POISEUILLE = ["--set", "system.box=[9.0,9.0,15.0]", "--set", "output.thermo.every=10",
+              "--set", "output.trajectory.every=20", "--set", "output.profiles.every=20",
+              "--set", "output.checkpoint.every=30", "--quiet"]
+
+
+def test_sdpd_poiseuille_resumes_across_process_counts(tmp_path):
+    """SDPD between frozen walls driven by a body force (3 x 3 x 5 cells of h): 30 steps on
+    2 processes resumed to 60 on 3 write the thermo rows (with the body force's work), the
+    trajectory and the velocity profiles of one process split at the same step."""
+    example = HERE.parents[1] / "examples" / "sdpd_poiseuille.toml"
+    out = {}
+    for first, second in ((1, 1), (2, 3)):
+        d = tmp_path / f"p{first}{second}"
+        p = _dissipy(first, "run", str(example), *POISEUILLE, "--set", "run.steps=30",
+                     "--output", str(d), cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-3000:]
+        p = _dissipy(second, "run", "--resume", str(d), "--set", "run.steps=60", "--quiet",
+                     cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-3000:]
+        out[first] = {f.relative_to(d).as_posix(): f.read_bytes() for f in d.rglob("*")
+                      if f.suffix in (".csv", ".gsd")}
+    # thermo, trajectory, profiles at 0, 20, 40, 60 and at the end of the first part (30)
+    assert len(out[1]) == 7 and set(out[1]) == set(out[2])
+    for name, data in out[1].items():
+        assert out[2][name] == data, name
+    header, *rows = [x for x in out[1]["thermo.csv"].decode().splitlines()
+                     if not x.startswith("#")]
+    work = [c.split(" [")[0] for c in header.split(",")].index("drive_work")
+    assert len(rows) == 7 and float(rows[-1].split(",")[work]) > 0.0  # the force did work
 
 
 def test_blow_up_ends_every_rank_with_the_message_of_one_process(tmp_path):

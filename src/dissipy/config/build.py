@@ -593,7 +593,7 @@ def build_sdpd_state(cfg, units: UnitSystem, model):
     return state, box
 
 
-def _build_sdpd_simulation(cfg, state=None, box=None) -> Simulation:
+def _build_sdpd_simulation(cfg, state=None, box=None, domain=None) -> Simulation:
     """:func:`build_simulation` of an SDPD input."""
     units = UnitSystem(cfg.units)
     problems = []
@@ -616,9 +616,10 @@ def _build_sdpd_simulation(cfg, state=None, box=None) -> Simulation:
     try:
         return Simulation(state, box, integrator=integrator, seed=cfg.dynamics.seed,
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
-                          modifiers=modifiers)
+                          modifiers=modifiers, domain=domain)
     except (InputError, SimulationError) as exc:
-        where = simulation_error_key(exc, modifiers, sdpd=True)
+        where = getattr(exc, "param", None) if domain is not None else None
+        where = where or simulation_error_key(exc, modifiers, sdpd=True)
         raise ConfigError([Problem(where, str(exc))], cfg.source) from None
 
 
@@ -679,10 +680,7 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     if state is None:
         check_memory(cfg)  # before allocating: a run that cannot fit is refused
     if is_sdpd(cfg):
-        if domain is not None:
-            raise ConfigError([Problem("system.sdpd_fluid", "SDPD does not run on several "
-                                       "processes yet; run it on one process")], cfg.source)
-        return _build_sdpd_simulation(cfg, state, box)
+        return _build_sdpd_simulation(cfg, state, box, domain)
     units = UnitSystem(cfg.units)
     problems = []
     laws = build_laws(cfg, units, problems) if is_dpde(cfg) else None

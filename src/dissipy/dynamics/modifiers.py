@@ -32,6 +32,10 @@ class Modifier:
     name = "modifier"
     #: whether the modifier draws random numbers (the simulation then needs a seed)
     stochastic = False
+    #: whether it runs on several MPI processes (:class:`dissipy.parallel.Domain`) with the
+    #: bits of one; one whose outputs sum over particles gives rank 0 their sums in a
+    #: ``gather_over_ranks(domain, sim)`` hook, which the domain calls at output steps
+    distributed = False
 
     def attach(self, sim) -> None:
         """Validate against ``sim`` (state, box, types) before any step; compile arrays."""

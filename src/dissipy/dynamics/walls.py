@@ -94,6 +94,8 @@ class Wall(Modifier):
     row [pressure]) and ``reflections`` (cumulative count).
     """
 
+    distributed = True  # reflections summed in row order over the ranks (Domain.ordered_sum)
+
     def __init__(self, side: str = "lo", axis: str = "x", velocity: float = 0.0,
                  position: float | None = None, name: str | None = None):
         cls = type(self).__name__

@@ -220,6 +220,13 @@ class NeighborList:
                           colour_start, periods is not None)
         return self._grid[1:6]
 
+    def pencil_rows(self) -> np.ndarray:
+        """``(n_pencils + 1,)`` row offsets of the pencils of the last build: pencil ``p``
+        (the cells ``p nx .. (p + 1) nx - 1``, a row of cells along x) holds rows
+        ``pencil_rows[p]:pencil_rows[p + 1]`` (the unit of work a distributed run gives a
+        rank: :mod:`dissipy.parallel.decomposition`)."""
+        return self.schedule[0][::int(self._grid[1][0])]
+
     def threaded(self) -> bool:
         """Whether the pair loops should use the threaded kernels for the current list.
 

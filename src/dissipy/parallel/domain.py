@@ -171,7 +171,7 @@ class Domain:
     #: the integrators that run distributed (the others are refused, naming the key)
     SUPPORTED_INTEGRATORS = ("velocity_verlet", "groot_warren", "shardlow", "peters",
                              "langevin", "dpde_shardlow", "dpde_metropolis", "dpde_verlet",
-                             "dpde_ser")
+                             "dpde_ser", "sph", "sdpd_shardlow", "sdpd_metropolis", "sdpd_ser")
 
     def check_supported(self, sim) -> None:
         """Refuse, before anything runs, what does not run on several ranks yet."""
@@ -186,12 +186,12 @@ class Domain:
                              "yet (it needs the whole system's energies every step); run it "
                              "on one process, or without the projection",
                              param="dynamics.projection")
-        others = [m.name for m in sim.modifiers if type(m).__name__ != "Wall"]
+        others = [m.name for m in sim.modifiers if not m.distributed]
         if others:
             raise InputError(
                 f"modifiers {others} (reactions, energy controls, the Hugoniostat) do not run "
-                "on several processes yet (walls and pistons do); run on one process",
-                param="modifiers")
+                "on several processes yet (walls, pistons and body forces do); run on one "
+                "process", param="modifiers")
         if sim.topology is not None:
             raise InputError("molecular topologies (bonds, angles) do not run on several "
                              "processes; run on one process", param="topology")
@@ -449,6 +449,27 @@ class Domain:
             total += float(x)
         return int(values.size), total
 
+    def flagged(self, sim, nbad_local: int, mask, describe):
+        """Collective: ``(count, description of the first)`` of the rows flagged by a
+        per-particle check on any rank, each particle counted once (by its owner), the first
+        in the single-process row order (cell of the last build, tag): the numbers one
+        process reports; ``(0, None)`` when no rank flagged any.
+
+        ``nbad_local``: this rank's count (ghost copies included); ``mask()``: the flags of
+        this rank's rows, and ``describe(row)`` the text of one, called only when some rank
+        flagged a row (the common case costs one reduction).
+        """
+        if not self.comm.allreduce_max(bool(nbad_local)):
+            return 0, None
+        rows = np.flatnonzero(np.asarray(mask(), bool) & self.owned)
+        first = None
+        if rows.size:
+            r = int(rows[0])
+            first = (int(self.row_cell[r]), int(sim.state.tags[r]), describe(r))
+        mine = (int(rows.size), first)
+        every = self.comm.allgather(mine) if self.size > 1 else [mine]
+        return sum(e[0] for e in every), min(e[1] for e in every if e[1] is not None)[2]
+
     def root_value(self, sim, fn):
         """Collective: ``fn(view)`` computed on rank 0's :class:`GlobalView` (the sums of a
         single process), the same value on every rank."""
@@ -496,6 +517,9 @@ class Domain:
         (:attr:`last_parts`) and of a conservative evaluation for ``T_conf``, which rank 0
         sums in task order: the energy, virial and ``T_conf`` of one process.
         """
+        for m in sim.modifiers:  # their sums over particles, to rank 0
+            if hasattr(m, "gather_over_ranks"):
+                m.gather_over_ranks(self, sim)
         extra, lap_parts = {}, None
         if len(sim.forces):
             f, lap_parts = self.configurational_temperature_parts(sim)

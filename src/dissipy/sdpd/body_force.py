@@ -6,8 +6,14 @@ acceleration changes sign between the two halves of the box along that axis (the
 (2005): two counter-flowing plane Poiseuille flows without walls). The work done,
 ``W = sum_i F_i . (q_i(t + dt) - q_i(t))``, is accumulated exactly after each drift (the
 velocities are then those of the drift); ``energy = -W`` completes the conserved energy.
+
+The work is summed pencil by pencil (the rows of one row of cells along x, in row order),
+each pencil's share accumulated over the steps, and the pencils' shares summed in pencil
+order when the work is read: a distributed run, where each rank accumulates the pencils it
+owns, gives the same bits as one process (:mod:`dissipy.parallel.domain`).
 """
 
+import numba as nb
 import numpy as np
 
 from .. import validation as v
@@ -15,6 +21,27 @@ from ..dynamics.modifiers import Modifier
 from ..errors import InputError
 
 AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@nb.njit(cache=True)
+def add_pencil_power(f, v, pencil_rows, scale, owned, parts):
+    """``parts[p] += scale * sum_i f_i . v_i`` over the rows of each pencil ``p`` in
+    ``owned``, in row order (``pencil_rows``: :meth:`NeighborList.pencil_rows`)."""
+    for p in range(pencil_rows.shape[0] - 1):
+        if not owned[p]:
+            continue
+        acc = 0.0
+        for i in range(pencil_rows[p], pencil_rows[p + 1]):
+            acc += f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1] + f[i, 2] * v[i, 2]
+        parts[p] += scale * acc
+
+
+def ordered_total(parts) -> float:
+    """``parts[0] + parts[1] + ...``, added one by one in order [the same bits anywhere]."""
+    total = 0.0
+    for x in np.asarray(parts, dtype=np.float64).tolist():
+        total += x
+    return total
 
 
 class BodyForce(Modifier):
@@ -31,6 +58,8 @@ class BodyForce(Modifier):
     name : str
     """
 
+    distributed = True  # the work summed pencil by pencil (module docstring)
+
     def __init__(self, acceleration, types=None, reverse_axis=None, name="body_force"):
         self.acceleration = np.asarray(v.real_vector("BodyForce.acceleration", acceleration),
                                        dtype=float)
@@ -44,7 +73,48 @@ class BodyForce(Modifier):
                              f"{sorted(AXES)} or None")
         self.reverse_axis = reverse_axis
         self.name = str(name)
-        self.work = 0.0
+        self._reset()
+
+    def _reset(self):
+        #: the work done on each pencil this process owns, accumulated over the steps
+        self._parts = None
+        self._loaded = np.zeros(1)   # the per-pencil work of a checkpoint (all pencils)
+        self._gathered = None        # every rank's parts, summed (rank 0, at output steps)
+
+    def _own_parts(self, sim) -> np.ndarray:
+        """This process's per-pencil work (the loaded work of the pencils it owns at first)."""
+        if self._parts is None:
+            npencil = sim.nlist.pencil_rows().shape[0] - 1
+            owned = self._owned(sim, npencil)
+            full = np.zeros(max(npencil, self._loaded.shape[0]))
+            full[:self._loaded.shape[0]] = self._loaded
+            if full.shape[0] > npencil:  # a saved layout wider than this grid: fold into 0
+                full[0] = ordered_total(full)
+                full = full[:npencil]
+            self._parts = np.where(owned, full, 0.0)
+        return self._parts
+
+    @staticmethod
+    def _owned(sim, npencil) -> np.ndarray:
+        dom = getattr(sim, "domain", None)
+        if dom is None:
+            return np.ones(npencil, bool)
+        return dom.decomp.owner[:npencil] == dom.rank
+
+    @property
+    def work(self) -> float:
+        """The work done so far [energy] (on rank 0 of a distributed run: as of the last
+        output step)."""
+        parts = self._gathered if self._gathered is not None else self._parts
+        if parts is None:
+            return ordered_total(self._loaded)
+        return ordered_total(parts)
+
+    def gather_over_ranks(self, domain, sim) -> None:
+        """Collective (:meth:`dissipy.parallel.Domain.global_view`): rank 0 gets every
+        rank's per-pencil work (each pencil's from its owner: the sum is exact)."""
+        every = domain.comm.gather(self._own_parts(sim), root=0)
+        self._gathered = None if every is None else np.sum(every, axis=0)
 
     def attach(self, sim) -> None:
         names = sim.state.type_names
@@ -53,7 +123,7 @@ class BodyForce(Modifier):
                 raise InputError(f"BodyForce.types: unknown type {t!r}; the state has {names}")
         self._acting = (np.ones(len(names), bool) if self.types is None
                         else np.array([n in self.types for n in names]))
-        self.work = 0.0
+        self._reset()
 
     def _forces(self, sim) -> np.ndarray:
         s = sim.state
@@ -72,8 +142,12 @@ class BodyForce(Modifier):
     def after_drift(self, sim) -> None:
         # the drift moved q by dt v (v: the velocities of the drift); F of the old positions
         # differs from F of the new ones only for particles crossing the reversal plane
-        self.work += sim.integrator.timestep * float(
-            np.einsum("ij,ij->", self._forces(sim), sim.state.velocities))
+        if sim.nlist.schedule is None:  # the first neighbour step of a simulation: no drift
+            return
+        parts = self._own_parts(sim)
+        add_pencil_power(self._forces(sim), sim.state.velocities, sim.nlist.pencil_rows(),
+                         float(sim.integrator.timestep), self._owned(sim, parts.shape[0]),
+                         parts)
 
     def energy(self, sim) -> float:
         return -self.work
@@ -82,10 +156,13 @@ class BodyForce(Modifier):
         return {f"{self.name}_work": self.work}
 
     def state_dict(self) -> dict:
-        return {"work": np.array([self.work])}
+        parts = self._gathered if self._gathered is not None else self._parts
+        return {"work": np.array(self._loaded if parts is None else parts, dtype=np.float64)}
 
     def load_state_dict(self, d: dict) -> None:
-        self.work = float(np.asarray(d["work"]).ravel()[0])
+        # one value per pencil (an older checkpoint's single total counts as pencil 0's)
+        self._reset()
+        self._loaded = np.array(np.asarray(d["work"], dtype=np.float64).ravel())
 
     def to_dict(self) -> dict:
         return {"modifier": "body_force", "name": self.name,

@@ -34,7 +34,9 @@ from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_
 from .loops import (isentropic_energy, particle_entropy, particle_state, sdpd_density,
                     sdpd_density_parallel, sdpd_forces, sdpd_forces_parallel)
 from .model import SDPDModel
-from .ser import sdpd_ser, sdpd_ser_parallel
+from .ser import (sdpd_ser, sdpd_ser_apply, sdpd_ser_parallel, sdpd_ser_pass_kernel,
+                  sdpd_ser_pass_parallel_kernel, sdpd_ser_start)
+from .smoothing import kernel_w
 from .sweep import SDPD_METROPOLIS, SDPD_SSA, sdpd_sweep, sdpd_sweep_parallel
 
 HINT = "reduce the timestep, use SDPDMetropolis, or use larger particles"
@@ -104,9 +106,21 @@ class SPH(Integrator):
     def _density(self, sim):
         s = sim.state
         k = sdpd_density_parallel if sim.nlist.threaded() else sdpd_density
-        k(s.positions, s.masses, s.typeid, sim.box.L, sim.box.periodic_array, sim.nlist.nbr,
-          sim.nlist.count, sim.cut_sq, self.model.kernel, self.model.h, s.density,
-          sim.nlist.schedule)
+        args = (s.positions, s.masses, s.typeid, sim.box.L, sim.box.periodic_array,
+                sim.nlist.nbr, sim.nlist.count, sim.cut_sq, self.model.kernel, self.model.h,
+                s.density)
+        dom = sim.domain
+        if dom is None:
+            k(*args, sim.nlist.schedule)
+            return
+        # on MPI ranks: the self terms on every row, then the pairs colour by colour, the
+        # densities exchanged after each (the same sums, in the same order, as one process)
+        s.density[:] = s.masses * kernel_w(self.model.kernel, 0.0, self.model.h)
+        for c in range(dom.ncolours):
+            sched = dom.schedules[c]
+            if sched[1].shape[0]:
+                k(*args, sched, init=False)
+            dom.exchange([s.density], c)
 
     def evaluate_state(self, sim):
         """``(T, P, C)`` arrays of every particle; ``SimulationError``-free (NaN if bad)."""
@@ -118,25 +132,48 @@ class SPH(Integrator):
 
     def _forces(self, sim, where):
         s = sim.state
-        T, P, _, nbad, first = self.evaluate_state(sim)
+        T, P, C, nbad, first = self.evaluate_state(sim)
+        if sim.domain is not None:  # each particle counted by its owner, over all ranks
+            nbad, desc = sim.domain.flagged(
+                sim, nbad, lambda: ~((T > 0.0) & (T < np.inf) & (C > 0.0) & np.isfinite(P)),
+                lambda row: self._describe_state(s, T, row))  # particle_state's test
+        else:
+            desc = self._describe_state(s, T, first) if nbad else None
         if nbad:
-            msg = (f"{nbad} particle(s) have an invalid thermodynamic state (first: tag "
-                   f"{s.tags[first]}, type {s.type_names[s.typeid[first]]!r}, "
-                   f"internal_energy = {float(s.internal_energy[first])!r}, density = "
-                   f"{float(s.density[first])!r}, T = {float(T[first])!r})")
+            msg = f"{nbad} particle(s) have an invalid thermodynamic state (first: {desc})"
             if where == "initial state":
                 raise InputError(f"{type(self).__name__}: {msg}; give internal energies inside "
                                  "the domain of the equation of state", param="eos")
             raise SimulationError(f"{msg}; {HINT}", sim.step + 1, kind="internal_energy")
         k = sdpd_forces_parallel if sim.nlist.threaded() else sdpd_forces
-        k(s.positions, s.masses, s.typeid, sim.box.L, sim.box.periodic_array, sim.nlist.nbr,
-          sim.nlist.count, sim.cut_sq, self.model.kernel, self.model.h, s.density, P,
-          s.forces, self.virial, sim.nlist.schedule)
-        sim.potential_energy = 0.0
-        sim.virial[0] = self.virial
-        sim.virial[1] = self.virial
+        args = (s.positions, s.masses, s.typeid, sim.box.L, sim.box.periodic_array,
+                sim.nlist.nbr, sim.nlist.count, sim.cut_sq, self.model.kernel, self.model.h,
+                s.density, P, s.forces, self.virial)
         sim.virial_has_thermostat = False
+        if sim.domain is not None:
+            # colour by colour, forces exchanged after each; the virial is summed in task
+            # order at output steps (Domain.global_view) from the per-task virials
+            def run_colour(sched, parts):
+                part = np.empty((sched[1].shape[0], 6))
+                k(*args, sched, part=part, zero=False)
+                parts[0][:, 2:8] = part
+
+            sim.domain.last_parts = sim.domain.pair_loop(run_colour, [s.forces],
+                                                         sim.force_flags)
+            sim.potential_energy = float("nan")
+            sim.virial[:] = np.nan
+        else:
+            k(*args, sim.nlist.schedule)
+            sim.potential_energy = 0.0
+            sim.virial[0] = self.virial
+            sim.virial[1] = self.virial
         sim.extra_forces(s.forces)
+
+    @staticmethod
+    def _describe_state(s, T, row) -> str:
+        return (f"tag {s.tags[row]}, type {s.type_names[s.typeid[row]]!r}, internal_energy = "
+                f"{float(s.internal_energy[row])!r}, density = {float(s.density[row])!r}, "
+                f"T = {float(T[row])!r}")
 
     def _entropy(self, sim):
         s, a = sim.state, self.arrays
@@ -156,12 +193,24 @@ class SPH(Integrator):
             frozen, inv_m = self._masks(s)
         self._density(sim)
         a = self.arrays
-        nbad, first = isentropic_energy(s.entropy, s.density, s.masses, s.typeid, a["kind"],
-                                        a["row"], a["table"], frozen, s.internal_energy)
+        eos = (s.masses, s.typeid, a["kind"], a["row"], a["table"], frozen)
+        nbad, first = isentropic_energy(s.entropy, s.density, *eos, s.internal_energy)
+
+        def describe(row):
+            return f"tag {s.tags[row]}, density = {float(s.density[row])!r}"
+
+        if sim.domain is not None:  # each particle counted by its owner, over all ranks
+            def mask():  # the rows the kernel left unchanged: their new energy is not finite
+                trial = np.full(s.n, np.nan)
+                isentropic_energy(s.entropy, s.density, *eos, trial)
+                return ~frozen & ~np.isfinite(trial)
+
+            nbad, desc = sim.domain.flagged(sim, nbad, mask, describe)
+        else:
+            desc = describe(first) if nbad else None
         if nbad:
             raise SimulationError(f"{nbad} particle(s) left the domain of their equation of "
-                                  f"state in the isentropic update (first: tag {s.tags[first]}, "
-                                  f"density = {float(s.density[first])!r}); {HINT}",
+                                  f"state in the isentropic update (first: {desc}); {HINT}",
                                   sim.step + 1, kind="internal_energy")
         self._forces(sim, where="verlet")
         kick(s.velocities, s.forces, inv_m, 0.5 * dt)
@@ -174,7 +223,10 @@ class SPH(Integrator):
     # --------------------------------------------------------------------------- observables
     @staticmethod
     def total_energy(sim) -> float:
-        """``E_kin + sum_i eps_i`` [energy]."""
+        """``E_kin + sum_i eps_i`` [energy] (on MPI ranks: collective, the sums of one
+        process)."""
+        if getattr(sim, "domain", None) is not None:
+            return sim.domain.root_value(sim, SPH.total_energy)
         s = sim.state
         return s.kinetic_energy() + float(s.internal_energy.sum())
 
@@ -254,11 +306,20 @@ class SDPDShardlow(SPH):
         s, a = sim.state, self.arrays
         frozen, inv_m = self._masks(s)
         k = sdpd_sweep_parallel if sim.nlist.threaded() else sdpd_sweep
-        k(s.positions, s.velocities, s.masses, inv_m, frozen, s.typeid, s.tags, sim.box.L,
-          sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
-          self.model.kernel, self.model.h, s.density, s.internal_energy, a["kind"], a["row"],
-          a["table"], a["visc"], self.timestep, sim.seed, sim.step, True, self.scheme,
-          self.counters, sim.nlist.schedule)
+        before = (s.positions, s.velocities, s.masses, inv_m, frozen, s.typeid, s.tags,
+                  sim.box.L, sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count,
+                  sim.cut_sq, self.model.kernel, self.model.h, s.density, s.internal_energy,
+                  a["kind"], a["row"], a["table"], a["visc"], self.timestep, sim.seed,
+                  sim.step, True, self.scheme)
+        if sim.domain is not None:
+            # colour by colour, velocities and internal energies exchanged after each; each
+            # rank counts its own pairs, and the counts are summed over the ranks
+            local = new_counters()
+            sim.domain.sweep(sim, k, before + (local,), (), [s.velocities, s.internal_energy],
+                             np.zeros(1, np.int64), sim.step + 1)
+            sim.domain.add_counters(self.counters, local)
+            return
+        k(*before, self.counters, sim.nlist.schedule)
 
     def check(self, sim) -> None:
         """Turn the counters of the last sweep into errors (:class:`SimulationError`)."""
@@ -320,9 +381,56 @@ class SDPDSER(SDPDShardlow):
     def _sweep(self, sim):
         s, a = sim.state, self.arrays
         frozen, inv_m = self._masks(s)
+        if sim.domain is not None:
+            self._ser_distributed(sim, frozen, inv_m)
+            return
         k = sdpd_ser_parallel if sim.nlist.threaded() else sdpd_ser
         k(s.positions, s.velocities, s.masses, inv_m, frozen, s.typeid, s.tags, sim.box.L,
           sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count, sim.cut_sq,
           self.model.kernel, self.model.h, s.density, s.internal_energy, a["kind"], a["row"],
           a["table"], a["visc"], self.timestep, sim.seed, sim.step, self.counters,
           sim.nlist.schedule)
+
+    def _ser_distributed(self, sim, frozen, inv_m):
+        """The SER step on MPI ranks, as :func:`dissipy.sdpd.ser.sdpd_ser` does it on one
+        process: ``T_i, 1/C_i`` on every row, pass 1 colour by colour with the impulses
+        exchanged after each, pass 2 likewise with the energy changes, then both applied
+        to every row; the counts (invalid states, moves, refused pairs, energies leaving
+        the domain) taken over the owned rows and the ranks' tasks, summed over the ranks."""
+        s, a, dom = sim.state, self.arrays, sim.domain
+        local = new_counters()
+        n = s.n
+        fields = (s.velocities, s.masses, inv_m, frozen, s.typeid, s.tags)
+        eos = (s.internal_energy, a["kind"], a["row"], a["table"])
+        T, icap, bad = np.empty(n), np.empty(n), np.zeros(n, bool)
+        sdpd_ser_start(fields, s.density, eos, T, icap, bad)
+
+        def count(slot):
+            owned = np.flatnonzero(bad & dom.owned)
+            local[slot] += owned.size
+            if owned.size and local[CNT_FIRST_TAG] < 0:
+                local[CNT_FIRST_TAG] = s.tags[owned[0]]
+
+        if dom.comm.allreduce_max(bool(bad.any())):
+            count(CNT_INVALID)
+            dom.add_counters(self.counters, local)
+            return  # as one process: nothing changed, the check stops the run
+        dp, deps = np.zeros((n, 3)), np.zeros(n)
+        kernel = sdpd_ser_pass_parallel_kernel if sim.nlist.threaded() else sdpd_ser_pass_kernel
+        geo = (s.positions, sim.box.L, sim.box.periodic_array)
+        sph = (sim.cut_sq, self.model.kernel, self.model.h, s.density)
+        args = (geo, fields)
+        rest = (sph, (T, icap), (a["visc"], self.timestep), (sim.seed, sim.step))
+        for second, array in ((False, dp), (True, deps)):
+            for c in range(dom.ncolours):
+                sched = dom.schedules[c]
+                if sched[1].shape[0]:
+                    nm, nr = kernel(second, *args, (sim.nlist.nbr, sim.nlist.count, sched),
+                                    *rest, dp, deps)
+                    if not second:
+                        local[CNT_MECH_MOVES] += nm
+                        local[CNT_INVALID] += nr
+                dom.exchange([array], c)
+        sdpd_ser_apply(fields, s.density, eos, dp, deps, bad)
+        count(CNT_MECH_NEGATIVE)
+        dom.add_counters(self.counters, local)

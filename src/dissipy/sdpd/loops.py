@@ -91,16 +91,17 @@ def _task_rows(schedule, t):
 
 
 @nb.njit(inline="always")
-def _density_body(geo, fields, nlist, smoothing, rho):
+def _density_body(geo, fields, nlist, smoothing, rho, init):
     """The density loop; the groups as in :func:`sdpd_density_kernel`."""
     pos, L, periodic = geo
     masses, typeid = fields
     nbr, count, schedule = nlist
     cut_sq, kernel, h = smoothing
     n = pos.shape[0]
-    w0 = kernel_w(kernel, 0.0, h)
-    for i in range(n):
-        rho[i] = masses[i] * w0
+    if init:
+        w0 = kernel_w(kernel, 0.0, h)
+        for i in range(n):
+            rho[i] = masses[i] * w0
     colour_start = schedule[2]
     cap = nbr.shape[1]
     for col in range(colour_start.shape[0] - 1):
@@ -121,7 +122,7 @@ def _density_body(geo, fields, nlist, smoothing, rho):
 
 
 @nb.njit(cache=True)
-def sdpd_density_kernel(geo, fields, nlist, smoothing, rho):
+def sdpd_density_kernel(geo, fields, nlist, smoothing, rho, init):
     """The serial density kernel.
 
     Parameters
@@ -136,37 +137,40 @@ def sdpd_density_kernel(geo, fields, nlist, smoothing, rho):
         ``(cut_sq, kernel, h)``: squared ranges per type pair, kernel id, support radius.
     rho : (N,) float64
         Output (a plain argument: it is written in the ``prange`` body).
+    init : bool
+        Whether ``rho`` starts from the self terms ``m_i W(0)`` (False: the pairs of
+        ``schedule`` are added to it, as a distributed run does colour after colour).
     """
-    _density_body(geo, fields, nlist, smoothing, rho)
+    _density_body(geo, fields, nlist, smoothing, rho, init)
 
 
 @nb.njit(cache=True, parallel=True)
-def sdpd_density_parallel_kernel(geo, fields, nlist, smoothing, rho):
+def sdpd_density_parallel_kernel(geo, fields, nlist, smoothing, rho, init):
     """:func:`sdpd_density_kernel` with the tasks of each colour on threads (same bits)."""
-    _density_body(geo, fields, nlist, smoothing, rho)
+    _density_body(geo, fields, nlist, smoothing, rho, init)
 
 
 def sdpd_density(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho,
-                 schedule):
+                 schedule, init=True):
     """``rho_i = m_i W(0) + sum_{j != i} m_j W(r_ij)`` [mass/length^3] into ``rho``.
 
     ``cut_sq``: ``(nt, nt)`` squared ranges (``h^2`` for the SDPD pairs); ``kernel``:
-    :data:`dissipy.sdpd.smoothing.KERNELS` id; ``h`` the support radius [length]. The
-    kernel (:func:`sdpd_density_kernel`) takes the arguments in groups.
+    :data:`dissipy.sdpd.smoothing.KERNELS` id; ``h`` the support radius [length];
+    ``init``: as :func:`sdpd_density_kernel`. The kernel takes the arguments in groups.
     """
     sdpd_density_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
-                        (cut_sq, kernel, h), rho)
+                        (cut_sq, kernel, h), rho, bool(init))
 
 
 def sdpd_density_parallel(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h,
-                          rho, schedule):
+                          rho, schedule, init=True):
     """:func:`sdpd_density` with the tasks of each colour on threads (same bits)."""
     sdpd_density_parallel_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
-                                 (cut_sq, kernel, h), rho)
+                                 (cut_sq, kernel, h), rho, bool(init))
 
 
 @nb.njit(inline="always")
-def _forces_body(geo, fields, nlist, smoothing, state, forces, virial):
+def _forces_body(geo, fields, nlist, smoothing, state, forces, virial, part, zero):
     """The force loop; the groups as in :func:`sdpd_forces_kernel`."""
     pos, L, periodic = geo
     masses, typeid = fields
@@ -174,13 +178,13 @@ def _forces_body(geo, fields, nlist, smoothing, state, forces, virial):
     cut_sq, kernel, h = smoothing
     rho, P = state
     n = pos.shape[0]
-    for i in range(n):
-        forces[i, 0] = 0.0
-        forces[i, 1] = 0.0
-        forces[i, 2] = 0.0
+    if zero:
+        for i in range(n):
+            forces[i, 0] = 0.0
+            forces[i, 1] = 0.0
+            forces[i, 2] = 0.0
     colour_start = schedule[2]
     ntask = schedule[1].shape[0]
-    part = np.zeros((ntask, 6))
     cap = nbr.shape[1]
     for col in range(colour_start.shape[0] - 1):
         for t in nb.prange(colour_start[col], colour_start[col + 1]):
@@ -228,35 +232,44 @@ def _forces_body(geo, fields, nlist, smoothing, state, forces, virial):
 
 
 @nb.njit(cache=True)
-def sdpd_forces_kernel(geo, fields, nlist, smoothing, state, forces, virial):
+def sdpd_forces_kernel(geo, fields, nlist, smoothing, state, forces, virial, part, zero):
     """The serial force kernel: ``geo``, ``fields``, ``nlist``, ``smoothing`` as in
     :func:`sdpd_density_kernel`, ``state = (rho, P)`` (densities, pressures); the outputs
-    ``forces`` (N, 3) and ``virial`` (6,) are plain arguments (written in the ``prange``
-    body)."""
-    _forces_body(geo, fields, nlist, smoothing, state, forces, virial)
+    ``forces`` (N, 3), ``virial`` (6,) and ``part`` (ntasks, 6), each task's virial, are
+    plain arguments (written in the ``prange`` body); ``zero``: whether ``forces`` is zeroed
+    first (False: the pairs are added to it, as a distributed run does colour after
+    colour)."""
+    _forces_body(geo, fields, nlist, smoothing, state, forces, virial, part, zero)
 
 
 @nb.njit(cache=True, parallel=True)
-def sdpd_forces_parallel_kernel(geo, fields, nlist, smoothing, state, forces, virial):
+def sdpd_forces_parallel_kernel(geo, fields, nlist, smoothing, state, forces, virial, part,
+                                zero):
     """:func:`sdpd_forces_kernel` with the tasks of each colour on threads (same bits)."""
-    _forces_body(geo, fields, nlist, smoothing, state, forces, virial)
+    _forces_body(geo, fields, nlist, smoothing, state, forces, virial, part, zero)
 
 
 def sdpd_forces(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho, P,
-                forces, virial, schedule):
+                forces, virial, schedule, part=None, zero=True):
     """Conservative SPH forces into ``forces`` (overwritten) and their virial (6,).
 
     ``F_i = sum_j m_i m_j (P_i/rho_i^2 + P_j/rho_j^2) F(r_ij) r_ij`` [force], the gradient
     of ``-sum_i eps_i(S_i, rho_i(q))`` at fixed entropies; ``virial = sum_pairs r_ij (x)
-    F_ij`` in the order xx, yy, zz, xy, xz, yz [energy]. The kernel
-    (:func:`sdpd_forces_kernel`) takes the arguments in groups.
+    F_ij`` in the order xx, yy, zz, xy, xz, yz [energy], the sum in task order of the
+    per-task virials ``part`` (ntasks, 6; allocated when not given). ``zero``: as
+    :func:`sdpd_forces_kernel`. The kernel takes the arguments in groups.
     """
+    if part is None:
+        part = np.empty((schedule[1].shape[0], 6))
     sdpd_forces_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
-                       (cut_sq, kernel, h), (rho, P), forces, virial)
+                       (cut_sq, kernel, h), (rho, P), forces, virial, part, bool(zero))
 
 
 def sdpd_forces_parallel(pos, masses, typeid, L, periodic, nbr, count, cut_sq, kernel, h, rho,
-                         P, forces, virial, schedule):
+                         P, forces, virial, schedule, part=None, zero=True):
     """:func:`sdpd_forces` with the tasks of each colour on threads (same bits)."""
+    if part is None:
+        part = np.empty((schedule[1].shape[0], 6))
     sdpd_forces_parallel_kernel((pos, L, periodic), (masses, typeid), (nbr, count, schedule),
-                                (cut_sq, kernel, h), (rho, P), forces, virial)
+                                (cut_sq, kernel, h), (rho, P), forces, virial, part,
+                                bool(zero))

@@ -122,39 +122,27 @@ def _pass(second, geo, fields, nlist, sph, temps, params, key, dp, deps):
 
 
 @nb.njit(inline="always")
-def _ser_body(geo, fields, nlist, sph, eos, params, key, counters):
-    """The SDPD SER step; the groups as in :func:`sdpd_ser`."""
-    pos = geo[0]
+def _start_body(fields, rho, eos, T, icap, bad):
+    """Pass 0: ``T_i`` and ``1/C_i`` (0 for frozen particles) of every row; ``bad[i]``: an
+    invalid state (``T_i`` not in ``(0, inf)`` or ``C_i <= 0`` for a mobile particle)."""
     vel, masses, inv_mass, frozen, typeid, tags = fields
-    rho = sph[3]
     eps, kind, row, table = eos
-    n = pos.shape[0]
-    T = np.empty(n)
-    icap = np.empty(n)
-    bad = np.zeros(n, np.bool_)
-    for i in nb.prange(n):
+    for i in nb.prange(eps.shape[0]):
         t = typeid[i]
         Ti, _, Ci = eos_state(kind[t], row[t], table[t], masses[i], eps[i], rho[i])
         T[i] = Ti
         icap[i] = 0.0 if frozen[i] else 1.0 / Ci
         bad[i] = not (Ti > 0.0 and Ti < math.inf and (frozen[i] or Ci > 0.0))
-    nbad = 0
-    for i in range(n):
-        if bad[i]:
-            nbad += 1
-            if counters[CNT_FIRST_TAG] < 0:
-                counters[CNT_FIRST_TAG] = tags[i]
-    if nbad > 0:
-        counters[CNT_INVALID] += nbad
-        return
-    dp = np.zeros((n, 3))
-    deps = np.zeros(n)
-    temps = (T, icap)
-    nm, nr = _pass(False, geo, fields, nlist, sph, temps, params, key, dp, deps)
-    counters[CNT_MECH_MOVES] += nm
-    counters[CNT_INVALID] += nr
-    _pass(True, geo, fields, nlist, sph, temps, params, key, dp, deps)
-    for i in range(n):
+
+
+@nb.njit(inline="always")
+def _apply_body(fields, rho, eos, dp, deps, bad):
+    """``p_i += dp_i``, ``eps_i += deps_i`` on every mobile row; ``bad[i]``: the new internal
+    energy lies outside the equation of state's domain."""
+    vel, masses, inv_mass, frozen, typeid, tags = fields
+    eps, kind, row, table = eos
+    for i in range(eps.shape[0]):
+        bad[i] = False
         if frozen[i]:
             continue
         for a in range(3):
@@ -163,10 +151,44 @@ def _ser_body(geo, fields, nlist, sph, eos, params, key, counters):
         t = typeid[i]
         Ti, _, _ = eos_state(kind[t], row[t], table[t], masses[i], e, rho[i])
         eps[i] = e
-        if not (Ti > 0.0 and Ti < math.inf):
-            counters[CNT_MECH_NEGATIVE] += 1
+        bad[i] = not (Ti > 0.0 and Ti < math.inf)
+
+
+@nb.njit(inline="always")
+def _count_bad(bad, tags, counters, slot):
+    """Add the rows flagged in ``bad`` to ``counters[slot]`` (the first one's tag to
+    ``CNT_FIRST_TAG`` if unset); returns their number."""
+    nbad = 0
+    for i in range(bad.shape[0]):
+        if bad[i]:
+            nbad += 1
             if counters[CNT_FIRST_TAG] < 0:
                 counters[CNT_FIRST_TAG] = tags[i]
+    counters[slot] += nbad
+    return nbad
+
+
+@nb.njit(inline="always")
+def _ser_body(geo, fields, nlist, sph, eos, params, key, counters):
+    """The SDPD SER step; the groups as in :func:`sdpd_ser`."""
+    tags = fields[5]
+    rho = sph[3]
+    n = geo[0].shape[0]
+    T = np.empty(n)
+    icap = np.empty(n)
+    bad = np.zeros(n, np.bool_)
+    _start_body(fields, rho, eos, T, icap, bad)
+    if _count_bad(bad, tags, counters, CNT_INVALID) > 0:
+        return
+    dp = np.zeros((n, 3))
+    deps = np.zeros(n)
+    temps = (T, icap)
+    nm, nr = _pass(False, geo, fields, nlist, sph, temps, params, key, dp, deps)
+    counters[CNT_MECH_MOVES] += nm
+    counters[CNT_INVALID] += nr
+    _pass(True, geo, fields, nlist, sph, temps, params, key, dp, deps)
+    _apply_body(fields, rho, eos, dp, deps, bad)
+    _count_bad(bad, tags, counters, CNT_MECH_NEGATIVE)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -179,6 +201,34 @@ def sdpd_ser_kernel(geo, fields, nlist, sph, eos, params, key, counters):
 def sdpd_ser_parallel_kernel(geo, fields, nlist, sph, eos, params, key, counters):
     """The threaded SDPD SER kernel (groups: :func:`sdpd_ser`)."""
     _ser_body(geo, fields, nlist, sph, eos, params, key, counters)
+
+
+# ---------------------------------------------------- the same step in pieces (MPI ranks)
+@nb.njit(cache=True, error_model="numpy")
+def sdpd_ser_start(fields, rho, eos, T, icap, bad):
+    """Pass 0 of :func:`sdpd_ser` alone (:func:`_start_body`): a distributed run counts the
+    flagged rows it owns."""
+    _start_body(fields, rho, eos, T, icap, bad)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sdpd_ser_pass_kernel(second, geo, fields, nlist, sph, temps, params, key, dp, deps):
+    """Pass 1 (``second`` False) or 2 of :func:`sdpd_ser` over ``nlist``'s schedule (one
+    colour of a rank's tasks); returns ``(pair moves, pairs refused)``."""
+    return _pass(second, geo, fields, nlist, sph, temps, params, key, dp, deps)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def sdpd_ser_pass_parallel_kernel(second, geo, fields, nlist, sph, temps, params, key, dp,
+                                  deps):
+    """:func:`sdpd_ser_pass_kernel` with the tasks on numba threads (same bits)."""
+    return _pass(second, geo, fields, nlist, sph, temps, params, key, dp, deps)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sdpd_ser_apply(fields, rho, eos, dp, deps, bad):
+    """The last part of :func:`sdpd_ser` alone (:func:`_apply_body`)."""
+    _apply_body(fields, rho, eos, dp, deps, bad)
 
 
 def sdpd_ser(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count, cut_sq,
