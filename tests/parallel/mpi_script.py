@@ -2,7 +2,7 @@
 build the bundled example (a box of 8: 1536 particles, 5 x 6 x 6 cells), run it and print one
 JSON line on rank 0 with the final whole state (hashed) and the thermo series.
 
-Usage: python mpi_script.py STEPS SPEC [SPEC ...], SPEC = [EXAMPLE.toml:]INTEGRATOR[@BOX]
+Usage: python mpi_script.py STEPS SPEC [SPEC ...], SPEC = [EXAMPLE.toml:]INTEGRATOR[@BOX][+KEY=VALUE ...]
 """
 
 import hashlib
@@ -26,12 +26,14 @@ def main():
     out = {}
     for spec in sys.argv[2:]:
         # "INTEGRATOR" on the bundled example, or "EXAMPLE.toml:INTEGRATOR" (examples/),
-        # each in a box of 8 unless "@BOX" follows
-        spec_box, _, box = spec.partition("@")
+        # each in a box of 8 unless "@BOX" follows, with the "+KEY=VALUE" overrides given
+        base, *overrides = spec.split("+")
+        spec_box, _, box = base.partition("@")
         example, _, integrator = spec_box.rpartition(":")
         path = (EXAMPLES / example if example
                 else resources.files("dissipy") / "examples_data" / "groot_warren.toml")
-        cfg = load_file(path, [f"system.box={box or 8}", f"dynamics.integrator={integrator}"])
+        cfg = load_file(path, [f"system.box={box or 8}", f"dynamics.integrator={integrator}",
+                               *overrides])
         sim = build_simulation(cfg, domain=Domain(comm) if comm.size > 1 else None)
         series = []
         for _ in range(steps // 5):
@@ -41,7 +43,7 @@ def main():
                 series.append([th.get(k) for k in (
                     "E_pot", "E_kin", "pressure", "T_conf", "pressure_all", "p_x", "E_drift",
                     "T_int", "E_int", "rejected", "rejection_rate", "E_total",
-                    "rho_mean", "P_eos", "pair_moves")])
+                    "rho_mean", "P_eos", "pair_moves", "E_projection")])
         if sim.domain is not None:  # collective: the whole state on rank 0
             got = sim.domain.gather(sim)
             state = got[0] if got is not None else None

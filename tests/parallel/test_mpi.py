@@ -3,8 +3,9 @@ so small systems): the same bits as one process.
 
 * Every integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
   Groot-Warren; DPDE Shardlow-like, Metropolized (whose example rejects moves) and velocity
-  Verlet with explicit heating rates; SER, all pairs at once; SDPD Shardlow-like,
-  Metropolized and SER, with their densities and equation-of-state values), through
+  Verlet with explicit heating rates; SER, all pairs at once; the energy projection; SDPD
+  Shardlow-like, Metropolized and SER, with their densities and equation-of-state values),
+  through
   the Python API: the final whole state (every field, hashed) and the thermo series
   (energy, pressure, T_conf, the all-forces pressure, momentum; for DPDE E_drift, T_int,
   E_int and the rejection counts; for SDPD E_total, rho_mean, P_eos, the pair moves) on
@@ -42,6 +43,8 @@ SCRIPT = HERE / "mpi_script.py"
 INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
                "dpde_relaxation.toml:dpde_shardlow", "dpde_relaxation.toml:dpde_metropolis",
                "dpde_relaxation.toml:dpde_verlet", "dpde_relaxation.toml:dpde_ser",
+               # the energy projection: E_kin and sum eps_i summed pencil by pencil
+               "dpde_relaxation.toml:dpde_shardlow+dynamics.projection=true",
                # SDPD: 1728 particles, 4 x 4 x 4 cells of the smoothing length (densities
                # exchanged colour by colour before the equation of state is evaluated)
                "sdpd_equilibrium_K1.toml:sdpd_shardlow@12",
@@ -288,10 +291,10 @@ def test_rank_grid_from_the_input(tmp_path):
 
 
 def test_unsupported_input_refused_on_every_rank(tmp_path):
-    example = HERE.parents[1] / "examples" / "dpde_relaxation.toml"
-    p = _dissipy(2, "run", str(example), "--set", "dynamics.projection=true",
-                 "--output", str(tmp_path / "dpde"), cwd=tmp_path)
+    example = HERE.parents[1] / "examples" / "nitromethane_detonation.toml"
+    p = _dissipy(2, "run", str(example), "--set", "system.fill.equilibrate_steps=0",
+                 "--output", str(tmp_path / "nm"), cwd=tmp_path)
     assert p.returncode == 2, p.stderr[-2000:]
-    assert "does not run on several processes yet" in p.stderr
-    assert p.stderr.count("does not run on several processes") == 1  # rank 0 alone says it
-    assert not (tmp_path / "dpde").exists()
+    assert "modifiers: modifiers ['reactive_potential', 'reaction']" in p.stderr
+    assert p.stderr.count("do not run on several processes") == 1  # rank 0 alone says it
+    assert not (tmp_path / "nm").exists()

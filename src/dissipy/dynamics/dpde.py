@@ -34,6 +34,7 @@ from ..forces.driver import blowup_error, pair_forces_dpde, pair_forces_dpde_par
 from ..forces.ser import (ser_pass_kernel, ser_pass_parallel_kernel, ser_step,
                           ser_step_parallel)
 from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep, dpde_sweep_parallel
+from ..state.ordered_sums import ordered_total, pencil_energies
 from ..statelaws import StateLaws
 from .integrators import Integrator
 from .steps import advance, drift, inverse_temperatures, kick
@@ -216,12 +217,14 @@ class _DPDEIntegrator(Integrator):
         its running sum. Refused (``SimulationError``) when ``E_0 - E_pot - E_kin <= 0`` (the
         internal energies would have to become ``<= 0``) or when a rescaled energy leaves the
         domain of its state law.
+
+        ``E_kin`` and ``sum_i eps_i`` are summed pencil by pencil, then in pencil order
+        (:mod:`dissipy.state.ordered_sums`): the same bits on any number of MPI ranks.
         """
         s = sim.state
         eps = s.internal_energy
-        e_int = float(eps.sum())
-        target = (self.energy_reference - sim.modifier_energy() - float(sim.potential_energy)
-                  - s.kinetic_energy())
+        e_pot, e_kin, e_int = self._energy_sums(sim)
+        target = self.energy_reference - sim.modifier_energy() - e_pot - e_kin
         if not target > 0.0:
             raise SimulationError(f"energy projection refused: E_0 - E_pot - E_kin = {target!r} "
                                   f"<= 0 (the internal energies would become <= 0); reduce "
@@ -231,13 +234,46 @@ class _DPDEIntegrator(Integrator):
         b = np.empty(s.n)
         bad, first = inverse_temperatures(eps * scale, s.typeid, self.law_kind, self.law_row,
                                           self.law_table, b)
+        if sim.domain is not None:  # each particle counted by its owner, over all ranks
+            bad, tag = sim.domain.flagged(sim, bad, lambda: ~((b > 0.0) & (b < np.inf)),
+                                          lambda row: int(s.tags[row]))
+        elif bad:
+            tag = int(s.tags[first])
         if bad:
             raise SimulationError(f"energy projection refused: rescaling by {scale!r} takes the "
-                                  f"internal energy of particle tag {s.tags[first]} outside "
+                                  f"internal energy of particle tag {tag} outside "
                                   f"its state law's domain", sim.step + 1, kind="internal_energy")
         eps *= scale
         self.projection_last = target - e_int
         self.projection_sum += self.projection_last
+
+    @staticmethod
+    def _energy_sums(sim):
+        """``(E_pot, E_kin, sum_i eps_i)``, the last two pencil by pencil (:meth:`project`);
+        on MPI ranks ``E_pot`` is the sum in task order of every rank's per-task energies
+        of the last force evaluation, the same on every rank."""
+        s = sim.state
+        rows = sim.nlist.pencil_rows()
+        npencil = rows.shape[0] - 1
+        dom = sim.domain
+        owned = (np.ones(npencil, bool) if dom is None
+                 else dom.decomp.owner[:npencil] == dom.rank)
+        kinetic, internal = np.empty(npencil), np.empty(npencil)
+        pencil_energies(s.masses, s.velocities, s.internal_energy, rows, owned, kinetic,
+                        internal)
+        if dom is None:
+            e_pot = float(sim.potential_energy)
+        else:  # one exact reduction: each entry is non-zero on its owner only
+            ntask = dom.task_cells.shape[0]
+            every = np.zeros(ntask + 2 * npencil)
+            for ids, part, _ in dom.last_parts:
+                every[ids] = part[:, 0]
+            every[ntask:ntask + npencil] = kinetic
+            every[ntask + npencil:] = internal
+            every = dom.comm.allreduce_disjoint(every)
+            e_pot = ordered_total(every[:ntask])
+            kinetic, internal = every[ntask:ntask + npencil], every[ntask + npencil:]
+        return e_pot, 0.5 * ordered_total(kinetic), ordered_total(internal)
 
     def _finish(self, sim):
         self.check(sim)

@@ -38,6 +38,12 @@ class Comm:
         """The element-wise sum of the int64 arrays ``values`` of all ranks (exact)."""
         raise NotImplementedError
 
+    def allreduce_disjoint(self, values: np.ndarray) -> np.ndarray:
+        """The element-wise sum of the float64 arrays ``values`` of all ranks, where each
+        element is non-zero on one rank at most (every other rank gives 0.0): exact, the same
+        bits on every rank whatever the order of the sum."""
+        raise NotImplementedError
+
     def allgather(self, obj) -> list:
         """Every rank's ``obj``, in rank order, on every rank."""
         raise NotImplementedError
@@ -79,6 +85,9 @@ class SerialComm(Comm):
     def allreduce_sum_array(self, values: np.ndarray) -> np.ndarray:
         return np.array(values, dtype=np.int64)
 
+    def allreduce_disjoint(self, values: np.ndarray) -> np.ndarray:
+        return np.array(values, dtype=np.float64)
+
     def allgather(self, obj) -> list:
         return [obj]
 
@@ -114,6 +123,12 @@ class MPIComm(Comm):
 
     def allreduce_sum_array(self, values: np.ndarray) -> np.ndarray:
         send = np.ascontiguousarray(values, dtype=np.int64)
+        out = np.empty_like(send)
+        self._comm.Allreduce(send, out, op=self._mpi.SUM)
+        return out
+
+    def allreduce_disjoint(self, values: np.ndarray) -> np.ndarray:
+        send = np.ascontiguousarray(values, dtype=np.float64)
         out = np.empty_like(send)
         self._comm.Allreduce(send, out, op=self._mpi.SUM)
         return out

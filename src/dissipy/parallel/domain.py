@@ -181,11 +181,6 @@ class Domain:
                 f"dynamics.integrator = {name!r} does not run on several processes yet; "
                 f"distributed runs support {list(self.SUPPORTED_INTEGRATORS)} (run it on one "
                 "process)", param="dynamics.integrator")
-        if getattr(sim.integrator, "projection", False):
-            raise InputError("dynamics.projection = true does not run on several processes "
-                             "yet (it needs the whole system's energies every step); run it "
-                             "on one process, or without the projection",
-                             param="dynamics.projection")
         others = [m.name for m in sim.modifiers if not m.distributed]
         if others:
             raise InputError(

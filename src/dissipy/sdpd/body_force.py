@@ -10,38 +10,17 @@ velocities are then those of the drift); ``energy = -W`` completes the conserved
 The work is summed pencil by pencil (the rows of one row of cells along x, in row order),
 each pencil's share accumulated over the steps, and the pencils' shares summed in pencil
 order when the work is read: a distributed run, where each rank accumulates the pencils it
-owns, gives the same bits as one process (:mod:`dissipy.parallel.domain`).
+owns, gives the same bits as one process (:mod:`dissipy.state.ordered_sums`).
 """
 
-import numba as nb
 import numpy as np
 
 from .. import validation as v
 from ..dynamics.modifiers import Modifier
 from ..errors import InputError
+from ..state.ordered_sums import add_pencil_power, ordered_total
 
 AXES = {"x": 0, "y": 1, "z": 2}
-
-
-@nb.njit(cache=True)
-def add_pencil_power(f, v, pencil_rows, scale, owned, parts):
-    """``parts[p] += scale * sum_i f_i . v_i`` over the rows of each pencil ``p`` in
-    ``owned``, in row order (``pencil_rows``: :meth:`NeighborList.pencil_rows`)."""
-    for p in range(pencil_rows.shape[0] - 1):
-        if not owned[p]:
-            continue
-        acc = 0.0
-        for i in range(pencil_rows[p], pencil_rows[p + 1]):
-            acc += f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1] + f[i, 2] * v[i, 2]
-        parts[p] += scale * acc
-
-
-def ordered_total(parts) -> float:
-    """``parts[0] + parts[1] + ...``, added one by one in order [the same bits anywhere]."""
-    total = 0.0
-    for x in np.asarray(parts, dtype=np.float64).tolist():
-        total += x
-    return total
 
 
 class BodyForce(Modifier):

@@ -1,0 +1,58 @@
+"""Sums over particles whose bits do not depend on how the system is split.
+
+A sum over all particles is taken pencil by pencil (the rows of one x-row of neighbour-list
+cells, :meth:`dissipy.neighbor.verlet.NeighborList.pencil_rows`, in row order), and the
+pencils' sums are then added one by one in pencil order (:func:`ordered_total`). One process
+owns every pencil; on MPI ranks each pencil is summed by the rank that owns it and the
+pencils' sums are exchanged exactly (each is non-zero on one rank only), so every rank gets
+the single-process bits (:mod:`dissipy.parallel.domain`). Used where a sum over particles
+feeds back into the dynamics or into a conserved quantity (the DPDE energy projection, the
+work of a body force).
+"""
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def _ordered_total(a):
+    total = 0.0
+    for k in range(a.shape[0]):
+        total += a[k]
+    return total
+
+
+def ordered_total(values) -> float:
+    """``values[0] + values[1] + ...`` added one by one in order."""
+    return float(_ordered_total(np.ascontiguousarray(values, dtype=np.float64)))
+
+
+@nb.njit(cache=True)
+def add_pencil_power(f, v, pencil_rows, scale, owned, parts):
+    """``parts[p] += scale * sum_i f_i . v_i`` over the rows of each pencil ``p`` in
+    ``owned``, in row order."""
+    for p in range(pencil_rows.shape[0] - 1):
+        if not owned[p]:
+            continue
+        acc = 0.0
+        for i in range(pencil_rows[p], pencil_rows[p + 1]):
+            acc += f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1] + f[i, 2] * v[i, 2]
+        parts[p] += scale * acc
+
+
+@nb.njit(cache=True)
+def pencil_energies(masses, v, eps, pencil_rows, owned, kinetic, internal):
+    """Per pencil ``p`` in ``owned``: ``kinetic[p] = sum_i m_i |v_i|^2`` (twice the kinetic
+    energy) and ``internal[p] = sum_i eps_i``, over its rows in row order (0 elsewhere)."""
+    for p in range(pencil_rows.shape[0] - 1):
+        kinetic[p] = 0.0
+        internal[p] = 0.0
+        if not owned[p]:
+            continue
+        k = 0.0
+        e = 0.0
+        for i in range(pencil_rows[p], pencil_rows[p + 1]):
+            k += masses[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+            e += eps[i]
+        kinetic[p] = k
+        internal[p] = e
