@@ -47,6 +47,7 @@ Examples
     python benchmarks/run.py --quick --only lammps --threads 1 2
     python benchmarks/run.py --dpde --repeats 2      # the three DPDE schemes, N = 3000 24000
     python benchmarks/run.py --schemes dpde_shardlow --n 3000 --only lammps
+    python benchmarks/run.py --quick --mpi         # and the MPI rows (mpi_scaling.py)
 
 The exit status is 1 if any case failed (the table and JSON are written all the same).
 """
@@ -391,6 +392,10 @@ def parse_args(argv=None):
                    help="write the table as Markdown to this file (docs/performance.md)")
     p.add_argument("--from-json", type=Path,
                    help="run nothing: print (and --markdown) the table of a --json file")
+    p.add_argument("--mpi", action="store_true",
+                   help="also the MPI rows (dissipy and LAMMPS on 1 and 2 ranks, velocity "
+                        "Verlet and Shardlow, N = 24 000 and 98 304; with --quick N = 24 000) "
+                        "of mpi_scaling.py, in this invocation, after the other cases")
     p.add_argument("--dt", type=float, default=0.04)
     p.add_argument("--skin", type=float, default=0.4)
     p.add_argument("--seed", type=int, default=1)
@@ -497,7 +502,14 @@ def main(argv=None):
         print(f"\nwrote {len(results)} records to {args.json}")
     if args.markdown:
         args.markdown.write_text(markdown_table(results))
-    return 1 if any(r.get("status") == "failed" for r in results) else 0
+    status = 1 if any(r.get("status") == "failed" for r in results) else 0
+    if args.mpi:  # the distributed rows: the same fluid on 1 and 2 ranks
+        import mpi_scaling  # noqa: PLC0415 (benchmarks/ is on sys.path: run as a script)
+
+        print("\nMPI (dissipy and LAMMPS on 1 and 2 ranks, mpi_scaling.py):")
+        mpi_args = (["--quick"] if args.quick else []) + ["--repeats", str(args.repeats)]
+        status = max(status, mpi_scaling.main(mpi_args) or 0)
+    return status
 
 
 if __name__ == "__main__":

@@ -247,13 +247,14 @@ class Simulation:
         if self.domain is not None:
             # the whole system's energy and virial are summed at output steps only
             # (Domain.global_view); on the ranks they are NaN in between
-            self.domain.last_parts = self.domain.pair_forces(
-                self, velocities, with_th, s.forces, self.force_flags)
+            self.domain.forces_evaluated(self.domain.pair_forces(
+                self, velocities, with_th, s.forces, self.force_flags))
             self.potential_energy = float("nan")
             self.virial[:] = np.nan
             self.virial_has_thermostat = with_th
             if self.force_flags[0]:
                 raise blowup_error(self.force_flags, self._noise_step)
+            self.extra_forces(s.forces)  # their energies: Domain.extra_terms
             return
         kernel = pair_forces_parallel if self.nlist.threaded() else pair_forces
         self.potential_energy, _ = kernel(
@@ -314,7 +315,7 @@ class Simulation:
         self._noise_step = self.step if noise_step is None else int(noise_step)
         if self.domain is not None:  # this rank's rows of the whole saved state
             self.domain.restore(self, state, reference, capacity)
-            self.domain.last_parts = None  # the saved energy and virial hold until the next
+            self.domain.forces_evaluated(None)  # the saved energy and virial hold until the next
         else:
             self.nlist.restore(state, self.box, reference, capacity)
         self._rows_changed()

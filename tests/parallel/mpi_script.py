@@ -2,7 +2,7 @@
 build the bundled example (a box of 8: 1536 particles, 5 x 6 x 6 cells), run it and print one
 JSON line on rank 0 with the final whole state (hashed) and the thermo series.
 
-Usage: python mpi_script.py STEPS SPEC [SPEC ...], SPEC = [EXAMPLE.toml:]INTEGRATOR[@BOX][+KEY=VALUE ...]
+Usage: python mpi_script.py STEPS SPEC [SPEC ...], SPEC = [EXAMPLE.toml:]INTEGRATOR[.pairwise][@BOX][+KEY=VALUE ...]
 """
 
 import hashlib
@@ -15,9 +15,24 @@ import numpy as np
 
 from dissipy.config.build import build_simulation
 from dissipy.config.loader import load_file
+from dissipy import Simulation
 from dissipy.parallel import Domain, world
+from dissipy.reaction import PairwiseArrhenius, Reaction
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def _pairwise(cfg, domain):
+    """The input's simulation with its reaction's rate law replaced by a pairwise one
+    (forward and reverse; not available from input files)."""
+    one = build_simulation(cfg)
+    for m in one.modifiers:
+        if isinstance(m, Reaction):
+            m.rate = PairwiseArrhenius(prefactor=2.0, activation_energy=4.0, heat=5.0,
+                                       r_cut=1.0, reverse_prefactor=0.5,
+                                       reverse_activation_energy=6.0)
+    return Simulation(one.state, one.box, forces=one.forces, integrator=one.integrator,
+                      seed=one.seed, skin=one.skin, modifiers=one.modifiers, domain=domain)
 
 
 def main():
@@ -32,9 +47,13 @@ def main():
         example, _, integrator = spec_box.rpartition(":")
         path = (EXAMPLES / example if example
                 else resources.files("dissipy") / "examples_data" / "groot_warren.toml")
-        cfg = load_file(path, [f"system.box={box or 8}", f"dynamics.integrator={integrator}",
-                               *overrides])
-        sim = build_simulation(cfg, domain=Domain(comm) if comm.size > 1 else None)
+        cfg = load_file(path, [f"system.box={box or 8}",
+                               f"dynamics.integrator={integrator.split('.')[0]}", *overrides])
+        domain = Domain(comm) if comm.size > 1 else None
+        if integrator.endswith("pairwise"):  # the reaction with a pairwise rate law (API)
+            sim = _pairwise(cfg, domain)
+        else:
+            sim = build_simulation(cfg, domain=domain)
         series = []
         for _ in range(steps // 5):
             sim.run(5)
@@ -43,7 +62,8 @@ def main():
                 series.append([th.get(k) for k in (
                     "E_pot", "E_kin", "pressure", "T_conf", "pressure_all", "p_x", "E_drift",
                     "T_int", "E_int", "rejected", "rejection_rate", "E_total",
-                    "rho_mean", "P_eos", "pair_moves", "E_projection")])
+                    "rho_mean", "P_eos", "pair_moves", "E_projection", "lambda_mean",
+                    "reaction_heat", "reaction_potential", "reaction_rate", "E_conserved")])
         if sim.domain is not None:  # collective: the whole state on rank 0
             got = sim.domain.gather(sim)
             state = got[0] if got is not None else None

@@ -3,7 +3,7 @@ so small systems): the same bits as one process.
 
 * Every integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
   Groot-Warren; DPDE Shardlow-like, Metropolized (whose example rejects moves) and velocity
-  Verlet with explicit heating rates; SER, all pairs at once; the energy projection; SDPD
+  Verlet with explicit heating rates; SER, all pairs at once; the energy projection; reactive DPDE; SDPD
   Shardlow-like, Metropolized and SER, with their densities and equation-of-state values),
   through
   the Python API: the final whole state (every field, hashed) and the thermo series
@@ -17,7 +17,7 @@ so small systems): the same bits as one process.
 * SDPD between frozen walls, driven by a body force, started on 2 processes and resumed on
   3, writes the files of one process.
 * Failures: an error raised on rank 1 alone ends the whole job (no hang) with one message
-  naming the rank; an input that does not run distributed is refused on every rank with
+  naming the rank; a command that runs on one process is refused on every rank with
   exit 2 before any file.
 
 Skipped where mpi4py or mpiexec is missing (``pip install ".[mpi]"`` brings both).
@@ -45,6 +45,10 @@ INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
                "dpde_relaxation.toml:dpde_verlet", "dpde_relaxation.toml:dpde_ser",
                # the energy projection: E_kin and sum eps_i summed pencil by pencil
                "dpde_relaxation.toml:dpde_shardlow+dynamics.projection=true",
+               # reactive DPDE: Arrhenius progress, heat and a reactant/product blend
+               f"{HERE / 'dpde_reaction.toml'}:dpde_metropolis",
+               f"{HERE / 'dpde_reaction.toml'}:dpde_ser+dynamics.projection=true",
+               f"{HERE / 'dpde_reaction.toml'}:dpde_shardlow.pairwise",  # pairwise rate law
                # SDPD: 1728 particles, 4 x 4 x 4 cells of the smoothing length (densities
                # exchanged colour by colour before the equation of state is evaluated)
                "sdpd_equilibrium_K1.toml:sdpd_shardlow@12",
@@ -290,11 +294,12 @@ def test_rank_grid_from_the_input(tmp_path):
     assert not (tmp_path / "b").exists()
 
 
-def test_unsupported_input_refused_on_every_rank(tmp_path):
-    example = HERE.parents[1] / "examples" / "nitromethane_detonation.toml"
-    p = _dissipy(2, "run", str(example), "--set", "system.fill.equilibrate_steps=0",
-                 "--output", str(tmp_path / "nm"), cwd=tmp_path)
+def test_single_process_commands_refused_under_mpiexec(tmp_path):
+    """`dissipy hugoniot` runs on one process: under mpiexec every process stops at once with
+    exit 2 and one message (not two copies of the job writing the same folder)."""
+    example = HERE.parents[1] / "examples" / "shock_reduced.toml"
+    p = _dissipy(2, "hugoniot", str(example), "-u", "1.0", "--output", str(tmp_path / "h"),
+                 cwd=tmp_path)
     assert p.returncode == 2, p.stderr[-2000:]
-    assert "modifiers: modifiers ['reactive_potential', 'reaction']" in p.stderr
-    assert p.stderr.count("do not run on several processes") == 1  # rank 0 alone says it
-    assert not (tmp_path / "nm").exists()
+    assert p.stderr.count("'dissipy hugoniot' runs on one process, not on the 2") == 1
+    assert not (tmp_path / "h").exists()

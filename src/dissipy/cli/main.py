@@ -329,6 +329,9 @@ def main(argv=None) -> int:
         if args.command is None:
             parser.print_help()
             return 0
+        single = _single_process_command(args.command)
+        if single is not None:
+            return single
         if _quiet_rank():  # a distributed run: rank 0 says everything
             import contextlib  # lazy, as the commands
             import io
@@ -402,6 +405,31 @@ def _guarded(args) -> int:
         if rank:  # the other ranks may wait for this one: end the whole job now
             _abort_job(1)
         return 1
+
+
+#: the commands that run on several MPI processes (the others run on one)
+DISTRIBUTED_COMMANDS = ("run",)
+
+
+def _single_process_command(command):
+    """Exit code 2 for a command started on several MPI processes that runs on one (each
+    would run the whole job and write the same folder); rank 0 says so. None otherwise."""
+    from ..parallel.comm import launched_by_mpi, world  # lazy, as the commands
+
+    if command in DISTRIBUTED_COMMANDS or not launched_by_mpi():
+        return None
+    try:
+        comm = world()
+    except ImportError:
+        comm = None
+    size = comm.size if comm is not None else int(os.environ.get("PMI_SIZE", "2"))
+    if size <= 1:
+        return None
+    if comm is None or comm.rank == 0:
+        _error(f"'dissipy {command}' runs on one process, not on the {size} that mpiexec "
+               "started; start it without mpiexec ('dissipy run' is the command that runs "
+               "on several processes)")
+    return 2
 
 
 def _quiet_rank() -> bool:

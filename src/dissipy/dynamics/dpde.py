@@ -34,7 +34,7 @@ from ..forces.driver import blowup_error, pair_forces_dpde, pair_forces_dpde_par
 from ..forces.ser import (ser_pass_kernel, ser_pass_parallel_kernel, ser_step,
                           ser_step_parallel)
 from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep, dpde_sweep_parallel
-from ..state.ordered_sums import ordered_total, pencil_energies
+from ..state.ordered_sums import ordered_total, owned_pencils, pencil_energies
 from ..statelaws import StateLaws
 from .integrators import Integrator
 from .steps import advance, drift, inverse_temperatures, kick
@@ -250,29 +250,20 @@ class _DPDEIntegrator(Integrator):
     @staticmethod
     def _energy_sums(sim):
         """``(E_pot, E_kin, sum_i eps_i)``, the last two pencil by pencil (:meth:`project`);
-        on MPI ranks ``E_pot`` is the sum in task order of every rank's per-task energies
-        of the last force evaluation, the same on every rank."""
+        on MPI ranks ``E_pot`` is summed from every rank's per-task energies as one process
+        sums it (:meth:`dissipy.parallel.Domain.potential_energy`)."""
         s = sim.state
         rows = sim.nlist.pencil_rows()
         npencil = rows.shape[0] - 1
         dom = sim.domain
-        owned = (np.ones(npencil, bool) if dom is None
-                 else dom.decomp.owner[:npencil] == dom.rank)
+        owned = owned_pencils(sim, npencil)
         kinetic, internal = np.empty(npencil), np.empty(npencil)
         pencil_energies(s.masses, s.velocities, s.internal_energy, rows, owned, kinetic,
                         internal)
         if dom is None:
             e_pot = float(sim.potential_energy)
         else:  # one exact reduction: each entry is non-zero on its owner only
-            ntask = dom.task_cells.shape[0]
-            every = np.zeros(ntask + 2 * npencil)
-            for ids, part, _ in dom.last_parts:
-                every[ids] = part[:, 0]
-            every[ntask:ntask + npencil] = kinetic
-            every[ntask + npencil:] = internal
-            every = dom.comm.allreduce_disjoint(every)
-            e_pot = ordered_total(every[:ntask])
-            kinetic, internal = every[ntask:ntask + npencil], every[ntask + npencil:]
+            e_pot, (kinetic, internal) = dom.potential_energy(sim, (kinetic, internal))
         return e_pot, 0.5 * ordered_total(kinetic), ordered_total(internal)
 
     def _finish(self, sim):
@@ -546,13 +537,14 @@ class DPDEVerlet(_DPDEIntegrator):
                    s.internal_energy_rate, local, sched, sim.force_flags, parts=parts,
                    zero=False)
 
-        sim.domain.last_parts = sim.domain.pair_loop(
-            run_colour, [s.forces, s.internal_energy_rate], sim.force_flags)
+        sim.domain.forces_evaluated(sim.domain.pair_loop(
+            run_colour, [s.forces, s.internal_energy_rate], sim.force_flags))
         sim.domain.add_counters(self.counters, local)
         self._blowup = blowup_error(sim.force_flags, sim.noise_step)
         sim.potential_energy = float("nan")  # summed at output steps (Domain.global_view)
         sim.virial[:] = np.nan
         sim.virial_has_thermostat = True
+        sim.extra_forces(s.forces)  # their energies: Domain.extra_terms
 
     def initial_forces(self, sim) -> None:
         """DPDE forces and heating rates at step 0; records ``E_0``."""

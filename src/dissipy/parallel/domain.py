@@ -41,6 +41,7 @@ from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
 from ..neighbor.cells import cell_of_rows
 from ..neighbor.verlet import NeighborList
 from ..state.geometry import wrap_positions
+from ..state.ordered_sums import ordered_total
 from ..state.state import State
 from .decomposition import Decomposition
 
@@ -86,6 +87,15 @@ class _WholeList:
         self.builds = sim.nlist.builds
         self._sim, self._state, self._whole = sim, state, None
 
+    def pencil_rows(self) -> np.ndarray:
+        """As :meth:`NeighborList.pencil_rows` for the whole system (from the reference
+        positions' cells: no list is built)."""
+        dom = self._sim.domain
+        pencil = cell_of_rows(self.reference, self._sim.box.lo_array, self._sim.box.L,
+                              dom.ncell) // dom.ncell[0]
+        npencil = int(dom.ncell[1] * dom.ncell[2])
+        return np.searchsorted(pencil, np.arange(npencil + 1)).astype(np.int64)
+
     def __getattr__(self, name):
         if name.startswith("_"):
             raise AttributeError(name)
@@ -130,6 +140,11 @@ class GlobalView:
         from ..analysis.thermo import thermo_quantities  # noqa: PLC0415 (cycle: thermo -> driver)
         return thermo_quantities(self)
 
+    def modifier_energy(self) -> float:
+        """As :meth:`dissipy.Simulation.modifier_energy`, on the gathered system (the
+        simulation's own method would sum over this rank's part)."""
+        return float(sum(m.energy(self) for m in self.modifiers))
+
 
 class Domain:
     """The part of a simulation that one rank holds, and the exchanges between ranks.
@@ -158,6 +173,9 @@ class Domain:
         #: this rank's per-task partial sums of the last force evaluation (None: none since
         #: the start or a restore; the simulation's energy and virial are then the saved ones)
         self.last_parts = None
+        #: what was added to that evaluation's energy and virial since, in order (modifiers'
+        #: pair terms, :meth:`add_energy_term`)
+        self.extra_terms = []
 
     @property
     def rank(self) -> int:
@@ -393,6 +411,116 @@ class Domain:
 
         return self.pair_loop(run_colour, [forces], flags)
 
+    def forces_evaluated(self, parts) -> None:
+        """Record the per-task partial sums of a new force evaluation (its energy and virial
+        at output steps); the terms added to the last one are dropped."""
+        self.last_parts = parts
+        self.extra_terms = []
+
+    def add_energy_term(self, energy, groups) -> None:
+        """Record a change of the last force evaluation's energy and virial, as one process
+        makes it to ``sim.potential_energy`` and ``sim.virial``.
+
+        ``groups``: per-task partial sums (energy, 6 virial entries) of pair passes
+        (:meth:`pair_pass`), each a list ``[(task ids, part)]``. ``energy`` None: a modifier's
+        forces in a force evaluation (one group; :meth:`Simulation.extra_forces` sums these
+        energies from 0, then adds them, while each virial is added in turn); else the
+        energy to add (e.g. a reaction's change of potential energy), the virial being the
+        sum over the groups' tasks one after the other.
+        """
+        self.extra_terms.append((energy, groups))
+
+    def _extra_terms_total(self, energy, virial):
+        """Rank 0: ``energy`` and ``virial`` with :attr:`extra_terms` applied (None elsewhere)."""
+        extra = 0  # Simulation.extra_forces: float(sum(...)) of the modifiers' energies
+        for e, groups in self.extra_terms:
+            if e is not None:
+                continue
+            sums = self.task_totals(groups, root_only=True)
+            if sums is not None:
+                extra = extra + sums[0]
+                virial += sums[1:]
+        if self.extra_terms and energy is not None:
+            energy = energy + extra
+        for e, groups in self.extra_terms:
+            if e is None:
+                continue
+            sums = self.task_totals(groups, root_only=True)
+            if sums is not None:
+                energy += e
+                virial += sums[1:]
+        return energy
+
+    def potential_energy(self, sim, extra=()):
+        """Collective: the potential energy one process has in ``sim.potential_energy`` (the
+        last force evaluation's, with :attr:`extra_terms`), on every rank, and the sums over
+        the ranks of the ``extra`` float64 vectors (each entry non-zero on one rank only),
+        in one exact reduction."""
+        if self.last_parts is None:  # restored: the saved value holds
+            return float(sim.potential_energy), [self.comm.allreduce_disjoint(v) for v in extra]
+        ntask = self.task_cells.shape[0]
+        blocks = [np.zeros(ntask)]
+        for ids, part, _ in self.last_parts:
+            blocks[0][ids] = part[:, 0]
+        for _, groups in self.extra_terms:
+            vec = np.zeros(ntask * len(groups))
+            for k, group in enumerate(groups):
+                for ids, part in group:
+                    vec[k * ntask + ids] = part[:, 0]
+            blocks.append(vec)
+        blocks += [np.asarray(v, dtype=np.float64) for v in extra]
+        every = self.comm.allreduce_disjoint(np.concatenate(blocks))
+        sums, k = [], 0
+        for b in blocks:
+            sums.append(every[k:k + b.shape[0]])
+            k += b.shape[0]
+        energy = ordered_total(sums[0])
+        extra_e = 0
+        terms = list(zip(self.extra_terms, sums[1:1 + len(self.extra_terms)]))
+        for (e, _), vec in terms:
+            if e is None:
+                extra_e = extra_e + ordered_total(vec)
+        if self.extra_terms:
+            energy = energy + extra_e
+        for (e, _), _vec in terms:
+            if e is not None:
+                energy += e
+        return float(energy), sums[1 + len(self.extra_terms):]
+
+    def pair_pass(self, run_colour, arrays):
+        """A pair loop colour by colour without zeroing: ``run_colour(schedule)`` for each
+        colour on this rank's tasks (returning its per-task partial sums, (tasks, k), or
+        None), the accumulators ``arrays`` exchanged after each. Returns
+        ``[(task ids, part)]`` per colour."""
+        parts = []
+        for c in range(self.ncolours):
+            sched = self.schedules[c]
+            part = run_colour(sched) if sched[1].shape[0] else None
+            self.exchange(arrays, c)
+            if part is not None:
+                parts.append((self.local_tasks[c], part))
+        return parts
+
+    def task_totals(self, groups, root_only=False):
+        """The column sums in task order (each from 0.0, task after task, the tasks of one
+        group after those of the previous: a kernel's reduction) of every rank's per-task
+        partial sums ``groups`` (lists ``[(task ids, part)]``, :meth:`pair_pass`): on every
+        rank (one exact reduction) or on rank 0 alone (``root_only``; None elsewhere)."""
+        ntask = self.task_cells.shape[0]
+        ncol = next((part.shape[1] for g in groups for _, part in g), 7)
+        full = np.zeros((ncol, ntask * len(groups)))
+        for k, group in enumerate(groups):
+            for ids, part in group:
+                full[:, k * ntask + ids] = part.T
+        if root_only:
+            every = self.comm.gather(full, root=0) if self.size > 1 else [full]
+            if every is None:
+                return None
+            full = np.sum(every, axis=0)  # each task's entries are non-zero on its owner only
+        else:
+            full = self.comm.allreduce_disjoint(full.ravel()).reshape(full.shape)
+        return np.array([ordered_total(row) for row in full])
+
     def sweep(self, sim, kernel, args_before, args_after, arrays, flags, step):
         """A sequential pair sweep colour by colour, exchanging ``arrays`` (the fields the
         sweep updates) after each colour; raises the first blow-up any rank flagged.
@@ -525,6 +653,7 @@ class Domain:
             got = self.reduce_parts(self.last_parts, np.zeros(NFLAGS, np.int64), virial,
                                     root_only=True)
             energy = None if got is None else got[0]
+            energy = self._extra_terms_total(energy, virial)  # the modifiers' pair terms
         lap = 0.0
         if lap_parts is not None:
             got = self.reduce_parts(lap_parts, np.zeros(NFLAGS, np.int64), np.zeros((2, 6)),

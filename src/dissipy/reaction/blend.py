@@ -119,10 +119,9 @@ def _blend_factory():
 
     @nb.njit(inline="always")
     def _loop(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-              tab_p, c, x, split, forces, share, virial, schedule):
+              tab_p, c, x, split, forces, share, virial, schedule, part):
         cell_start, task_cells, colour_start = schedule
         ntask = task_cells.shape[0]
-        part = np.zeros((ntask, 7))
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
                 lo = cell_start[task_cells[t, 0]]
@@ -145,8 +144,24 @@ _BLEND = _blend_factory()
 
 
 @nb.njit(cache=True, error_model="numpy")
+def blend_pairs_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
+                       prm_p, tab_p, c, x, split, forces, share, virial, schedule, part):
+    """The serial kernel of :func:`blend_pairs` (``part`` (ntasks, 7): written)."""
+    return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
+                  tab_p, c, x, split, forces, share, virial, schedule, part)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def blend_pairs_parallel_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r,
+                                tab_r, prm_p, tab_p, c, x, split, forces, share, virial,
+                                schedule, part):
+    """The threaded kernel of :func:`blend_pairs` (same bits)."""
+    return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
+                  tab_p, c, x, split, forces, share, virial, schedule, part)
+
+
 def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                tab_p, c, x, split, forces, share, virial, schedule):
+                tab_p, c, x, split, forces, share, virial, schedule, part=None):
     """Accumulate the blended pair terms (module docstring); return their energy.
 
     Parameters
@@ -179,22 +194,30 @@ def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab
         Accumulated: ``sum_pairs r_ij (x) F_ij`` [energy].
     schedule : tuple
         ``NeighborList.schedule`` or :func:`dissipy.forces.driver.row_order`.
+    part : (ntasks, 7) float64, optional
+        Written: each task's energy and virial (allocated when not given); the energy and
+        ``virial`` are their sums in task order.
 
     Returns
     -------
     float
         ``sum_pairs u_ij`` [energy].
     """
-    return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                  tab_p, c, x, split, forces, share, virial, schedule)
+    if part is None:
+        part = np.empty((schedule[1].shape[0], 7))
+    return blend_pairs_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r,
+                              tab_r, prm_p, tab_p, c, x, split, forces, share, virial, schedule,
+                              part)
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
 def blend_pairs_parallel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
-                         prm_p, tab_p, c, x, split, forces, share, virial, schedule):
+                         prm_p, tab_p, c, x, split, forces, share, virial, schedule, part=None):
     """:func:`blend_pairs` with the tasks of each colour on numba threads (same result).
 
     ``schedule`` must come from a coloured grid (``NeighborList.threaded()``).
     """
-    return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                  tab_p, c, x, split, forces, share, virial, schedule)
+    if part is None:
+        part = np.empty((schedule[1].shape[0], 7))
+    return blend_pairs_parallel_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles,
+                                       prm_r, tab_r, prm_p, tab_p, c, x, split, forces, share,
+                                       virial, schedule, part)

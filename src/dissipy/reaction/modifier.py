@@ -42,6 +42,7 @@ from .. import validation as v
 from ..dynamics.modifiers import Modifier
 from ..dynamics.steps import inverse_temperatures
 from ..errors import InputError, SimulationError
+from ..state.ordered_sums import ordered_total, owned_pencils, particle_sum, pencil_sums
 from .blend import SPLIT_OWN, SPLIT_PAIR
 from .progress import ensure_progress
 from .rates import check_rate_law
@@ -72,6 +73,9 @@ class Reaction(Modifier):
     Requires a DPDE integrator (the rates need the internal temperatures).
     """
 
+    #: per-particle steps on every copy; pair terms and sums in the single-process order
+    distributed = True
+
     def __init__(self, rate, types=None, energy_split: str = "pair", name: str = "reaction"):
         cls = type(self).__name__
         self.rate = check_rate_law(cls, rate)
@@ -87,6 +91,7 @@ class Reaction(Modifier):
         self.last_rate = 0.0
         self._mask = None
         self._potentials = []
+        self._n_react = None  # the number of reacting particles (constant over a run)
 
     # ----------------------------------------------------------------------------- hooks
     def attach(self, sim) -> None:
@@ -118,6 +123,7 @@ class Reaction(Modifier):
         ensure_progress(s, cls)
         self.rate.attach(sim)
         self._potentials = [m for m in sim.modifiers if getattr(m, "depends_on_progress", False)]
+        self._n_react = None
         self.heat_released = 0.0
         self.potential_change = 0.0
         self.last_rate = 0.0
@@ -139,50 +145,107 @@ class Reaction(Modifier):
         """One reaction step (module docstring); raises SimulationError if it cannot be applied."""
         s = sim.state
         step = sim.step + 1
+        dom = sim.domain
         dlam = self.increments(sim)
-        if not np.isfinite(dlam).all():
-            k = int(np.flatnonzero(~np.isfinite(dlam))[0])
+        finite = np.isfinite(dlam)
+        nbad = int(np.count_nonzero(~finite))
+        if dom is not None:  # each particle counted by its owner, the first as one process
+            nbad, tag = dom.flagged(sim, nbad, lambda: ~finite, lambda row: int(s.tags[row]))
+        elif nbad:
+            tag = int(s.tags[np.flatnonzero(~finite)[0]])
+        if nbad:
             raise SimulationError(f"{type(self).__name__} {self.name!r}: the progress increment "
-                                  f"of particle tag {s.tags[k]} is not finite (internal "
+                                  f"of particle tag {tag} is not finite (internal "
                                   "temperature invalid?)", step, kind="modifier")
         split = SPLITS[self.energy_split]
         share = np.zeros(s.n)
         dforce = np.zeros((s.n, 3))
         dvirial = np.zeros(6)
         d_u = 0.0
+        pot_parts = []
         for pot in self._potentials:
-            d_u += pot.progress_change(sim, dlam, split, share, dforce, dvirial)
+            got = pot.progress_change(sim, dlam, split, share, dforce, dvirial)
+            if dom is None:
+                d_u += got
+            else:
+                pot_parts.append(got)
         q = self.rate.heat
         eps_new = s.internal_energy + q * dlam - share
         integ = sim.integrator
         b = np.empty(s.n)
         bad, first = inverse_temperatures(eps_new, s.typeid, integ.law_kind, integ.law_row,
                                           integ.law_table, b)
+
+        def describe(row):
+            return (f"tag {s.tags[row]} the internal energy {float(eps_new[row]):.6g} (<= 0 or "
+                    f"outside its state law's domain; it was {float(s.internal_energy[row]):.6g}"
+                    f", heat Q dlambda = {float(q * dlam[row]):.6g}, from the potential "
+                    f"{float(-share[row]) + 0.0:.6g})")
+
+        if dom is not None:
+            bad, desc = dom.flagged(sim, bad, lambda: ~((b > 0.0) & (b < np.inf)), describe)
+        elif bad:
+            desc = describe(first)
         if bad:
             raise SimulationError(
                 f"{type(self).__name__} {self.name!r}: the reaction step would give particle "
-                f"tag {s.tags[first]} the internal energy {float(eps_new[first]):.6g} (<= 0 or "
-                f"outside its state law's domain; it was {float(s.internal_energy[first]):.6g}, "
-                f"heat Q dlambda = {float(q * dlam[first]):.6g}, from the potential "
-                f"{float(-share[first]) + 0.0:.6g}); nothing was applied. Reduce the timestep, "
+                f"{desc}; nothing was applied. Reduce the timestep, "
                 "use energy_split='own', or start with more internal energy", step, kind="modifier")
         s.internal_energy[:] = eps_new
         s.progress += dlam
         np.clip(s.progress, 0.0, 1.0, out=s.progress)
         s.forces += dforce
-        sim.potential_energy += d_u
-        sim.virial += dvirial
-        total = float(dlam.sum())
+        reacting = self._mask[s.typeid]
+        if dom is None:
+            sim.potential_energy += d_u
+            sim.virial += dvirial
+            total = particle_sum(sim, dlam)
+        else:
+            # one exact reduction: each potential's per-task energies and the pencils' sums of
+            # dlambda; the virial change is summed at output steps (Domain.extra_terms)
+            total, d_u = self._distributed_sums(sim, dlam, pot_parts)
         self.heat_released += q * total
         self.potential_change += d_u
-        n_react = int(np.count_nonzero(self._mask[s.typeid]))
+        if self._n_react is None:
+            n = int(np.count_nonzero(reacting & (True if dom is None else dom.owned)))
+            self._n_react = n if dom is None else dom.comm.allreduce_sum_int(n)
+        n_react = self._n_react
         self.last_rate = total / (n_react * integ.timestep) if n_react else 0.0
 
+    def _distributed_sums(self, sim, dlam, pot_parts):
+        """``(sum_i dlambda_i, Delta U)`` on MPI ranks, as one process sums them; records
+        each potential's change as a term of the last force evaluation."""
+        dom = sim.domain
+        rows = sim.nlist.pencil_rows()
+        npencil = rows.shape[0] - 1
+        ntask = dom.task_cells.shape[0]
+        every = np.zeros(npencil + ntask * len(pot_parts))
+        out = np.empty(npencil)
+        pencil_sums(np.ascontiguousarray(dlam), np.ones(dlam.shape[0], bool), rows,
+                    owned_pencils(sim, npencil), out)
+        every[:npencil] = out
+        for k, parts in enumerate(pot_parts):
+            for ids, part in parts:
+                every[npencil + k * ntask + ids] = part[:, 0]
+        every = dom.comm.allreduce_disjoint(every)
+        d_u = 0.0
+        for k in range(len(pot_parts)):
+            d_u += ordered_total(every[npencil + k * ntask:npencil + (k + 1) * ntask])
+        if pot_parts:
+            dom.add_energy_term(d_u, pot_parts)
+        return ordered_total(every[:npencil]), d_u
+
     def energy(self, sim) -> float:
-        """``Q sum_i (1 - lambda_i)`` over the reacting particles: the chemical energy stored."""
+        """``Q sum_i (1 - lambda_i)`` over the reacting particles: the chemical energy stored
+        (``sum_i lambda_i`` pencil by pencil, :func:`dissipy.state.ordered_sums.particle_sum`:
+        the same bits on any number of MPI ranks; collective there)."""
         s = sim.state
-        lam = s.progress[self._mask[s.typeid]]
-        return float(self.rate.heat * (lam.size - lam.sum()))
+        reacting = self._mask[s.typeid]
+        n = int(np.count_nonzero(reacting & (True if getattr(sim, "domain", None) is None
+                                             else sim.domain.owned)))
+        if getattr(sim, "domain", None) is not None:
+            n = sim.domain.comm.allreduce_sum_int(n)
+        return float(self.rate.heat * (n - particle_sum(sim, s.progress, reacting)))
 
     def thermo(self, sim) -> dict:
         """``lambda_mean``, ``<name>_heat``, ``<name>_potential``, ``<name>_rate``."""

@@ -148,12 +148,16 @@ class PairwiseArrhenius(RateLaw):
         nt = len(s.type_names)
         a, b = np.zeros(s.n), np.zeros(s.n)
         kernel = pair_rates_parallel if sim.nlist.threaded() else pair_rates
-        kernel(s.positions, s.typeid, sim.box.L, sim.box.periodic_array, sim.nlist.nbr,
-               sim.nlist.count, np.full((nt, nt), self.r_cut ** 2), self.r_cut,
-               np.ascontiguousarray(progress, dtype=np.float64),
-               np.ascontiguousarray(inv_temperature, dtype=np.float64), self.prefactor,
-               self.activation_energy, self.reverse_prefactor, self.reverse_activation_energy,
-               a, b, sim.nlist.schedule)
+        args = (s.positions, s.typeid, sim.box.L, sim.box.periodic_array, sim.nlist.nbr,
+                sim.nlist.count, np.full((nt, nt), self.r_cut ** 2), self.r_cut,
+                np.ascontiguousarray(progress, dtype=np.float64),
+                np.ascontiguousarray(inv_temperature, dtype=np.float64), self.prefactor,
+                self.activation_energy, self.reverse_prefactor, self.reverse_activation_energy,
+                a, b)
+        if sim.domain is not None:  # colour by colour, a and b exchanged after each
+            sim.domain.pair_pass(lambda sched: kernel(*args, sched), [a, b])
+        else:
+            kernel(*args, sim.nlist.schedule)
         return a, b
 
     def increments(self, sim, progress, inv_temperature, dt):

@@ -52,6 +52,8 @@ class ReactivePotential(Modifier):
     :class:`~dissipy.Simulation` (:meth:`attach` keeps a check that it is covered).
     """
 
+    distributed = True  # its pair loop colour by colour (Domain.pair_pass)
+
     #: :class:`~dissipy.reaction.Reaction` gives the changes of this energy to the particles
     depends_on_progress = True
 
@@ -108,17 +110,33 @@ class ReactivePotential(Modifier):
         return blend_pairs_parallel if sim.nlist.threaded() else blend_pairs
 
     def _run(self, sim, c, x, split, forces, share, virial):
+        """The blend loop; its energy, or on MPI ranks its per-task partial sums (energy,
+        virial; :meth:`dissipy.parallel.Domain.pair_pass`), ``forces`` and ``share``
+        exchanged colour by colour."""
         s, k = sim.state, self._compiled
-        return float(self._kernel(sim)(
-            s.positions, s.typeid, sim.box.L, sim.box.periodic_array, sim.nlist.nbr,
-            sim.nlist.count, k["cut_sq"], k["styles"], k["prm_r"], k["tab_r"], k["prm_p"],
-            k["tab_p"], float(c), x, split, forces, share, virial, sim.nlist.schedule))
+        args = (s.positions, s.typeid, sim.box.L, sim.box.periodic_array, sim.nlist.nbr,
+                sim.nlist.count, k["cut_sq"], k["styles"], k["prm_r"], k["tab_r"], k["prm_p"],
+                k["tab_p"], float(c), x, split, forces, share, virial)
+        if sim.domain is None:
+            return float(self._kernel(sim)(*args, sim.nlist.schedule))
+
+        def run_colour(sched):
+            part = np.empty((sched[1].shape[0], 7))
+            self._kernel(sim)(*args, sched, part)
+            return part
+
+        return sim.domain.pair_pass(run_colour, [forces, share])
 
     def extra_forces(self, sim, forces: np.ndarray) -> float:
-        """Add ``-grad_q U(q, lambda)`` to ``forces`` and its virial to ``sim.virial``; return U."""
+        """Add ``-grad_q U(q, lambda)`` to ``forces`` and its virial to ``sim.virial``; return U
+        (on MPI ranks: both recorded as a term of the force evaluation,
+        :meth:`dissipy.parallel.Domain.add_energy_term`; 0 returned)."""
         s = sim.state
         w = np.zeros(6)
         energy = self._run(sim, 1.0, s.progress, SPLIT_PAIR, forces, np.zeros(s.n), w)
+        if sim.domain is not None:
+            sim.domain.add_energy_term(None, [energy])
+            return 0.0
         sim.virial += w
         return energy
 
@@ -149,6 +167,7 @@ class ReactivePotential(Modifier):
         Accumulates the per-particle shares ``Delta e_i`` (``sum_i Delta e_i = Delta U``) into
         ``share``, the change of the forces into ``forces`` and of the virial into ``virial``
         (6,). Nothing of ``sim`` is modified. ``split``: ``SPLIT_PAIR`` or ``SPLIT_OWN``.
+        On MPI ranks: returns the per-task partial sums instead (:meth:`_run`).
         """
         return self._run(sim, 0.0, dlam, split, forces, share, virial)
 

@@ -18,7 +18,7 @@ import numpy as np
 from .. import validation as v
 from ..dynamics.modifiers import Modifier
 from ..errors import InputError
-from ..state.ordered_sums import add_pencil_power, ordered_total
+from ..state.ordered_sums import add_pencil_power, ordered_total, owned_pencils
 
 AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -75,10 +75,7 @@ class BodyForce(Modifier):
 
     @staticmethod
     def _owned(sim, npencil) -> np.ndarray:
-        dom = getattr(sim, "domain", None)
-        if dom is None:
-            return np.ones(npencil, bool)
-        return dom.decomp.owner[:npencil] == dom.rank
+        return owned_pencils(sim, npencil)
 
     @property
     def work(self) -> float:

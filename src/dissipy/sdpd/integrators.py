@@ -158,8 +158,8 @@ class SPH(Integrator):
                 k(*args, sched, part=part, zero=False)
                 parts[0][:, 2:8] = part
 
-            sim.domain.last_parts = sim.domain.pair_loop(run_colour, [s.forces],
-                                                         sim.force_flags)
+            sim.domain.forces_evaluated(sim.domain.pair_loop(run_colour, [s.forces],
+                                                             sim.force_flags))
             sim.potential_energy = float("nan")
             sim.virial[:] = np.nan
         else:

@@ -56,3 +56,41 @@ def pencil_energies(masses, v, eps, pencil_rows, owned, kinetic, internal):
             e += eps[i]
         kinetic[p] = k
         internal[p] = e
+
+
+@nb.njit(cache=True)
+def pencil_sums(values, select, pencil_rows, owned, out):
+    """``out[p] = sum_i values_i`` over the rows of pencil ``p`` with ``select_i``, in row
+    order, for the pencils in ``owned`` (0 elsewhere)."""
+    for p in range(pencil_rows.shape[0] - 1):
+        acc = 0.0
+        if owned[p]:
+            for i in range(pencil_rows[p], pencil_rows[p + 1]):
+                if select[i]:
+                    acc += values[i]
+        out[p] = acc
+
+
+def owned_pencils(sim, npencil) -> np.ndarray:
+    """The pencils whose sums this process takes: all on one process, its own on MPI ranks."""
+    dom = getattr(sim, "domain", None)
+    if dom is None:
+        return np.ones(npencil, bool)
+    return dom.decomp.owner[:npencil] == dom.rank
+
+
+def particle_sum(sim, values, select=None) -> float:
+    """``sum_i values_i`` (over the rows with ``select_i``) pencil by pencil, then in pencil
+    order: the same bits on one process, on the whole-system view of a distributed run
+    (:class:`dissipy.parallel.domain.GlobalView`) and on every MPI rank (collective there)."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    select = (np.ones(values.shape[0], bool) if select is None
+              else np.ascontiguousarray(select, dtype=np.bool_))
+    rows = sim.nlist.pencil_rows()
+    npencil = rows.shape[0] - 1
+    out = np.empty(npencil)
+    pencil_sums(values, select, rows, owned_pencils(sim, npencil), out)
+    dom = getattr(sim, "domain", None)
+    if dom is not None:
+        out = dom.comm.allreduce_disjoint(out)
+    return ordered_total(out)
