@@ -15,6 +15,8 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .config import build_simulation
 from .io import outdir as od
 from .io.lock import RunLock, held_by
@@ -165,10 +167,11 @@ class DistributedRunner(Runner):
     def _done_message(self, first, seconds) -> str:
         steps = self.sim.step - first
         rate = steps * self.domain.n_global / seconds if seconds > 0 else float("inf")
-        py, pz = self.domain.decomp.grid
+        px, py, pz = self.domain.decomp.grid
+        grid = (f"a {py} x {pz} grid across y and z" if px == 1 else
+                f"a {px} x {py} x {pz} grid across x, y and z")
         return (f"done: {steps} steps in {seconds:.3g} s ({rate:.3g} particle-steps/s on "
-                f"{self.comm.size} processes, a {py} x {pz} grid across y and z); results "
-                f"in {self.directory}")
+                f"{self.comm.size} processes, {grid}); results in {self.directory}")
 
 
 def start(cfg, comm, directory=None, overwrite=False, progress=None, on_directory=None,
@@ -224,6 +227,6 @@ def _resume_grid(comm, grid, cfg):
     """The rank grid of a resumed run: the one given, else the saved input's when it was
     made for this number of processes (a run saved on P resumes on any P')."""
     grid = grid or cfg.parallel.grid
-    if grid is not None and grid[0] * grid[1] != comm.size:
+    if grid is not None and int(np.prod(grid)) != comm.size:
         return None
     return grid

@@ -75,10 +75,16 @@ class Simulation:
         simulation from the same whole state; from the first neighbour-list build on,
         ``state`` holds the rank's particles and ghost copies, and the trajectory is the
         single-process one bit for bit. None: one process.
+    x_segments : int
+        Cut the x-rows of cells of the pair schedule into this many segments
+        (:class:`dissipy.neighbor.verlet.NeighborList`), so that a distributed run can cut
+        the box along x; it sets the pair order (the realisation) on any number of
+        processes, one included. 1: whole rows.
     """
 
     def __init__(self, state: State, box: Box, forces=(), integrator=None, seed=None,
-                 skin: float = 0.4, topology=None, modifiers=(), domain=None):
+                 skin: float = 0.4, topology=None, modifiers=(), domain=None,
+                 x_segments: int = 1):
         if not isinstance(state, State):
             raise InputError(f"state: expected a dissipy State, got {type(state).__name__}")
         if not isinstance(box, Box):
@@ -168,7 +174,8 @@ class Simulation:
             self.bonded = topology.compile(state)
         self.row_of_tag = np.zeros(0, np.int64)
         self.nlist = NeighborList(self.r_cut, self.skin,
-                                  exclude_same_molecule=topology is not None)
+                                  exclude_same_molecule=topology is not None,
+                                  x_segments=x_segments)
         self.potential_energy = 0.0
         self.virial = np.zeros((2, 6))
         #: the blow-up flags of the last pair-force evaluation (dissipy.forces.driver.FL_*)

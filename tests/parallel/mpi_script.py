@@ -32,7 +32,8 @@ def _pairwise(cfg, domain):
                                        r_cut=1.0, reverse_prefactor=0.5,
                                        reverse_activation_energy=6.0)
     return Simulation(one.state, one.box, forces=one.forces, integrator=one.integrator,
-                      seed=one.seed, skin=one.skin, modifiers=one.modifiers, domain=domain)
+                      seed=one.seed, skin=one.skin, modifiers=one.modifiers, domain=domain,
+                      x_segments=one.nlist.x_segments)
 
 
 def main():
@@ -49,7 +50,9 @@ def main():
                 else resources.files("dissipy") / "examples_data" / "groot_warren.toml")
         cfg = load_file(path, [f"system.box={box or 8}",
                                f"dynamics.integrator={integrator.split('.')[0]}", *overrides])
-        domain = Domain(comm) if comm.size > 1 else None
+        grid = cfg.parallel.grid  # used where made for this number of processes
+        grid = grid if grid is not None and int(np.prod(grid)) == comm.size else None
+        domain = Domain(comm, grid) if comm.size > 1 else None
         if integrator.endswith("pairwise"):  # the reaction with a pairwise rate law (API)
             sim = _pairwise(cfg, domain)
         else:

@@ -1,10 +1,12 @@
 """The decomposition of the pencils of cells over ranks, and the distributed code path on one
 process (no MPI needed).
 
-* Every pencil has exactly one owner, the blocks are as even as the counts allow, and each
-  rank holds every pencil its tasks touch (the half stencil: y - 1 .. y + 1, z .. z + 1).
-* Two same-colour tasks of different ranks touch disjoint pencils (what makes the exchange
-  after each colour well defined), checked by brute force on periodic and closed grids.
+* Every block (pencil, or segment of a pencil with parallel.x_segments) has exactly one
+  owner, the parts are as even as the counts allow, and each rank holds every block its
+  tasks touch (the half stencil: y - 1 .. y + 1, z .. z + 1, one segment either side).
+* Two same-colour tasks of different ranks touch disjoint blocks (what makes the exchange
+  after each colour well defined), and two same-colour tasks touch disjoint cells (what
+  makes the colouring right), checked by brute force on periodic and closed grids.
 * A rank grid that cannot exist is refused naming ``parallel.grid``.
 * A :class:`~dissipy.parallel.Domain` over a single-process communicator runs the
   distributed code path (per-colour kernel calls, task-order reductions, gathers) and gives
@@ -14,45 +16,106 @@ process (no MPI needed).
 import numpy as np
 import pytest
 
+from dissipy.config import ConfigError
 from dissipy.config.build import build_simulation
 from dissipy.config.loader import load_file
 from dissipy.errors import InputError
-from dissipy.neighbor.cells import cell_colouring, colourable_grid
+from dissipy.neighbor.cells import cell_colouring, colourable_grid, x_segment_bounds
 from dissipy.parallel import Decomposition, Domain, SerialComm, choose_rank_grid
 from pathlib import Path
 
 EXAMPLE = Path(__file__).parents[2] / "examples" / "groot_warren.toml"
 
 
-@pytest.mark.parametrize("ncell, periodic, size", [
-    ((5, 6, 6), (True, True, True), 2), ((5, 6, 6), (True, True, True), 4),
-    ((4, 9, 4), (True, True, True), 3), ((5, 7, 5), (True, False, False), 6),
-    ((3, 3, 3), (True, True, True), 2)])
-def test_owners_ghosts_and_colours(ncell, periodic, size):
+CASES = [((5, 6, 6), (True, True, True), 2, 1), ((5, 6, 6), (True, True, True), 4, 1),
+         ((4, 9, 4), (True, True, True), 3, 1), ((5, 7, 5), (True, False, False), 6, 1),
+         ((3, 3, 3), (True, True, True), 2, 1),
+         # pencils cut into segments along x (parallel.x_segments): ranks along x too
+         ((12, 3, 3), (True, True, True), 4, 4), ((9, 3, 4), (False, True, True), 3, 3),
+         ((16, 4, 3), (True, True, False), 8, 6)]
+
+
+@pytest.mark.parametrize("ncell, periodic, size, nseg", CASES)
+def test_owners_ghosts_and_colours(ncell, periodic, size, nseg):
     grid, periods = colourable_grid(ncell, periodic)
-    d = Decomposition(grid, periodic, size, np.asarray(grid, float))
-    npen = d.npencils
-    assert d.owner.shape == (npen,) and set(d.owner.tolist()) == set(range(size))
+    seg = x_segment_bounds(int(grid[0]), nseg, periodic[0])
+    d = Decomposition(grid, periodic, size, np.asarray(grid, float), seg_bounds=seg)
+    nblock = d.nblocks
+    assert nblock == nseg * grid[1] * grid[2]
+    assert d.owner.shape == (nblock,) and set(d.owner.tolist()) == set(range(size))
+    if nseg > 1:
+        assert d.grid[0] > 1  # a box long along x is cut along x
     counts = np.bincount(d.owner, minlength=size)
-    assert counts.max() - counts.min() <= max(d.ny, d.nz)  # blocks as even as the counts allow
-    for p in range(npen):
-        assert d.held[d.owner[p], p]
-        for q in d.touched_by_pencil(p):
-            assert d.held[d.owner[p], q]  # the owner of a task holds all it touches
-    tasks, colour_start = cell_colouring(grid, periods)
-    pencil = tasks[:, 0] // grid[0]
+    assert counts.max() - counts.min() <= max(d.ny, d.nz) * nseg  # as even as counts allow
+    for q in range(nblock):
+        assert d.held[d.owner[q], q]
+        for r in d.touched_by_block(q):
+            assert d.held[d.owner[q], r]  # the owner of a task holds all it touches
+        assert d.held[d.owner[q], d.block_of_cell(d.touched_cells_of_block(q))].all()
+    tasks, colour_start = cell_colouring(grid, periods, nseg, periodic[0])
+    assert len(colour_start) - 1 == int(np.prod(periods)) * (2 if nseg > 1 else 1)
+    block = d.block_of_cell(tasks[:, 0])
+    assert np.array_equal(np.sort(block), np.arange(nblock))  # one task per block
+    assert np.array_equal(d.block_cells[block], tasks[:, 0])
+    assert np.array_equal(d.block_cells[block + 1], tasks[:, 1])
     for c in range(len(colour_start) - 1):
-        pens = pencil[colour_start[c]:colour_start[c + 1]]
-        sets = [set(d.touched(r, pens).tolist()) for r in range(size)]
+        blocks = block[colour_start[c]:colour_start[c + 1]]
+        # the cells each rank sends after the colour: disjoint, so every copy is
+        # overwritten by the one rank that updated it (blocks may be shared: neighbouring
+        # segments of one pencil run in one colour)
+        sets = [set(d.touched_cells(r, blocks).tolist()) for r in range(size)]
         for r in range(size):
             for s in range(r + 1, size):
                 assert not sets[r] & sets[s]
+        seen = set()  # and task by task (what the threads of one process rely on)
+        for q in blocks:
+            cells = set(d.touched_cells_of_block(int(q)).tolist())
+            assert not cells & seen
+            seen |= cells
+
+
+@pytest.mark.parametrize("ncell, periodic, size, nseg", CASES)
+def test_same_colour_tasks_touch_disjoint_cells(ncell, periodic, size, nseg):
+    """Brute force over the half stencil (dz > 0, or dz = 0 and dy > 0, or dz = dy = 0 and
+    dx > 0, each in [-1, 1]): the cells two tasks of one colour may update never overlap."""
+    grid, periods = colourable_grid(ncell, periodic)
+    nx, ny, nz = (int(g) for g in grid)
+    tasks, colour_start = cell_colouring(grid, periods, nseg, periodic[0])
+    half = [(dx, dy, dz) for dz in (-1, 0, 1) for dy in (-1, 0, 1) for dx in (-1, 0, 1)
+            if dz > 0 or (dz == 0 and (dy > 0 or (dy == 0 and dx >= 0)))]
+
+    def touched(task):
+        out = set()
+        for cell in range(task[0], task[1]):
+            x, y, z = cell % nx, (cell // nx) % ny, cell // (nx * ny)
+            for dx, dy, dz in half:
+                u = [x + dx, y + dy, z + dz]
+                if all(0 <= u[a] < n or periodic[a] for a, n in enumerate((nx, ny, nz))):
+                    out.add((u[0] % nx) + nx * ((u[1] % ny) + ny * (u[2] % nz)))
+        return out
+
+    for c in range(len(colour_start) - 1):
+        seen = set()
+        for task in tasks[colour_start[c]:colour_start[c + 1]]:
+            cells = touched(task)
+            assert not cells & seen
+            seen |= cells
+
+
+def test_segments_need_two_cells_and_an_even_count_on_a_periodic_axis():
+    with pytest.raises(InputError, match="at most 2 segments") as exc:
+        x_segment_bounds(5, 3, True)
+    assert exc.value.param == "parallel.x_segments"
+    with pytest.raises(InputError, match="an even number"):
+        x_segment_bounds(12, 3, True)
+    assert x_segment_bounds(9, 3, False).tolist() == [0, 3, 6, 9]
 
 
 def test_impossible_rank_grid_is_refused():
-    with pytest.raises(InputError, match="10 processes cannot share 3 x 3 pencils") as exc:
-        choose_rank_grid(3, 3, 10, (5.0, 5.0, 5.0))
+    with pytest.raises(InputError, match="10 processes cannot share 1 x 3 x 3 blocks") as exc:
+        choose_rank_grid(1, 3, 3, 10, (5.0, 5.0, 5.0))
     assert exc.value.param == "parallel.grid"
+    assert "parallel.x_segments" in str(exc.value)
     with pytest.raises(InputError, match="must equal the number of processes"):
         Decomposition((5, 6, 6), (True,) * 3, 4, (5.0,) * 3, grid=(3, 1))
 
@@ -72,3 +135,11 @@ def test_domain_on_one_process_gives_the_plain_bits(integrator):
     for k in ("E_pot", "E_kin", "pressure", "T_conf", "pressure_all"):
         assert np.array_equal(a[k], b[k], equal_nan=True), k
     assert split.domain.rank == 0 and split.domain.size == 1
+
+
+def test_bad_segment_count_is_refused_by_key_before_any_run():
+    cfg = load_file(EXAMPLE, ["system.box=8", "parallel.x_segments=3"])  # 5 cells along x
+    with pytest.raises(ConfigError) as exc:
+        build_simulation(cfg)
+    (problem,) = exc.value.problems
+    assert problem.path == "parallel.x_segments" and "an even number" in problem.message

@@ -49,6 +49,9 @@ INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
                f"{HERE / 'dpde_reaction.toml'}:dpde_metropolis",
                f"{HERE / 'dpde_reaction.toml'}:dpde_ser+dynamics.projection=true",
                f"{HERE / 'dpde_reaction.toml'}:dpde_shardlow.pairwise",  # pairwise rate law
+               # rows of cells in 2 segments along x; on 4 processes cut along x too
+               f"{HERE / 'dpde_reaction.toml'}:dpde_metropolis+parallel.x_segments=2"
+               "+parallel.grid=[2,1,2]",
                # SDPD: 1728 particles, 4 x 4 x 4 cells of the smoothing length (densities
                # exchanged colour by colour before the equation of state is evaluated)
                "sdpd_equilibrium_K1.toml:sdpd_shardlow@12",
@@ -102,14 +105,14 @@ def _dissipy(nproc, *args, cwd):
 EXAMPLE = ["--set", "system.box=8", "--set", "output.trajectory.every=5"]
 
 
-def _run_split(tmp_path, name, first, second):
+def _run_split(tmp_path, name, first, second, extra=(), resume_extra=()):
     """Run 15 steps on ``first`` processes, resume to 30 on ``second``."""
     d = tmp_path / name
-    p = _dissipy(first, "run", *EXAMPLE, "--set", "run.steps=15", "--output", str(d),
+    p = _dissipy(first, "run", *EXAMPLE, *extra, "--set", "run.steps=15", "--output", str(d),
                  "--quiet", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
-    p = _dissipy(second, "run", "--resume", str(d), "--set", "run.steps=30", "--quiet",
-                 cwd=tmp_path)
+    p = _dissipy(second, "run", "--resume", str(d), "--set", "run.steps=30", *resume_extra,
+                 "--quiet", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     return d
 
@@ -121,17 +124,26 @@ def test_command_line_resume_across_process_counts(tmp_path):
         for f in ("thermo.csv", "trajectory.gsd", "rdf.csv"):
             assert (d / f).read_bytes() == (ref / f).read_bytes(), (name, f)
     assert len((ref / "thermo.csv").read_text().splitlines()) > 3
+    # the rows of cells cut in 2 segments along x, resumed on a 2 x 1 x 2 grid
+    seg = ("--set", "parallel.x_segments=2")
+    ref = _run_split(tmp_path, "serial_x", 1, 1, seg)
+    d = _run_split(tmp_path, "p2_p4_x", 2, 4, seg, ("--set", "parallel.grid=[2,1,2]"))
+    for f in ("thermo.csv", "trajectory.gsd", "rdf.csv"):
+        assert (d / f).read_bytes() == (ref / f).read_bytes(), ("x", f)
+    assert "a 2 x 1 x 2 grid across x, y and z" in (d / "run.log").read_text()
 
 
-PISTON = ["--set", "system.box=[24.0,6.0,6.0]", "--set", "run.steps=60", "--set", "system.fill.equilibrate_steps=50",
-          "--set", "output.thermo.every=10", "--set", "output.trajectory.every=20",
-          "--set", "output.profiles.every=20", "--set", "output.checkpoint.every=30"]
+PISTON = ["--set", "system.box=[24.0,6.0,6.0]", "--set", "run.steps=60",
+          "--set", "system.fill.equilibrate_steps=50", "--set", "output.thermo.every=10",
+          "--set", "output.trajectory.every=20", "--set", "output.profiles.every=20",
+          "--set", "output.checkpoint.every=30", "--set", "parallel.x_segments=4"]
 
 
 def test_piston_shock_bit_identical(tmp_path):
     """A piston (a moving wall) drives a shock through a DPDE fluid (SER, the example's
-    scheme) closed by a fixed wall, x not periodic: every file (thermo with the walls' work and impulse, the trajectory,
-    the profiles along x) is the single-process one on 3 processes."""
+    scheme) closed by a fixed wall, x not periodic, the box cut along its long axis x (the
+    rows of cells in 4 segments, 3 processes along x): every file (thermo with the walls'
+    work and impulse, the trajectory, the profiles along x) is the single-process one."""
     example = HERE.parents[1] / "examples" / "shock_dpde.toml"
     out = {}
     for nproc in (1, 3):
@@ -146,6 +158,7 @@ def test_piston_shock_bit_identical(tmp_path):
     for name, data in out[1].items():
         assert out[3][name] == data, name
     assert b"piston_work" in out[1]["thermo.csv"]
+    assert "a 3 x 1 x 1 grid across x, y and z" in (tmp_path / "p3" / "run.log").read_text()
 
 
 POISEUILLE = ["--set", "system.box=[9.0,9.0,15.0]", "--set", "output.thermo.every=10",

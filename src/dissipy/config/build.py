@@ -616,9 +616,11 @@ def _build_sdpd_simulation(cfg, state=None, box=None, domain=None) -> Simulation
     try:
         return Simulation(state, box, integrator=integrator, seed=cfg.dynamics.seed,
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
-                          modifiers=modifiers, domain=domain)
+                          modifiers=modifiers, domain=domain,
+                          x_segments=cfg.parallel.x_segments)
     except (InputError, SimulationError) as exc:
-        where = getattr(exc, "param", None) if domain is not None else None
+        where = getattr(exc, "param", None)
+        where = where if domain is not None or str(where).startswith("parallel.") else None
         where = where or simulation_error_key(exc, modifiers, sdpd=True)
         raise ConfigError([Problem(where, str(exc))], cfg.source) from None
 
@@ -702,8 +704,10 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     try:
         return Simulation(state, box, forces=forces, integrator=integrator, seed=seed,
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
-                          modifiers=modifiers, domain=domain)
+                          modifiers=modifiers, domain=domain,
+                          x_segments=cfg.parallel.x_segments)
     except (InputError, SimulationError) as exc:
-        where = getattr(exc, "param", None) if domain is not None else None
+        where = getattr(exc, "param", None)
+        where = where if domain is not None or str(where).startswith("parallel.") else None
         where = where or simulation_error_key(exc, modifiers)
         raise ConfigError([Problem(where, str(exc))], cfg.source) from None

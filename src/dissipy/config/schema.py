@@ -308,11 +308,16 @@ class Neighbor(Strict):
 
 
 class Parallel(Strict):
-    """Distributed runs (``mpiexec -n P dissipy run``); ignored on one process."""
+    """Distributed runs (``mpiexec -n P dissipy run``)."""
 
-    # the rank grid [P_y, P_z] across y and z (P_y P_z = P); default: the grid with the
-    # fewest ghost pencils
-    grid: Annotated[list[PosInt], Field(min_length=2, max_length=2)] | None = None
+    # the rank grid [P_y, P_z] across y and z, or [P_x, P_y, P_z] (product P; P_x at most
+    # x_segments); default: the grid with the fewest ghost cells. Ignored on one process
+    grid: Annotated[list[PosInt], Field(min_length=2, max_length=3)] | None = None
+    # cut every x-row of neighbour-list cells into this many segments, each a task of the
+    # pair loops, so that a run can be cut along x (P_x > 1: long shock boxes). It sets the
+    # pair order on any number of processes, one included (another realisation, the same
+    # physics); each segment needs 2 cells or more, and an even count on a periodic x axis
+    x_segments: PosInt = 1
 
 
 class Run(Strict):

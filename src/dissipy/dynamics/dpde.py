@@ -34,7 +34,7 @@ from ..forces.driver import blowup_error, pair_forces_dpde, pair_forces_dpde_par
 from ..forces.ser import (ser_pass_kernel, ser_pass_parallel_kernel, ser_step,
                           ser_step_parallel)
 from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, dpde_sweep, dpde_sweep_parallel
-from ..state.ordered_sums import ordered_total, owned_pencils, pencil_energies
+from ..state.ordered_sums import ordered_total, owned_blocks, block_energies
 from ..statelaws import StateLaws
 from .integrators import Integrator
 from .steps import advance, drift, inverse_temperatures, kick
@@ -218,7 +218,7 @@ class _DPDEIntegrator(Integrator):
         internal energies would have to become ``<= 0``) or when a rescaled energy leaves the
         domain of its state law.
 
-        ``E_kin`` and ``sum_i eps_i`` are summed pencil by pencil, then in pencil order
+        ``E_kin`` and ``sum_i eps_i`` are summed block by block, then in block order
         (:mod:`dissipy.state.ordered_sums`): the same bits on any number of MPI ranks.
         """
         s = sim.state
@@ -249,16 +249,16 @@ class _DPDEIntegrator(Integrator):
 
     @staticmethod
     def _energy_sums(sim):
-        """``(E_pot, E_kin, sum_i eps_i)``, the last two pencil by pencil (:meth:`project`);
+        """``(E_pot, E_kin, sum_i eps_i)``, the last two block by block (:meth:`project`);
         on MPI ranks ``E_pot`` is summed from every rank's per-task energies as one process
         sums it (:meth:`dissipy.parallel.Domain.potential_energy`)."""
         s = sim.state
-        rows = sim.nlist.pencil_rows()
-        npencil = rows.shape[0] - 1
+        rows = sim.nlist.block_rows()
+        nblock = rows.shape[0] - 1
         dom = sim.domain
-        owned = owned_pencils(sim, npencil)
-        kinetic, internal = np.empty(npencil), np.empty(npencil)
-        pencil_energies(s.masses, s.velocities, s.internal_energy, rows, owned, kinetic,
+        owned = owned_blocks(sim, nblock)
+        kinetic, internal = np.empty(nblock), np.empty(nblock)
+        block_energies(s.masses, s.velocities, s.internal_energy, rows, owned, kinetic,
                         internal)
         if dom is None:
             e_pot = float(sim.potential_energy)

@@ -13,6 +13,8 @@ they can run on different threads while the result stays that of one fixed seria
 import numba as nb
 import numpy as np
 
+from ..errors import InputError
+
 
 def cell_grid(lengths, r_list, subdivision=1):
     """Number of cells per axis: as many as fit with edge >= ``r_list / subdivision``."""
@@ -43,7 +45,27 @@ def colourable_grid(ncell, periodic, reach=1):
     return ncell, periods
 
 
-def cell_colouring(ncell, periods):
+def x_segment_bounds(nx: int, nseg: int, periodic_x: bool) -> np.ndarray:
+    """Bounds along x of the ``nseg`` segments each pencil is cut into (as even as the
+    ``nx`` cells allow): segment ``s`` holds the cells ``bounds[s] <= x < bounds[s + 1]``.
+
+    With ``nseg > 1`` every segment needs at least 2 cells, and on a periodic x axis an even
+    number of segments (the colouring alternates along x, :func:`cell_colouring`); raises
+    :class:`~dissipy.errors.InputError` otherwise.
+    """
+    nseg = int(nseg)
+    if nseg > 1:
+        most = nx // 2 if not periodic_x else 2 * (nx // 4)
+        if nseg > nx // 2 or (periodic_x and nseg % 2):
+            raise InputError(
+                f"parallel.x_segments = {nseg}: the {nx} cells of the neighbour-list grid along "
+                f"x take at most {most} segments of 2 cells or more"
+                + (", an even number (x is periodic)" if periodic_x else "")
+                + "; use fewer segments or a longer box", param="parallel.x_segments")
+    return np.array([(k * nx) // nseg for k in range(nseg + 1)], dtype=np.int64)
+
+
+def cell_colouring(ncell, periods, nseg=1, periodic_x=True):
     """Tasks (x-rows of cells) grouped by colour; same-colour tasks share no particle.
 
     Returns ``(task_cells, colour_start)``. Task ``t`` is the cell range
@@ -73,6 +95,16 @@ def cell_colouring(ncell, periods):
 
     (Pencils rather than single cells: 6 colours instead of 18, so 3 times fewer thread
     barriers per loop, with ``n_y n_z / 6`` tasks per colour.)
+
+    With ``nseg > 1`` (:func:`x_segment_bounds`) each pencil is cut along x into ``nseg`` segments
+    of at least 2 cells, each segment a task (so that a distributed run can cut the box along
+    x too), and the colour gains a factor 2: segment ``s`` of pencil ``(b, c)`` has colour
+    ``(b mod p_y) + p_y (c mod p_z) + p_y p_z (s mod 2)`` (12 colours). The cells a segment's
+    task touches along x extend one cell (``r``) past each end, into the neighbouring
+    segments only, so two segments of one colour and one pencil, two or more segments apart,
+    touch disjoint cells (on a periodic x axis the even count keeps ``s`` and ``s + 1``
+    of different colours across the wrap). A different pair order: the same law, another
+    realisation.
     """
     ncell = np.asarray(ncell, dtype=np.int64)
     total = int(np.prod(ncell))
@@ -80,13 +112,16 @@ def cell_colouring(ncell, periods):
         return np.array([[0, total]], dtype=np.int64), np.array([0, 1], dtype=np.int64)
     nx, ny, nz = (int(x) for x in ncell)
     py, pz = (int(x) for x in periods)
-    b, c = np.meshgrid(np.arange(ny), np.arange(nz), indexing="ij")
-    b, c = b.ravel(), c.ravel()
-    colour = (b % py) + py * (c % pz)
-    first = nx * (b + ny * c)
+    bounds = x_segment_bounds(nx, nseg, periodic_x)
+    nseg = bounds.shape[0] - 1
+    s, b, c = np.meshgrid(np.arange(nseg), np.arange(ny), np.arange(nz), indexing="ij")
+    s, b, c = s.ravel(), b.ravel(), c.ravel()
+    colour = (b % py) + py * (c % pz) + (py * pz * (s % 2) if nseg > 1 else 0)
+    first = nx * (b + ny * c) + bounds[s]
+    last = nx * (b + ny * c) + bounds[s + 1]
     order = np.lexsort((first, colour))
-    task_cells = np.stack([first[order], first[order] + nx], axis=1).astype(np.int64)
-    ncolours = py * pz
+    task_cells = np.stack([first[order], last[order]], axis=1).astype(np.int64)
+    ncolours = py * pz * (2 if nseg > 1 else 1)
     colour_start = np.zeros(ncolours + 1, np.int64)
     np.cumsum(np.bincount(colour, minlength=ncolours), out=colour_start[1:])
     return np.ascontiguousarray(task_cells), colour_start

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..errors import InputError, SimulationError
 from ..state.geometry import box_scalars, min_image, wrap_positions
-from .cells import cell_colouring, cell_grid, colourable_grid, sort_by_cell, stencil_table
+from .cells import (cell_colouring, cell_grid, colourable_grid, sort_by_cell, stencil_table,
+                    x_segment_bounds)
 
 
 @nb.njit(cache=True, inline="always")
@@ -185,11 +186,21 @@ class NeighborList:
     exclude_same_molecule : bool
         Leave out pairs of sites with the same ``state.molecule`` id
         (:func:`remove_same_molecule`).
+    x_segments : int
+        Cut each pencil of the pair schedule into this many segments along x
+        (:func:`dissipy.neighbor.cells.cell_colouring`; 1: whole pencils). A distributed run
+        can then cut the box along x as well; the pair order, hence the realisation, is
+        that of the segmented schedule on any number of processes.
     """
 
-    def __init__(self, r_cut: float, skin: float = 0.4, exclude_same_molecule: bool = False):
+    def __init__(self, r_cut: float, skin: float = 0.4, exclude_same_molecule: bool = False,
+                 x_segments: int = 1):
         if not skin >= 0:
             raise InputError(f"skin = {skin!r}: must be >= 0")
+        self.x_segments = int(x_segments)
+        if self.x_segments < 1:
+            raise InputError(f"parallel.x_segments = {x_segments!r}: must be >= 1",
+                             param="parallel.x_segments")
         self.r_cut = float(r_cut)
         self.skin = float(skin)
         self.r_list = self.r_cut + self.skin
@@ -215,17 +226,29 @@ class NeighborList:
                                                           CELL_SUBDIVISION)
             if not half:
                 periods = None
-            task_cells, colour_start = cell_colouring(ncell, periods)
+            task_cells, colour_start = cell_colouring(ncell, periods, self.x_segments,
+                                                      bool(box.periodic[0]))
             self._grid = (key, ncell, stencil, shift, offsets, half, task_cells,
                           colour_start, periods is not None)
         return self._grid[1:6]
 
-    def pencil_rows(self) -> np.ndarray:
-        """``(n_pencils + 1,)`` row offsets of the pencils of the last build: pencil ``p``
-        (the cells ``p nx .. (p + 1) nx - 1``, a row of cells along x) holds rows
-        ``pencil_rows[p]:pencil_rows[p + 1]`` (the unit of work a distributed run gives a
-        rank: :mod:`dissipy.parallel.decomposition`)."""
-        return self.schedule[0][::int(self._grid[1][0])]
+    def block_cells(self) -> np.ndarray:
+        """``(n_blocks + 1,)`` cell bounds of the blocks of the grid: block ``q = s +
+        n_seg p`` is segment ``s`` (:func:`dissipy.neighbor.cells.x_segment_bounds`) of pencil
+        ``p`` (a row of cells along x), the cells ``bounds[q] <= c < bounds[q + 1]``: the
+        unit a distributed run gives a rank (:mod:`dissipy.parallel.decomposition`)."""
+        ncell = self._grid[1]
+        nx = int(ncell[0])
+        seg = (x_segment_bounds(nx, self.x_segments, bool(self._grid[0][1][0]))
+               if self._grid[8] else np.array([0, nx], np.int64))
+        npencil = int(ncell[1] * ncell[2])
+        first = (nx * np.arange(npencil)[:, None] + seg[None, :-1]).ravel()
+        return np.append(first, nx * npencil).astype(np.int64)
+
+    def block_rows(self) -> np.ndarray:
+        """``(n_blocks + 1,)`` row offsets of the blocks (:meth:`block_cells`) of the last
+        build: block ``q`` holds rows ``block_rows[q]:block_rows[q + 1]``."""
+        return self.schedule[0][self.block_cells()]
 
     def threaded(self) -> bool:
         """Whether the pair loops should use the threaded kernels for the current list.

@@ -4,8 +4,8 @@ How the trajectory stays the one of a single process, whatever the number of ran
 
 * **The same cell grid and pair order.** Every rank uses the global cell grid and the
   global coloured schedule of :mod:`dissipy.neighbor.cells` (colour, task, row, partner);
-  a rank runs the tasks (pencils) it owns (:mod:`.decomposition`). Its rows are its
-  particles and ghost copies of the pencils its tasks touch, sorted by (cell, tag) as one
+  a rank runs the tasks (pencils, or their segments) it owns (:mod:`.decomposition`). Its
+  rows are its particles and ghost copies of the blocks its tasks touch, sorted by (cell, tag) as one
   process sorts them, so each owned row has the partner list of the single-process run, in
   the same order, with the same periodic shifts.
 * **A halo exchange after every colour.** Within a colour each particle is updated by one
@@ -28,8 +28,10 @@ How the trajectory stays the one of a single process, whatever the number of ran
 * **Rebuilds at the same steps.** The rebuild test is a maximum over all ranks; particles
   then move to the rank owning their new pencil and the ghost copies are sent again.
 
-Pencils run along x, so the cuts are along y and z only (a long box should have its long
-axis along y or z to use many ranks).
+The tasks are whole x-rows of cells (pencils), so the cuts are along y and z, unless the
+simulation cuts its rows into segments along x (``x_segments``, the same on any number of
+ranks): then the segments are the tasks and the box can be cut along x too (a long shock
+box along its long axis).
 """
 
 import numpy as np
@@ -38,7 +40,7 @@ from ..errors import InputError, SimulationError
 from ..forces.dpde_pair import CNT_FIRST_TAG
 from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
                              pair_forces_parallel, reduce_task_parts)
-from ..neighbor.cells import cell_of_rows
+from ..neighbor.cells import cell_of_rows, x_segment_bounds
 from ..neighbor.verlet import NeighborList
 from ..state.geometry import wrap_positions
 from ..state.ordered_sums import ordered_total
@@ -68,11 +70,16 @@ def join_fields(parts: list) -> dict:
     return {k: np.concatenate([p[k] for p in parts]) for k in keys}
 
 
-def _index_of(ranges) -> np.ndarray:
-    """Rows of a list of ``(start, stop)`` ranges, in order."""
-    if not ranges:
+def _rows_of_cells(cell_start, cells) -> np.ndarray:
+    """The rows of ``cells`` (sorted cell indices), in order."""
+    starts = cell_start[cells]
+    counts = cell_start[np.asarray(cells) + 1] - starts
+    total = int(counts.sum())
+    if total == 0:
         return np.zeros(0, np.int64)
-    return np.concatenate([np.arange(a, b, dtype=np.int64) for a, b in ranges])
+    # row k of cell m: starts[m] + (k - offset of cell m)
+    offsets = np.cumsum(counts) - counts
+    return (np.repeat(starts - offsets, counts) + np.arange(total)).astype(np.int64)
 
 
 class _WholeList:
@@ -87,14 +94,13 @@ class _WholeList:
         self.builds = sim.nlist.builds
         self._sim, self._state, self._whole = sim, state, None
 
-    def pencil_rows(self) -> np.ndarray:
-        """As :meth:`NeighborList.pencil_rows` for the whole system (from the reference
+    def block_rows(self) -> np.ndarray:
+        """As :meth:`NeighborList.block_rows` for the whole system (from the reference
         positions' cells: no list is built)."""
         dom = self._sim.domain
-        pencil = cell_of_rows(self.reference, self._sim.box.lo_array, self._sim.box.L,
-                              dom.ncell) // dom.ncell[0]
-        npencil = int(dom.ncell[1] * dom.ncell[2])
-        return np.searchsorted(pencil, np.arange(npencil + 1)).astype(np.int64)
+        block = dom.decomp.block_of_cell(cell_of_rows(
+            self.reference, self._sim.box.lo_array, self._sim.box.L, dom.ncell))
+        return np.searchsorted(block, np.arange(dom.decomp.nblocks + 1)).astype(np.int64)
 
     def __getattr__(self, name):
         if name.startswith("_"):
@@ -221,30 +227,33 @@ class Domain:
                 "cells along every axis; use a larger box or one process", param="system.box")
         self.ncell = np.asarray(ncell, np.int64)
         self.task_cells, self.colour_start = grid[6], grid[7]
+        seg = x_segment_bounds(int(self.ncell[0]), sim.nlist.x_segments, bool(box.periodic[0]))
         self.decomp = Decomposition(ncell, box.periodic, self.size, box.lengths,
-                                    self.user_grid)
-        nx = int(self.ncell[0])
-        task_pencil = self.task_cells[:, 0] // nx
+                                    self.user_grid, seg)
+        task_block = self.decomp.block_of_cell(self.task_cells[:, 0])
         self.ncolours = self.colour_start.shape[0] - 1
         d = self.decomp
-        self.local_tasks, self.send_pencils, self.recv_pencils = [], [], []
+        # per colour: the cells this rank's tasks may update that rank q holds (sent to q
+        # after the colour), and those q's tasks may update that this rank holds (received)
+        self.local_tasks, self.send_cells, self.recv_cells = [], [], []
         for c in range(self.ncolours):
             ids = np.arange(self.colour_start[c], self.colour_start[c + 1])
-            pens = task_pencil[ids]
-            self.local_tasks.append(ids[d.owner[pens] == self.rank])
-            touched = [d.touched(r, pens) for r in range(self.size)]
+            blocks = task_block[ids]
+            self.local_tasks.append(ids[d.owner[blocks] == self.rank])
+            touched = [d.touched_cells(r, blocks) for r in range(self.size)]
+            where = [d.block_of_cell(cells) for cells in touched]
             sends, recvs = {}, {}
             for q in range(self.size):
                 if q == self.rank:
                     continue
-                s = touched[self.rank][d.held[q, touched[self.rank]]]
-                r = touched[q][d.held[self.rank, touched[q]]]
+                s = touched[self.rank][d.held[q, where[self.rank]]]
+                r = touched[q][d.held[self.rank, where[q]]]
                 if s.size:
                     sends[q] = s
                 if r.size:
                     recvs[q] = r
-            self.send_pencils.append(sends)
-            self.recv_pencils.append(recvs)
+            self.send_cells.append(sends)
+            self.recv_cells.append(recvs)
         self.n_global = sim.state.n
 
     # ------------------------------------------------------------------------ rebuilds
@@ -272,13 +281,14 @@ class Domain:
                 f"{lost_all} particle(s) left the box along a non-periodic axis (first: tag "
                 f"{tag} at {q}, box lo {list(box.lo)} hi {list(box.hi)}); reduce the "
                 "timestep or add walls", sim.step, kind="left_box")
-        pencil = cell_of_rows(s.positions, box.lo_array, box.L, self.ncell) // self.ncell[0]
+        block = self.decomp.block_of_cell(cell_of_rows(s.positions, box.lo_array, box.L,
+                                                        self.ncell))
         held = self.decomp.held
         if initial:
-            local = take_rows(s, np.flatnonzero(held[self.rank, pencil]))
+            local = take_rows(s, np.flatnonzero(held[self.rank, block]))
         else:
             rows = np.flatnonzero(self.owned)
-            mine = pencil[rows]
+            mine = block[rows]
             sends = [take_rows(s, rows[held[q, mine]]) for q in range(self.size)]
             local = join_fields(self.comm.alltoall(sends))
         sim.state = state_from_fields(local, s.type_names)
@@ -290,29 +300,25 @@ class Domain:
         rebuild the list from the saved ``reference`` positions (:meth:`NeighborList.restore`)."""
         box = sim.box
         ref = np.ascontiguousarray(reference, dtype=np.float64)
-        pencil = cell_of_rows(ref, box.lo_array, box.L, self.ncell) // self.ncell[0]
-        rows = np.flatnonzero(self.decomp.held[self.rank, pencil])
+        block = self.decomp.block_of_cell(cell_of_rows(ref, box.lo_array, box.L, self.ncell))
+        rows = np.flatnonzero(self.decomp.held[self.rank, block])
         sim.state = state_from_fields(take_rows(state, rows), state.type_names)
         sim.nlist.restore(sim.state, box, ref[rows], capacity)
         self._after_build(sim)
 
     def _after_build(self, sim) -> None:
         cell_start = sim.nlist.schedule[0]
-        nx = int(self.ncell[0])
         self.row_cell = np.repeat(np.arange(cell_start.shape[0] - 1), np.diff(cell_start))
-        self.owned = self.decomp.owner[self.row_cell // nx] == self.rank
-        pencil_rows = cell_start[::nx]
+        self.owned = self.decomp.owner[self.decomp.block_of_cell(self.row_cell)] == self.rank
         self.schedules, self.send_rows, self.recv_rows = [], [], []
         for c in range(self.ncolours):
             ids = self.local_tasks[c]
             self.schedules.append((cell_start, np.ascontiguousarray(self.task_cells[ids]),
                                    np.array([0, ids.size], np.int64)))
-            self.send_rows.append({q: _index_of([(pencil_rows[p], pencil_rows[p + 1])
-                                                 for p in pens])
-                                   for q, pens in self.send_pencils[c].items()})
-            self.recv_rows.append({q: _index_of([(pencil_rows[p], pencil_rows[p + 1])
-                                                 for p in pens])
-                                   for q, pens in self.recv_pencils[c].items()})
+            self.send_rows.append({q: _rows_of_cells(cell_start, cells)
+                                   for q, cells in self.send_cells[c].items()})
+            self.recv_rows.append({q: _rows_of_cells(cell_start, cells)
+                                   for q, cells in self.recv_cells[c].items()})
 
     # ------------------------------------------------------------------------ exchanges
     def exchange(self, arrays, colour: int) -> None:

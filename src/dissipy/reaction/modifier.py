@@ -42,7 +42,7 @@ from .. import validation as v
 from ..dynamics.modifiers import Modifier
 from ..dynamics.steps import inverse_temperatures
 from ..errors import InputError, SimulationError
-from ..state.ordered_sums import ordered_total, owned_pencils, particle_sum, pencil_sums
+from ..state.ordered_sums import ordered_total, owned_blocks, particle_sum, block_sums
 from .blend import SPLIT_OWN, SPLIT_PAIR
 from .progress import ensure_progress
 from .rates import check_rate_law
@@ -201,7 +201,7 @@ class Reaction(Modifier):
             sim.virial += dvirial
             total = particle_sum(sim, dlam)
         else:
-            # one exact reduction: each potential's per-task energies and the pencils' sums of
+            # one exact reduction: each potential's per-task energies and the blocks' sums of
             # dlambda; the virial change is summed at output steps (Domain.extra_terms)
             total, d_u = self._distributed_sums(sim, dlam, pot_parts)
         self.heat_released += q * total
@@ -216,28 +216,28 @@ class Reaction(Modifier):
         """``(sum_i dlambda_i, Delta U)`` on MPI ranks, as one process sums them; records
         each potential's change as a term of the last force evaluation."""
         dom = sim.domain
-        rows = sim.nlist.pencil_rows()
-        npencil = rows.shape[0] - 1
+        rows = sim.nlist.block_rows()
+        nblock = rows.shape[0] - 1
         ntask = dom.task_cells.shape[0]
-        every = np.zeros(npencil + ntask * len(pot_parts))
-        out = np.empty(npencil)
-        pencil_sums(np.ascontiguousarray(dlam), np.ones(dlam.shape[0], bool), rows,
-                    owned_pencils(sim, npencil), out)
-        every[:npencil] = out
+        every = np.zeros(nblock + ntask * len(pot_parts))
+        out = np.empty(nblock)
+        block_sums(np.ascontiguousarray(dlam), np.ones(dlam.shape[0], bool), rows,
+                    owned_blocks(sim, nblock), out)
+        every[:nblock] = out
         for k, parts in enumerate(pot_parts):
             for ids, part in parts:
-                every[npencil + k * ntask + ids] = part[:, 0]
+                every[nblock + k * ntask + ids] = part[:, 0]
         every = dom.comm.allreduce_disjoint(every)
         d_u = 0.0
         for k in range(len(pot_parts)):
-            d_u += ordered_total(every[npencil + k * ntask:npencil + (k + 1) * ntask])
+            d_u += ordered_total(every[nblock + k * ntask:nblock + (k + 1) * ntask])
         if pot_parts:
             dom.add_energy_term(d_u, pot_parts)
-        return ordered_total(every[:npencil]), d_u
+        return ordered_total(every[:nblock]), d_u
 
     def energy(self, sim) -> float:
         """``Q sum_i (1 - lambda_i)`` over the reacting particles: the chemical energy stored
-        (``sum_i lambda_i`` pencil by pencil, :func:`dissipy.state.ordered_sums.particle_sum`:
+        (``sum_i lambda_i`` block by block, :func:`dissipy.state.ordered_sums.particle_sum`:
         the same bits on any number of MPI ranks; collective there)."""
         s = sim.state
         reacting = self._mask[s.typeid]

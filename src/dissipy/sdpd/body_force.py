@@ -7,9 +7,10 @@ acceleration changes sign between the two halves of the box along that axis (the
 ``W = sum_i F_i . (q_i(t + dt) - q_i(t))``, is accumulated exactly after each drift (the
 velocities are then those of the drift); ``energy = -W`` completes the conserved energy.
 
-The work is summed pencil by pencil (the rows of one row of cells along x, in row order),
-each pencil's share accumulated over the steps, and the pencils' shares summed in pencil
-order when the work is read: a distributed run, where each rank accumulates the pencils it
+The work is summed block by block (the rows of one row of cells along x, or of one of its
+segments, in row order),
+each block's share accumulated over the steps, and the blocks' shares summed in block
+order when the work is read: a distributed run, where each rank accumulates the blocks it
 owns, gives the same bits as one process (:mod:`dissipy.state.ordered_sums`).
 """
 
@@ -18,7 +19,7 @@ import numpy as np
 from .. import validation as v
 from ..dynamics.modifiers import Modifier
 from ..errors import InputError
-from ..state.ordered_sums import add_pencil_power, ordered_total, owned_pencils
+from ..state.ordered_sums import add_block_power, ordered_total, owned_blocks
 
 AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -37,7 +38,7 @@ class BodyForce(Modifier):
     name : str
     """
 
-    distributed = True  # the work summed pencil by pencil (module docstring)
+    distributed = True  # the work summed block by block (module docstring)
 
     def __init__(self, acceleration, types=None, reverse_axis=None, name="body_force"):
         self.acceleration = np.asarray(v.real_vector("BodyForce.acceleration", acceleration),
@@ -55,27 +56,27 @@ class BodyForce(Modifier):
         self._reset()
 
     def _reset(self):
-        #: the work done on each pencil this process owns, accumulated over the steps
+        #: the work done on each block this process owns, accumulated over the steps
         self._parts = None
-        self._loaded = np.zeros(1)   # the per-pencil work of a checkpoint (all pencils)
+        self._loaded = np.zeros(1)   # the per-block work of a checkpoint (all blocks)
         self._gathered = None        # every rank's parts, summed (rank 0, at output steps)
 
     def _own_parts(self, sim) -> np.ndarray:
-        """This process's per-pencil work (the loaded work of the pencils it owns at first)."""
+        """This process's per-block work (the loaded work of the blocks it owns at first)."""
         if self._parts is None:
-            npencil = sim.nlist.pencil_rows().shape[0] - 1
-            owned = self._owned(sim, npencil)
-            full = np.zeros(max(npencil, self._loaded.shape[0]))
+            nblock = sim.nlist.block_rows().shape[0] - 1
+            owned = self._owned(sim, nblock)
+            full = np.zeros(max(nblock, self._loaded.shape[0]))
             full[:self._loaded.shape[0]] = self._loaded
-            if full.shape[0] > npencil:  # a saved layout wider than this grid: fold into 0
+            if full.shape[0] > nblock:  # a saved layout wider than this grid: fold into 0
                 full[0] = ordered_total(full)
-                full = full[:npencil]
+                full = full[:nblock]
             self._parts = np.where(owned, full, 0.0)
         return self._parts
 
     @staticmethod
-    def _owned(sim, npencil) -> np.ndarray:
-        return owned_pencils(sim, npencil)
+    def _owned(sim, nblock) -> np.ndarray:
+        return owned_blocks(sim, nblock)
 
     @property
     def work(self) -> float:
@@ -88,7 +89,7 @@ class BodyForce(Modifier):
 
     def gather_over_ranks(self, domain, sim) -> None:
         """Collective (:meth:`dissipy.parallel.Domain.global_view`): rank 0 gets every
-        rank's per-pencil work (each pencil's from its owner: the sum is exact)."""
+        rank's per-block work (each block's from its owner: the sum is exact)."""
         every = domain.comm.gather(self._own_parts(sim), root=0)
         self._gathered = None if every is None else np.sum(every, axis=0)
 
@@ -121,7 +122,7 @@ class BodyForce(Modifier):
         if sim.nlist.schedule is None:  # the first neighbour step of a simulation: no drift
             return
         parts = self._own_parts(sim)
-        add_pencil_power(self._forces(sim), sim.state.velocities, sim.nlist.pencil_rows(),
+        add_block_power(self._forces(sim), sim.state.velocities, sim.nlist.block_rows(),
                          float(sim.integrator.timestep), self._owned(sim, parts.shape[0]),
                          parts)
 
@@ -136,7 +137,7 @@ class BodyForce(Modifier):
         return {"work": np.array(self._loaded if parts is None else parts, dtype=np.float64)}
 
     def load_state_dict(self, d: dict) -> None:
-        # one value per pencil (an older checkpoint's single total counts as pencil 0's)
+        # one value per block (an older checkpoint's single total counts as block 0's)
         self._reset()
         self._loaded = np.array(np.asarray(d["work"], dtype=np.float64).ravel())
 

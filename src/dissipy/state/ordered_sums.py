@@ -1,10 +1,11 @@
 """Sums over particles whose bits do not depend on how the system is split.
 
-A sum over all particles is taken pencil by pencil (the rows of one x-row of neighbour-list
-cells, :meth:`dissipy.neighbor.verlet.NeighborList.pencil_rows`, in row order), and the
-pencils' sums are then added one by one in pencil order (:func:`ordered_total`). One process
-owns every pencil; on MPI ranks each pencil is summed by the rank that owns it and the
-pencils' sums are exchanged exactly (each is non-zero on one rank only), so every rank gets
+A sum over all particles is taken block by block (the rows of one x-row of neighbour-list
+cells or of one of its segments, :meth:`dissipy.neighbor.verlet.NeighborList.block_rows`,
+in row order: the unit a distributed run gives a rank), and the
+blocks' sums are then added one by one in block order (:func:`ordered_total`). One process
+owns every block; on MPI ranks each block is summed by the rank that owns it and the
+blocks' sums are exchanged exactly (each is non-zero on one rank only), so every rank gets
 the single-process bits (:mod:`dissipy.parallel.domain`). Used where a sum over particles
 feeds back into the dynamics or into a conserved quantity (the DPDE energy projection, the
 work of a body force).
@@ -28,30 +29,30 @@ def ordered_total(values) -> float:
 
 
 @nb.njit(cache=True)
-def add_pencil_power(f, v, pencil_rows, scale, owned, parts):
-    """``parts[p] += scale * sum_i f_i . v_i`` over the rows of each pencil ``p`` in
+def add_block_power(f, v, block_rows, scale, owned, parts):
+    """``parts[p] += scale * sum_i f_i . v_i`` over the rows of each block ``p`` in
     ``owned``, in row order."""
-    for p in range(pencil_rows.shape[0] - 1):
+    for p in range(block_rows.shape[0] - 1):
         if not owned[p]:
             continue
         acc = 0.0
-        for i in range(pencil_rows[p], pencil_rows[p + 1]):
+        for i in range(block_rows[p], block_rows[p + 1]):
             acc += f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1] + f[i, 2] * v[i, 2]
         parts[p] += scale * acc
 
 
 @nb.njit(cache=True)
-def pencil_energies(masses, v, eps, pencil_rows, owned, kinetic, internal):
-    """Per pencil ``p`` in ``owned``: ``kinetic[p] = sum_i m_i |v_i|^2`` (twice the kinetic
+def block_energies(masses, v, eps, block_rows, owned, kinetic, internal):
+    """Per block ``p`` in ``owned``: ``kinetic[p] = sum_i m_i |v_i|^2`` (twice the kinetic
     energy) and ``internal[p] = sum_i eps_i``, over its rows in row order (0 elsewhere)."""
-    for p in range(pencil_rows.shape[0] - 1):
+    for p in range(block_rows.shape[0] - 1):
         kinetic[p] = 0.0
         internal[p] = 0.0
         if not owned[p]:
             continue
         k = 0.0
         e = 0.0
-        for i in range(pencil_rows[p], pencil_rows[p + 1]):
+        for i in range(block_rows[p], block_rows[p + 1]):
             k += masses[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
             e += eps[i]
         kinetic[p] = k
@@ -59,37 +60,37 @@ def pencil_energies(masses, v, eps, pencil_rows, owned, kinetic, internal):
 
 
 @nb.njit(cache=True)
-def pencil_sums(values, select, pencil_rows, owned, out):
-    """``out[p] = sum_i values_i`` over the rows of pencil ``p`` with ``select_i``, in row
-    order, for the pencils in ``owned`` (0 elsewhere)."""
-    for p in range(pencil_rows.shape[0] - 1):
+def block_sums(values, select, block_rows, owned, out):
+    """``out[p] = sum_i values_i`` over the rows of block ``p`` with ``select_i``, in row
+    order, for the blocks in ``owned`` (0 elsewhere)."""
+    for p in range(block_rows.shape[0] - 1):
         acc = 0.0
         if owned[p]:
-            for i in range(pencil_rows[p], pencil_rows[p + 1]):
+            for i in range(block_rows[p], block_rows[p + 1]):
                 if select[i]:
                     acc += values[i]
         out[p] = acc
 
 
-def owned_pencils(sim, npencil) -> np.ndarray:
-    """The pencils whose sums this process takes: all on one process, its own on MPI ranks."""
+def owned_blocks(sim, nblock) -> np.ndarray:
+    """The blocks whose sums this process takes: all on one process, its own on MPI ranks."""
     dom = getattr(sim, "domain", None)
     if dom is None:
-        return np.ones(npencil, bool)
-    return dom.decomp.owner[:npencil] == dom.rank
+        return np.ones(nblock, bool)
+    return dom.decomp.owner[:nblock] == dom.rank
 
 
 def particle_sum(sim, values, select=None) -> float:
-    """``sum_i values_i`` (over the rows with ``select_i``) pencil by pencil, then in pencil
+    """``sum_i values_i`` (over the rows with ``select_i``) block by block, then in block
     order: the same bits on one process, on the whole-system view of a distributed run
     (:class:`dissipy.parallel.domain.GlobalView`) and on every MPI rank (collective there)."""
     values = np.ascontiguousarray(values, dtype=np.float64)
     select = (np.ones(values.shape[0], bool) if select is None
               else np.ascontiguousarray(select, dtype=np.bool_))
-    rows = sim.nlist.pencil_rows()
-    npencil = rows.shape[0] - 1
-    out = np.empty(npencil)
-    pencil_sums(values, select, rows, owned_pencils(sim, npencil), out)
+    rows = sim.nlist.block_rows()
+    nblock = rows.shape[0] - 1
+    out = np.empty(nblock)
+    block_sums(values, select, rows, owned_blocks(sim, nblock), out)
     dom = getattr(sim, "domain", None)
     if dom is not None:
         out = dom.comm.allreduce_disjoint(out)
