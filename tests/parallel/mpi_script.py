@@ -2,7 +2,7 @@
 build the bundled example (a box of 8: 1536 particles, 5 x 6 x 6 cells), run it and print one
 JSON line on rank 0 with the final whole state (hashed) and the thermo series.
 
-Usage: python mpi_script.py STEPS SPEC [SPEC ...], SPEC = [EXAMPLE.toml:]INTEGRATOR[.pairwise][@BOX][+KEY=VALUE ...]
+Usage: python mpi_script.py STEPS SPEC [SPEC ...], SPEC = [EXAMPLE.toml:]INTEGRATOR[.pairwise|.internal_hugoniostat|.kinetic_hugoniostat][@BOX][+KEY=VALUE ...]
 """
 
 import hashlib
@@ -18,6 +18,8 @@ from dissipy.config.loader import load_file
 from dissipy import Simulation
 from dissipy.parallel import Domain, world
 from dissipy.reaction import PairwiseArrhenius, Reaction
+from dissipy.shock.hugoniostat import (Hugoniostat, HugoniotReference, compress,
+                                       hugoniot_energy, normal_stress)
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -34,6 +36,20 @@ def _pairwise(cfg, domain):
     return Simulation(one.state, one.box, forces=one.forces, integrator=one.integrator,
                       seed=one.seed, skin=one.skin, modifiers=one.modifiers, domain=domain,
                       x_segments=one.nlist.x_segments)
+
+
+def _hugoniostat(cfg, domain, into):
+    """The input's fluid compressed by 10 % along x, held on its Hugoniot by a Hugoniostat
+    (its reference: the uncompressed fluid's energy and stress, as one process measures
+    them; ``into``: "internal" or "kinetic")."""
+    one = build_simulation(cfg)
+    mass = float(one.state.masses.sum())
+    ref = HugoniotReference(hugoniot_energy(one) / mass, normal_stress(one, "x"),
+                            one.box.volume / mass)
+    state, box = compress(one.state, one.box, 0.1, axis="x")
+    return Simulation(state, box, forces=one.forces, integrator=one.integrator,
+                      seed=one.seed, skin=one.skin, domain=domain,
+                      modifiers=[Hugoniostat(ref, tau=0.4, into=into)])
 
 
 def main():
@@ -55,6 +71,8 @@ def main():
         domain = Domain(comm, grid) if comm.size > 1 else None
         if integrator.endswith("pairwise"):  # the reaction with a pairwise rate law (API)
             sim = _pairwise(cfg, domain)
+        elif integrator.endswith("hugoniostat"):
+            sim = _hugoniostat(cfg, domain, integrator.rsplit(".", 1)[1].split("_")[0])
         else:
             sim = build_simulation(cfg, domain=domain)
         series = []
@@ -66,7 +84,8 @@ def main():
                     "E_pot", "E_kin", "pressure", "T_conf", "pressure_all", "p_x", "E_drift",
                     "T_int", "E_int", "rejected", "rejection_rate", "E_total",
                     "rho_mean", "P_eos", "pair_moves", "E_projection", "lambda_mean",
-                    "reaction_heat", "reaction_potential", "reaction_rate", "E_conserved")])
+                    "reaction_heat", "reaction_potential", "reaction_rate", "E_conserved",
+                    "hugoniostat_energy_error", "hugoniostat_pressure", "hugoniostat_added")])
         if sim.domain is not None:  # collective: the whole state on rank 0
             got = sim.domain.gather(sim)
             state = got[0] if got is not None else None

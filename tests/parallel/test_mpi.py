@@ -3,7 +3,7 @@ so small systems): the same bits as one process.
 
 * Every integrator that runs distributed (Shardlow S1, exact OU, velocity Verlet,
   Groot-Warren; DPDE Shardlow-like, Metropolized (whose example rejects moves) and velocity
-  Verlet with explicit heating rates; SER, all pairs at once; the energy projection; reactive DPDE; SDPD
+  Verlet with explicit heating rates; SER, all pairs at once; the energy projection; reactive DPDE; the Hugoniostat; SDPD
   Shardlow-like, Metropolized and SER, with their densities and equation-of-state values),
   through
   the Python API: the final whole state (every field, hashed) and the thermo series
@@ -52,6 +52,9 @@ INTEGRATORS = ("shardlow", "peters", "velocity_verlet", "groot_warren",
                # rows of cells in 2 segments along x; on 4 processes cut along x too
                f"{HERE / 'dpde_reaction.toml'}:dpde_metropolis+parallel.x_segments=2"
                "+parallel.grid=[2,1,2]",
+               # the Hugoniostat on a 10 % compressed fluid, into eps_i and into velocities
+               "dpde_relaxation.toml:dpde_metropolis.internal_hugoniostat",
+               "dpde_relaxation.toml:dpde_shardlow.kinetic_hugoniostat",
                # SDPD: 1728 particles, 4 x 4 x 4 cells of the smoothing length (densities
                # exchanged colour by colour before the equation of state is evaluated)
                "sdpd_equilibrium_K1.toml:sdpd_shardlow@12",

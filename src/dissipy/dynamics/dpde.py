@@ -251,7 +251,7 @@ class _DPDEIntegrator(Integrator):
     def _energy_sums(sim):
         """``(E_pot, E_kin, sum_i eps_i)``, the last two block by block (:meth:`project`);
         on MPI ranks ``E_pot`` is summed from every rank's per-task energies as one process
-        sums it (:meth:`dissipy.parallel.Domain.potential_energy`)."""
+        sums it (:meth:`dissipy.parallel.Domain.evaluation_totals`)."""
         s = sim.state
         rows = sim.nlist.block_rows()
         nblock = rows.shape[0] - 1
@@ -263,7 +263,7 @@ class _DPDEIntegrator(Integrator):
         if dom is None:
             e_pot = float(sim.potential_energy)
         else:  # one exact reduction: each entry is non-zero on its owner only
-            e_pot, (kinetic, internal) = dom.potential_energy(sim, (kinetic, internal))
+            e_pot, _, (kinetic, internal) = dom.evaluation_totals(sim, (kinetic, internal))
         return e_pot, 0.5 * ordered_total(kinetic), ordered_total(internal)
 
     def _finish(self, sim):

@@ -208,9 +208,9 @@ class Domain:
         others = [m.name for m in sim.modifiers if not m.distributed]
         if others:
             raise InputError(
-                f"modifiers {others} (reactions, energy controls, the Hugoniostat) do not run "
-                "on several processes yet (walls, pistons and body forces do); run on one "
-                "process", param="modifiers")
+                f"modifiers {others} do not run on several processes (walls, pistons, body "
+                "forces, reactions and the Hugoniostat do); run on one process",
+                param="modifiers")
         if sim.topology is not None:
             raise InputError("molecular topologies (bonds, angles) do not run on several "
                              "processes; run on one process", param="topology")
@@ -436,62 +436,65 @@ class Domain:
         """
         self.extra_terms.append((energy, groups))
 
-    def _extra_terms_total(self, energy, virial):
-        """Rank 0: ``energy`` and ``virial`` with :attr:`extra_terms` applied (None elsewhere)."""
+    def _combine(self, energy, virial, term_sums):
+        """``energy`` and ``virial`` (2, 6; changed in place) of the last force evaluation
+        with :attr:`extra_terms` applied as one process applies them, from each term's
+        column sums ``term_sums`` (energy, 6 virial entries; :meth:`task_totals`)."""
         extra = 0  # Simulation.extra_forces: float(sum(...)) of the modifiers' energies
-        for e, groups in self.extra_terms:
-            if e is not None:
-                continue
-            sums = self.task_totals(groups, root_only=True)
-            if sums is not None:
+        for (e, _), sums in zip(self.extra_terms, term_sums):
+            if e is None:
                 extra = extra + sums[0]
                 virial += sums[1:]
-        if self.extra_terms and energy is not None:
+        if self.extra_terms:
             energy = energy + extra
-        for e, groups in self.extra_terms:
-            if e is None:
-                continue
-            sums = self.task_totals(groups, root_only=True)
-            if sums is not None:
+        for (e, _), sums in zip(self.extra_terms, term_sums):
+            if e is not None:
                 energy += e
                 virial += sums[1:]
         return energy
 
-    def potential_energy(self, sim, extra=()):
-        """Collective: the potential energy one process has in ``sim.potential_energy`` (the
-        last force evaluation's, with :attr:`extra_terms`), on every rank, and the sums over
-        the ranks of the ``extra`` float64 vectors (each entry non-zero on one rank only),
-        in one exact reduction."""
-        if self.last_parts is None:  # restored: the saved value holds
-            return float(sim.potential_energy), [self.comm.allreduce_disjoint(v) for v in extra]
+    def _extra_terms_total(self, energy, virial):
+        """Rank 0: ``energy`` and ``virial`` with :attr:`extra_terms` applied (None elsewhere)."""
+        sums = [self.task_totals(groups, root_only=True) for _, groups in self.extra_terms]
+        if energy is None or any(s is None for s in sums):
+            return None
+        return self._combine(energy, virial, sums)
+
+    def evaluation_totals(self, sim, extra=()):
+        """Collective: the potential energy and the virial (2, 6) one process has in
+        ``sim.potential_energy`` and ``sim.virial`` (the last force evaluation's, with
+        :attr:`extra_terms`), on every rank, and the sums over the ranks of the ``extra``
+        float64 vectors (each entry non-zero on one rank only), in one exact reduction."""
+        if self.last_parts is None:  # restored: the saved values hold
+            return (float(sim.potential_energy), np.array(sim.virial, dtype=np.float64),
+                    [self.comm.allreduce_disjoint(v) for v in extra])
         ntask = self.task_cells.shape[0]
-        blocks = [np.zeros(ntask)]
+        main = np.zeros((13, ntask))  # the energy and the 12 virial columns of NPART
         for ids, part, _ in self.last_parts:
-            blocks[0][ids] = part[:, 0]
+            main[0, ids] = part[:, 0]
+            main[1:, ids] = part[:, 2:14].T
+        blocks = [main]
         for _, groups in self.extra_terms:
-            vec = np.zeros(ntask * len(groups))
+            vec = np.zeros((7, ntask * len(groups)))
             for k, group in enumerate(groups):
                 for ids, part in group:
-                    vec[k * ntask + ids] = part[:, 0]
+                    vec[:, k * ntask + ids] = part.T
             blocks.append(vec)
-        blocks += [np.asarray(v, dtype=np.float64) for v in extra]
-        every = self.comm.allreduce_disjoint(np.concatenate(blocks))
-        sums, k = [], 0
+        blocks += [np.asarray(v, dtype=np.float64).reshape(1, -1) for v in extra]
+        flat = self.comm.allreduce_disjoint(np.concatenate([b.ravel() for b in blocks]))
+        got, k = [], 0
         for b in blocks:
-            sums.append(every[k:k + b.shape[0]])
-            k += b.shape[0]
-        energy = ordered_total(sums[0])
-        extra_e = 0
-        terms = list(zip(self.extra_terms, sums[1:1 + len(self.extra_terms)]))
-        for (e, _), vec in terms:
-            if e is None:
-                extra_e = extra_e + ordered_total(vec)
-        if self.extra_terms:
-            energy = energy + extra_e
-        for (e, _), _vec in terms:
-            if e is not None:
-                energy += e
-        return float(energy), sums[1 + len(self.extra_terms):]
+            got.append(flat[k:k + b.size].reshape(b.shape))
+            k += b.size
+        sums = np.array([ordered_total(row) for row in got[0]])
+        energy = sums[0]  # as reduce_task_parts sums them
+        virial = np.empty((2, 6))
+        virial[0] = sums[1:7]
+        virial[1] = sums[1:7] + sums[7:13]
+        term_sums = [np.array([ordered_total(row) for row in g])
+                     for g in got[1:1 + len(self.extra_terms)]]
+        energy = self._combine(energy, virial, term_sums)
+        return float(energy), virial, [g.ravel() for g in got[1 + len(self.extra_terms):]]
 
     def pair_pass(self, run_colour, arrays):
         """A pair loop colour by colour without zeroing: ``run_colour(schedule)`` for each

@@ -125,6 +125,7 @@ from ..dynamics.modifiers import Modifier
 from ..dynamics.steps import inverse_temperatures
 from ..errors import InputError, SimulationError
 from ..state.box import Box
+from ..state.ordered_sums import block_partials, column_totals, particle_sums
 from ..state.state import State
 from ..dynamics.integrators import Integrator
 from ..simulation import Simulation
@@ -178,6 +179,47 @@ def _axis(name: str, axis) -> int:
     return AXES[axis]
 
 
+def _mechanics(sim) -> dict:
+    """The sums over particles and the last force evaluation's energy and virial that the
+    Hugoniot relation takes, as one process sums them (block by block, then in block order:
+    :mod:`dissipy.state.ordered_sums`); on MPI ranks one collective reduction."""
+    s = sim.state
+    m, v = s.masses, s.velocities
+    mv = m[:, None] * v
+    mvv = mv * v
+    dpde = is_dpde(sim)
+    cols = np.column_stack([m, mv, mvv[:, 0] + mvv[:, 1] + mvv[:, 2], mvv,
+                            s.internal_energy if dpde else np.zeros(s.n)])
+    partials = block_partials(sim, cols)
+    dom = getattr(sim, "domain", None)
+    if dom is None:
+        e_pot, virial = float(sim.potential_energy), np.asarray(sim.virial)
+        sums = column_totals(partials)
+    else:
+        e_pot, virial, (flat,) = dom.evaluation_totals(sim, (partials.ravel(),))
+        sums = column_totals(flat.reshape(partials.shape))
+    return {"e_pot": e_pot, "virial": virial, "mass": sums[0], "momentum": sums[1:4],
+            "mv2": sums[4], "mv2_axes": sums[5:8], "internal": sums[8], "dpde": dpde}
+
+
+def _cm_energy(sim, mech, modifier_energies) -> float:
+    p = mech["momentum"]
+    pp = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
+    e = mech["e_pot"] + 0.5 * mech["mv2"] - pp / (2.0 * mech["mass"])
+    if mech["dpde"]:
+        e += mech["internal"]
+    if modifier_energies:
+        e += sum(float(m.energy(sim)) for m in getattr(sim, "modifiers", ())
+                 if not isinstance(m, Hugoniostat))
+    return float(e)
+
+
+def _axis_stress(sim, mech, a) -> float:
+    pa = mech["momentum"][a]
+    kin = mech["mv2_axes"][a] - pa * pa / mech["mass"]
+    return float((kin + float(mech["virial"][0][a])) / sim.box.volume)
+
+
 def hugoniot_energy(sim, modifier_energies: bool = True) -> float:
     """Total energy in the centre-of-mass frame that enters the Hugoniot relation [energy].
 
@@ -188,31 +230,20 @@ def hugoniot_energy(sim, modifier_energies: bool = True) -> float:
     :class:`dissipy.reaction.Reaction` the chemical energy still stored, so that ``E`` is the
     material's whole energy, unchanged when heat of reaction is released into the ``eps_i``
     (the Hugoniot of a reacting material then counts the heat of reaction, as the
-    Rankine-Hugoniot energy balance requires).
+    Rankine-Hugoniot energy balance requires). The sums over particles are taken block by
+    block (:mod:`dissipy.state.ordered_sums`): the same bits on any number of MPI ranks,
+    where the call is collective.
     """
-    s = sim.state
-    p = s.total_momentum()
-    e = float(sim.potential_energy) + s.kinetic_energy() - float(p @ p) / (2.0 * s.masses.sum())
-    if is_dpde(sim):
-        e += float(s.internal_energy.sum())
-    if modifier_energies:
-        e += sum(float(m.energy(sim)) for m in getattr(sim, "modifiers", ())
-                 if not isinstance(m, Hugoniostat))
-    return e
+    return _cm_energy(sim, _mechanics(sim), modifier_energies)
 
 
 def normal_stress(sim, axis: str = "x") -> float:
     """``P_aa = (sum_i m_i (v_ia - V_cm,a)^2 + W_aa) / V`` [pressure] along the shock axis.
 
-    ``W`` is the conservative virial of the last force evaluation (``sim.virial[0]``).
+    ``W`` is the conservative virial of the last force evaluation (``sim.virial[0]``). As
+    :func:`hugoniot_energy`, collective on MPI ranks.
     """
-    a = _axis("axis", axis)
-    s = sim.state
-    m = s.masses
-    va = s.velocities[:, a]
-    pa = float(m @ va)
-    kin = float(m @ (va * va)) - pa * pa / float(m.sum())
-    return (kin + float(sim.virial[0][a])) / sim.box.volume
+    return _axis_stress(sim, _mechanics(sim), _axis("axis", axis))
 
 
 def _stress_diagonal(sim) -> np.ndarray:
@@ -393,6 +424,10 @@ class Hugoniostat(Modifier):
     (``E_H``) [energy], ``added`` (energy added since step 0) [energy].
     """
 
+    #: its sums over particles and the energy and virial taken block by block in one
+    #: collective reduction per step (and one more for the energy it added)
+    distributed = True
+
     def __init__(self, reference: HugoniotReference, tau: float | None = None,
                  into: str | None = None, pressure_smoothing: float | None = None,
                  axis: str = "x", modifier_energies: bool = True,
@@ -486,26 +521,27 @@ class Hugoniostat(Modifier):
 
     def end_of_step(self, sim) -> None:
         """Smooth ``P_xx``, compute ``E_H`` and add ``dE = (E_H - E)(1 - exp(-dt/tau))``."""
-        e = hugoniot_energy(sim, self.modifier_energies)
-        p = normal_stress(sim, self.axis)
+        mech = _mechanics(sim)
+        e = _cm_energy(sim, mech, self.modifier_energies)
+        p = _axis_stress(sim, mech, self._a)
         if not self.started:
             self.pressure_used = p
             self.started = True
         else:
             self.pressure_used += (p - self.pressure_used) * self._smooth
         de = (self.target_energy(sim, self.pressure_used) - e) * self._relax
-        done = self._inject_internal(sim, de) if self.into == "internal" else \
-            self._inject_kinetic(sim, de)
+        done = self._inject_internal(sim, de, mech) if self.into == "internal" else \
+            self._inject_kinetic(sim, de, mech)
         self.last_added = done
         self.added += done
 
-    def _inject_kinetic(self, sim, de: float) -> float:
+    def _inject_kinetic(self, sim, de: float, mech) -> float:
         s = sim.state
         m, vel = s.masses, s.velocities
-        p = s.total_momentum()
-        vcm = p / float(m.sum())
-        k_before = s.kinetic_energy()
-        k_th = k_before - 0.5 * float(p @ vcm)
+        p = mech["momentum"]
+        vcm = p / mech["mass"]
+        k_before = 0.5 * mech["mv2"]
+        k_th = k_before - 0.5 * (p[0] * vcm[0] + p[1] * vcm[1] + p[2] * vcm[2])
         if not k_th + de > 0.0:
             raise SimulationError(f"Hugoniostat {self.name!r}: removing {-de!r} from a thermal "
                                   f"kinetic energy of {k_th!r} would leave none; use a longer "
@@ -515,12 +551,14 @@ class Hugoniostat(Modifier):
         vel -= vcm
         vel *= lam
         vel += vcm
-        return s.kinetic_energy() - k_before
+        mvv = m[:, None] * vel * vel
+        return 0.5 * float(particle_sums(sim, (mvv[:, 0] + mvv[:, 1] + mvv[:, 2])[:, None])[0]) \
+            - k_before
 
-    def _inject_internal(self, sim, de: float) -> float:
+    def _inject_internal(self, sim, de: float, mech) -> float:
         s = sim.state
         eps = s.internal_energy
-        before = float(eps.sum())
+        before = float(mech["internal"])
         scale = 1.0 + de / before
         integ = sim.integrator
         b = np.empty(s.n)
@@ -531,13 +569,18 @@ class Hugoniostat(Modifier):
                                   kind="modifier")
         bad, first = inverse_temperatures(eps * scale, s.typeid, integ.law_kind, integ.law_row,
                                           integ.law_table, b)
+        if getattr(sim, "domain", None) is not None:  # counted by owners, over all ranks
+            bad, tag = sim.domain.flagged(sim, bad, lambda: ~((b > 0.0) & (b < np.inf)),
+                                          lambda row: int(s.tags[row]))
+        elif bad:
+            tag = int(s.tags[first])
         if bad:
             raise SimulationError(f"Hugoniostat {self.name!r}: scaling the internal energies "
-                                  f"by {scale!r} takes particle tag {s.tags[first]} outside its "
+                                  f"by {scale!r} takes particle tag {tag} outside its "
                                   "state law's domain; use a longer tau", sim.step + 1,
                                   kind="modifier")
         eps *= scale
-        return float(eps.sum()) - before
+        return float(particle_sums(sim, eps[:, None])[0]) - before
 
     def energy(self, sim) -> float:
         """Minus the energy added so far: ``E_total + energy(sim)`` is conserved."""

@@ -95,3 +95,43 @@ def particle_sum(sim, values, select=None) -> float:
     if dom is not None:
         out = dom.comm.allreduce_disjoint(out)
     return ordered_total(out)
+
+
+@nb.njit(cache=True)
+def block_column_sums(values, block_rows, owned, out):
+    """``out[q, k] = sum_i values[i, k]`` over the rows of block ``q``, in row order, for
+    the blocks in ``owned`` (0 elsewhere)."""
+    for q in range(block_rows.shape[0] - 1):
+        for k in range(values.shape[1]):
+            acc = 0.0
+            if owned[q]:
+                for i in range(block_rows[q], block_rows[q + 1]):
+                    acc += values[i, k]
+            out[q, k] = acc
+
+
+def block_partials(sim, values) -> np.ndarray:
+    """``(n_blocks, k)``: this process's per-block sums of the columns of ``values`` (n, k)
+    (its own blocks; zeros elsewhere): what :func:`column_totals` takes once the ranks'
+    partials are joined (:meth:`dissipy.parallel.Domain.evaluation_totals`)."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    rows = sim.nlist.block_rows()
+    nblock = rows.shape[0] - 1
+    out = np.empty((nblock, values.shape[1]))
+    block_column_sums(values, rows, owned_blocks(sim, nblock), out)
+    return out
+
+
+def column_totals(partials) -> np.ndarray:
+    """The block-order totals (:func:`ordered_total`) of each column of ``partials``."""
+    partials = np.asarray(partials, dtype=np.float64)
+    return np.array([ordered_total(partials[:, k]) for k in range(partials.shape[1])])
+
+
+def particle_sums(sim, values) -> np.ndarray:
+    """:func:`particle_sum` of each column of ``values`` (n, k), in one reduction."""
+    partials = block_partials(sim, values)
+    dom = getattr(sim, "domain", None)
+    if dom is not None:
+        partials = dom.comm.allreduce_disjoint(partials.ravel()).reshape(partials.shape)
+    return column_totals(partials)
