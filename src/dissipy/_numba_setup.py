@@ -7,7 +7,6 @@ If ``NUMBA_CACHE_DIR`` is unset and the package folder is not writable, the cach
 """
 
 import os
-import tempfile
 
 
 def ensure_numba_cache_dir() -> None:
@@ -17,6 +16,8 @@ def ensure_numba_cache_dir() -> None:
     package_dir = os.path.dirname(os.path.abspath(__file__))
     if os.access(package_dir, os.W_OK):
         return
+    import tempfile  # noqa: PLC0415 (lazy: 40 ms of imports that `import dissipy` need not pay)
+
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     for candidate in (os.path.join(base, "dissipy", "numba"),
                       os.path.join(tempfile.gettempdir(), "dissipy-numba-cache")):

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis.thermo import energy_drift, kinetic_temperature
+from .analysis.thermo import energy_drift, is_dpde, kinetic_temperature
 from .config import build_simulation, load_file, load_text
 from .config.build import max_temperature
 from .config.errors import ConfigError, Problem
@@ -102,7 +102,9 @@ class _EnergyDrift:
 
     def __init__(self, cfg, sim):
         self.limit = cfg.run.max_energy_drift
-        self.active = energy_drift(sim) is not None
+        # (energy_drift(sim) is not None), without summing energies: on the ranks of a
+        # distributed run the sums are collective, and rank 0 builds its runner on a view
+        self.active = is_dpde(sim) and bool(sim.integrator.energy_reference)
         self.warned = False
 
     def check(self, runner) -> None:
@@ -225,6 +227,10 @@ class Runner:
         if self._signal is not None:
             raise _Stop
 
+    def _final_drift(self):
+        """The energy-drift warning at the end of the run (:class:`_EnergyDrift`)."""
+        self.energy_drift.final(self)
+
     def _health(self):
         sim = self.sim
         sim.check_finite()
@@ -324,7 +330,7 @@ class Runner:
                 self._outputs(final=True)
             self.progress.close()
             self._stage_times(t_loop)
-            self.energy_drift.final(self)
+            self._final_drift()
             return RunResult(EXIT_OK, self._done_message(first, time.perf_counter() - t0),
                              sim.step, self.directory, timings=self.timings)
         except _Stop:

@@ -114,6 +114,9 @@ class DistributedRunner(Runner):
 
         return on_root(self.comm, act)
 
+    def _final_drift(self):
+        self._root_view(lambda: Runner._final_drift(self))  # on the whole system, rank 0
+
     def _health(self):
         if not self._in_view:
             self.sim.check_finite()  # collective, before gathering a broken state

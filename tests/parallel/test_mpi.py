@@ -162,6 +162,26 @@ def test_piston_shock_bit_identical(tmp_path):
         assert out[3][name] == data, name
     assert b"piston_work" in out[1]["thermo.csv"]
     assert "a 3 x 1 x 1 grid across x, y and z" in (tmp_path / "p3" / "run.log").read_text()
+    assert _warnings(tmp_path / "p3") == _warnings(tmp_path / "p1")  # (the drift check)
+
+
+def _warnings(d):
+    return [x for x in (d / "run.log").read_text().splitlines() if "warning" in x]
+
+
+def test_reactive_run_from_the_command_line(tmp_path):
+    """Reactive DPDE with the energy projection from `dissipy run` on 2 processes: the files
+    and the warnings of one process (the energy-drift check sums over the whole system)."""
+    args = ["run", str(HERE / "dpde_reaction.toml"), "--set", "run.steps=40", "--set",
+            "output.thermo.every=5", "--set", "output.trajectory.every=20", "--set",
+            "dynamics.projection=true", "--quiet"]
+    for nproc in (1, 2):
+        p = _dissipy(nproc, *args, "--output", str(tmp_path / f"p{nproc}"), cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-3000:]
+    for f in ("thermo.csv", "trajectory.gsd"):
+        assert (tmp_path / "p2" / f).read_bytes() == (tmp_path / "p1" / f).read_bytes(), f
+    assert _warnings(tmp_path / "p2") == _warnings(tmp_path / "p1")
+    assert b"reaction_heat" in (tmp_path / "p1" / "thermo.csv").read_bytes()
 
 
 POISEUILLE = ["--set", "system.box=[9.0,9.0,15.0]", "--set", "output.thermo.every=10",

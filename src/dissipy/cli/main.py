@@ -6,11 +6,20 @@ Exit codes: 0 success; 1 the simulation failed (NaN, lost particle, exploding te
 SIGINT/SIGTERM (a checkpoint was written; continue with ``dissipy run --resume DIR``).
 """
 
+import signal
+import sys
+
+_EARLY_SIGNALS = None
+if ((__name__ == "__main__" or sys.argv[0].endswith("dissipy"))
+        and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+    # the command itself: an interrupt while the modules below load is kept for main(),
+    # which ends with the one start-up message (instead of a traceback from the imports)
+    _EARLY_SIGNALS = []
+    signal.signal(signal.SIGINT, lambda signum, frame: _EARLY_SIGNALS.append(signum))
+
 import argparse
 import functools
 import os
-import signal
-import sys
 from importlib import resources
 from pathlib import Path
 
@@ -320,6 +329,11 @@ def main(argv=None) -> int:
     for SIGINT/SIGTERM. A Python traceback is printed only with ``--debug``.
     """
     previous = signal.signal(signal.SIGTERM, _terminate)  # until a run installs its own
+    if _EARLY_SIGNALS is not None:
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # as any Python program
+        if _EARLY_SIGNALS:  # interrupted while the command's modules were loading
+            signal.signal(signal.SIGTERM, previous)
+            return _interrupted(signal.SIGINT)
     try:
         parser = _parser()
         try:
