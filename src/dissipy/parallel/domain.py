@@ -455,7 +455,7 @@ class Domain:
 
     def _extra_terms_total(self, energy, virial):
         """Rank 0: ``energy`` and ``virial`` with :attr:`extra_terms` applied (None elsewhere)."""
-        sums = [self.task_totals(groups, root_only=True) for _, groups in self.extra_terms]
+        sums = [self.task_totals(groups) for _, groups in self.extra_terms]
         if energy is None or any(s is None for s in sums):
             return None
         return self._combine(energy, virial, sums)
@@ -474,12 +474,7 @@ class Domain:
             main[0, ids] = part[:, 0]
             main[1:, ids] = part[:, 2:14].T
         blocks = [main]
-        for _, groups in self.extra_terms:
-            vec = np.zeros((7, ntask * len(groups)))
-            for k, group in enumerate(groups):
-                for ids, part in group:
-                    vec[:, k * ntask + ids] = part.T
-            blocks.append(vec)
+        blocks += [self._group_matrix(groups) for _, groups in self.extra_terms]
         blocks += [np.asarray(v, dtype=np.float64).reshape(1, -1) for v in extra]
         flat = self.comm.allreduce_disjoint(np.concatenate([b.ravel() for b in blocks]))
         got, k = [], 0
@@ -510,24 +505,28 @@ class Domain:
                 parts.append((self.local_tasks[c], part))
         return parts
 
-    def task_totals(self, groups, root_only=False):
-        """The column sums in task order (each from 0.0, task after task, the tasks of one
-        group after those of the previous: a kernel's reduction) of every rank's per-task
-        partial sums ``groups`` (lists ``[(task ids, part)]``, :meth:`pair_pass`): on every
-        rank (one exact reduction) or on rank 0 alone (``root_only``; None elsewhere)."""
+    def _group_matrix(self, groups) -> np.ndarray:
+        """``(columns, n_tasks x len(groups))``: this rank's per-task partial sums of
+        ``groups`` (lists ``[(task ids, part)]``, :meth:`pair_pass`) in global task order,
+        the groups one after the other (zeros for the other ranks' tasks)."""
         ntask = self.task_cells.shape[0]
         ncol = next((part.shape[1] for g in groups for _, part in g), 7)
         full = np.zeros((ncol, ntask * len(groups)))
         for k, group in enumerate(groups):
             for ids, part in group:
                 full[:, k * ntask + ids] = part.T
-        if root_only:
-            every = self.comm.gather(full, root=0) if self.size > 1 else [full]
-            if every is None:
-                return None
-            full = np.sum(every, axis=0)  # each task's entries are non-zero on its owner only
-        else:
-            full = self.comm.allreduce_disjoint(full.ravel()).reshape(full.shape)
+        return full
+
+    def task_totals(self, groups):
+        """Collective: on rank 0 (None elsewhere), the column sums in task order (each from
+        0.0, task after task, the tasks of one group after those of the previous: a
+        kernel's reduction) of every rank's per-task partial sums ``groups``
+        (:meth:`_group_matrix`)."""
+        full = self._group_matrix(groups)
+        every = self.comm.gather(full, root=0) if self.size > 1 else [full]
+        if every is None:
+            return None
+        full = np.sum(every, axis=0)  # each task's entries are non-zero on its owner only
         return np.array([ordered_total(row) for row in full])
 
     def sweep(self, sim, kernel, args_before, args_after, arrays, flags, step):
