@@ -81,13 +81,22 @@ def _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half, l
             start = cell_start[cj]
             if cj == ci:
                 start = i + 1
-            for j in range(start, cell_start[cj + 1]):
-                dx = sx - pos[j, 0]
-                dy = sy - pos[j, 1]
-                dz = sz - pos[j, 2]
-                if c < capacity:
+            end = cell_start[cj + 1]
+            if c + end - start <= capacity:  # every candidate fits: no test per store
+                for j in range(start, end):
+                    dx = sx - pos[j, 0]
+                    dy = sy - pos[j, 1]
+                    dz = sz - pos[j, 2]
                     nbr[i, c] = j
-                c += dx * dx + dy * dy + dz * dz < r_list_sq
+                    c += dx * dx + dy * dy + dz * dz < r_list_sq
+            else:
+                for j in range(start, end):
+                    dx = sx - pos[j, 0]
+                    dy = sy - pos[j, 1]
+                    dz = sz - pos[j, 2]
+                    if c < capacity:
+                        nbr[i, c] = j
+                    c += dx * dx + dy * dy + dz * dz < r_list_sq
     else:
         for s in range(stencil.shape[1]):
             cj = stencil[ci, s]
@@ -108,9 +117,11 @@ def _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half, l
 
 @nb.njit(cache=True, parallel=True)
 def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L,
-                    periodic, ncell, r_list_sq, nbr, count):
-    """Fill ``nbr``/``count`` in parallel over rows; return the largest count needed."""
-    for i in nb.prange(pos.shape[0]):
+                    periodic, ncell, r_list_sq, rows, nbr, count):
+    """Fill ``nbr``/``count`` of ``rows`` (the others keep count 0) in parallel over them;
+    return the largest count needed."""
+    for k in nb.prange(rows.shape[0]):
+        i = rows[k]
         count[i] = _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half,
                               lo, L, periodic, ncell, r_list_sq, nbr)
     return count.max() if count.shape[0] else 0
@@ -118,12 +129,22 @@ def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half,
 
 @nb.njit(cache=True)
 def build_half_list_serial(pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L,
-                           periodic, ncell, r_list_sq, nbr, count):
+                           periodic, ncell, r_list_sq, rows, nbr, count):
     """Serial :func:`build_half_list` (small systems, where starting threads costs more)."""
-    for i in range(pos.shape[0]):
+    for k in range(rows.shape[0]):
+        i = rows[k]
         count[i] = _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half,
                               lo, L, periodic, ncell, r_list_sq, nbr)
     return count.max() if count.shape[0] else 0
+
+
+def rows_of_cell_ranges(cell_start, first, last) -> np.ndarray:
+    """The rows of the cells ``first[k] <= c < last[k]`` (ranges in order), in order."""
+    starts = cell_start[np.asarray(first, np.int64)]
+    counts = cell_start[np.asarray(last, np.int64)] - starts
+    total = int(counts.sum())
+    offsets = np.cumsum(counts) - counts
+    return (np.repeat(starts - offsets, counts) + np.arange(total)).astype(np.int64)
 
 
 #: below this many particles the list is built serially
@@ -268,8 +289,13 @@ class NeighborList:
             return True
         return max_displacement_sq(state.positions, self.reference) > (0.5 * self.skin) ** 2
 
-    def build(self, state, box, step=None):
-        """Wrap, sort and rebuild; permutes ``state`` in place. Returns the permutation."""
+    def build(self, state, box, step=None, cells=None):
+        """Wrap, sort and rebuild; permutes ``state`` in place. Returns the permutation.
+
+        ``cells``: ``(first, last)`` arrays of cell ranges ``first[k] <= c < last[k]``
+        whose rows get partner lists (a distributed run: the cells of the rank's own tasks;
+        its ghost rows are partners only and keep a count of 0); default every row.
+        """
         lost, first = wrap_positions(state.positions, state.image, box.lo_array, box.L,
                                      box.periodic_array)
         if lost:
@@ -285,6 +311,8 @@ class NeighborList:
         self.schedule = (cell_start, self._grid[6], self._grid[7])
         self.colourable = self._grid[8]
         n = state.n
+        rows = (np.arange(n, dtype=np.int64) if cells is None
+                else rows_of_cell_ranges(cell_start, *cells))
         if self.capacity == 0:
             density = n / box.volume
             self.capacity = max(8, int(1.5 * density * 2.0 * np.pi / 3.0 * self.r_list ** 3) + 8)
@@ -292,10 +320,12 @@ class NeighborList:
             if self.nbr.shape != (n, self.capacity):
                 self.nbr = np.zeros((n, self.capacity), np.int32)
                 self.count = np.zeros(n, np.int32)
+            elif cells is not None:
+                self.count[:] = 0
             build = build_half_list if n >= PARALLEL_BUILD_MIN else build_half_list_serial
             largest = build(state.positions, sorted_cell, cell_start, stencil, shift, offsets,
                             half, box.lo_array, box.L, box.periodic_array, ncell,
-                            self.r_list ** 2, self.nbr, self.count)
+                            self.r_list ** 2, rows, self.nbr, self.count)
             if largest <= self.capacity:
                 if largest < 0.6 * self.capacity:  # shrink after a dense start
                     self.capacity = int(largest * 1.3) + 4
@@ -308,7 +338,7 @@ class NeighborList:
         self.builds += 1
         return perm
 
-    def restore(self, state, box, reference, capacity: int = 0):
+    def restore(self, state, box, reference, capacity: int = 0, cells=None):
         """Rebuild the list as it was when ``reference`` was taken; ``state`` keeps its rows.
 
         For continuing from a checkpoint: ``reference`` are the positions of the last build
@@ -317,7 +347,7 @@ class NeighborList:
         order already), then the current positions and images are put back; rows are not
         permuted and positions not wrapped, so the list (and the pair order within it) is
         the one the uninterrupted run had. Raises :class:`InputError` if ``reference`` is
-        not in the order a build leaves.
+        not in the order a build leaves. ``cells``: as in :meth:`build`.
         """
         ref = np.ascontiguousarray(reference, dtype=np.float64)
         if ref.shape != state.positions.shape:
@@ -326,7 +356,7 @@ class NeighborList:
         positions, image, builds = state.positions, state.image, self.builds
         state.positions, state.image = ref.copy(), image.copy()
         self.capacity = max(int(capacity), self.capacity)
-        perm = self.build(state, box)
+        perm = self.build(state, box, cells=cells)
         if not np.array_equal(perm, np.arange(state.n)):
             state.permute(np.argsort(perm))  # put the rows back before refusing
         state.positions, state.image, self.builds = positions, image, builds

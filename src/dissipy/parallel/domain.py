@@ -41,7 +41,7 @@ from ..forces.dpde_pair import CNT_FIRST_TAG
 from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
                              pair_forces_parallel, reduce_task_parts)
 from ..neighbor.cells import cell_of_rows, x_segment_bounds
-from ..neighbor.verlet import NeighborList
+from ..neighbor.verlet import NeighborList, rows_of_cell_ranges
 from ..state.geometry import wrap_positions
 from ..state.ordered_sums import ordered_total
 from ..state.state import State
@@ -72,14 +72,8 @@ def join_fields(parts: list) -> dict:
 
 def _rows_of_cells(cell_start, cells) -> np.ndarray:
     """The rows of ``cells`` (sorted cell indices), in order."""
-    starts = cell_start[cells]
-    counts = cell_start[np.asarray(cells) + 1] - starts
-    total = int(counts.sum())
-    if total == 0:
-        return np.zeros(0, np.int64)
-    # row k of cell m: starts[m] + (k - offset of cell m)
-    offsets = np.cumsum(counts) - counts
-    return (np.repeat(starts - offsets, counts) + np.arange(total)).astype(np.int64)
+    cells = np.asarray(cells, np.int64)
+    return rows_of_cell_ranges(cell_start, cells, cells + 1)
 
 
 class _WholeList:
@@ -255,6 +249,9 @@ class Domain:
             self.send_cells.append(sends)
             self.recv_cells.append(recvs)
         self.n_global = sim.state.n
+        # the cell ranges of the blocks this rank owns: the rows whose lists its tasks use
+        mine = np.flatnonzero(d.owner == self.rank)
+        self.own_cells = (d.block_cells[mine], d.block_cells[mine + 1])
 
     # ------------------------------------------------------------------------ rebuilds
     def needs_rebuild(self, sim) -> bool:
@@ -286,13 +283,16 @@ class Domain:
         held = self.decomp.held
         if initial:
             local = take_rows(s, np.flatnonzero(held[self.rank, block]))
-        else:
+        else:  # the rows another rank holds go to it; those this rank still holds stay
             rows = np.flatnonzero(self.owned)
             mine = block[rows]
-            sends = [take_rows(s, rows[held[q, mine]]) for q in range(self.size)]
-            local = join_fields(self.comm.alltoall(sends))
+            sends = [None if q == self.rank else take_rows(s, rows[held[q, mine]])
+                     for q in range(self.size)]
+            parts = self.comm.alltoall(sends)
+            parts[self.rank] = take_rows(s, rows[held[self.rank, mine]])
+            local = join_fields(parts)
         sim.state = state_from_fields(local, s.type_names)
-        sim.nlist.build(sim.state, box, sim.step)
+        sim.nlist.build(sim.state, box, sim.step, cells=self.own_cells)
         self._after_build(sim)
 
     def restore(self, sim, state, reference, capacity: int) -> None:
@@ -303,7 +303,7 @@ class Domain:
         block = self.decomp.block_of_cell(cell_of_rows(ref, box.lo_array, box.L, self.ncell))
         rows = np.flatnonzero(self.decomp.held[self.rank, block])
         sim.state = state_from_fields(take_rows(state, rows), state.type_names)
-        sim.nlist.restore(sim.state, box, ref[rows], capacity)
+        sim.nlist.restore(sim.state, box, ref[rows], capacity, cells=self.own_cells)
         self._after_build(sim)
 
     def _after_build(self, sim) -> None:
