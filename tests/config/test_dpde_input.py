@@ -223,8 +223,41 @@ def test_tabulated_law_from_arrays_and_from_a_file(tmp_path):
     np.testing.assert_allclose(law_r.temperature_range, (50 * k_b, 400 * k_b), rtol=1e-14)
 
 
+def test_non_ideal_laws_are_tabulated_unless_asked_otherwise():
+    """``evaluation``: "auto" (default) and "table" give a GriddedLaw of the exact law,
+    "exact" the law itself; "auto" keeps a law that has no table in ln eps (eps_0 <= 0)."""
+    be = 'system.state_law.A={law = "bose_einstein", mode_energies = [1.0, 3.0], ' \
+         'rotational_dof = 2.0'
+    laws = {}
+    for evaluation in ("auto", "table", "exact"):
+        cfg = load_text(DPDE, overrides=[be + f', evaluation = "{evaluation}", '
+                                          'table_accuracy = 1e-8}'])
+        laws[evaluation] = build_simulation(cfg).integrator.laws.laws["A"]
+    assert isinstance(laws["auto"], dp.statelaws.GriddedLaw)
+    assert laws["table"].to_dict() == laws["auto"].to_dict()
+    assert laws["auto"].to_dict()["table_accuracy"] == 1e-8
+    assert isinstance(laws["exact"], BoseEinsteinLaw)
+    eps = np.array([0.5, 2.0, 7.0])
+    np.testing.assert_allclose(laws["auto"].temperature(eps), laws["exact"].temperature(eps),
+                               rtol=1e-8)
+    from_zero = ('system.state_law.A={law = "tabulated", temperature = [0.5, 1.0, 4.0], '
+                 'energy = [0.0, 10.0, 40.0]}')
+    law = build_simulation(load_text(DPDE, overrides=[from_zero])).integrator.laws.laws["A"]
+    assert type(law).__name__ == "TabulatedLaw"
+
+
 # ------------------------------------------------------------------------------- bad input
 BAD = [
+    ("table accuracy too fine", ["system.state_law.A={law = 'bose_einstein', "
+                                 "mode_energies = [1.0], table_accuracy = 1e-14}"],
+     "system.state_law.A.table_accuracy", "1e-11"),
+    ("unknown evaluation", ["system.state_law.A={law = 'bose_einstein', "
+                            "mode_energies = [1.0], evaluation = 'fast'}"],
+     "system.state_law.A.evaluation", "should be 'auto', 'table' or 'exact'"),
+    ("table of a law from eps = 0",
+     ['system.state_law.A={law = "tabulated", temperature = [0.5, 1.0, 4.0], '
+      'energy = [0.0, 10.0, 40.0], evaluation = "table"}'],
+     "system.state_law.A", "not a bounded range of positive values"),
     # (what, overrides, key, text in the message)
     ("missing state law for a type", ['system.types=["A", "B"]'], "system.state_law.B",
      "missing: DPDE needs a state law for every particle type"),

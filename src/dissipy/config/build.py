@@ -36,7 +36,7 @@ from ..simulation import Simulation
 from ..state.box import Box
 from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
                               set_internal_temperature)
-from ..statelaws import BoseEinsteinLaw, IdealLaw, StateLaws, TabulatedLaw
+from ..statelaws import BoseEinsteinLaw, GriddedLaw, IdealLaw, StateLaws, TabulatedLaw
 from .checks import DEFAULT_SMOOTHING_RATIO, expand_types, sdpd_frozen_types, sdpd_types
 from .errors import ConfigError, Problem
 from .memory import check_memory
@@ -306,9 +306,24 @@ def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=
 
 # ----------------------------------------------------------------------------------- DPDE
 def _build_law(spec, units: UnitSystem):
-    """One :class:`~dissipy.statelaws.StateLaw` of a ``[system.state_law.<type>]`` table."""
+    """One :class:`~dissipy.statelaws.StateLaw` of a ``[system.state_law.<type>]`` table:
+    the exact law, tabulated (:class:`~dissipy.statelaws.GriddedLaw`) unless
+    ``evaluation = "exact"`` (or ``"auto"`` and the law cannot be tabulated)."""
     if isinstance(spec, IdealLawInput):
         return IdealLaw(spec.heat_capacity)
+    law = _exact_law(spec, units)
+    if spec.evaluation == "exact":
+        return law
+    try:
+        return GriddedLaw(law, spec.table_accuracy)
+    except InputError:
+        if spec.evaluation == "table":
+            raise
+        return law  # "auto": a law without a table is evaluated exactly
+
+
+def _exact_law(spec, units: UnitSystem):
+    """The tabulated or Bose-Einstein law of ``spec`` as given (no table in ln eps)."""
     if isinstance(spec, TabulatedLawInput):
         if spec.file is None:
             return TabulatedLaw(convert(spec.temperature, "temperature[]", units),

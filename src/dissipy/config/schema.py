@@ -109,6 +109,12 @@ class FileFill(Strict):
 Fill = Annotated[Union[RandomFill, LatticeFill, FileFill], Field(discriminator="method")]
 
 
+#: how a non-ideal state law is evaluated (:class:`dissipy.statelaws.GriddedLaw`)
+LawEvaluation = Literal["auto", "table", "exact"]
+#: the accuracy of its table (relative error of T, and of s against max(1, |s|))
+TableAccuracy = Annotated[float, Field(ge=1e-11, le=1e-3)]
+
+
 class IdealLawInput(Strict):
     """``T = eps / C_v`` (:class:`dissipy.statelaws.IdealLaw`)."""
 
@@ -127,6 +133,10 @@ class TabulatedLawInput(Strict):
     energy: Annotated[list[Real], Field(min_length=2)] | None = None          # [energy]
     heat_capacity: list[PosReal] | None = None   # C_v at the nodes [k_B]; default PCHIP slopes
     file: str | None = None              # columns T [temperature], eps [energy] (, C_v [k_B])
+    # "table": s(eps), T(eps) tabulated in ln eps at set-up (fast); "exact": solve the
+    # spline at every call; "auto": the table unless the law cannot have one (eps_0 <= 0)
+    evaluation: LawEvaluation = "auto"
+    table_accuracy: TableAccuracy = 1e-10  # largest relative error of T of the table
 
 
 class BoseEinsteinLawInput(Strict):
@@ -141,6 +151,10 @@ class BoseEinsteinLawInput(Strict):
     rotational_dof: NonNegReal = 0.0     # classical rotational degrees of freedom (C_v += r/2)
     # (T_min, T_max) [temperature]; default (1e-3 min E_k, 1e3 max E_k)
     temperature_range: Annotated[list[PosReal], Field(min_length=2, max_length=2)] | None = None
+    # "table": s(eps), T(eps) tabulated in ln eps at set-up (about the ideal law's cost);
+    # "exact": Newton's method on the closed form at every call; "auto": the table
+    evaluation: LawEvaluation = "auto"
+    table_accuracy: TableAccuracy = 1e-10  # largest relative error of T of the table
 
 
 StateLawInput = Annotated[Union[IdealLawInput, TabulatedLawInput, BoseEinsteinLawInput],

@@ -40,6 +40,11 @@ class StateLaw:
         """``C_v(T) = d eps / dT`` [k_B]."""
         raise NotImplementedError
 
+    def log_energy_range(self):
+        """``(ln eps_min, ln eps_max)``: the energies the law is defined at (a table of it,
+        :class:`~dissipy.statelaws.gridded.GriddedLaw`, spans them)."""
+        raise NotImplementedError
+
     def pack(self):
         """``(row, table)``: ``row`` of ``NLAW`` floats, ``table`` (npts, NTABLE_COLUMNS)."""
         raise NotImplementedError

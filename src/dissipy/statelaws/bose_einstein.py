@@ -145,13 +145,23 @@ def bose_einstein_temperature(row, table, eps):
     return math.exp(y)
 
 
+@nb.njit(cache=True, inline="always")
+def _log1mexp(x):
+    """``ln(1 - e^{-x})`` for ``x > 0``, to full relative precision (Maechler 2012: the
+    ``expm1`` form for ``x <= ln 2``, the ``log1p`` form above, where ``1 - e^{-x}`` rounds
+    to 1 and the plain form returns 0 instead of ``-e^{-x}``)."""
+    if x <= 0.6931471805599453:
+        return math.log(-math.expm1(-x))
+    return math.log1p(-math.exp(-x))
+
+
 @nb.njit(cache=True)
 def _entropy_at(row, table, t):
     nm = int(row[1])
     s = 0.0
     for k in range(nm):
         x = table[k, 2] / t
-        s += table[k, 3] * (x / math.expm1(x) - math.log(-math.expm1(-x)))
+        s += table[k, 3] * (x / math.expm1(x) - _log1mexp(x))
     if row[2] > 0.0:
         s += 0.5 * row[2] * math.log(t)
     return s
@@ -353,7 +363,9 @@ class BoseEinsteinLaw(StateLaw):
         t = self._check_t("entropy_at_temperature", temperature)
         x = self._x(t)
         with np.errstate(over="ignore"):
-            s = (self._degeneracy * (x / np.expm1(x) - np.log(-np.expm1(-x)))).sum(axis=1)
+            log1mexp = np.where(x <= np.log(2.0), np.log(-np.expm1(-np.minimum(x, 1.0))),
+                                np.log1p(-np.exp(-x)))
+            s = (self._degeneracy * (x / np.expm1(x) - log1mexp)).sum(axis=1)
         if self.rotational_dof > 0.0:
             s = s + 0.5 * self.rotational_dof * np.log(t.reshape(-1))
         return s.reshape(t.shape)
@@ -393,6 +405,10 @@ class BoseEinsteinLaw(StateLaw):
         """``s(eps) = s(T(eps))`` [k_B]."""
         self._check_eps("entropy", eps)
         return self.entropy_at_temperature(self.temperature(eps))
+
+    def log_energy_range(self):
+        """``(ln eps(T_min), ln eps(T_max))``."""
+        return float(self._log_e_nodes[0]), float(self._log_e_nodes[-1])
 
     @property
     def classical_heat_capacity(self):

@@ -5,7 +5,8 @@ Every function takes ``(kind, row, table, eps)`` for one particle (``row``: the 
 ``eps`` lies outside the law's domain; callers turn NaN into a flag, never an exception.
 
 Kinds: ``IDEAL = 0`` (:mod:`.ideal`), ``TABULATED = 1`` (:mod:`.tabulated`),
-``BOSE_EINSTEIN = 2`` (:mod:`.bose_einstein`); each module documents its row and table.
+``BOSE_EINSTEIN = 2`` (:mod:`.bose_einstein`), ``GRIDDED = 3`` (:mod:`.gridded`: one of the
+others tabulated in ``ln eps`` at set-up); each module documents its row and table.
 """
 
 import math
@@ -17,6 +18,7 @@ from .bose_einstein import (
     bose_einstein_entropy,
     bose_einstein_temperature,
 )
+from .gridded import GRIDDED, gridded_entropy, gridded_inverse_temperature
 from .ideal import IDEAL
 from .tabulated import TABULATED, tabulated_entropy, tabulated_temperature
 
@@ -28,6 +30,8 @@ def inverse_temperature(kind, row, table, eps):
         if eps > 0.0:
             return row[0] / eps
         return math.nan
+    if kind == GRIDDED:
+        return gridded_inverse_temperature(row, table, eps)
     if kind == TABULATED:
         return 1.0 / tabulated_temperature(row, table, eps)
     if kind == BOSE_EINSTEIN:
@@ -42,6 +46,8 @@ def entropy(kind, row, table, eps):
         if eps > 0.0:
             return row[0] * math.log(eps)
         return math.nan
+    if kind == GRIDDED:
+        return gridded_entropy(row, table, eps)
     if kind == TABULATED:
         return tabulated_entropy(row, table, eps)
     if kind == BOSE_EINSTEIN:
@@ -52,6 +58,8 @@ def entropy(kind, row, table, eps):
 @nb.njit(cache=True, inline="always")
 def temperature(kind, row, table, eps):
     """``T(eps)`` [energy]."""
+    if kind == GRIDDED:
+        return 1.0 / gridded_inverse_temperature(row, table, eps)
     if kind == TABULATED:
         return tabulated_temperature(row, table, eps)
     if kind == BOSE_EINSTEIN:

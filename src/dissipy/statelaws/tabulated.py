@@ -351,6 +351,12 @@ class TabulatedLaw(StateLaw):
         """``(eps_0, eps_{n-1})``."""
         return float(self._e[0]), float(self._e[-1])
 
+    def log_energy_range(self):
+        """``(ln eps_0, ln eps_{n-1})`` (``-inf`` for ``eps_0 <= 0``: not tabulable in
+        ``ln eps``)."""
+        lo, hi = self.energy_range
+        return (math.log(lo) if lo > 0.0 else -math.inf), (math.log(hi) if hi > 0.0 else -math.inf)
+
     def _check(self, method, symbol, x, lo, hi):
         x = np.asarray(x, dtype=float)
         bad = ~((x >= lo) & (x <= hi))
