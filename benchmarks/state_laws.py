@@ -7,8 +7,8 @@ A. The standard DPDE fluid of ``run.py`` (density 3, soft a = 25, sigma = 3, kap
    the Metropolized and the Shardlow-like sweep and three internal laws of one particle:
 
    * ``ideal``: ``IdealLaw(10)`` (C_v = 10 k_B), the law LAMMPS's ``fix eos/cv`` has;
-   * ``be_exact``: ``BoseEinsteinLaw`` of 12 modes ``E_k = 0.25, 0.5, ..., 3`` and 4
-     rotations (C_v ~ 10.4 k_B at T = 1), solved by Newton's method at every call;
+   * ``be_exact``: ``BoseEinsteinLaw`` of 12 modes ``E_k = 0.25, 0.5, ..., 3`` and 8
+     rotations (eps ~ 9.3, C_v ~ 14.5 k_B at T = 1), solved by Newton's method at every call;
    * ``be_table``: the same law as ``GriddedLaw(law, 1e-10)`` (what an input file gets by
      default).
 
@@ -47,7 +47,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 NM = ROOT / "examples" / "nitromethane_detonation.toml"
 BE_MODES = [0.25 * k for k in range(1, 13)]
-BE_ROTATIONS = 4.0
+BE_ROTATIONS = 8.0
 
 
 def _dissipy():

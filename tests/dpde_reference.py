@@ -399,12 +399,13 @@ def reference_dpde_forces(snap, box, th, laws, dt, step, soft_a=None, seed=SEED)
 # ----------------------------------------------------------------------- isolated pairs
 def isolated_pairs(scheme, dt, n_pairs, n_steps, c_v=10.0, eps0=10.0, sigma=3.0,
                    sigma_perp=0.0, kappa=0.0, r=0.25, masses=(1.0, 3.0), seed=3,
-                   observe_every=1, init=None):
+                   observe_every=1, init=None, law=None):
     """Run ``dpde_sweep`` alone (positions frozen) on ``n_pairs`` disjoint pairs.
 
     Pair ``k`` is rows ``2k`` (mass ``masses[0]``) and ``2k+1`` at distance ``r`` along a
     random direction, starting at rest relative to each other (``v = 0``) with
-    ``eps = eps0`` for both (ideal law ``C_v = c_v``); only these pairs are listed. With
+    ``eps = eps0`` for both (ideal law ``C_v = c_v``, or the state law ``law``); only these
+    pairs are listed. With
     ``init(e, mu, rng) -> (v_rel (n_pairs, 3), eps_1, eps_2)`` the pairs start from the
     relative velocities and energies it returns instead (zero pair momentum).
     Returns ``dict(v2=mu |v_ij|^2, u2=mu u^2, eps=(steps, 2 n_pairs), counters)``, sampled
@@ -413,7 +414,7 @@ def isolated_pairs(scheme, dt, n_pairs, n_steps, c_v=10.0, eps0=10.0, sigma=3.0,
     th = dp.forces.DPDEThermostat()
     th.params[("A", "A")] = dict(sigma=sigma, sigma_perp=sigma_perp, kappa=kappa, r_cut=1.0)
     de = th.compile(["A"])
-    kind, row, table = StateLaws({"A": IdealLaw(c_v)}).compile(["A"])
+    kind, row, table = StateLaws({"A": law or IdealLaw(c_v)}).compile(["A"])
     rng = np.random.default_rng(seed)
     n = 2 * n_pairs
     e = rng.standard_normal((n_pairs, 3))

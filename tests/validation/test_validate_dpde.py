@@ -139,6 +139,65 @@ def test_metropolis_samples_the_exact_pair_law_at_large_dt(case, start, dt, reco
     assert np.all(out["eps"] > 0)
 
 
+def _numerical_law(log_density, n=20001, moment=lambda x: x):
+    """CDF on [0, 1] of the density ``exp(log_density(x))`` (trapezoidal quadrature; the
+    density must be bounded) and the mean of ``moment(x)``."""
+    x = np.linspace(0.0, 1.0, n)
+    with np.errstate(divide="ignore"):
+        logp = log_density(x)
+    p = np.exp(logp - np.max(logp[np.isfinite(logp)]))
+    p[~np.isfinite(p)] = 0.0
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(x))])
+    cdf /= cdf[-1]
+    mean = np.trapezoid(moment(x) * p, x) / np.trapezoid(p, x)
+    return (lambda q: np.interp(q, x, cdf)), mean
+
+
+@pytest.mark.parametrize("case", ["conduction", "parallel"])
+def test_metropolis_with_a_tabulated_bose_einstein_law_samples_its_invariant_law(
+        case, record_property):
+    """A Bose-Einstein law (3 modes, 1 rotation: far from the ideal gamma law) tabulated in
+    ln eps (GriddedLaw). Isolated pairs, both energies starting at a: with conduction alone
+    eps_1 + eps_2 = 2a and x = eps_1 / (2a) has density ~ exp(s(2a x) + s(2a (1 - x)));
+    with the mechanics along e alone eps_1 = eps_2 = a (1 - t), t = mu u^2 / (4a), and t has
+    density ~ t^(-1/2) exp(2 s(a (1 - t))), i.e. w = sqrt(t) has density ~ exp(2 s(a (1 -
+    w^2))) (bounded: integrated in w). Here s is the EXACT closed-form entropy
+    (BoseEinsteinLaw.entropy_at_temperature at the exact law's T), integrated numerically:
+    the table's accuracy (1e-10) is far below what 10 000 pairs can resolve."""
+    exact = dp.statelaws.BoseEinsteinLaw([0.5, 1.0, 2.0], rotational_dof=1.0)
+    law = dp.statelaws.GriddedLaw(exact)
+    kw = dict(sigma=0.0, kappa=1.0) if case == "conduction" else dict(sigma=3.0)
+    out = isolated_pairs(DPDE_METROPOLIS, 0.5, n_pairs=10000, n_steps=150, eps0=A_PAIR,
+                         seed=23, law=law, **kw)
+
+    def s(e):
+        e = np.asarray(e, dtype=float)
+        res = np.full(e.shape, -np.inf)   # outside the law's domain: no density
+        lo, hi = (math.exp(y) for y in exact.log_energy_range())
+        ok = (e >= lo) & (e <= hi)
+        res[ok] = exact.entropy(e[ok])
+        return res
+
+    if case == "conduction":
+        x = out["eps"][50:, 0::2] / (2 * A_PAIR)
+        cdf, mean_exact = _numerical_law(lambda q: s(2 * A_PAIR * q) + s(2 * A_PAIR * (1 - q)))
+    else:
+        x = out["u2"][50:] / (4 * A_PAIR)
+        cdf_w, mean_exact = _numerical_law(lambda w: 2 * s(A_PAIR * (1 - w * w)),
+                                           moment=lambda w: w * w)
+
+        def cdf(q):
+            return cdf_w(np.sqrt(q))
+    per_pair = x.mean(axis=0)
+    mean, se = per_pair.mean(), per_pair.std(ddof=1) / np.sqrt(per_pair.size)
+    ks = stats.kstest(x[-1], cdf)
+    report(record_property, f"be_table_{case}_mean_vs_exact_se_KS_p",
+           (round(mean, 5), round(mean_exact, 5), round(se, 5), round(ks.pvalue, 4)))
+    assert abs(mean - mean_exact) < N_SE * se
+    assert ks.pvalue > 1e-3
+    assert np.all(out["eps"] > 0)
+
+
 def test_shardlow_pair_law_is_biased_at_large_dt(record_property):
     # C = 10, a = 10 (no move comes near eps = 0): exact <mu u^2> = 2a/(2C + 3/2); the
     # unmetropolized S1 step at frozen friction drifts away from it as dt grows

@@ -54,7 +54,7 @@ import math
 
 import numba as nb
 
-from ..statelaws.dispatch import entropy, inverse_temperature
+from ..statelaws.dispatch import entropy, entropy_and_inverse_temperature, inverse_temperature
 from .fd_pair import shardlow_s1_impulse
 
 #: counters of the DPDE kernels (an ``int64`` array of ``NCOUNTERS``, accumulated)
@@ -242,11 +242,11 @@ def metropolis_mech_pair(v, e, coef, state_i, state_j, law_i, law_j, noise, unif
         return px, py, pz, -delta, False, True, nan, nan
     e_i = eps_i - delta
     e_j = eps_j - delta
-    c_i = inverse_temperature(kind_i, row_i, table_i, e_i)
-    c_j = inverse_temperature(kind_j, row_j, table_j, e_j)
+    s_i, c_i = entropy_and_inverse_temperature(kind_i, row_i, table_i, e_i)
+    s_j, c_j = entropy_and_inverse_temperature(kind_j, row_j, table_j, e_j)
     if not (valid_inverse_temperature(c_i) and valid_inverse_temperature(c_j)):
         return px, py, pz, -delta, False, True, nan, nan
-    log_a = (entropy(kind_i, row_i, table_i, e_i) + entropy(kind_j, row_j, table_j, e_j)
+    log_a = (s_i + s_j
              - entropy(kind_i, row_i, table_i, eps_i) - entropy(kind_j, row_j, table_j, eps_j))
     if par:
         a_r, var_r = _frozen_ou(sigma, c_i, c_j, k, mu_inv)
@@ -303,12 +303,12 @@ def metropolis_conduction_pair(coef, state_i, state_j, law_i, law_j, zeta, unifo
     nan = math.nan
     if not (e_i > 0.0 and e_j > 0.0):
         return delta, False, True, nan, nan
-    c_i = inverse_temperature(kind_i, row_i, table_i, e_i)
-    c_j = inverse_temperature(kind_j, row_j, table_j, e_j)
+    s_i, c_i = entropy_and_inverse_temperature(kind_i, row_i, table_i, e_i)
+    s_j, c_j = entropy_and_inverse_temperature(kind_j, row_j, table_j, e_j)
     if not (valid_inverse_temperature(c_i) and valid_inverse_temperature(c_j)):
         return delta, False, True, nan, nan
     zr = (-delta - d * (c_i - c_j)) / s
-    log_a = (entropy(kind_i, row_i, table_i, e_i) + entropy(kind_j, row_j, table_j, e_j)
+    log_a = (s_i + s_j
              - entropy(kind_i, row_i, table_i, eps_i) - entropy(kind_j, row_j, table_j, eps_j)
              + 0.5 * (zeta * zeta - zr * zr))
     return delta, _accept(log_a, uniform), False, c_i, c_j

@@ -18,7 +18,8 @@ from .bose_einstein import (
     bose_einstein_entropy,
     bose_einstein_temperature,
 )
-from .gridded import GRIDDED, gridded_entropy, gridded_inverse_temperature
+from .gridded import (GRIDDED, gridded_entropy, gridded_entropy_and_inverse_temperature,
+                      gridded_inverse_temperature)
 from .ideal import IDEAL
 from .tabulated import TABULATED, tabulated_entropy, tabulated_temperature
 
@@ -65,3 +66,12 @@ def temperature(kind, row, table, eps):
     if kind == BOSE_EINSTEIN:
         return bose_einstein_temperature(row, table, eps)
     return 1.0 / inverse_temperature(kind, row, table, eps)
+
+
+@nb.njit(cache=True, inline="always")
+def entropy_and_inverse_temperature(kind, row, table, eps):
+    """``(s(eps), 1/T(eps))``, the bits of :func:`entropy` and :func:`inverse_temperature`
+    (a tabulated law locates ``eps`` once for both)."""
+    if kind == GRIDDED:
+        return gridded_entropy_and_inverse_temperature(row, table, eps)
+    return entropy(kind, row, table, eps), inverse_temperature(kind, row, table, eps)

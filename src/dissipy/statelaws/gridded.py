@@ -118,6 +118,18 @@ def gridded_inverse_temperature(row, table, eps):
     return ds_dt * row[2] / eps
 
 
+@nb.njit(cache=True)
+def gridded_entropy_and_inverse_temperature(row, table, eps):
+    """``(s(eps), 1 / T(eps))`` with one logarithm (the same bits as the two functions)."""
+    i, t = _locate(row, eps)
+    if i < 0:
+        return math.nan, math.nan
+    p0, m0, a0, c3, c4, c5 = _coefficients(table, i)
+    s = p0 + t * (m0 + t * (0.5 * a0 + t * (c3 + t * (c4 + t * c5))))
+    ds_dt = m0 + t * (a0 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
+    return s, ds_dt * row[2] / eps
+
+
 # ---------------------------------------------------------------------------- NumPy maths
 def _numpy_coefficients(table, i):
     p0, m0, a0 = table[i, 0], table[i, 1], table[i, 2]
