@@ -108,7 +108,7 @@ def timed(sim, steps, warmup=5):
 def cold(variant, equil):
     """Seconds from a fresh process to the end of its first steps, empty numba cache."""
     code = (f"import sys, time; t = time.perf_counter(); sys.path.insert(0, {str(HERE)!r}); "
-            f"import state_laws as b; b._dissipy(); sim = b.nitromethane({variant!r}, 0); "
+            f"import state_laws as b; b._dissipy(); sim = b.nitromethane({variant!r}, {equil}); "
             "sim.run(2); print('COLD', time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")

@@ -130,9 +130,10 @@ def test_metropolis_pair_matches_the_literal_formulas(case):
     unif = rng.uniform()
     log_u = math.log(unif)
     got = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, 0.0, chi, dt),
-                                 (eps1, 2.0 / eps1),
-                                 (eps2, 5.0 / eps2), LAW1, LAW2, (g, 0.0, 0.0, 0.0), unif)
-    px, py, pz, de, accepted, negative, c_i, c_j = got
+                                 (eps1, 2.0 / eps1, 2.0 * math.log(eps1)),
+                                 (eps2, 5.0 / eps2, 5.0 * math.log(eps2)), LAW1, LAW2,
+                                 (g, 0.0, 0.0, 0.0), unif)
+    px, py, pz, de, accepted, negative, c_i, c_j, s_i, s_j = got
     u1, de_ref, acc_ref, neg_ref = literal_metropolis(u, 1 / mu_inv, sigma, chi, dt, eps1,
                                                       eps2, 2.0, 5.0, g, log_u)
     np.testing.assert_allclose([px, py, pz], (u1 - u) / mu_inv * e, rtol=1e-12, atol=1e-14)
@@ -140,6 +141,8 @@ def test_metropolis_pair_matches_the_literal_formulas(case):
     assert (accepted, negative) == (acc_ref, neg_ref)
     if not negative:
         assert (c_i, c_j) == pytest.approx((2.0 / (eps1 + de), 5.0 / (eps2 + de)), rel=1e-13)
+        assert (s_i, s_j) == pytest.approx((2.0 * math.log(eps1 + de),
+                                            5.0 * math.log(eps2 + de)), rel=1e-12, abs=1e-13)
 
 
 def test_metropolis_pair_with_perpendicular_part_counts_two_dimensions():
@@ -153,8 +156,9 @@ def test_metropolis_pair_with_perpendicular_part_counts_two_dimensions():
     eps1, eps2 = 1.7, 2.4
     b1, b2 = 2.0 / eps1, 5.0 / eps2
     g = 0.4
-    res = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, sperp, chi, dt), (eps1, b1),
-                                 (eps2, b2),
+    s1, s2 = 2 * math.log(eps1), 5 * math.log(eps2)
+    res = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, sperp, chi, dt),
+                                 (eps1, b1, s1), (eps2, b2, s2),
                                  LAW1, LAW2, (g, *x),
                                  math.exp(-50.0))  # log U = -50: accepted unless invalid
     px, py, pz, de, accepted, negative = res[:6]
@@ -184,8 +188,9 @@ def test_metropolis_pair_with_perpendicular_part_counts_two_dimensions():
     # recompute the kernel's log A through the acceptance threshold: accepted iff log U < log A
     assert log_a < 0
     for shift, want in ((-1e-9, True), (1e-9, False)):
-        r = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, sperp, chi, dt), (eps1, b1),
-                                   (eps2, b2), LAW1, LAW2, (g, *x), math.exp(log_a + shift))
+        r = P.metropolis_mech_pair(tuple(v), tuple(e), (mu_inv, sigma, sperp, chi, dt),
+                                   (eps1, b1, s1), (eps2, b2, s2), LAW1, LAW2, (g, *x),
+                                   math.exp(log_a + shift))
         assert r[4] is want
     assert accepted and not negative
 
@@ -194,8 +199,8 @@ def test_metropolis_pair_with_perpendicular_part_only():
     # sigma = 0: u is left alone and out of the ratio (no 0/0); small dt: accepted
     e = np.array([1.0, 0.0, 0.0])
     v = np.array([0.5, 0.2, -0.1])
-    r = P.metropolis_mech_pair(tuple(v), tuple(e), (1.0, 0.0, 2.0, 0.5, 1e-4), (1.0, 2.0),
-                               (1.5, 5 / 1.5),
+    r = P.metropolis_mech_pair(tuple(v), tuple(e), (1.0, 0.0, 2.0, 0.5, 1e-4), (1.0, 2.0, 0.0),
+                               (1.5, 5 / 1.5, 5 * math.log(1.5)),
                                LAW1, LAW2, (0.3, 0.2, -0.7, 1.1), 0.9)
     assert r[0] == 0.0 and r[1] != 0.0 and r[4] is True and r[5] is False
 
@@ -203,7 +208,8 @@ def test_metropolis_pair_with_perpendicular_part_only():
 def test_metropolis_refuses_moves_that_would_make_eps_negative():
     # a huge noise: Delta > min(eps) -> negative, rejected, whatever the uniform
     res = P.metropolis_mech_pair((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 3.0, 0.0, 1.0, 0.5),
-                                 (0.01, 200.0), (0.02, 100.0), LAW1, LAW2,
+                                 (0.01, 200.0, 2 * math.log(0.01)),
+                                 (0.02, 100.0, 5 * math.log(0.02)), LAW1, LAW2,
                                  (8.0, 0.0, 0.0, 0.0), 1e-300)
     assert res[4] is False and res[5] is True
     assert math.isnan(res[6]) and math.isnan(res[7])
@@ -219,8 +225,8 @@ def test_metropolis_acceptance_tends_to_one_for_small_dt():
             v = rng.standard_normal(3)
             eps1, eps2 = rng.uniform(0.5, 3, 2)
             r = P.metropolis_mech_pair(tuple(v), tuple(e), (1.3, 3.0, 0.0, 0.7, dt),
-                                       (eps1, 2 / eps1),
-                                       (eps2, 5 / eps2), LAW1, LAW2,
+                                       (eps1, 2 / eps1, 2 * math.log(eps1)),
+                                       (eps2, 5 / eps2, 5 * math.log(eps2)), LAW1, LAW2,
                                        (rng.normal(), 0.0, 0.0, 0.0), rng.uniform())
             acc.append(r[4])
         assert np.mean(acc) >= min_mean
@@ -246,7 +252,8 @@ def test_metropolis_conduction_matches_the_literal_formulas(case):
     unif = rng.uniform()
     log_u = math.log(unif)
     got = P.metropolis_conduction_pair((kappa, math.sqrt(2 * kappa), chi, dt),
-                                       (eps1, 2 / eps1), (eps2, 5 / eps2), LAW1, LAW2, zeta,
+                                       (eps1, 2 / eps1, 2 * math.log(eps1)),
+                                       (eps2, 5 / eps2, 5 * math.log(eps2)), LAW1, LAW2, zeta,
                                        unif)
     # ALGORITHMS.md: d eps = kappa chi^2 (s'(e1) - s'(e2)) dt + sqrt(2 kappa dt) chi G
     d = kappa * chi ** 2 * (2 / eps1 - 5 / eps2) * dt + math.sqrt(2 * kappa * dt) * chi * zeta
@@ -260,7 +267,8 @@ def test_metropolis_conduction_matches_the_literal_formulas(case):
     log_a = (2 * math.log(e1) + 5 * math.log(e2) - 2 * math.log(eps1) - 5 * math.log(eps2)
              + 0.5 * zeta ** 2 - 0.5 * g_r ** 2)
     assert got[1:3] == (log_u < log_a, False)
-    assert got[3:] == pytest.approx((2 / e1, 5 / e2), rel=1e-13)
+    assert got[3:5] == pytest.approx((2 / e1, 5 / e2), rel=1e-13)
+    assert got[5:] == pytest.approx((2 * math.log(e1), 5 * math.log(e2)), rel=1e-12, abs=1e-13)
 
 
 # ---------------------------------------------------------------------- SER and forces

@@ -54,7 +54,7 @@ import math
 
 import numba as nb
 
-from ..statelaws.dispatch import entropy, entropy_and_inverse_temperature, inverse_temperature
+from ..statelaws.dispatch import entropy_and_inverse_temperature, inverse_temperature
 from .fd_pair import shardlow_s1_impulse
 
 #: counters of the DPDE kernels (an ``int64`` array of ``NCOUNTERS``, accumulated)
@@ -163,7 +163,8 @@ def metropolis_mech_pair(v, e, coef, state_i, state_j, law_i, law_j, noise, unif
         ``(mu_inv, sigma, sigma_perp, chi, dt)``: ``1/m_i + 1/m_j``, noise amplitudes along
         ``e`` and in the plane, weight ``chi(r)``, time step.
     state_i, state_j : tuple
-        ``(eps, 1/T)`` of each partner.
+        ``(eps, 1/T, s(eps))`` of each partner (the entropy at the current energy: a sweep
+        keeps it per particle instead of evaluating it again for every move).
     law_i, law_j : tuple
         ``(kind, row, table)``: each partner's state law
         (:meth:`dissipy.statelaws.StateLaws.compile`, the entries of its type).
@@ -172,11 +173,11 @@ def metropolis_mech_pair(v, e, coef, state_i, state_j, law_i, law_j, noise, unif
     uniform : float
         The acceptance uniform.
 
-    Returns ``(px, py, pz, deps, accepted, negative, c_i, c_j)``: the proposed impulse on
-    ``i``, the change of each internal energy ``-Delta``, whether the move is accepted,
-    whether it was refused because an internal energy would leave the law's domain
-    (``Delta >= min(eps_i, eps_j)`` or an invalid temperature), and ``1/T`` at the proposed
-    energies (NaN when ``negative``). Requires ``sigma > 0`` or ``sigma_perp > 0``; a zero
+    Returns ``(px, py, pz, deps, accepted, negative, c_i, c_j, s_i', s_j')``: the proposed
+    impulse on ``i``, the change of each internal energy ``-Delta``, whether the move is
+    accepted, whether it was refused because an internal energy would leave the law's domain
+    (``Delta >= min(eps_i, eps_j)`` or an invalid temperature), and ``1/T`` and ``s`` at the
+    proposed energies (NaN when ``negative``). Requires ``sigma > 0`` or ``sigma_perp > 0``; a zero
     amplitude leaves its component unchanged and out of the ratio.
 
     Proposal (exact OU at the current friction), along ``e`` and, when ``sigma_perp > 0``,
@@ -196,8 +197,8 @@ def metropolis_mech_pair(v, e, coef, state_i, state_j, law_i, law_j, noise, unif
     vx, vy, vz = v
     ex, ey, ez = e
     mu_inv, sigma, sigma_perp, chi, dt = coef
-    eps_i, b_i = state_i
-    eps_j, b_j = state_j
+    eps_i, b_i, s_i = state_i
+    eps_j, b_j, s_j = state_j
     kind_i, row_i, table_i = law_i
     kind_j, row_j, table_j = law_j
     g, x1, x2, x3 = noise
@@ -239,15 +240,14 @@ def metropolis_mech_pair(v, e, coef, state_i, state_j, law_i, law_j, noise, unif
     delta = 0.25 * mu * dke2                             # Delta = dKE / 2
     nan = math.nan
     if not (delta < eps_i and delta < eps_j):
-        return px, py, pz, -delta, False, True, nan, nan
+        return px, py, pz, -delta, False, True, nan, nan, nan, nan
     e_i = eps_i - delta
     e_j = eps_j - delta
-    s_i, c_i = entropy_and_inverse_temperature(kind_i, row_i, table_i, e_i)
-    s_j, c_j = entropy_and_inverse_temperature(kind_j, row_j, table_j, e_j)
+    sn_i, c_i = entropy_and_inverse_temperature(kind_i, row_i, table_i, e_i)
+    sn_j, c_j = entropy_and_inverse_temperature(kind_j, row_j, table_j, e_j)
     if not (valid_inverse_temperature(c_i) and valid_inverse_temperature(c_j)):
-        return px, py, pz, -delta, False, True, nan, nan
-    log_a = (s_i + s_j
-             - entropy(kind_i, row_i, table_i, eps_i) - entropy(kind_j, row_j, table_j, eps_j))
+        return px, py, pz, -delta, False, True, nan, nan, nan, nan
+    log_a = sn_i + sn_j - s_i - s_j
     if par:
         a_r, var_r = _frozen_ou(sigma, c_i, c_j, k, mu_inv)
         gr = u - a_r * u1
@@ -258,7 +258,7 @@ def metropolis_mech_pair(v, e, coef, state_i, state_j, law_i, law_j, noise, unif
         ry = wy - ap_r * w1y
         rz = wz - ap_r * w1z
         log_a += 0.5 * (nn - (rx * rx + ry * ry + rz * rz) / varp_r) + math.log(varp_n / varp_r)
-    return px, py, pz, -delta, _accept(log_a, uniform), False, c_i, c_j
+    return px, py, pz, -delta, _accept(log_a, uniform), False, c_i, c_j, sn_i, sn_j
 
 
 @nb.njit(cache=True, inline="always")
@@ -273,11 +273,12 @@ def conduction_pair(kappa, alpha, chi, dt, b_i, b_j, zeta):
 
 @nb.njit(cache=True, inline="always")
 def metropolis_conduction_pair(coef, state_i, state_j, law_i, law_j, zeta, uniform):
-    """Metropolized conduction move (Stoltz 2017): ``(delta, accepted, negative, c_i, c_j)``.
+    """Metropolized conduction move (Stoltz 2017): ``(delta, accepted, negative, c_i, c_j,
+    s_i', s_j')`` (``1/T`` and ``s`` at the proposed energies).
 
-    ``coef = (kappa, alpha, chi, dt)``; ``state_k = (eps_k, 1/T_k)``, ``law_k = (kind, row,
-    table)`` as in :func:`metropolis_mech_pair`; ``zeta`` the conduction noise, ``uniform``
-    the acceptance uniform.
+    ``coef = (kappa, alpha, chi, dt)``; ``state_k = (eps_k, 1/T_k, s_k)``, ``law_k = (kind,
+    row, table)`` as in :func:`metropolis_mech_pair`; ``zeta`` the conduction noise,
+    ``uniform`` the acceptance uniform.
 
     Proposal ``eps_i' = eps_i + delta``, ``eps_j' = eps_j - delta`` with ``delta`` of
     :func:`conduction_pair`; refused (``negative``) if an energy would be ``<= 0`` or
@@ -291,8 +292,8 @@ def metropolis_conduction_pair(coef, state_i, state_j, law_i, law_j, zeta, unifo
     ``kappa > 0``.
     """
     kappa, alpha, chi, dt = coef
-    eps_i, b_i = state_i
-    eps_j, b_j = state_j
+    eps_i, b_i, s_i = state_i
+    eps_j, b_j, s_j = state_j
     kind_i, row_i, table_i = law_i
     kind_j, row_j, table_j = law_j
     d = kappa * chi * chi * dt
@@ -302,16 +303,14 @@ def metropolis_conduction_pair(coef, state_i, state_j, law_i, law_j, zeta, unifo
     e_j = eps_j - delta
     nan = math.nan
     if not (e_i > 0.0 and e_j > 0.0):
-        return delta, False, True, nan, nan
-    s_i, c_i = entropy_and_inverse_temperature(kind_i, row_i, table_i, e_i)
-    s_j, c_j = entropy_and_inverse_temperature(kind_j, row_j, table_j, e_j)
+        return delta, False, True, nan, nan, nan, nan
+    sn_i, c_i = entropy_and_inverse_temperature(kind_i, row_i, table_i, e_i)
+    sn_j, c_j = entropy_and_inverse_temperature(kind_j, row_j, table_j, e_j)
     if not (valid_inverse_temperature(c_i) and valid_inverse_temperature(c_j)):
-        return delta, False, True, nan, nan
+        return delta, False, True, nan, nan, nan, nan
     zr = (-delta - d * (c_i - c_j)) / s
-    log_a = (s_i + s_j
-             - entropy(kind_i, row_i, table_i, eps_i) - entropy(kind_j, row_j, table_j, eps_j)
-             + 0.5 * (zeta * zeta - zr * zr))
-    return delta, _accept(log_a, uniform), False, c_i, c_j
+    log_a = sn_i + sn_j - s_i - s_j + 0.5 * (zeta * zeta - zr * zr)
+    return delta, _accept(log_a, uniform), False, c_i, c_j, sn_i, sn_j
 
 
 @nb.njit(cache=True, inline="always")

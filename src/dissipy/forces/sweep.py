@@ -41,7 +41,7 @@ from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_M
                              STREAM_PETERS, STREAM_PETERS_SECOND_HALF, STREAM_SHARDLOW,
                              STREAM_SHARDLOW_SECOND_HALF)
 from ..statelaws.base import NLAW, NTABLE_COLUMNS
-from ..statelaws.dispatch import inverse_temperature
+from ..statelaws.dispatch import entropy_and_inverse_temperature, inverse_temperature
 from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CNT_FIRST_TAG,
                         CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED,
                         NCOUNTERS, conduction_pair, metropolis_conduction_pair,
@@ -170,12 +170,14 @@ def _sweep_factory(SCHEME, PERP=False):
 
     @nb.njit(error_model="numpy")
     @named_after(scheme=SCHEME, perp=PERP)
-    def _rows(lo, hi, geo, fields, pairs, params, key, dpde):
+    def _rows(lo, hi, geo, fields, pairs, params, key, dpde, cache):
         """Rows ``lo`` to ``hi - 1`` (one task), in order; returns the task's DPDE counters.
 
         The three passes of each row: gather the partners within the cut-off
         (:func:`gather_partners`), draw their noise blocks (:func:`pair_blocks`), then the
         pair updates in list order (the DPDE pair inline, or :func:`_dpd_pair`).
+        ``cache`` (Metropolized DPDE): ``(s(eps_k), 1/T(eps_k))`` of every row at its current
+        energy, kept up to date move by move (the values a new evaluation would give).
         """
         pos, L, periodic = geo
         vel, inv_mass, typeid, tags = fields
@@ -214,8 +216,12 @@ def _sweep_factory(SCHEME, PERP=False):
             viy = vel[i, 1]
             viz = vel[i, 2]
             eps_i = 0.0
+            s_i = bc_i = 0.0
             if SCHEME >= DPDE_SSA:
                 eps_i = eps[i]
+            if SCHEME == DPDE_METROPOLIS:
+                s_i = cache[0, i]
+                bc_i = cache[1, i]
             # pass 1 (positions do not change in a sweep): the listed partners within the
             # cut-off, in list order
             nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
@@ -245,8 +251,16 @@ def _sweep_factory(SCHEME, PERP=False):
                     # conduction (if kappa > 0), then the mechanical move
                     mu_inv = mi + mj
                     eps_j = eps[j]
-                    b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps_i)
-                    b_j = inverse_temperature(law_kind[tj], law_row[tj], law_table[tj], eps_j)
+                    s_j = 0.0
+                    if SCHEME == DPDE_METROPOLIS:
+                        b_i = bc_i
+                        b_j = cache[1, j]
+                        s_j = cache[0, j]
+                    else:
+                        b_i = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti],
+                                                  eps_i)
+                        b_j = inverse_temperature(law_kind[tj], law_row[tj], law_table[tj],
+                                                  eps_j)
                     if not (valid_inverse_temperature(b_i) and valid_inverse_temperature(b_j)):
                         n_invalid += 1
                         if first_tag < 0:
@@ -280,8 +294,8 @@ def _sweep_factory(SCHEME, PERP=False):
                                 if first_tag < 0:
                                     first_tag = tag_i if eps_i + d <= 0.0 else tags[j]
                         else:
-                            d, ok, neg, c_i, c_j = metropolis_conduction_pair(
-                                (kappa, alpha, chi, dt), (eps_i, b_i), (eps_j, b_j),
+                            d, ok, neg, c_i, c_j, sn_i, sn_j = metropolis_conduction_pair(
+                                (kappa, alpha, chi, dt), (eps_i, b_i, s_i), (eps_j, b_j, s_j),
                                 (law_kind[ti], law_row[ti], law_table[ti]),
                                 (law_kind[tj], law_row[tj], law_table[tj]), zeta, u_cond)
                             if ok:
@@ -289,6 +303,8 @@ def _sweep_factory(SCHEME, PERP=False):
                                 eps_j -= d
                                 b_i = c_i
                                 b_j = c_j
+                                s_i = sn_i
+                                s_j = sn_j
                             else:
                                 n_cond_rej += 1
                                 if neg:
@@ -310,16 +326,23 @@ def _sweep_factory(SCHEME, PERP=False):
                                 if first_tag < 0:
                                     first_tag = tag_i if not eps_i + de_ > 0.0 else tags[j]
                         else:
-                            px, py, pz, de_, ok, neg, _, _ = metropolis_mech_pair(
-                                v, e, (mu_inv, sigma, sperp, chi, dt), (eps_i, b_i), (eps_j, b_j),
-                                (law_kind[ti], law_row[ti], law_table[ti]),
-                                (law_kind[tj], law_row[tj], law_table[tj]), (g, x1, x2, x3),
-                                u_mech)
+                            px, py, pz, de_, ok, neg, c_i, c_j, sn_i, sn_j = \
+                                metropolis_mech_pair(
+                                    v, e, (mu_inv, sigma, sperp, chi, dt), (eps_i, b_i, s_i),
+                                    (eps_j, b_j, s_j),
+                                    (law_kind[ti], law_row[ti], law_table[ti]),
+                                    (law_kind[tj], law_row[tj], law_table[tj]),
+                                    (g, x1, x2, x3), u_mech)
                             if not ok:
                                 apply = False
                                 n_mech_rej += 1
                                 if neg:
                                     n_mech_neg += 1
+                            else:
+                                b_i = c_i
+                                b_j = c_j
+                                s_i = sn_i
+                                s_j = sn_j
                         if apply:
                             vix += px * mi
                             viy += py * mi
@@ -330,6 +353,10 @@ def _sweep_factory(SCHEME, PERP=False):
                             eps_i += de_
                             eps_j += de_
                     eps[j] = eps_j
+                    if SCHEME == DPDE_METROPOLIS:
+                        cache[0, j] = s_j
+                        cache[1, j] = b_j
+                        bc_i = b_i
                     continue
                 # ------------------------------------------------------- isothermal DPD pair
                 px, py, pz = _dpd_pair((ti, tj, h), e, v, chi, mi + mj, th, coef, words, key,
@@ -345,6 +372,9 @@ def _sweep_factory(SCHEME, PERP=False):
             vel[i, 2] = viz
             if SCHEME >= DPDE_SSA:
                 eps[i] = eps_i
+            if SCHEME == DPDE_METROPOLIS:
+                cache[0, i] = s_i
+                cache[1, i] = bc_i
             # (a pair at r = 0 gives a NaN impulse)
             check += (vix + viy + viz) + (pos[i, 0] + pos[i, 1] + pos[i, 2])
         n_bad = bad_tag = bad_partner = bad_what = 0
@@ -355,13 +385,13 @@ def _sweep_factory(SCHEME, PERP=False):
                 first_tag, n_bad, bad_tag, bad_partner, bad_what)
 
     @nb.njit(inline="always")
-    def _task(t, ipart, cells, geo, fields, pairs, params, key, dpde):
+    def _task(t, ipart, cells, geo, fields, pairs, params, key, dpde, cache):
         """Run task ``t`` (the range of cells ``task_cells[t]`` of ``cells = (cell_start,
         task_cells)``); store its counters in row ``t`` of ``ipart``. ``pairs = (nbr,
         count)``."""
         cell_start, task_cells = cells
         cnt = _rows(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]], geo, fields,
-                    pairs, params, key, dpde)
+                    pairs, params, key, dpde, cache)
         for k in range(12):
             ipart[t, k] = cnt[k]
 
@@ -377,9 +407,20 @@ def _sweep_factory(SCHEME, PERP=False):
         cells = (cell_start, task_cells)
         ntask = task_cells.shape[0]
         ipart = np.zeros((ntask, 12), np.int64)
+        eps, law_kind, law_row, law_table = dpde
+        # Metropolized DPDE: s and 1/T of every row at its energy, updated move by move (a
+        # move then evaluates the law at its two proposed energies only)
+        ncache = eps.shape[0] if SCHEME == DPDE_METROPOLIS else 0
+        cache = np.empty((2, ncache))
+        if SCHEME == DPDE_METROPOLIS:
+            typeid = fields[2]
+            for k in nb.prange(ncache):
+                tk = typeid[k]
+                cache[0, k], cache[1, k] = entropy_and_inverse_temperature(
+                    law_kind[tk], law_row[tk], law_table[tk], eps[k])
         for col in range(colour_start.shape[0] - 1):
             for t in nb.prange(colour_start[col], colour_start[col + 1]):
-                _task(t, ipart, cells, geo, fields, pairs, params, key, dpde)
+                _task(t, ipart, cells, geo, fields, pairs, params, key, dpde, cache)
         if SCHEME >= DPDE_SSA:
             # reduction in task order (the same for any thread count)
             first_tag = counters[CNT_FIRST_TAG]
