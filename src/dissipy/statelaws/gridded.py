@@ -97,48 +97,48 @@ def _coefficients(table, i):
     return p0, m0, a0, c3, c4, c5
 
 
+@nb.njit(cache=True, inline="always")
+def _values(t, coefficients):
+    """``(S, dS/dt)`` of the interval's polynomial at ``t`` (scalars or arrays)."""
+    p0, m0, a0, c3, c4, c5 = coefficients
+    s = p0 + t * (m0 + t * (0.5 * a0 + t * (c3 + t * (c4 + t * c5))))
+    ds_dt = m0 + t * (a0 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
+    return s, ds_dt
+
+
+@nb.njit(cache=True, inline="always")
+def _evaluate(row, table, eps):
+    """``(s(eps), 1 / T(eps) = S'(ln eps) / eps)``; NaN outside the grid."""
+    i, t = _locate(row, eps)
+    if i < 0:
+        return math.nan, math.nan
+    s, ds_dt = _values(t, _coefficients(table, i))
+    return s, ds_dt * row[2] / eps
+
+
 @nb.njit(cache=True)
 def gridded_entropy(row, table, eps):
     """``s(eps)`` [k_B]; NaN outside the grid."""
-    i, t = _locate(row, eps)
-    if i < 0:
-        return math.nan
-    p0, m0, a0, c3, c4, c5 = _coefficients(table, i)
-    return p0 + t * (m0 + t * (0.5 * a0 + t * (c3 + t * (c4 + t * c5))))
+    return _evaluate(row, table, eps)[0]
 
 
 @nb.njit(cache=True)
 def gridded_inverse_temperature(row, table, eps):
     """``1 / T(eps) = S'(ln eps) / eps`` [1/energy]; NaN outside the grid."""
-    i, t = _locate(row, eps)
-    if i < 0:
-        return math.nan
-    p0, m0, a0, c3, c4, c5 = _coefficients(table, i)
-    ds_dt = m0 + t * (a0 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
-    return ds_dt * row[2] / eps
+    return _evaluate(row, table, eps)[1]
 
 
 @nb.njit(cache=True)
 def gridded_entropy_and_inverse_temperature(row, table, eps):
     """``(s(eps), 1 / T(eps))`` with one logarithm (the same bits as the two functions)."""
-    i, t = _locate(row, eps)
-    if i < 0:
-        return math.nan, math.nan
-    p0, m0, a0, c3, c4, c5 = _coefficients(table, i)
-    s = p0 + t * (m0 + t * (0.5 * a0 + t * (c3 + t * (c4 + t * c5))))
-    ds_dt = m0 + t * (a0 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
-    return s, ds_dt * row[2] / eps
+    return _evaluate(row, table, eps)
 
 
 # ---------------------------------------------------------------------------- NumPy maths
-def _numpy_coefficients(table, i):
-    p0, m0, a0 = table[i, 0], table[i, 1], table[i, 2]
-    d = table[i + 1, 0] - p0
-    m1, a1 = table[i + 1, 1], table[i + 1, 2]
-    c3 = 10.0 * d - 6.0 * m0 - 4.0 * m1 - 0.5 * (3.0 * a0 - a1)
-    c4 = -15.0 * d + 8.0 * m0 + 7.0 * m1 + 0.5 * (3.0 * a0 - 2.0 * a1)
-    c5 = 6.0 * d - 3.0 * (m0 + m1) - 0.5 * (a0 - a1)
-    return p0, m0, a0, c3, c4, c5
+def _numpy_values(table, i, t):
+    """``(S, dS/dt)`` for arrays of intervals ``i`` and positions ``t``: the kernels'
+    formulas (:func:`_coefficients`, :func:`_values`) run by NumPy."""
+    return _values.py_func(t, _coefficients.py_func(table, i))
 
 
 def _nodes(law, y):
@@ -259,16 +259,13 @@ class GriddedLaw(StateLaw):
         """``s(eps)`` [k_B] of the table (as the kernels evaluate it)."""
         row, table = (self._row, self._table) if row is None else (row, table)
         _, i, t = self._locate("entropy", eps, row, table)
-        p0, m0, a0, c3, c4, c5 = _numpy_coefficients(table, i)
-        return p0 + t * (m0 + t * (0.5 * a0 + t * (c3 + t * (c4 + t * c5))))
+        return _numpy_values(table, i, t)[0]
 
     def temperature(self, eps, row=None, table=None):
         """``T(eps)`` [energy] of the table (as the kernels evaluate it)."""
         row, table = (self._row, self._table) if row is None else (row, table)
         e, i, t = self._locate("temperature", eps, row, table)
-        p0, m0, a0, c3, c4, c5 = _numpy_coefficients(table, i)
-        ds_dt = m0 + t * (a0 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
-        return e / (ds_dt * row[2])
+        return e / (_numpy_values(table, i, t)[1] * row[2])
 
     def energy(self, temperature):
         """``eps(T)`` [energy] of the exact law (initial internal energies)."""
