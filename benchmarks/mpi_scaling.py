@@ -448,6 +448,9 @@ def main(argv=None):
         args.json.write_text(json.dumps(data, indent=1))
         return 0
 
+    sys.path.insert(0, str(HERE))
+    import machine  # noqa: PLC0415 (benchmarks/ on the path)
+    print(machine.banner(), flush=True)
     sizes = args.n or ([24000] if args.quick else [98304, 24000])
     repeats = args.repeats or (1 if args.quick else 2)
     default_steps = {98304: 100, 24000: 200} if not args.quick else {98304: 50, 24000: 100}
@@ -487,7 +490,7 @@ def main(argv=None):
     if loads:
         print(f"1-minute load average during the runs: {min(loads):.1f} to {max(loads):.1f} "
               f"on {os.cpu_count()} cores (above the cores: other work shared the machine)")
-    data = {"date": time.strftime("%Y-%m-%d"), "machine": f"{os.cpu_count()} cores",
+    data = {"date": time.strftime("%Y-%m-%d"), "machine": machine.describe(),
             "load_average_range": [min(loads), max(loads)] if loads else None,
             "quick": args.quick, "repeats": repeats, "wall_seconds": time.time() - started,
             "cases": cases, "model": model}

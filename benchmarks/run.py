@@ -61,6 +61,7 @@ from pathlib import Path
 
 import drift
 import lammps_peer
+import machine
 
 CASE_SCRIPT = Path(__file__).resolve().parent / "dissipy_case.py"
 # one core, atom-steps/s, for step counts ("dpde": this machine, about 1.7x the baseline's)
@@ -448,6 +449,8 @@ def main(argv=None):
         if args.markdown:
             args.markdown.write_text(markdown_table(results))
         return 0
+    print(machine.banner(), flush=True)
+    host = machine.describe()
     codes = [c for c in ("dissipy", "lammps")
              if args.only in (None, c) and not (c == "lammps" and args.no_lammps)]
     if "lammps" in codes and not lammps_peer.lammps_available():
@@ -485,7 +488,7 @@ def main(argv=None):
                       f"rep {rep + 1}/{args.repeats}: {outcome} "
                       f"({time.perf_counter() - start:.1f} s)", file=sys.stderr, flush=True)
         for code in codes:
-            record = dict(best(runs[code]), repeats=args.repeats)
+            record = dict(best(runs[code]), repeats=args.repeats, machine=host)
             if code == "dissipy" and baseline and record.get("peak_rss_bytes"):
                 record["baseline_rss_bytes"] = baseline
                 record["bytes_per_particle"] = (record["peak_rss_bytes"] - baseline) / n

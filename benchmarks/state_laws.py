@@ -131,7 +131,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     dp = _dissipy()
-    import platform
+    sys.path.insert(0, str(HERE))
+    import machine
+    print(machine.banner(), flush=True)
     rates = {}
 
     def keep(key, rate):
@@ -164,7 +166,7 @@ def main(argv=None):
     for k, r in rates.items():
         print(f"| {k} | {r:.3g} |" if r is not None else f"| {k} | failed |")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({"cpu": platform.processor() or platform.machine(),
+    Path(args.json).write_text(json.dumps({"machine": machine.describe(),
                                            "args": vars(args), "rates": rates}, indent=1))
 
 
