@@ -43,6 +43,7 @@ from ..io.sections import (CheckpointOutput, EverySection, ProfilesOutput, RDFOu
                            ThermoOutput, TrajectoryOutput)
 from ..io.writer import registered_writers
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style, pair_styles
+from ..statelaws.gridded import MAX_ACCURACY, MIN_ACCURACY
 
 
 # the field types and the strict base shared with the writers' sections (dissipy.input_types)
@@ -112,7 +113,7 @@ Fill = Annotated[Union[RandomFill, LatticeFill, FileFill], Field(discriminator="
 #: how a non-ideal state law is evaluated (:class:`dissipy.statelaws.GriddedLaw`)
 LawEvaluation = Literal["auto", "table", "exact"]
 #: the accuracy of its table (relative error of T, and of s against max(1, |s|))
-TableAccuracy = Annotated[float, Field(ge=1e-11, le=1e-3)]
+TableAccuracy = Annotated[float, Field(ge=MIN_ACCURACY, le=MAX_ACCURACY)]
 
 
 class IdealLawInput(Strict):

@@ -55,8 +55,9 @@ FIRST_SPACING = 0.05
 MAX_NODES = 1 << 18
 #: the grid starts at ``ln eps >= -700`` (``eps ~ 1e-304``: the doubles below are subnormal)
 LOWEST_LOG_ENERGY = -700.0
-#: the smallest accuracy asked for (rounding in the polynomial: ~1e-13 / h on T)
-MIN_ACCURACY = 1e-11
+#: the accuracies a table may be asked for (the finest: rounding in the polynomial leaves
+#: ~1e-13 / h on T)
+MIN_ACCURACY, MAX_ACCURACY = 1e-11, 1e-3
 #: an energy this close (relative, in ln eps) outside the grid is taken at its end (rounding)
 _END_SLACK = 1e-12
 
@@ -163,7 +164,7 @@ class GriddedLaw(StateLaw):
     accuracy : float
         Largest relative error of ``T`` (and error of ``s`` relative to ``max(1, |s|)``)
         allowed against ``law``, checked at three points inside every interval; between
-        :data:`MIN_ACCURACY` and ``1e-3``.
+        :data:`MIN_ACCURACY` and :data:`MAX_ACCURACY`.
 
     Raises
     ------
@@ -181,9 +182,9 @@ class GriddedLaw(StateLaw):
             raise InputError(f"GriddedLaw.law: expected a StateLaw to tabulate, got "
                              f"{type(law).__name__}")
         accuracy = v.positive_real("GriddedLaw.accuracy", accuracy)
-        if not MIN_ACCURACY <= accuracy <= 1e-3:
+        if not MIN_ACCURACY <= accuracy <= MAX_ACCURACY:
             raise InputError(f"GriddedLaw.accuracy = {accuracy!r}: must lie in "
-                             f"[{MIN_ACCURACY:g}, 1e-3]", param="table_accuracy")
+                             f"[{MIN_ACCURACY:g}, {MAX_ACCURACY:g}]", param="table_accuracy")
         self.law, self.accuracy = law, float(accuracy)
         y_lo, y_hi = law.log_energy_range()
         if not (math.isfinite(y_lo) and math.isfinite(y_hi) and y_hi > y_lo):
