@@ -14,6 +14,7 @@ import pytest
 
 from dissipy.errors import InputError
 from dissipy.statelaws import BoseEinsteinLaw, GriddedLaw, StateLaws, TabulatedLaw
+from dissipy.statelaws import gridded
 from dissipy.statelaws.gridded import GRIDDED, MAX_NODES
 from law_kernels import kernel_eval, kernel_prange  # tests/statelaws/law_kernels.py
 
@@ -127,7 +128,13 @@ def test_refusals():
     # eps_0 <= 0: no grid in ln eps
     with pytest.raises(InputError, match="not a bounded range of positive values"):
         GriddedLaw(TabulatedLaw([1.0, 2.0], [0.0, 1.0]))
-    assert MAX_NODES >= 1 << 16
+    # more nodes than allowed: an accuracy the first grid cannot meet, with a tiny cap
+    with pytest.raises(InputError, match="cannot be tabulated to table_accuracy"):
+        gridded.MAX_NODES = 64
+        try:
+            GriddedLaw(LAWS["nitromethane"], 1e-10)
+        finally:
+            gridded.MAX_NODES = MAX_NODES
 
 
 def test_to_dict_and_forwarding():

@@ -54,7 +54,7 @@ import math
 
 import numba as nb
 
-from ..statelaws.dispatch import entropy_and_inverse_temperature, inverse_temperature
+from ..statelaws.dispatch import entropy_and_inverse_temperature
 from .fd_pair import shardlow_s1_impulse
 
 #: counters of the DPDE kernels (an ``int64`` array of ``NCOUNTERS``, accumulated)

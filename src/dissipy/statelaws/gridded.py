@@ -245,8 +245,10 @@ class GriddedLaw(StateLaw):
         n, y0, inv_h = int(row[0]), row[1], row[2]
         with np.errstate(divide="ignore", invalid="ignore"):
             u = (np.log(e) - y0) * inv_h
-        slack = _END_SLACK * max(1.0, abs(y0), abs(y0 + (n - 1) * row[3])) * inv_h
-        ok = (e > 0.0) & (u >= -slack) & (u <= n - 1 + slack)
+        # the ends' rounding tolerance of the kernel's _locate
+        lo_slack = _END_SLACK * max(1.0, abs(y0)) * inv_h
+        hi_slack = _END_SLACK * max(1.0, abs(y0 + (n - 1) * row[3])) * inv_h
+        ok = (e > 0.0) & (u >= -lo_slack) & (u <= n - 1 + hi_slack)
         if not ok.all():
             lo, hi = math.exp(y0), math.exp(y0 + (n - 1) * row[3])
             raise InputError(f"GriddedLaw.{method}: eps = {float(e[~ok].flat[0])!r} lies "
