@@ -262,7 +262,7 @@ def _parametrize(args) -> int:
 
 def _hugoniot(args) -> int:
     # lazy: a command imports its modules when it runs, so `dissipy --help` starts at once
-    from ..workflows.shock.series import run_series
+    from ..workflows.shock.series import point_summary, run_series
 
     def log(text):
         if not args.quiet:
@@ -273,11 +273,7 @@ def _hugoniot(args) -> int:
     failed = [p for p in summary["points"] if "failed" in p]
     for p in summary["points"]:
         if "failed" not in p:
-            print(f"u_piston = {p['u_piston']:g}: u_p = {p['u_p']:.4g} +- {p['u_p_err']:.2g}, "
-                  f"U_s = {p['U_s']:.4g} +- {p['U_s_err']:.2g}, P = {p['P1']:.4g} +- "
-                  f"{p['P1_err']:.2g}" + (f"; Hugoniostat P = {p['P_hugoniostat']:.4g} +- "
-                                           f"{p['P_hugoniostat_err']:.2g}"
-                                           if "P_hugoniostat" in p else ""))
+            print(point_summary(p))
     print(f"wrote {summary['directory']}/hugoniot.csv, hugoniot.json, hugoniot.png")
     if failed:
         for p in failed:

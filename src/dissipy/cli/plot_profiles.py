@@ -7,7 +7,13 @@
   ``T_int``; a shock is a straight edge whose slope is ``1/U_s``;
 * ``profiles.png``: the same quantities against position at about five output times, and the
   kinetic temperatures parallel (``T_aa``, solid) and perpendicular (``(T_bb + T_cc)/2``,
-  dashed) to the axis, which differ in the non-equilibrium zone behind a front.
+  dashed) to the axis, which differ in the non-equilibrium zone behind a front; these two are
+  running means over neighbouring bins (:func:`running_average`, a window of about
+  :data:`WINDOW_PARTICLES` particles: a single bin's temperature is too noisy to show the
+  difference) at the last three of those times, as the panel says.
+
+Colour scales and axis limits follow :mod:`dissipy.io.figures` (robust limits, every
+quantity defined in the caption).
 
 Uses matplotlib's Agg canvas directly (no pyplot, no display needed), as
 :mod:`dissipy.cli.plot`.
@@ -21,7 +27,7 @@ from ..config.errors import ConfigError, Problem
 from ..units import UnitSystem
 from ..io.profile_writer import read_profiles
 from ..analysis.profiles import AXIS_NAMES
-from .figures import figure as _figure
+from ..io import figures as fg
 
 SPACETIME = "spacetime.png"
 SNAPSHOTS = "profiles.png"
@@ -56,6 +62,59 @@ def _quantities(profiles):
     return out
 
 
+def define(title: str) -> str:
+    """What a profile quantity of :func:`_quantities` is (for the captions)."""
+    if title.startswith("u_"):
+        return f"mean flow velocity along {title[2:]} (mass-weighted, per bin)"
+    if title.startswith("P_"):
+        return (f"normal pressure {title[2:]} (kinetic in the bin's flow frame + conservative "
+                "virial)")
+    if title == "T_kin":
+        return "kinetic temperature in the bin's flow frame, (T_xx + T_yy + T_zz)/3"
+    if title == "T_int":
+        return "internal temperature, harmonic mean of the particles' T_i in the bin"
+    return fg.define(title)
+
+
+def _definitions(quantities) -> str:
+    return "; ".join(f"{title}: {define(title)}" for title, *_ in quantities) + "."
+
+
+#: particles that the window of :func:`running_average` holds at least, on average
+WINDOW_PARTICLES = 600
+
+
+def window_size(counts, target=WINDOW_PARTICLES, max_fraction=0.1) -> int:
+    """Odd number of bins in a window holding about ``target`` particles (mean over the
+    non-empty bins of ``counts``), at most ``max_fraction`` of the bins, at least 1."""
+    c = np.asarray(counts, float)
+    nb = c.shape[-1]
+    c = c[c > 0]
+    if c.size == 0:
+        return 1
+    k = min(int(np.ceil(target / c.mean())), int(max_fraction * nb))
+    return max(1, k if k % 2 else k - 1)
+
+
+def running_average(values, counts, k: int):
+    """Centred running mean of ``values`` (``(nb,)`` or ``(nb, m)``) over ``k`` neighbouring
+    bins, weighted by ``counts - 1`` (the degrees of freedom of a bin's temperature); NaN at
+    empty bins."""
+    v = np.asarray(values, float)
+    flat = v.reshape(len(v), -1)
+    w = np.clip(np.asarray(counts, float) - 1.0, 0.0, None)
+    w = np.where(np.isfinite(flat).all(axis=1), w, 0.0)
+    kernel = np.ones(k)
+    den = np.convolve(w, kernel, mode="same")
+    out = np.full(flat.shape, np.nan)
+    ok = (den > 0) & (np.asarray(counts) > 0)
+    for j in range(flat.shape[1]):
+        num = np.convolve(w * np.where(np.isfinite(flat[:, j]), flat[:, j], 0.0), kernel,
+                          mode="same")
+        out[ok, j] = num[ok] / den[ok]
+    return out.reshape(v.shape)
+
+
 def _time_edges(times):
     t = np.asarray(times, dtype=float)
     if t.size == 1:
@@ -86,15 +145,21 @@ def plot_spacetime(profiles, out) -> Path:
     times = [p.time for p in profiles]
     t_edges = _time_edges(times)
     quantities = _quantities(profiles)
-    fig, axes = _figure(len(quantities), ncols=3)
+    fig, axes = fg.figure(len(quantities), ncols=3)
+    clipped = {}
     for ax, (title, dim, values, cmap) in zip(axes, quantities):
+        limits = fg.robust_limits(values)  # rows in time order: the first frames are skipped
+        vmin, vmax, clipped[title] = limits if limits is not None else (None, None, 0)
         mesh = ax.pcolormesh(p0.edges, t_edges, np.ma.masked_invalid(values), cmap=cmap,
-                             shading="flat")
-        fig.colorbar(mesh, ax=ax, label=f"{title} [{units.label(dim)}]")
-        ax.set_xlabel(f"{p0.axis_name} [{units.label('length')}]")
-        ax.set_ylabel(f"time [{units.label('time')}]")
+                             shading="flat", vmin=vmin, vmax=vmax)
+        fig.colorbar(mesh, ax=ax, label=fg.axis_label(title, units.label(dim)))
+        ax.set_xlabel(fg.axis_label(p0.axis_name, units.label("length")))
+        ax.set_ylabel(fg.axis_label("time", units.label("time")))
         ax.set_title(title)
-    fig.savefig(out, dpi=100)
+    fg.add_caption(fig, [_definitions(quantities) + " Empty bins are white (densities 0).",
+                         fg.clipped_note(clipped, "the values after the first 5 % of the "
+                                         "output times", "drawn in the end colours")])
+    fg.save(fig, out)
     return Path(out)
 
 
@@ -115,29 +180,51 @@ def plot_snapshots(profiles, out, n_times: int = 5) -> Path:
     perp = [d for d in range(3) if d != a]
     picks = snapshot_indices(len(profiles), n_times)
     quantities = _quantities(profiles)
-    fig, axes = _figure(len(quantities) + 1, ncols=3)
+    fig, axes = fg.figure(len(quantities) + 1, ncols=3)
     # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
     from matplotlib import colormaps
     cmap = colormaps["viridis"]
     colours = [cmap(x) for x in np.linspace(0.0, 0.9, len(picks))]
     t_unit = units.label("time")
+    length = fg.axis_label(n, units.label("length"))
+    clipped = {}
     for ax, (title, dim, values, _) in zip(axes, quantities):
         for colour, k in zip(colours, picks):
             ax.plot(p0.center, values[k], lw=1.2, color=colour,
                     label=f"t = {profiles[k].time:.4g} {t_unit}")
-        ax.set_xlabel(f"{n} [{units.label('length')}]")
-        ax.set_ylabel(f"{title} [{units.label(dim)}]")
+        ax.set_xlabel(length)
+        ax.set_ylabel(fg.axis_label(title, units.label(dim)))
+        clipped[title] = fg.set_robust_ylim(ax, values[picks], skip=0.0)
     axes[0].legend(frameon=False, fontsize="small")
     ax = axes[len(quantities)]
-    for colour, k in zip(colours, picks):
+    k_win = window_size(np.stack([p.count for p in profiles]))
+    late = list(zip(colours, picks))[-3:]  # the last three times: readable, front developed
+    drawn = []
+    for colour, k in late:
         t = profiles[k].T_kin
-        ax.plot(p0.center, t[:, a], lw=1.2, color=colour)
-        ax.plot(p0.center, t[:, perp].mean(axis=1), lw=1.2, ls="--", color=colour)
+        pair = running_average(np.column_stack([t[:, a], t[:, perp].mean(axis=1)]),
+                               profiles[k].count, k_win)
+        ax.plot(p0.center, pair[:, 0], lw=1.2, color=colour)
+        ax.plot(p0.center, pair[:, 1], lw=1.2, ls="--", color=colour)
+        drawn.append(pair)
     b, c = AXIS_NAMES[perp[0]], AXIS_NAMES[perp[1]]
-    ax.set_xlabel(f"{n} [{units.label('length')}]")
-    ax.set_ylabel(f"temperature [{units.label('temperature')}]")
-    ax.set_title(f"T_{n}{n} (solid), (T_{b}{b} + T_{c}{c})/2 (dashed)", fontsize="medium")
-    fig.savefig(out, dpi=100)
+    ax.set_xlabel(length)
+    ax.set_ylabel(fg.axis_label("temperature", units.label("temperature")))
+    width = k_win * float(np.mean(np.diff(p0.edges)))
+    ax.set_title(f"T_{n}{n} (solid), (T_{b}{b} + T_{c}{c})/2 (dashed)\n"
+                 f"running mean over {k_win} bins ({width:.3g} {units.label('length')}), "
+                 f"last {len(late)} times", fontsize="small")
+    clipped[f"T_{n}{n}, T_perp"] = fg.set_robust_ylim(ax, *drawn, skip=0.0)
+    fg.add_caption(fig, [
+        _definitions(quantities),
+        f"T_{n}{n}: kinetic temperature along the axis, sum m (v_{n} - u_{n})^2 / (n_b - 1) in "
+        f"the bin's flow frame; (T_{b}{b} + T_{c}{c})/2 across it; the two differ in the "
+        f"non-equilibrium zone behind a front. Last panel: centred running means over "
+        f"{k_win} neighbouring bins (about {WINDOW_PARTICLES} particles), weighted by "
+        f"n_b - 1, at the last {len(late)} output times; one output time per colour (legend "
+        f"of the first panel).",
+        fg.clipped_note(clipped, "the drawn curves")])
+    fg.save(fig, out)
     return Path(out)
 
 

@@ -37,6 +37,40 @@ def test_series_in_two_processes_writes_the_hugoniot(tmp_path, capsys):
     assert float(rows[1]["U_s"]) > float(rows[0]["U_s"])   # U_s grows with u_p
     for name in ("hugoniot.json", "hugoniot.png", "up_1/thermo.csv", "up_2.5/profiles"):
         assert (tmp_path / "h" / name).exists()
+    # the console summary shows the residuals that hugoniot.csv holds
+    for r, line in zip(rows, [x for x in out.out.splitlines() if x.startswith("u_piston")]):
+        assert f"momentum {float(r['momentum_sigmas']):+.2g}" in line
+        assert f"energy {float(r['energy_sigmas']):+.2g}" in line
+
+
+POINT = {"u_piston": 1.0, "u_p": 0.98, "u_p_err": 0.01, "U_s": 4.1, "U_s_err": 0.05,
+         "rho0": 3.0, "rho1": 4.1, "P0": 23.0, "P1": 36.0, "P1_err": 0.3, "V0": 1 / 3.0,
+         "V1": 1 / 4.1, "mass_sigmas": 0.4, "momentum_sigmas": 3.2, "energy_sigmas": -3.8}
+
+
+def test_console_summary_shows_the_rankine_hugoniot_residuals(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(series, "run_series", lambda *a, **k: {
+        "directory": str(tmp_path), "units": "reduced", "points": [POINT]})
+    assert main(["hugoniot", str(EXAMPLE), "-u", "1", "-o", str(tmp_path), "-q"]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.startswith("u_piston = 1: u_p = 0.98")
+    assert ("Rankine-Hugoniot residuals: mass +0.4, momentum +3.2, energy -3.8 standard "
+            "errors") in line
+
+
+@pytest.mark.parametrize("units, velocity, volume, pressure", [
+    ("reduced", "sigma/tau", "sigma^3/m", "epsilon/sigma^3"),
+    ("real", "angstrom/fs", "1/(g/cm^3)", "atm")])
+def test_hugoniot_png_has_units_on_both_axes(units, velocity, volume, pressure):
+    fig = series.hugoniot_figure({"units": units, "points": [POINT]})
+    a, b = fig.axes
+    assert a.get_xlabel() == f"particle velocity u_p [{velocity}]"
+    assert a.get_ylabel() == f"shock velocity U_s [{velocity}]"
+    assert b.get_xlabel() == f"specific volume V = 1/rho [{volume}]"
+    assert b.get_ylabel() == f"P_xx [{pressure}]"
+    from dissipy.io.figures import caption_text
+    assert f"Units: {units}." in caption_text(fig) and "U_s: speed of the front" in \
+        caption_text(fig)
 
 
 @pytest.mark.validate  # ~30 s: a piston run and a (short) Hugoniostat point

@@ -30,7 +30,9 @@ from ...config import build_simulation, load_file
 from ...config.errors import ConfigError, Problem
 from ...errors import InputError
 from ... import runner
+from ...io import figures as fg
 from ...io.runlog import RunLog, capture
+from ...units import UnitSystem
 from ...io.profile_writer import read_profiles
 from ...shock.analysis import analyze_shock
 from ...shock.hugoniostat import hugoniot_point
@@ -100,7 +102,8 @@ def run_series(path, velocities, output=None, overwrite=False, jobs=None, overri
     Returns
     -------
     dict
-        ``{"points": [...], "directory": ...}``; also written as ``hugoniot.json``.
+        ``{"points": [...], "directory": ..., "units": ...}`` (the input's unit system, in
+        which every value is); also written as ``hugoniot.json``.
     """
     velocities = [float(u) for u in velocities]
     if not velocities:
@@ -143,7 +146,8 @@ def run_series(path, velocities, output=None, overwrite=False, jobs=None, overri
             log(f"  u_piston = {u:g}: Hugoniostat at V = {row['V1']:.5g}")
             row.update(hugoniostat_point(path, overrides, row))
         points.append(row)
-    summary = {"input": str(path), "directory": str(out), "points": points}
+    summary = {"input": str(path), "directory": str(out), "units": base.units,
+               "points": points}
     write_series(out, summary)
     return summary
 
@@ -210,31 +214,68 @@ def write_series(out, summary) -> list:
     return [out / "hugoniot.json", out / "hugoniot.csv", plot_hugoniot(out, summary)]
 
 
-def plot_hugoniot(out, summary) -> Path:
-    """``U_s(u_p)`` and ``P(V)`` with error bars."""
-    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
-    matplotlib.use("Agg")
-    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
-    import matplotlib.pyplot as plt
+#: the Rankine–Hugoniot residuals of a point, in standard errors, as the summary names them
+RESIDUALS = (("mass", "mass_sigmas"), ("momentum", "momentum_sigmas"),
+             ("energy", "energy_sigmas"))
 
+
+def point_summary(p) -> str:
+    """One console line for a point of the series: ``u_p``, ``U_s``, ``P`` and the residuals.
+
+    The Rankine–Hugoniot residuals (columns ``<cond>_sigmas`` of ``hugoniot.csv``) are in
+    units of their propagated standard error: a few of them flag a jump that the measured
+    states do not satisfy (a state that is not uniform, a run too short).
+    """
+    line = (f"u_piston = {p['u_piston']:g}: u_p = {p['u_p']:.4g} +- {p['u_p_err']:.2g}, "
+            f"U_s = {p['U_s']:.4g} +- {p['U_s_err']:.2g}, P = {p['P1']:.4g} +- "
+            f"{p['P1_err']:.2g}")
+    if "P_hugoniostat" in p:
+        line += (f"; Hugoniostat P = {p['P_hugoniostat']:.4g} +- "
+                 f"{p['P_hugoniostat_err']:.2g}")
+    found = [(name, p[key]) for name, key in RESIDUALS if isinstance(p.get(key), (int, float))]
+    if found:
+        line += ("; Rankine-Hugoniot residuals: "
+                 + ", ".join(f"{name} {value:+.2g}" for name, value in found)
+                 + " standard errors")
+    return line
+
+
+def hugoniot_figure(summary):
+    """The figure of :func:`plot_hugoniot` (not written): ``U_s(u_p)`` and ``P_xx(V)``."""
+    units = UnitSystem(summary.get("units") or "reduced")
+    velocity = units.label("velocity")
+    volume = (units.label("length^3/mass") if units.reduced
+              else f"1/({units.label('mass/length^3')})")
     pts = [p for p in summary["points"] if "failed" not in p]
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (a, b) = fg.figure(2, ncols=2, width=5.0, height=4.0)
     if pts:
         get = lambda key: np.array([p.get(key, np.nan) for p in pts], float)  # noqa: E731
-        a.errorbar(get("u_p"), get("U_s"), xerr=get("u_p_err"), yerr=get("U_s_err"), fmt="o")
-        b.errorbar(get("V1"), get("P1"), yerr=get("P1_err"), fmt="o", label="piston")
+        a.errorbar(get("u_p"), get("U_s"), xerr=get("u_p_err"), yerr=get("U_s_err"), fmt="o",
+                   label="piston runs")
+        a.legend(frameon=False, fontsize="small", loc="lower right")
+        b.errorbar(get("V1"), get("P1"), yerr=get("P1_err"), fmt="o",
+                   label="piston runs (behind the front)")
         if np.isfinite(get("P_hugoniostat")).any():
             b.errorbar(get("V1"), get("P_hugoniostat"), yerr=get("P_hugoniostat_err"),
                        fmt="x", label="Hugoniostat")
-        b.plot(get("V0")[:1], get("P0")[:1], "ks", label="initial")
-        b.legend()
-    a.set_xlabel("particle velocity u_p")
-    a.set_ylabel("shock velocity U_s")
-    b.set_xlabel("specific volume V")
-    b.set_ylabel("P_xx")
+        b.plot(get("V0")[:1], get("P0")[:1], "ks", label="initial (ahead of the front)")
+        b.legend(frameon=False, fontsize="small")
+    a.set_xlabel(fg.axis_label("particle velocity u_p", velocity))
+    a.set_ylabel(fg.axis_label("shock velocity U_s", velocity))
+    b.set_xlabel(fg.axis_label("specific volume V = 1/rho", volume))
+    b.set_ylabel(fg.axis_label("P_xx", units.label("pressure")))
     fig.suptitle("Hugoniot from the piston series")
-    fig.tight_layout()
+    fg.add_caption(fig, [
+        f"Units: {units.name}. u_p: flow velocity behind the front; U_s: speed of the front "
+        "(least-squares fit of its positions against time); V: specific volume (1/mass "
+        "density); P_xx: normal pressure along the shock axis (kinetic + conservative "
+        "virial). Error bars: one standard error. The Rankine-Hugoniot residuals of each "
+        "point are in hugoniot.csv (<cond>_sigmas) and in the command's summary."])
+    return fig
+
+
+def plot_hugoniot(out, summary) -> Path:
+    """``U_s(u_p)`` and ``P(V)`` with error bars, in the series' unit system."""
     path = Path(out) / "hugoniot.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    hugoniot_figure(summary).savefig(path, dpi=120)
     return path
