@@ -48,6 +48,32 @@ EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 _NEVER = 2**62
 
 
+def original_source(input_text: str) -> str | None:
+    """The ``source:`` line of a resolved input's header: the input file the run started from
+    (``None`` when the text has none)."""
+    for line in input_text.splitlines():
+        if not line.startswith("#"):
+            break
+        key, sep, value = line[1:].strip().partition(": ")
+        if sep and key == "source":
+            return value.strip()
+    return None
+
+
+def resolved_text(cfg, resumed=None, checkpoint=None) -> str:
+    """``input.resolved.toml`` (and the checkpoint's saved input) of a run.
+
+    A resumed run keeps the original input file as its ``source`` (from the checkpoint's saved
+    input, which a resume writes the same way, so it survives any number of resumes) and adds
+    ``resumed_from: <checkpoint> (step N)``.
+    """
+    if resumed is None:
+        return dumps_resolved(cfg)
+    original = cfg.model_copy()
+    original._source = original_source(resumed.input_text) or cfg.source
+    return dumps_resolved(original, f"resumed_from: {checkpoint} (step {resumed.step})")
+
+
 @dataclass
 class RunResult:
     """How a run ended: ``exit_code`` (0, 1 failure, 130/143 signal), a message, the step."""
@@ -165,7 +191,7 @@ class Runner:
         self.triggers = ([w.trigger for w in self.writers]
                          + ([self.checkpoint_trigger] if every else [])
                          + [Periodic(cfg.run.check_every)])
-        self.input_text = dumps_resolved(cfg)
+        self.input_text = resolved_text(cfg, resumed, self.directory / od.CHECKPOINT)
         self.last = {}  # writer index -> last step written
         self.last_checkpoint = resumed.step if resumed is not None else None
         self._signal = None

@@ -144,3 +144,18 @@ def test_resume_rules(cli, tmp_path):
     assert code == 0, err
     assert read_checkpoint(tmp_path / "o" / "checkpoint.h5").step == 20
     assert "steps = 20" in (tmp_path / "o" / "input.resolved.toml").read_text()
+
+
+def test_resume_keeps_the_original_input_as_source(cli, tmp_path):
+    assert cli("run", GROOT, "-o", tmp_path / "o", "-q", "--set", "run.steps=10")[0] == 0
+    header = (tmp_path / "o" / "input.resolved.toml").read_text().splitlines()[:3]
+    assert f"# source: {GROOT}" in header
+    for steps in (20, 30):  # twice: the second resume reads what the first one saved
+        code, _, err = cli("run", "--resume", tmp_path / "o", "-q", "--set", f"run.steps={steps}")
+        assert code == 0, err
+        text = (tmp_path / "o" / "input.resolved.toml").read_text()
+        assert f"# source: {GROOT}\n" in text
+        assert (f"# resumed_from: {tmp_path / 'o' / 'checkpoint.h5'} (step {steps - 10})"
+                in text)
+        assert runner.original_source(read_checkpoint(tmp_path / "o" / "checkpoint.h5")
+                                      .input_text) == str(GROOT)
