@@ -73,7 +73,7 @@ class _DrawnFill(Strict):
     # equilibrated as a molecular reference equilibrated at T_int and then given T_ext is)
     equilibrate_temperature: PosReal | None = None
     internal_temperature: PerType | None = None     # DPDE (above)
-    internal_distribution: InternalDistribution = "canonical"
+    internal_distribution: InternalDistribution = "canonical"  # DPDE: draws or equal T_i (above)
     # mean flow added to every drawn velocity [velocity] (after any equilibration), e.g.
     # [-u_p, 0, 0] to drive the sample onto a fixed wall (reverse-ballistic impact)
     flow_velocity: Reals3 = [0.0, 0.0, 0.0]
@@ -84,14 +84,14 @@ class RandomFill(_DrawnFill):
 
     method: Literal["random"]
     n: PosInt | None = None             # number of particles, or:
-    density: PosReal | None = None      # [1/length^3]
+    density: PosReal | None = None      # number density [1/length^3]
 
 
 class LatticeFill(_DrawnFill):
     """A simple cubic, bcc or fcc lattice filling the box."""
 
     method: Literal["lattice"]
-    lattice: Literal["sc", "bcc", "fcc"] = "sc"
+    lattice: Literal["sc", "bcc", "fcc"] = "sc"  # 1, 2 or 4 particles per unit cell
     cells: Cells3                        # unit cells per axis
 
 
@@ -102,9 +102,9 @@ class FileFill(Strict):
     path: str                            # relative to the input file
     frame: int = -1                      # GSD frame (negative: from the end)
     temperature: NonNegReal | None = None  # draw new velocities at this temperature
-    seed: Seed | None = None
+    seed: Seed | None = None             # of those velocities; default dynamics.seed
     internal_temperature: PerType | None = None     # DPDE (above)
-    internal_distribution: InternalDistribution = "canonical"
+    internal_distribution: InternalDistribution = "canonical"  # DPDE: draws or equal T_i (above)
 
 
 Fill = Annotated[Union[RandomFill, LatticeFill, FileFill], Field(discriminator="method")]
@@ -169,7 +169,7 @@ class SDPDWallInput(Strict):
     """A slab of frozen wall particles at the lower end of an axis (``channel_state``)."""
 
     thickness: PosReal                   # [length]; at least the smoothing length
-    axis: Axis = "z"
+    axis: Axis = "z"                     # wall normal
     type: TypeName | None = None         # default: the type of system.types not the fluid's
 
 
@@ -188,9 +188,9 @@ class System(Strict):
     """Box, particle types and masses, and how to fill the box."""
 
     box: Lengths3 | None = None          # [length]; one number for a cube
-    periodic: Bools3 = [True, True, True]
+    periodic: Bools3 = [True, True, True]  # periodic axes
     lo: Reals3 | None = None             # [length]; default origin (or the file's)
-    types: Annotated[list[TypeName], Field(min_length=1)]
+    types: Annotated[list[TypeName], Field(min_length=1)]  # particle type names (distinct)
     masses: dict[str, PosReal] = {}      # [mass]; default 1 for each type
     # required, except for SDPD, which fills the box with sdpd_fluid instead (checks.py)
     fill: Fill | None = None
@@ -245,23 +245,27 @@ ThermostatPair = pair_model("ThermostatPair", DPDThermostat.PARAMS,
 
 
 class _Dynamics(Strict):
-    timestep: PosReal                    # [time]
-    seed: Seed | None = None
-    temperature: PosReal | None = None   # [temperature]
-    noise: Literal["gaussian", "uniform"] = "gaussian"
+    """``[dynamics]``: the integrator and its time step, seed and temperature."""
+
+    timestep: PosReal                    # time step [time]
+    seed: Seed | None = None             # of the noise (and of the fill); required if stochastic
+    temperature: PosReal | None = None   # k_B T [temperature]; required if stochastic
+    noise: Literal["gaussian", "uniform"] = "gaussian"  # distribution of the random numbers
 
 
 class _DPDDynamics(_Dynamics):
-    thermostat: list[ThermostatPair] = []
+    """``[dynamics]`` of the DPD integrators."""
+
+    thermostat: list[ThermostatPair] = []  # per-pair friction and noise
 
 
 class _GrootWarrenOptions(_DPDDynamics):
-    lam: Annotated[float, Field(ge=0, le=1)] = 0.65
+    lam: Annotated[float, Field(ge=0, le=1)] = 0.65  # lambda of the predicted velocity
 
 
 class _SplittingOptions(_DPDDynamics):
-    thermostat: Annotated[list[ThermostatPair], Field(min_length=1)]
-    splitting: Literal["lie", "strang"] = "lie"
+    thermostat: Annotated[list[ThermostatPair], Field(min_length=1)]  # per-pair friction and noise
+    splitting: Literal["lie", "strang"] = "lie"  # one sweep per step, or two half sweeps
 
 
 #: DPDE friction, noise and heat conduction for some type pairs (``DPDEThermostat``)
@@ -270,19 +274,29 @@ DPDEThermostatPair = pair_model("DPDEThermostatPair", DPDEThermostat.PARAMS,
 
 
 class _DPDEDynamics(_Dynamics):
-    # dynamics.temperature is not used by the dynamics (the friction follows from sigma and
-    # the internal temperatures); it is only the default start temperature of the fill
-    thermostat: Annotated[list[DPDEThermostatPair], Field(min_length=1)]
+    """``[dynamics]`` of the DPDE integrators.
+
+    ``temperature`` is not used by the dynamics (the friction follows from ``sigma`` and the
+    internal temperatures); it is only the default start temperature of the fill.
+    """
+
+    thermostat: Annotated[list[DPDEThermostatPair], Field(min_length=1)]  # noise, heat conduction
     projection: bool = False             # rescale eps_i each step so that E_total = E_0
 
 
 class LangevinDynamics(_Dynamics):
+    """``[dynamics]`` of Langevin BAOAB (a thermostat per particle, not momentum conserving)."""
+
     gamma: NonNegReal | dict[str, NonNegReal] = 1.0  # [mass/time], one or one per type
 
 
 class _SDPDDynamics(Strict):
-    # no temperature (the fluid's comes from system.sdpd_fluid) and no noise choice (the
-    # SDPD sweeps draw Gaussian numbers)
+    """``[dynamics]`` of the SPH and SDPD integrators.
+
+    No ``temperature`` (the fluid's comes from ``system.sdpd_fluid``) and no ``noise`` choice
+    (the SDPD sweeps draw Gaussian numbers).
+    """
+
     timestep: PosReal                    # [time]; stable well below h / c_s
     seed: Seed | None = None             # required by the stochastic sdpd_* integrators
 
@@ -391,9 +405,9 @@ class WallInput(Strict):
     wall (momentum mirror; with ``system.fill.flow_velocity`` a reverse-ballistic impact).
     """
 
-    side: Literal["lo", "hi"]
-    axis: Literal["x", "y", "z"] = "x"
-    velocity: Real = 0.0                 # [velocity]
+    side: Literal["lo", "hi"]            # which end of the axis the wall closes
+    axis: Literal["x", "y", "z"] = "x"   # wall normal; a non-periodic axis
+    velocity: Real = 0.0                 # speed along the axis [velocity]
     position: Real | None = None         # [length] at time 0; default the box edge
     name: str | None = None              # thermo column prefix; default piston / wall_<side>
 
@@ -424,8 +438,8 @@ class SDPDPairInput(Strict):
     """Viscosities of some type pairs (``model.params[(a, b)]``), replacing the default."""
 
     types: TypePair
-    eta: NonNegReal
-    zeta: NonNegReal = 0.0
+    eta: NonNegReal                      # shear viscosity [mass/(length time)]
+    zeta: NonNegReal = 0.0               # bulk viscosity, <= 5 eta / 3
 
 
 class _EOSInput(Strict):
@@ -447,7 +461,7 @@ class TaitInput(_EOSInput):
     kind: Literal["tait"]
     density: PosReal                     # rho0 [mass/length^3]
     sound_speed: PosReal                 # c0 [velocity]
-    exponent: Annotated[float, Field(ge=1, allow_inf_nan=False)] = 7.0
+    exponent: Annotated[float, Field(ge=1, allow_inf_nan=False)] = 7.0  # exponent of the Tait law
     heat_capacity: PosReal               # c_v [k_B/mass]
     background_pressure: Real = 0.0      # P_b [pressure]
 
@@ -476,10 +490,10 @@ class TableEOSInput(_EOSInput):
     T_grid: Annotated[list[PosReal], Field(min_length=6)] | None = None    # [temperature]
     f_values: list[list[Real]] | None = None   # [energy/mass], len(rho_grid) rows
     rho_range: Range2 | None = None      # kernel domain; default the table's
-    T_range: Range2 | None = None
+    T_range: Range2 | None = None        # kernel domain; default the table's
     resolution: Annotated[list[Annotated[int, Field(ge=4)]],
-                          Field(min_length=2, max_length=2)] = [128, 128]
-    spacing: Literal["linear", "log"] = "linear"
+                          Field(min_length=2, max_length=2)] = [128, 128]  # (n_rho, n_T) nodes
+    spacing: Literal["linear", "log"] = "linear"  # of the kernel nodes
 
 
 EOSInput = Annotated[Union[IdealGasInput, TaitInput, MieGruneisenInput, TableEOSInput],
@@ -489,20 +503,20 @@ EOSInput = Annotated[Union[IdealGasInput, TaitInput, MieGruneisenInput, TableEOS
 class SDPDInput(Strict):
     """The SDPD model (:class:`dissipy.sdpd.SDPDModel`)."""
 
-    kernel: Literal["lucy", "wendland_c2", "wendland_c4"] = "lucy"
+    kernel: Literal["lucy", "wendland_c2", "wendland_c4"] = "lucy"  # smoothing kernel W(r; h)
     smoothing_length: PosReal | None = None  # support radius h [length]; or:
     smoothing_ratio: PosReal | None = None   # h = ratio (m / rho)^(1/3); default 2.5
-    frozen_types: list[TypeName] | None = None  # default: the wall type, if any
-    kinetic_correction: bool = True
+    frozen_types: list[TypeName] | None = None  # never move; default: the wall type, if any
+    kinetic_correction: bool = True      # own kinetic 1.5 T taken out of eps (size-consistent)
     viscosity: ViscosityInput | None = None     # sdpd_* integrators (not sph)
-    pair: list[SDPDPairInput] = []
-    eos: Annotated[dict[str, EOSInput], Field(min_length=1)]
+    pair: list[SDPDPairInput] = []       # viscosities of some type pairs
+    eos: Annotated[dict[str, EOSInput], Field(min_length=1)]  # an equation of state per type
 
 
 class BodyForceInput(Strict):
     """A uniform acceleration on some types (:class:`dissipy.sdpd.BodyForce`)."""
 
-    acceleration: Annotated[list[Real], Field(min_length=3, max_length=3)]  # [length/time^2]
+    acceleration: Annotated[list[Real], Field(min_length=3, max_length=3)]  # g [length/time^2]
     types: Annotated[list[TypeName], Field(min_length=1)] | None = None     # default all
     reverse_axis: Axis | None = None     # reversed on the upper half of the box along it
     name: str | None = None              # thermo prefix; default body_force(_<k>)
@@ -518,20 +532,20 @@ class ReactionBase(Strict):
     pairs they set must not also appear in ``[pair]``.
     """
 
-    rate: Literal["arrhenius"] = "arrhenius"
+    rate: Literal["arrhenius"] = "arrhenius"  # rate law
     prefactor: PosReal                   # Z [1/time]
     activation_energy: NonNegReal        # E_a [energy]
     heat: Real = 0.0                     # Q released per particle for lambda 0 -> 1 [energy]
     types: Annotated[list[TypeName], Field(min_length=1)] | None = None  # default all types
-    energy_split: Literal["pair", "own"] = "pair"
-    initial_progress: Annotated[float, Field(ge=0, le=1)] = 0.0
+    energy_split: Literal["pair", "own"] = "pair"  # how a potential change is shared
+    initial_progress: Annotated[float, Field(ge=0, le=1)] = 0.0  # lambda at the start
 
 
 class ConfigBase(Strict):
     """Root of an input file (the ``pair`` section is added by :func:`config_model`)."""
 
-    units: Literal["reduced", "real", "metal"] = "reduced"
-    title: str = ""
+    units: Literal["reduced", "real", "metal"] = "reduced"  # units of every number, in and out
+    title: str = ""                      # free text, echoed in input.resolved.toml
     system: System
     dynamics: Dynamics
     neighbor: Neighbor = Neighbor()

@@ -88,6 +88,8 @@ class Wall(Modifier):
     name : str, optional
         Thermo column prefix and checkpoint name (default ``"wall_<side>"``).
 
+    Notes
+    -----
     Thermo columns (``<name>_...``): ``position`` [length], ``work`` (cumulative work done on
     the particles [energy]), ``impulse`` (cumulative momentum given [mass velocity]),
     ``pressure`` (mean normal force per area on the particles since the previous thermo

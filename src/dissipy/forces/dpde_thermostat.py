@@ -80,6 +80,8 @@ class DPDEThermostat:
         Gaussian noise, or uniform noise of unit variance (Groot–Warren's choice; refused
         by the Metropolized scheme, whose acceptance test needs the Gaussian density).
 
+    Notes
+    -----
     Per-pair parameters (``thermostat.params[("A", "B")] = {...}``):
     ``sigma`` [force time^(1/2)] (>= 0, required), ``sigma_perp`` (>= 0, default 0),
     ``kappa`` [energy^2/time] (>= 0, default 0), ``r_cut`` [length] (default 1),

@@ -62,6 +62,8 @@ class DPDThermostat:
     noise : {"gaussian", "uniform"}
         Gaussian noise, or uniform noise of unit variance (Groot–Warren's choice).
 
+    Notes
+    -----
     Per-pair parameters (``thermostat.params[("A", "B")] = {...}``):
     ``gamma`` [mass/time] (>= 0), ``gamma_perp`` [mass/time] (>= 0, default 0),
     ``r_cut`` [length] (default 1), ``exponent`` s of the weight (> 0, default 1).

@@ -65,6 +65,8 @@ class Reaction(Modifier):
     name : str
         Modifier name and thermo column prefix (default ``"reaction"``).
 
+    Notes
+    -----
     Thermo columns: ``lambda_mean`` (mean progress over all particles), ``<name>_heat``
     (cumulative ``Q sum Delta lambda`` [energy]), ``<name>_potential`` (cumulative
     ``Delta U`` due to the changes of ``lambda`` [energy]) and ``<name>_rate`` (mean

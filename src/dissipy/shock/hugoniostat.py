@@ -329,6 +329,8 @@ class HugoniotReference:
     energy_error, pressure_error : float
         Standard errors of ``e_0`` and ``P_0`` (0 when given exactly).
 
+    Notes
+    -----
     ``e_0`` must be defined as the Hugoniostat's ``E`` (:func:`hugoniot_energy` with the same
     ``modifier_energies``): measure it with :meth:`measure` on the unshocked sample.
     """
@@ -419,6 +421,8 @@ class Hugoniostat(Modifier):
     name : str
         Thermo column prefix and checkpoint name.
 
+    Notes
+    -----
     Thermo columns (``<name>_...``): ``energy_error`` = ``(E - E_H)/N`` [energy per
     particle], ``pressure`` (the smoothed ``P_xx`` used in ``E_H``) [pressure], ``target``
     (``E_H``) [energy], ``added`` (energy added since step 0) [energy].
