@@ -59,6 +59,26 @@ def test_gsd_frames_carry_every_field_in_tag_order(tmp_path, example_sim):
         assert b"reduced" in bytes(f.log["dissipy/units"])
 
 
+def test_read_units_decodes_the_unit_system_of_a_frame(tmp_path, example_sim):
+    from dissipy.errors import InputError
+    from dissipy.io import read_units
+    _, sim = example_sim("groot_warren")
+    w = GSDWriter(tmp_path / "t.gsd", UnitSystem("real"))
+    w.write(sim)
+    w.close()
+    assert read_units(tmp_path / "t.gsd") == read_units(tmp_path / "t.gsd", frame=-1) == \
+        UnitSystem("real").describe()
+    assert read_units(tmp_path / "t.gsd")["pressure"] == "atm"
+    with gsd.hoomd.open(tmp_path / "other.gsd", "w") as t:  # not written by dissipy
+        f = gsd.hoomd.Frame()
+        f.particles.N = 1
+        f.particles.position = [[0.0, 0.0, 0.0]]
+        t.append(f)
+    assert read_units(tmp_path / "other.gsd") is None
+    with pytest.raises(InputError, match="frame = 3: the file has 1 frames"):
+        read_units(tmp_path / "t.gsd", frame=3)
+
+
 def test_gsd_and_checkpoint_files_fill_a_new_run(tmp_path, example_sim):
     cfg, sim = example_sim("groot_warren")
     sim.run(5)

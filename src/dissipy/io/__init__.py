@@ -13,8 +13,9 @@ from .gsd_writer import GSDWriter
 from .xyz import XYZWriter
 from .rdf_writer import RDFSampler, RDFWriter
 from .profile_writer import ProfileWriter
+from ..state.readers import read_units  # the unit system of a trajectory.gsd frame
 
 __all__ = ["Checkpoint", "DamagedCheckpointError", "read_checkpoint", "write_checkpoint",
            "Writer", "register_writer", "registered_writers", "Periodic", "Trigger",
            "GSDWriter", "ThermoWriter", "read_thermo", "XYZWriter", "RDFSampler", "RDFWriter",
-           "ProfileWriter"]
+           "ProfileWriter", "read_units"]

@@ -15,8 +15,9 @@ although dissipy reorders its rows), in the input's units:
   ``(eps_i, rho_i)``) under ``log/particles/internal_temperature``
   [temperature], computed at write time (beside
   ``log/particles/internal_energy``), in every frame;
-* ``log/dissipy/units`` (the unit system as JSON bytes), ``log/dissipy/box_lo`` and
-  ``log/dissipy/time``.
+* ``log/dissipy/units`` (the unit system, :meth:`dissipy.units.UnitSystem.describe`, as JSON
+  text in ``uint8`` bytes: ``dissipy.io.read_units(path, frame)`` returns it as a dict),
+  ``log/dissipy/box_lo`` and ``log/dissipy/time``.
 
 Positions and other floats are stored in single precision, as HOOMD does; checkpoints hold
 the exact state.

@@ -3,7 +3,8 @@
 
 GSD boxes are centred on the origin (HOOMD's convention); dissipy boxes span
 ``[lo, lo + L)``. A GSD file written by dissipy records ``lo`` and its unit system in
-``log/dissipy/box_lo`` and ``log/dissipy/units``; for other files ``lo = -L/2``.
+``log/dissipy/box_lo`` and ``log/dissipy/units`` (JSON text stored as ``uint8`` bytes: read
+it with :func:`read_units`, also ``dissipy.io.read_units``); for other files ``lo = -L/2``.
 Values in a GSD file are in the input's unit system (a file recording another one is
 refused: there is no conversion between reduced and physical units without chosen scales).
 """
@@ -29,8 +30,47 @@ def type_ids(file_types, type_names, path):
     return np.array([type_names.index(t) for t in file_types], dtype=np.int32)
 
 
-def read_gsd_state(path, frame: int, type_names, units: UnitSystem, periodic=(True,) * 3):
-    """``(State, Box)`` from frame ``frame`` of a GSD file (internal units)."""
+#: the GSD log entry holding the unit system of a frame written by dissipy
+UNITS_KEY = "dissipy/units"
+
+
+def decode_units(value) -> dict:
+    """The unit system stored in a GSD log entry ``log/dissipy/units``: JSON text as ``uint8``
+    bytes (:meth:`dissipy.units.UnitSystem.describe`, e.g. ``{"system": "real", "length":
+    "angstrom", ..., "k_B": ...}``)."""
+    return json.loads(np.asarray(value, dtype=np.uint8).tobytes().decode("utf-8"))
+
+
+def read_units(path, frame: int = 0) -> dict | None:
+    """The unit system of frame ``frame`` of a GSD file written by dissipy, as a dict.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``trajectory.gsd``.
+    frame : int
+        Frame index (negative counts from the end).
+
+    Returns
+    -------
+    dict or None
+        ``{"system": "reduced" | "real" | "metal", "length": <unit label>, "mass": ...,
+        "energy": ..., "time": ..., "temperature": ..., "velocity": ..., "force": ...,
+        "pressure": ..., "k_B": <k_B in the file's energy per temperature unit>}``
+        (:meth:`dissipy.units.UnitSystem.describe`); ``None`` for a frame without the entry
+        (a file not written by dissipy).
+
+    Examples
+    --------
+    >>> read_units("out/gw/trajectory.gsd")["system"]  # doctest: +SKIP
+    'reduced'
+    """
+    log = _frame(path, frame, "frame").log
+    return decode_units(log[UNITS_KEY]) if UNITS_KEY in log else None
+
+
+def _frame(path, frame: int, what: str = "system.fill.frame"):
+    """Frame ``frame`` of the GSD file ``path`` (InputError when it cannot be read)."""
     import gsd.hoomd  # lazy: gsd is needed only when a GSD file is read or written
 
     path = Path(path)
@@ -42,11 +82,17 @@ def read_gsd_state(path, frame: int, type_names, units: UnitSystem, periodic=(Tr
         if len(traj) == 0:
             raise InputError(f"{path}: the GSD file has no frames")
         if not -len(traj) <= frame < len(traj):
-            raise InputError(f"system.fill.frame = {frame}: the file has {len(traj)} frames")
-        f = traj[frame]
+            raise InputError(f"{what} = {frame}: the file has {len(traj)} frames")
+        return traj[frame]
+
+
+def read_gsd_state(path, frame: int, type_names, units: UnitSystem, periodic=(True,) * 3):
+    """``(State, Box)`` from frame ``frame`` of a GSD file (internal units)."""
+    path = Path(path)
+    f = _frame(path, frame)
     log = f.log
-    if "dissipy/units" in log:
-        recorded = json.loads(bytes(log["dissipy/units"]).decode())["system"]
+    if UNITS_KEY in log:
+        recorded = decode_units(log[UNITS_KEY])["system"]
         if recorded != units.name:
             raise InputError(f"{path}: written in units = {recorded!r}, but the input has "
                              f"units = {units.name!r}")
