@@ -1,8 +1,8 @@
 """A pairwise rate law (optional form; *verify* against its source before relying on it).
 
-One published pairwise form of the progress-variable kinetics (ALGORITHMS.md, section 2,
-"Reactive DPDE", from notes on reactive SDPD in exaStamp; marked *verify* there and here:
-the formula below is implemented as stated, not checked against the original)::
+One published pairwise form of the progress-variable kinetics, from notes on reactive SDPD
+in exaStamp (see the Derivations page of the documentation, section "The optional pairwise
+rate form"); the formula below is implemented as stated, not checked against the original::
 
     d lambda_i / dt = sum_j K_f(T_ij) (1 - lambda_i)(1 - lambda_j) W(r_ij)
                     - sum_j K_r(T_ij) lambda_i lambda_j W(r_ij)

@@ -25,7 +25,8 @@ zero-flux condition ``b = D' + D Phi'`` holds with ``b = -gamma u/mu_r``,
 ``D = sigma^2/(2 mu_r^2)``, ``Phi = S_i + S_j - ln T_i - ln T_j``. With ``sigma^2 ∝
 T_i T_j/(T_i + T_j)`` (it depends on ``u`` through the temperatures, hence ``D' != 0``) this
 gives ``gamma = sigma^2 (1/T_i + 1/T_j)/4 (1 - d_ij)`` with the ``d_ij`` above (using
-``dT_k/d eps_k = 1/C_k``), which confirms the formula of ALGORITHMS.md section 3.
+``dT_k/d eps_k = 1/C_k``), which confirms the published formula (see the Derivations page
+of the documentation, section "Friction and noise with the heat-capacity correction").
 
 This is the DPDE pair dynamics of :mod:`dissipy.forces.dpde_pair` with ``sigma`` as above,
 weight ``sqrt(chi_ij)`` and effective inverse temperatures ``b_k = (1 - d_ij)/T_k``, so the

@@ -4,7 +4,8 @@ A planar shock moving at ``U_s`` into material in the state ``(rho_0, T_0, u_0)`
 the state ``(rho_1, T_1, u_1 = u_0 + u_p)``. With ``D = U_s - u_0`` the shock speed relative to
 the unshocked material, ``V = 1/rho`` the specific volume and ``e`` the specific internal
 energy (per unit mass, in the material's frame), conservation of mass, momentum and energy
-across the front gives (ALGORITHMS.md section 4)::
+across the front gives (see the Derivations page of the documentation, section
+"Rankine–Hugoniot jump conditions")::
 
     rho_0 D = rho_1 (D - u_p)                               (mass)
     P_1 - P_0 = rho_0 D u_p                                 (momentum)
@@ -275,9 +276,11 @@ class DPDFluidEOS:
 
     with, for DPDE particles of ideal state law ``s(eps) = C ln eps`` (``internal_heat_capacity
     = C > 0``), ``e_int = <eps> = (C + 1) k_B T`` (the equilibrium law of ``eps`` is
-    Gamma(C + 1, k_B T), ALGORITHMS.md section 2); ``C = 0`` means plain DPD (no internal
-    energy). Heat capacity per particle at constant volume: ``c_v = 3/2 + (C + 1)`` [k_B]
-    (``3/2`` for DPD). ``a = 0`` or ``alpha = 0`` is the ideal monatomic gas (gamma = 5/3).
+    Gamma(C + 1, k_B T); see the Derivations page of the documentation, section "The
+    invariant law, and the equilibrium law of one internal energy"); ``C = 0`` means plain
+    DPD (no internal energy). Heat capacity per particle at constant volume:
+    ``c_v = 3/2 + (C + 1)`` [k_B] (``3/2`` for DPD). ``a = 0`` or ``alpha = 0`` is the ideal
+    monatomic gas (gamma = 5/3).
 
     Parameters
     ----------

@@ -32,11 +32,12 @@ the state has ``internal_energy`` and the integrator has state laws), the intern
 model whose internal energies hold the heat of the coarse-grained degrees of freedom (the
 reduced models of Stoltz 2006 and Maillet, Soulard, Stoltz 2007), the Hugoniot of the
 material needs them. With them the heat capacity per particle of an ideal DPDE gas is
-``3/2 + C + 1`` (internal law ``s = C ln eps``: ``<eps> = (C + 1) k_B T``, ALGORITHMS.md
-section 2), not ``3/2``. The energy terms of the
-other modifiers are counted too (the chemical energy still stored in a reacting material,
-:mod:`dissipy.reaction`), so that releasing heat of reaction into the ``eps_i`` leaves ``E``
-unchanged and the Hugoniostat finds the Hugoniot of the reacting material.
+``3/2 + C + 1`` (internal law ``s = C ln eps``: ``<eps> = (C + 1) k_B T``; see the
+Derivations page of the documentation, section "The invariant law, and the equilibrium law
+of one internal energy"), not ``3/2``. The energy terms of the other modifiers are counted
+too (the chemical energy still stored in a reacting material, :mod:`dissipy.reaction`), so
+that releasing heat of reaction into the ``eps_i`` leaves ``E`` unchanged and the
+Hugoniostat finds the Hugoniot of the reacting material.
 
 Control law. At the end of every step (``dt`` the timestep, ``tau`` the relaxation time)::
 
