@@ -1,0 +1,263 @@
+"""Make the examples gallery: run every example at the size below, plot it, write the page.
+
+    python docs/gallery/make_gallery.py [--only NAME ...] [--keep DIR]
+
+For each example it runs ``dissipy run EXAMPLE --set ...`` once with a single step (so that
+the numba kernels are compiled and cached), then times the real run (warm cache), runs
+``dissipy plot`` on the output, shrinks each PNG (at most 900 px wide, a 256-colour palette,
+under 150 kB) into ``docs/gallery/<example>_<plot>.png`` and writes ``docs/gallery.md`` with the
+command, the size used, the time measured and the pictures. Examples too long for a gallery
+run (hours of CPU in all) get their command and the run time measured when they were
+written, without pictures. Needs the package installed (``pip install -e .``); about
+5 minutes on 2 cores with a warm numba cache, plus the compilation on a cold one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+PAGE = ROOT / "docs" / "gallery.md"
+RESULTS = HERE / "gallery.json"
+MAX_BYTES = 150_000
+MAX_WIDTH = 900
+
+#: every file of examples/, in page order: what it shows, how the gallery runs it
+EXAMPLES = [
+    dict(file="groot_warren.toml", title="The standard DPD fluid (Groot–Warren, Shardlow S1)",
+         shows="375 soft-repulsion particles at density 3 with the DPD thermostat (γ = 4.5, "
+               "k_B T = 1), Shardlow's S1 splitting at Δt = 0.04: temperatures, pressure and "
+               "energies settle within a few time units; g(r) of the soft fluid. The bundled "
+               "example of `dissipy run` without an input file.",
+         set=[], size="as shipped (200 steps)",
+         full="16 s cold, 3 s warm (from the example file; 19.6 s cold and 2.7 s warm "
+              "measured for the [Getting started](index.md) page)"),
+    dict(file="langevin_lj.toml", title="A Lennard-Jones liquid with Langevin BAOAB",
+         shows="256 LJ particles from an fcc lattice at density 0.8, T = 1: the lattice melts "
+               "and the BAOAB thermostat holds the temperature; g(r) of the liquid.",
+         set=[], size="as shipped (200 steps)", full="15 s cold, 3 s warm"),
+    dict(file="dpde_relaxation.toml", title="Two-temperature relaxation in DPDE",
+         shows="The standard fluid of DPDE particles (C_v = 10) started at T_kin = 1 and "
+               "T_int = 2: the pair moves exchange energy until both meet near 1.7–1.8, with "
+               "the total energy conserved (`temperatures.png`).",
+         set=[], size="as shipped (500 steps)", full="27 s cold, 2.3 s warm"),
+    dict(file="shock_dpde.toml", title="A piston-driven shock in reduced DPDE",
+         shows="A piston at u_p = 2 drives a shock into the soft DPDE fluid; the space–time "
+               "diagram of the density shows the front at U_s ≈ 6, the profiles the jump of "
+               "T_xx before T_yy, T_zz and T_int catching up with T_kin behind the front.",
+         set=[], size="as shipped (800 steps)", full="47 s cold, 6.5 s warm"),
+    dict(file="nitromethane_detonation.toml", title="Detonation of liquid nitromethane "
+                                                    "(reactive DPDE, real units)",
+         shows="981 mesoparticles (one per molecule, Exp-6, Bose–Einstein internal law, "
+               "Arrhenius kinetics) hit by a 2 km/s piston: the reaction starts behind the "
+               "shock and rides on it; the progress variable λ goes from 0 to 1 within "
+               "~20 Å of the front.",
+         set=["run.steps=1600"], size="1 600 of the 3 200 steps (1.6 ps; the front has run "
+                                      "about half the box)",
+         full="24–38 s on 2 shared cores (from the example file)"),
+    dict(file="sdpd_equilibrium_K1.toml", title="An SDPD liquid at rest, particles of mass 1",
+         shows="A Tait liquid (density 1, sound speed 10, c_v = 100) started on a lattice "
+               "thermalises; T_kin and T_int stay at 0.05 and the energy drift below 1e-4.",
+         set=["run.steps=500"], size="500 of the 2 000 steps (25 time units)",
+         full="65 s cold, 20 s warm"),
+    dict(file="sdpd_equilibrium_K8.toml", title="The same SDPD liquid, particles of mass 8",
+         shows="The fluid of the previous example with particles eight times larger: the "
+               "same temperatures, with fluctuations 2–3 times larger (fewer particles).",
+         set=["run.steps=500"], size="500 of the 2 000 steps (25 time units)",
+         full="47 s cold, 6 s warm"),
+    dict(file="sdpd_poiseuille.toml", title="Poiseuille flow of an SDPD fluid between walls",
+         shows="A body force drives the Tait fluid through a channel bounded by frozen wall "
+               "particles; the velocity profile grows to the parabola "
+               "u_max = g ρ W² / (8 η) ≈ 0.18 and the viscous heat raises T_int.",
+         set=[], size="as shipped (1 000 steps, ~14 viscous times)", full="45 s cold, 6 s warm"),
+    dict(file="sdpd_measurements.py", title="SDPD measurements: sound speed, viscosity, "
+                                            "size consistency",
+         shows="A Python script (not an input file): the sound speed of a standing wave "
+               "against the equation of state, the shear viscosity from a periodic "
+               "Poiseuille flow against the input η, and the temperatures and pressure of the "
+               "same liquid at two particle sizes; it writes `measurements.json` and "
+               "`sdpd_measurements.png` and prints a table.",
+         script=True, size="`--quick` (shorter runs, larger error bars)",
+         full="2–4 minutes on 2 cores (from the script's docstring)"),
+    dict(file="parametrize_small.toml", title="Parametrizing DPDE from a molecular model",
+         shows="`dissipy parametrize`: from a fine-grained liquid of bent triatomic LJ "
+               "molecules to a DPDE input file (mass, state law from the normal modes, pair "
+               "potential by force matching, σ and κ from relaxation times), with "
+               "`report.md` and its figures. See [Parametrizing DPDE](parametrize.md).",
+         command="dissipy parametrize examples/parametrize_small.toml\n"
+                 "dissipy run out/parametrize_small/dpde_input.toml",
+         skip="a few minutes on 2 cores for the whole chain; not run for the gallery",
+         full="a few minutes on 2 cores"),
+    dict(file="shock_reduced.toml", title="Molecules vs their DPDE model vs DPD under a shock",
+         shows="`dissipy shock-compare`: the same piston shock in the molecular liquid, in the "
+               "DPDE model parametrized from it, in isothermal DPD and in the bare potential, "
+               "compared side by side (`comparison.md`, `compare_profiles.png`). See "
+               "[Shock and detonation](shock.md#dpd-vs-dpde-vs-the-finer-model).",
+         command="dissipy shock-compare examples/shock_reduced.toml",
+         skip="about 25 minutes on 2 cores (the parametrization chain, once) plus 1–3 minutes "
+              "for the shocks; not run for the gallery",
+         full="~25 min once, then 1–3 min"),
+]
+
+
+def run(cmd, log):
+    """Run ``cmd`` (a list), append its output to ``log``; the wall time in seconds."""
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True)
+    elapsed = time.perf_counter() - start
+    log.write(f"$ {' '.join(cmd)}\n{proc.stdout}\n[{elapsed:.1f} s, exit {proc.returncode}]\n")
+    if proc.returncode != 0:
+        sys.exit(f"failed: {' '.join(cmd)}\n{proc.stdout[-3000:]}")
+    return elapsed
+
+
+def shrink(src: Path, dst: Path) -> None:
+    """Copy a PNG as at most MAX_WIDTH px wide, 256-colour palette, under MAX_BYTES."""
+    from PIL import Image
+
+    image = Image.open(src).convert("RGB")
+    width = min(MAX_WIDTH, image.width)
+    while True:
+        height = round(image.height * width / image.width)
+        small = image.resize((width, height), Image.LANCZOS) if width != image.width else image
+        small.quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(dst, optimize=True)
+        if dst.stat().st_size <= MAX_BYTES or width < 300:
+            return
+        width = int(width * 0.85)
+
+
+def make(example, work: Path, log) -> dict:
+    name = Path(example["file"]).stem
+    result = {"file": example["file"], "pngs": []}
+    if example.get("skip"):
+        return result
+    out = work / name
+    if example.get("script"):
+        cmd = [sys.executable, f"examples/{example['file']}", "--out", str(out), "--quick"]
+        result["seconds"] = run(cmd, log)
+        pngs = sorted(out.glob("*.png"))
+    else:
+        base = ["dissipy", "run", f"examples/{example['file']}", "--output", str(out),
+                "--overwrite", "--quiet"]
+        sets = [a for s in example["set"] for a in ("--set", s)]
+        run(base + ["--set", "run.steps=1"], log)          # compile and cache the kernels
+        result["seconds"] = run(base + sets, log)
+        run(["dissipy", "plot", str(out)], log)
+        pngs = sorted(out.glob("*.png"))
+    for png in pngs:
+        dst = HERE / f"{name}_{png.name}"
+        shrink(png, dst)
+        result["pngs"].append(dst.name)
+    return result
+
+
+def command_of(example) -> str:
+    if example.get("command"):
+        return example["command"]
+    if example.get("script"):
+        return f"python examples/{example['file']}"
+    stem = Path(example["file"]).stem
+    return f"dissipy run examples/{example['file']}\ndissipy plot out/{stem}"
+
+
+def gallery_command(example) -> str:
+    if example.get("script"):
+        return f"python examples/{example['file']} --out <dir> --quick"
+    sets = "".join(f" --set {s}" for s in example.get("set", []))
+    return f"dissipy run examples/{example['file']} --output <dir>{sets}; dissipy plot <dir>"
+
+
+def write_page(results: dict, machine: str) -> None:
+    lines = [
+        "# Examples gallery", "",
+        "Every file in `examples/`: what it shows, the command that runs it, how long it takes "
+        "and its plots. The pictures were made by `python docs/gallery/make_gallery.py`, which "
+        "runs each example at the size given in its entry (a few long ones are shortened with "
+        "`--set run.steps=...`; the physics and the system are those of the file), with the "
+        "numba kernels already compiled, then `dissipy plot` on the output. The *gallery run* "
+        f"time is that run's wall time, measured by the script on {machine}; the *full run* "
+        "time is the example as shipped, cold (empty numba cache, compilation included) and "
+        "warm (kernels cached), on a 2-core machine.", "",
+        "| Example | Shows | Full run | Gallery run |", "| --- | --- | --- | --- |",
+    ]
+    for example in EXAMPLES:
+        stem = Path(example["file"]).stem
+        res = results.get(example["file"], {})
+        gallery = (f"{res['seconds']:.1f} s" if "seconds" in res else "not run")
+        lines.append(f"| [`{example['file']}`](#{stem.replace('_', '-')}) | "
+                     f"{example['title']} | {example['full']} | {gallery} |")
+    lines.append("")
+    for example in EXAMPLES:
+        stem = Path(example["file"]).stem
+        res = results.get(example["file"], {})
+        lines += [f"## `{example['file']}` {{#{stem.replace('_', '-')}}}", "",
+                  f"**{example['title']}.** {example['shows']}", "",
+                  "```bash", command_of(example), "```", "",
+                  f"*Full run:* {example['full']}."]
+        if example.get("skip"):
+            lines += [f"*Gallery:* {example['skip']}.", ""]
+        else:
+            seconds = res.get("seconds")
+            timing = f"{seconds:.1f} s (warm cache)" if seconds is not None else "not run"
+            lines += [f"*Gallery run:* {example['size']}, {timing}: "
+                      f"`{gallery_command(example)}`.", ""]
+        for png in res.get("pngs", []):
+            label = png[len(stem) + 1:-4].replace("_", " ")
+            lines += [f"![{example['file']}: {label}](gallery/{png})", ""]
+    PAGE.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", help="example files to (re)run; the others keep the "
+                    "results recorded in gallery.json")
+    ap.add_argument("--keep", help="keep the run folders here (default: a temporary folder)")
+    args = ap.parse_args(argv)
+    names = {e["file"] for e in EXAMPLES}
+    on_disk = {p.name for p in (ROOT / "examples").iterdir() if p.is_file()}
+    if on_disk != names:
+        sys.exit(f"examples/ and the gallery differ: missing {sorted(on_disk - names)}, "
+                 f"gone {sorted(names - on_disk)}")
+    results = json.loads(RESULTS.read_text()) if RESULTS.exists() and args.only else {}
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="dissipy-gallery-"))
+    work.mkdir(parents=True, exist_ok=True)
+    machine = f"{os.cpu_count()} CPU cores ({cpu_model()}, shared with other jobs)"
+    with open(work / "gallery.log", "w") as log:
+        for example in EXAMPLES:
+            if args.only and example["file"] not in args.only:
+                continue
+            print(f"{example['file']} ...", flush=True)
+            for old in HERE.glob(f"{Path(example['file']).stem}_*.png"):
+                old.unlink()
+            results[example["file"]] = make(example, work, log)
+    results["_machine"] = machine
+    RESULTS.write_text(json.dumps(results, indent=1) + "\n")
+    write_page(results, results.pop("_machine"))
+    if not args.keep:
+        shutil.rmtree(work, ignore_errors=True)
+    print(f"wrote {PAGE.relative_to(ROOT)} and {len(list(HERE.glob('*.png')))} pictures")
+
+
+if __name__ == "__main__":
+    main()
