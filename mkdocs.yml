@@ -113,4 +113,5 @@ nav:
       - dissipy.sdpd: reference/api/sdpd.md
       - dissipy.shock: reference/api/shock.md
       - dissipy.reaction: reference/api/reaction.md
+      - dissipy.io: reference/api/io.md
   - Examples gallery: gallery.md

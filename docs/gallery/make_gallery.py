@@ -242,7 +242,7 @@ def main(argv=None):
     results = json.loads(RESULTS.read_text()) if RESULTS.exists() and args.only else {}
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="dissipy-gallery-"))
     work.mkdir(parents=True, exist_ok=True)
-    machine = f"{os.cpu_count()} CPU cores ({cpu_model()}, shared with other jobs)"
+    load_start = os.getloadavg()[0]
     with open(work / "gallery.log", "w") as log:
         for example in EXAMPLES:
             if args.only and example["file"] not in args.only:
@@ -251,7 +251,10 @@ def main(argv=None):
             for old in HERE.glob(f"{Path(example['file']).stem}_*.png"):
                 old.unlink()
             results[example["file"]] = make(example, work, log)
-    results["_machine"] = machine
+    load_end = os.getloadavg()[0]
+    results["_machine"] = (f"{os.cpu_count()} CPU cores ({cpu_model()}) shared with other "
+                           f"jobs (load average {load_start:.1f} at the start of the script, "
+                           f"{load_end:.1f} at its end: on idle cores expect shorter times)")
     RESULTS.write_text(json.dumps(results, indent=1) + "\n")
     write_page(results, results.pop("_machine"))
     if not args.keep:

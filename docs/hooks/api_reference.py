@@ -32,6 +32,7 @@ PACKAGES = (
     ("sdpd", "Smoothed DPD: kernels, equations of state, integrators, builders"),
     ("shock", "walls and pistons, profiles, the Hugoniostat"),
     ("reaction", "reactive DPDE: progress variables, rate laws, reactive potentials"),
+    ("io", "output files and their readers: writers, checkpoints, thermo, GSD units"),
 )
 PAGE_DIR = "reference/api"
 
