@@ -44,14 +44,13 @@ from ..neighbor.cells import cell_of_rows, x_segment_bounds
 from ..neighbor.verlet import NeighborList, rows_of_cell_ranges
 from ..state.geometry import wrap_positions
 from ..state.ordered_sums import ordered_total
-from ..state.state import State
+from ..state.state import State, take_rows_of
 from .decomposition import Decomposition
 
 
 def take_rows(state: State, rows) -> dict:
     """The fields of ``state`` at ``rows``, as a dict of arrays (to send or to join)."""
-    return {name: np.ascontiguousarray(getattr(state, name)[rows])
-            for name in state.field_names()}
+    return {name: take_rows_of(getattr(state, name), rows) for name in state.field_names()}
 
 
 def state_from_fields(fields: dict, type_names) -> State:
@@ -636,7 +635,7 @@ class Domain:
             return None
         merged = join_fields(every)
         order = np.lexsort((merged["tags"], merged.pop("_cell")))
-        merged = {k: np.ascontiguousarray(a[order]) for k, a in merged.items()}
+        merged = {k: take_rows_of(a, order) for k, a in merged.items()}
         reference = merged.pop("_reference")
         extras = {k[3:]: merged.pop(k) for k in list(merged) if k.startswith("_x_")}
         return state_from_fields(merged, s.type_names), reference, extras

@@ -12,6 +12,16 @@ from ..errors import InputError
 from .fields import FIELDS
 
 
+def take_rows_of(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``a[rows]`` as a new contiguous array (rows of a per-particle field, any width).
+
+    ``np.take(axis=0)`` for fields of several columns: numpy's fancy indexing of a 2-D
+    array takes its general path, 3-4 times slower at 10^5 rows (and 1.5 times at 10^2)
+    than ``take``; for one column, fancy indexing is the faster of the two.
+    """
+    return a[rows] if a.ndim == 1 else np.take(a, rows, axis=0)
+
+
 class State:
     """Positions, velocities, masses, type ids, global tags and optional fields.
 
@@ -92,7 +102,7 @@ class State:
     def permute(self, perm: np.ndarray) -> None:
         """Reorder every per-particle field so that new row ``k`` is old row ``perm[k]``."""
         for name in self.field_names():
-            setattr(self, name, np.ascontiguousarray(getattr(self, name)[perm]))
+            setattr(self, name, take_rows_of(getattr(self, name), perm))
 
     def copy(self) -> "State":
         """Deep copy."""
