@@ -274,6 +274,13 @@ def _discriminator(models) -> str | None:
     return None
 
 
+def _escape(text: str) -> str:
+    """``<`` and ``>`` outside code spans as entities (``out/<input name>`` is not HTML)."""
+    parts = re.split(r"(`+[^`]*`+)", text)
+    return "".join(part if part.startswith("`") else
+                   part.replace("<", "&lt;").replace(">", "&gt;") for part in parts)
+
+
 def _anchor(path: str) -> str:
     return "input-" + re.sub(r"[^a-z0-9]+", "-", path.lower()).strip("-")
 
@@ -346,7 +353,7 @@ class _Renderer:
         if note:
             self.out += [note, ""]
         if doc:
-            self.out += [doc, ""]
+            self.out += [_escape(doc), ""]
         if kind == "array":
             self.out += ["An array of tables: each `[[" + path + "]]` entry is one table "
                          "with these keys.", ""]
@@ -384,7 +391,7 @@ class _Renderer:
             text = type_text(field.annotation, field.metadata, link=link)
             if field.description:
                 meaning = (field.description + " " + meaning).strip()
-            meaning = meaning.replace("|", "\\|")
+            meaning = _escape(meaning).replace("|", "\\|")
             rows.append(f"| `{name}` | {text} | {default_text(field)} | {unit_text(unit)} | "
                         f"{meaning} |")
         if len(rows) > 2:
