@@ -77,7 +77,10 @@ is shared with other jobs and single runs differ by up to 1.7x.
 
 Memory: peak RSS of the dissipy process (``ru_maxrss``) and of each LAMMPS rank (GNU time,
 summed over ranks); B/particle = (dissipy peak RSS - RSS of a bare ``import dissipy``) / N,
-meaningful at the larger N only.
+meaningful at the larger N only: the loaded kernels (tens of MiB) are in it. With two or
+more ``--sides``, the marginal memory per particle of both codes, the slope of peak RSS
+between the smallest and the largest N (:func:`marginal_bytes`), is printed and stored as
+``marginal_bytes_per_particle``: what each further particle costs, the fixed part removed.
 
 Physics sanity (printed per case, from the one-core runs): mean density at the end, mean
 kinetic temperature over the timed samples (3N - 3 degrees of freedom in both codes), the
@@ -397,6 +400,31 @@ def run_lammps(scheme, density, side, steps, ranks, data, args):
 
 
 # --------------------------------------------------------------------------------- driver
+def marginal_bytes(results):
+    """Memory per particle that grows with N: for each code, variant, scheme and core count
+    run at two or more sides, ``(peak RSS(N_large) - peak RSS(N_small)) / (N_large -
+    N_small)`` between the smallest and the largest N, stored as
+    ``marginal_bytes_per_particle`` in the largest-N record and printed. The fixed part
+    (interpreter, numba and the loaded kernels for dissipy; the MPI runtime for LAMMPS)
+    cancels, which ``bytes_per_particle`` (above a bare import) does not do."""
+    groups = {}
+    for r in results:
+        if r.get("peak_rss_bytes"):
+            key = (r["code"], r["variant"], r["scheme"], r["threads"])
+            groups.setdefault(key, []).append(r)
+    for (code, variant, scheme, threads), rows in groups.items():
+        if len({r["n"] for r in rows}) < 2:
+            continue
+        small, large = min(rows, key=lambda r: r["n"]), max(rows, key=lambda r: r["n"])
+        slope = (large["peak_rss_bytes"] - small["peak_rss_bytes"]) / (large["n"] - small["n"])
+        fixed = small["peak_rss_bytes"] - slope * small["n"]
+        large["marginal_bytes_per_particle"] = slope
+        large["fixed_rss_bytes"] = fixed
+        print(f"memory {scheme:<5}{code + ('' if code == 'dissipy' else '/' + variant):<18} "
+              f"{threads} core(s): {slope:.0f} B per particle between N = {small['n']} and "
+              f"{large['n']} (fixed part {fixed / 2**20:.0f} MiB)", file=sys.stderr)
+
+
 def default_steps(scheme, n, seconds):
     """About `seconds` of one-core time (RATE_GUESS), a multiple of 10, 20 to 5000 steps."""
     steps = seconds * RATE_GUESS[scheme] / n
@@ -688,6 +716,7 @@ def main(argv=None):
     for r in results:
         if r["code"] == "dissipy" and baseline and r.get("peak_rss_bytes"):
             r["bytes_per_particle"] = (r["peak_rss_bytes"] - baseline) / r["n"]
+    marginal_bytes(results)
     print()
     print_table(results, baseline, modes)
     print_notes()
