@@ -13,7 +13,8 @@ so small systems): the same bits as one process.
 * ``dissipy run`` under ``mpiexec``: a run started on 2 processes and resumed on 4, and one
   started on 1 and resumed on 3, write thermo.csv, trajectory.gsd and rdf.csv byte for byte
   as a single-process run split at the same step; a piston shock (moving and fixed walls,
-  DPDE) writes the files of one process on 3.
+  DPDE) writes the files of one process on 3; ``dissipy hugoniot`` on 2 processes writes
+  the hugoniot.csv and the run files (thermo, profiles) of the series on one.
 * SDPD between frozen walls, driven by a body force, started on 2 processes and resumed on
   3, writes the files of one process.
 * Failures: an error raised on rank 1 alone ends the whole job (no hang) with one message
@@ -331,11 +332,42 @@ def test_rank_grid_from_the_input(tmp_path):
 
 
 def test_single_process_commands_refused_under_mpiexec(tmp_path):
-    """`dissipy hugoniot` runs on one process: under mpiexec every process stops at once with
-    exit 2 and one message (not two copies of the job writing the same folder)."""
+    """`dissipy shock-compare` runs on one process: under mpiexec every process stops at once
+    with exit 2 and one message (not two copies of the job writing the same folder)."""
     example = HERE.parents[1] / "examples" / "shock_reduced.toml"
-    p = _dissipy(2, "hugoniot", str(example), "-u", "1.0", "--output", str(tmp_path / "h"),
+    p = _dissipy(2, "shock-compare", str(example), "--output", str(tmp_path / "h"),
                  cwd=tmp_path)
     assert p.returncode == 2, p.stderr[-2000:]
-    assert p.stderr.count("'dissipy hugoniot' runs on one process, not on the 2") == 1
+    assert p.stderr.count("'dissipy shock-compare' runs on one process, not on the 2") == 1
+    assert "dissipy run, dissipy hugoniot" in p.stderr
     assert not (tmp_path / "h").exists()
+
+
+SERIES = ["-u", "2", "--set", "system.box=[30.0,6.0,6.0]",
+          "--set", "system.fill.equilibrate_steps=50", "--set", "run.steps=300",
+          "--set", "output.profiles.every=10", "--set", "output.trajectory.every=0",
+          "--set", "output.checkpoint.every=0"]
+
+
+def test_hugoniot_series_on_two_processes_writes_the_files_of_one(tmp_path):
+    """`dissipy hugoniot` under mpiexec: each piston run on both processes (rank 0 writes),
+    the analysis on rank 0: hugoniot.csv and every run file but the logs and the checkpoint
+    (which records the process count) are those of the series run on one process."""
+    example = HERE.parents[1] / "examples" / "shock_dpde.toml"
+    out = {}
+    for nproc in (1, 2):
+        d = tmp_path / f"p{nproc}"
+        p = _dissipy(nproc, "hugoniot", str(example), *SERIES, "-j", "1", "-o", str(d), "-q",
+                     cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-3000:]
+        assert p.stdout.count("u_piston = 2: u_p = ") == 1  # one summary, from rank 0
+        out[nproc] = {f.relative_to(d).as_posix(): f.read_bytes() for f in d.rglob("*")
+                      if f.is_file() and f.name not in ("run.log", "checkpoint.h5",
+                                                        ".dissipy.lock", "hugoniot.json",
+                                                        "hugoniot.png")}
+    assert "hugoniot.csv" in out[1] and "up_2/thermo.csv" in out[1]
+    assert len([k for k in out[1] if k.startswith("up_2/profiles/")]) == 31
+    assert set(out[2]) == set(out[1])
+    for name, data in out[1].items():
+        assert out[2][name] == data, name
+    assert "on 2 processes" in (tmp_path / "p2" / "up_2" / "run.log").read_text()

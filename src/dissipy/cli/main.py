@@ -92,7 +92,9 @@ def _parser():
     add_set(h)
     h.add_argument("--output", "-o", metavar="DIR",
                    help="series directory (default: out/<input name>_hugoniot)")
-    h.add_argument("--jobs", "-j", type=int, help="runs at a time (default: one per core)")
+    h.add_argument("--jobs", "-j", type=int,
+                   help="runs at a time (default: one per core; under mpiexec one run at a "
+                        "time on all processes)")
     h.add_argument("--overwrite", action="store_true",
                    help="replace the results of previous runs of the series")
     h.add_argument("--hugoniostat", action="store_true",
@@ -268,8 +270,12 @@ def _hugoniot(args) -> int:
         if not args.quiet:
             print(text, file=sys.stderr, flush=True)
 
+    try:
+        comm = _mpi_comm()  # under mpiexec: every run on all processes, one at a time
+    except ImportError as exc:
+        return _error(str(exc))
     summary = run_series(args.input, args.velocities, args.output, args.overwrite, args.jobs,
-                         args.overrides, log, args.hugoniostat)
+                         args.overrides, log, args.hugoniostat, comm=comm)
     failed = [p for p in summary["points"] if "failed" in p]
     for p in summary["points"]:
         if "failed" not in p:
@@ -418,7 +424,7 @@ def _guarded(args) -> int:
 
 
 #: the commands that run on several MPI processes (the others run on one)
-DISTRIBUTED_COMMANDS = ("run",)
+DISTRIBUTED_COMMANDS = ("run", "hugoniot")
 
 
 def _single_process_command(command):
@@ -437,8 +443,8 @@ def _single_process_command(command):
         return None
     if comm is None or comm.rank == 0:
         _error(f"'dissipy {command}' runs on one process, not on the {size} that mpiexec "
-               "started; start it without mpiexec ('dissipy run' is the command that runs "
-               "on several processes)")
+               "started; start it without mpiexec (the commands that run on several "
+               f"processes: {', '.join('dissipy ' + c for c in DISTRIBUTED_COMMANDS)})")
     return 2
 
 

@@ -5,6 +5,7 @@ Order of the command::
     validate the input once per piston speed               # nothing written yet
     run the series, in parallel processes where cores allow
         each: dissipy run <input> --set walls[k].velocity=u_p  -> <out>/up_<u_p>/
+        (under mpiexec: one run at a time, each on every process, as dissipy run)
     analyse each run's profiles (dissipy.shock.analysis.analyze_shock)
     with --hugoniostat: at each run's downstream specific volume, a Hugoniostat point in a
         periodic cell of the same material at the run's upstream density
@@ -16,8 +17,14 @@ The input must have a piston: a ``[[walls]]`` entry on the lower side of the sho
 of the series. ``output.profiles.every`` must be set (the analysis reads the profiles).
 Choose ``run.steps`` so that the strongest shock does not reach the far wall; the analysis
 uses only the output times before the front comes near it.
+
+Under ``mpiexec -n P`` (``comm``), every piston run is a distributed run
+(:mod:`dissipy.runner_mpi`: the files of one process, bit for bit); the checks, the analysis,
+the Hugoniostat points (small periodic cells) and the series files are rank 0's, and every
+rank returns its summary.
 """
 
+import contextlib
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -64,7 +71,8 @@ def _run_one(args):
     path, overrides, directory, overwrite, threads = args
     if threads:
         import numba  # lazy: numba takes ~0.5 s to import; keeps this module light
-        numba.set_num_threads(threads)
+        # at most what NUMBA_NUM_THREADS allows (numba refuses more)
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
 
     with capture(RunLog()) as log:  # the run's own run.log in its folder
         try:
@@ -78,8 +86,26 @@ def _run_one(args):
     return result.exit_code, result.message
 
 
+def _run_distributed(args, comm):
+    """:func:`_run_one` on every rank of ``comm`` (collective); rank 0 keeps the run.log."""
+    from ...runner_mpi import start  # lazy: MPI runs only
+
+    path, overrides, directory, overwrite, _ = args
+    with (capture(RunLog()) if comm.rank == 0 else contextlib.nullcontext()) as log:
+        try:
+            result = start(load_file(path, overrides), comm, directory, overwrite,
+                           on_directory=log.attach if log is not None else None)
+        except InputError as exc:  # raised on every rank (runner_mpi.on_root)
+            return 2, str(exc)
+        if log is not None:
+            if result.timings:
+                log.feed(f"dissipy: {result.timing_line()}\n")
+            log.feed(result.message + "\n")
+    return result.exit_code, result.message
+
+
 def run_series(path, velocities, output=None, overwrite=False, jobs=None, overrides=(),
-               log=print, hugoniostat=False) -> dict:
+               log=print, hugoniostat=False, comm=None) -> dict:
     """Run ``path`` once per piston speed in ``velocities`` and build the Hugoniot.
 
     Parameters
@@ -98,6 +124,10 @@ def run_series(path, velocities, output=None, overwrite=False, jobs=None, overri
     hugoniostat : bool
         Also compute a Hugoniostat point at each run's downstream specific volume
         (:func:`hugoniostat_point`), for the comparison of the two methods.
+    comm : dissipy.parallel.comm.Comm, optional
+        The MPI communicator of a job on several processes (every rank calls this
+        function): each run is distributed over all of them, one run at a time (``jobs``
+        is then ignored); rank 0 alone logs and writes the series files.
 
     Returns
     -------
@@ -121,8 +151,18 @@ def run_series(path, velocities, output=None, overwrite=False, jobs=None, overri
     for u in velocities:
         ov = list(overrides) + [f"walls[{k}].velocity={u!r}"]
         cfg = load_file(path, ov)
-        build_simulation(cfg)  # every run's input is valid before any runs
+        # every run's input is valid before any runs (rank 0 builds it; the others raise
+        # the same error)
+        _on_root(comm, lambda cfg=cfg: _check_builds(cfg))
         runs.append((u, ov, out / f"up_{u:g}"))
+    if comm is not None:
+        _on_root(comm, lambda: out.mkdir(parents=True, exist_ok=True))
+        log(f"dissipy hugoniot: {len(runs)} runs, one at a time, each on the {comm.size} "
+            f"processes, in {out}")
+        tasks = [(str(path), ov, str(d), overwrite, None) for _, ov, d in runs]
+        results = [_run_distributed(t, comm) for t in tasks]
+        return _on_root(comm, lambda: _finish(path, overrides, base, runs, results, out,
+                                              log, hugoniostat))
     cores = os.cpu_count() or 1
     jobs = min(len(runs), cores) if jobs is None else max(1, min(int(jobs), len(runs)))
     threads = max(1, cores // jobs)
@@ -135,6 +175,26 @@ def run_series(path, velocities, output=None, overwrite=False, jobs=None, overri
     else:
         with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
             results = list(pool.map(_run_one, tasks))
+    return _finish(path, overrides, base, runs, results, out, log, hugoniostat)
+
+
+def _check_builds(cfg) -> None:
+    """Build the simulation of ``cfg`` and drop it: its input errors, before any run."""
+    build_simulation(cfg)
+
+
+def _on_root(comm, fn):
+    """``fn()`` on rank 0 of ``comm``, its value or exception on every rank; plain ``fn()``
+    without a communicator."""
+    if comm is None:
+        return fn()
+    from ...runner_mpi import on_root  # lazy: MPI runs only
+
+    return on_root(comm, fn)
+
+
+def _finish(path, overrides, base, runs, results, out, log, hugoniostat) -> dict:
+    """Analyse the runs of the series, add the Hugoniostat points, write the series files."""
     points = []
     for (u, _, d), (code, message) in zip(runs, results):
         log(f"  u_piston = {u:g}: {message.splitlines()[0] if message else code}")
