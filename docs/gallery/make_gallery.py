@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import shutil
 import subprocess
 import sys
@@ -31,6 +32,8 @@ PAGE = ROOT / "docs" / "gallery.md"
 RESULTS = HERE / "gallery.json"
 MAX_BYTES = 150_000
 MAX_WIDTH = 900
+#: the most telling picture first
+PLOT_ORDER = {"spacetime": 0, "profiles": 1, "temperatures": 2, "rdf": 3, "thermo": 4}
 
 #: every file of examples/, in page order: what it shows, how the gallery runs it
 EXAMPLES = [
@@ -110,16 +113,23 @@ EXAMPLES = [
 ]
 
 
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run(cmd, log):
-    """Run ``cmd`` (a list), append its output to ``log``; the wall time in seconds."""
-    start = time.perf_counter()
+    """Run ``cmd`` (a list), append its output to ``log``; ``(wall, CPU)`` seconds."""
+    start, cpu = time.perf_counter(), _children_cpu()
     proc = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           text=True)
-    elapsed = time.perf_counter() - start
-    log.write(f"$ {' '.join(cmd)}\n{proc.stdout}\n[{elapsed:.1f} s, exit {proc.returncode}]\n")
+    elapsed, cpu = time.perf_counter() - start, _children_cpu() - cpu
+    log.write(f"$ {' '.join(cmd)}\n{proc.stdout}\n[{elapsed:.1f} s wall, {cpu:.1f} s CPU, "
+              f"exit {proc.returncode}]\n")
+    log.flush()
     if proc.returncode != 0:
         sys.exit(f"failed: {' '.join(cmd)}\n{proc.stdout[-3000:]}")
-    return elapsed
+    return elapsed, cpu
 
 
 def shrink(src: Path, dst: Path) -> None:
@@ -145,16 +155,16 @@ def make(example, work: Path, log) -> dict:
     out = work / name
     if example.get("script"):
         cmd = [sys.executable, f"examples/{example['file']}", "--out", str(out), "--quick"]
-        result["seconds"] = run(cmd, log)
+        result["seconds"], result["cpu_seconds"] = run(cmd, log)
         pngs = sorted(out.glob("*.png"))
     else:
         base = ["dissipy", "run", f"examples/{example['file']}", "--output", str(out),
                 "--overwrite", "--quiet"]
         sets = [a for s in example["set"] for a in ("--set", s)]
         run(base + ["--set", "run.steps=1"], log)          # compile and cache the kernels
-        result["seconds"] = run(base + sets, log)
+        result["seconds"], result["cpu_seconds"] = run(base + sets, log)
         run(["dissipy", "plot", str(out)], log)
-        pngs = sorted(out.glob("*.png"))
+        pngs = sorted(out.glob("*.png"), key=lambda p: (PLOT_ORDER.get(p.stem, 9), p.name))
     for png in pngs:
         dst = HERE / f"{name}_{png.name}"
         shrink(png, dst)
@@ -178,44 +188,53 @@ def gallery_command(example) -> str:
     return f"dissipy run examples/{example['file']} --output <dir>{sets}; dissipy plot <dir>"
 
 
+def _timing(res) -> str:
+    if "seconds" not in res:
+        return "not run"
+    cpu = f" ({res['cpu_seconds']:.1f} s CPU)" if "cpu_seconds" in res else ""
+    return f"{res['seconds']:.1f} s{cpu}"
+
+
 def write_page(results: dict, machine: str) -> None:
     lines = [
         "# Examples gallery", "",
         "Every file in `examples/`: what it shows, the command that runs it, how long it takes "
         "and its plots. The pictures were made by `python docs/gallery/make_gallery.py`, which "
-        "runs each example at the size given in its entry (a few long ones are shortened with "
-        "`--set run.steps=...`; the physics and the system are those of the file), with the "
-        "numba kernels already compiled, then `dissipy plot` on the output. The *gallery run* "
-        f"time is that run's wall time, measured by the script on {machine}; the *full run* "
-        "time is the example as shipped, cold (empty numba cache, compilation included) and "
-        "warm (kernels cached), on a 2-core machine.", "",
+        "runs each example at the size given in its entry (the longest are shortened with "
+        "`--set run.steps=...`; the system and the physics are those of the file), with the "
+        "numba kernels already compiled, then `dissipy plot` on the output.", "",
+        "Times. *Full run*: the example as shipped, as stated in its file (measured when it "
+        "was written, on a 2-core machine): cold with an empty numba cache (compilation "
+        "included), warm with the kernels cached. *Gallery run*: the wall time of the "
+        f"script's run and the CPU time it used, measured on {machine}.", "",
         "| Example | Shows | Full run | Gallery run |", "| --- | --- | --- | --- |",
     ]
     for example in EXAMPLES:
         stem = Path(example["file"]).stem
         res = results.get(example["file"], {})
-        gallery = (f"{res['seconds']:.1f} s" if "seconds" in res else "not run")
-        lines.append(f"| [`{example['file']}`](#{stem.replace('_', '-')}) | "
-                     f"{example['title']} | {example['full']} | {gallery} |")
+        lines.append(f"| [`{example['file']}`](#{_slug(stem)}) | {example['title']} | "
+                     f"{example['full']} | {_timing(res)} |")
     lines.append("")
     for example in EXAMPLES:
         stem = Path(example["file"]).stem
         res = results.get(example["file"], {})
-        lines += [f"## `{example['file']}` {{#{stem.replace('_', '-')}}}", "",
+        lines += [f"## `{example['file']}` {{#{_slug(stem)}}}", "",
                   f"**{example['title']}.** {example['shows']}", "",
                   "```bash", command_of(example), "```", "",
-                  f"*Full run:* {example['full']}."]
+                  f"* Full run: {example['full']}."]
         if example.get("skip"):
-            lines += [f"*Gallery:* {example['skip']}.", ""]
+            lines += [f"* Gallery: {example['skip']}.", ""]
         else:
-            seconds = res.get("seconds")
-            timing = f"{seconds:.1f} s (warm cache)" if seconds is not None else "not run"
-            lines += [f"*Gallery run:* {example['size']}, {timing}: "
+            lines += [f"* Gallery run: {example['size']}, {_timing(res)}, warm cache: "
                       f"`{gallery_command(example)}`.", ""]
         for png in res.get("pngs", []):
-            label = png[len(stem) + 1:-4].replace("_", " ")
-            lines += [f"![{example['file']}: {label}](gallery/{png})", ""]
+            plot = png[len(stem) + 1:]
+            lines += [f"`{plot}`", "", f"![{example['file']}: {plot}](gallery/{png})", ""]
     PAGE.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
+
+
+def _slug(stem: str) -> str:
+    return stem.lower().replace("_", "-")
 
 
 def cpu_model() -> str:
