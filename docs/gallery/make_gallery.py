@@ -1,6 +1,6 @@
 """Make the examples gallery: run every example at the size below, plot it, write the page.
 
-    python docs/gallery/make_gallery.py [--only NAME ...] [--keep DIR]
+    python docs/gallery/make_gallery.py [--only NAME ...] [--keep DIR] [--page-only]
 
 For each example it runs ``dissipy run EXAMPLE --set ...`` once with a single step (so that
 the numba kernels are compiled and cached), then times the real run (warm cache), runs
@@ -51,8 +51,9 @@ EXAMPLES = [
          set=[], size="as shipped (200 steps)", full="15 s cold, 3 s warm"),
     dict(file="dpde_relaxation.toml", title="Two-temperature relaxation in DPDE",
          shows="The standard fluid of DPDE particles (C_v = 10) started at T_kin = 1 and "
-               "T_int = 2: the pair moves exchange energy until both meet near 1.7–1.8, with "
-               "the total energy conserved (`temperatures.png`).",
+               "T_int = 2: the pair moves exchange energy until both settle near 1.9 (T_kin a "
+               "few per cent above T_int at Δt = 0.04), the total energy conserved to a few "
+               "parts in 1000 (`temperatures.png`, `E_drift`).",
          set=[], size="as shipped (500 steps)", full="27 s cold, 2.3 s warm"),
     dict(file="shock_dpde.toml", title="A piston-driven shock in reduced DPDE",
          shows="A piston at u_p = 2 drives a shock into the soft DPDE fluid; the space–time "
@@ -252,7 +253,13 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", help="example files to (re)run; the others keep the "
                     "results recorded in gallery.json")
     ap.add_argument("--keep", help="keep the run folders here (default: a temporary folder)")
+    ap.add_argument("--page-only", action="store_true",
+                    help="rewrite docs/gallery.md from gallery.json, running nothing")
     args = ap.parse_args(argv)
+    if args.page_only:
+        results = json.loads(RESULTS.read_text())
+        write_page(results, results.pop("_machine"))
+        return
     names = {e["file"] for e in EXAMPLES}
     on_disk = {p.name for p in (ROOT / "examples").iterdir() if p.is_file()}
     if on_disk != names:
