@@ -43,23 +43,23 @@ EXAMPLES = [
                "energies settle within a few time units; g(r) of the soft fluid. The bundled "
                "example of `dissipy run` without an input file.",
          set=[], size="as shipped (200 steps)",
-         full="16 s cold, 3 s warm (from the example file; 19.6 s cold and 2.7 s warm "
-              "measured for the [Getting started](index.md) page)"),
+         full="idle: 16 s cold, 3 s warm; shared (load ~5): 68 s cold, 16 s warm "
+              "(19.6 s cold, 2.7 s warm at load ~1 for [Getting started](index.md))"),
     dict(file="langevin_lj.toml", title="A Lennard-Jones liquid with Langevin BAOAB",
          shows="256 LJ particles from an fcc lattice at density 0.8, T = 1: the lattice melts "
                "and the BAOAB thermostat holds the temperature; g(r) of the liquid.",
-         set=[], size="as shipped (200 steps)", full="15 s cold, 3 s warm"),
+         set=[], size="as shipped (200 steps)", full="idle: 15 s cold, 3 s warm; shared (load ~5.5): 41 s cold, 25 s warm"),
     dict(file="dpde_relaxation.toml", title="Two-temperature relaxation in DPDE",
          shows="The standard fluid of DPDE particles (C_v = 10) started at T_kin = 1 and "
                "T_int = 2: the pair moves exchange energy until both settle near 1.9 (T_kin a "
                "few per cent above T_int at Δt = 0.04), the total energy conserved to a few "
                "parts in 1000 (`temperatures.png`, `E_drift`).",
-         set=[], size="as shipped (500 steps)", full="27 s cold, 2.3 s warm"),
+         set=[], size="as shipped (500 steps)", full="idle: 27 s cold, 2.3 s warm; shared (load ~6): 118 s cold, 10 s warm"),
     dict(file="shock_dpde.toml", title="A piston-driven shock in reduced DPDE",
          shows="A piston at u_p = 2 drives a shock into the soft DPDE fluid; the space–time "
                "diagram of the density shows the front at U_s ≈ 6, the profiles the jump of "
                "T_xx before T_yy, T_zz and T_int catching up with T_kin behind the front.",
-         set=[], size="as shipped (800 steps)", full="47 s cold, 6.5 s warm"),
+         set=[], size="as shipped (800 steps)", full="idle: 47 s cold, 6.5 s warm; shared (load ~4): 91 s cold, 38 s warm"),
     dict(file="nitromethane_detonation.toml", title="Detonation of liquid nitromethane "
                                                     "(reactive DPDE, real units)",
          shows="981 mesoparticles (one per molecule, Exp-6, Bose–Einstein internal law, "
@@ -68,22 +68,22 @@ EXAMPLES = [
                "~20 Å of the front.",
          set=["run.steps=1600"], size="1 600 of the 3 200 steps (1.6 ps; the front has run "
                                       "about half the box)",
-         full="24–38 s on 2 shared cores (from the example file)"),
+         full="shared (load ~3-4): 182 s cold, 43 s warm"),
     dict(file="sdpd_equilibrium_K1.toml", title="An SDPD liquid at rest, particles of mass 1",
          shows="A Tait liquid (density 1, sound speed 10, c_v = 100) started on a lattice "
                "thermalises; T_kin and T_int stay at 0.05 and the energy drift below 1e-4.",
          set=["run.steps=500"], size="500 of the 2 000 steps (25 time units)",
-         full="65 s cold, 20 s warm"),
+         full="idle: 65 s cold, 20 s warm; shared (load ~5-6): 212 s cold, 157 s warm"),
     dict(file="sdpd_equilibrium_K8.toml", title="The same SDPD liquid, particles of mass 8",
          shows="The fluid of the previous example with particles eight times larger: the "
                "same temperatures, with fluctuations 2–3 times larger (fewer particles).",
          set=["run.steps=500"], size="500 of the 2 000 steps (25 time units)",
-         full="47 s cold, 6 s warm"),
+         full="idle: 47 s cold, 6 s warm; shared (load ~5): 146 s cold, 48 s warm"),
     dict(file="sdpd_poiseuille.toml", title="Poiseuille flow of an SDPD fluid between walls",
          shows="A body force drives the Tait fluid through a channel bounded by frozen wall "
                "particles; the velocity profile grows to the parabola "
                "u_max = g ρ W² / (8 η) ≈ 0.18 and the viscous heat raises T_int.",
-         set=[], size="as shipped (1 000 steps, ~14 viscous times)", full="45 s cold, 6 s warm"),
+         set=[], size="as shipped (1 000 steps, ~14 viscous times)", full="idle: 45 s cold, 6 s warm; shared (load ~5): 118 s cold, 47 s warm"),
     dict(file="sdpd_measurements.py", title="SDPD measurements: sound speed, viscosity, "
                                             "size consistency",
          shows="A Python script (not an input file): the sound speed of a standing wave "
@@ -204,17 +204,21 @@ def write_page(results: dict, machine: str) -> None:
         "runs each example at the size given in its entry (the longest are shortened with "
         "`--set run.steps=...`; the system and the physics are those of the file), with the "
         "numba kernels already compiled, then `dissipy plot` on the output.", "",
-        "Times. *Full run*: the example as shipped, as stated in its file (measured when it "
-        "was written, on a 2-core machine): cold with an empty numba cache (compilation "
-        "included), warm with the kernels cached. *Gallery run*: the wall time of the "
-        f"script's run and the CPU time it used, measured on {machine}.", "",
+        "Times. *Full run*: the example as shipped, as stated in its file: on an idle 2-core "
+        "virtual machine (*idle*) and on 2 cores shared with other jobs at the load average "
+        "given (*shared*); *cold* with an empty numba cache (`NUMBA_CACHE_DIR=$(mktemp -d)`, "
+        "compilation included), *warm* with the kernels cached. *Gallery run*: the wall time "
+        f"of the script's run and the CPU time it used, warm, measured on {machine}.", "",
         "| Example | Shows | Full run | Gallery run |", "| --- | --- | --- | --- |",
     ]
     for example in EXAMPLES:
         stem = Path(example["file"]).stem
         res = results.get(example["file"], {})
+        short = "".join(f", `{o}`" for o in example.get("set", []))
+        if example.get("script"):
+            short = ", `--quick`"
         lines.append(f"| [`{example['file']}`](#{_slug(stem)}) | {example['title']} | "
-                     f"{example['full']} | {_timing(res)} |")
+                     f"{example['full']} | {_timing(res)}{short if 'seconds' in res else ''} |")
     lines.append("")
     for example in EXAMPLES:
         stem = Path(example["file"]).stem
