@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis.thermo import energy_drift, is_dpde, kinetic_temperature
+from .analysis.thermo import energy_drift, is_dpde, whole_kinetic_temperature
 from .config import build_simulation, load_file, load_text
 from .config.build import max_temperature
 from .config.errors import ConfigError, Problem
@@ -120,6 +120,17 @@ def _hint(exc: SimulationError) -> str:
     return ("a smaller dynamics.timestep, checking the pair parameters (overlapping particles "
             "with a steep potential), or starting from a lattice (system.fill.method = "
             '"lattice")')
+
+
+def _flagged(sim, mask, describe):
+    """``(count, describe(first row))`` of the rows in ``mask`` over the whole system, the
+    first in single-process row order; ``(0, None)`` when none (collective on MPI ranks:
+    :meth:`dissipy.parallel.Domain.flagged`)."""
+    dom = getattr(sim, "domain", None)
+    if dom is not None:
+        return dom.flagged(sim, int(np.count_nonzero(mask)), lambda: mask, describe)
+    rows = np.flatnonzero(mask)
+    return (int(rows.size), describe(int(rows[0]))) if rows.size else (0, None)
 
 
 class _EnergyDrift:
@@ -258,6 +269,10 @@ class Runner:
         self.energy_drift.final(self)
 
     def _health(self):
+        """NaN, lost particles, runaway temperature, energy drift. Collective on the ranks of
+        a distributed simulation whose thermo is (:func:`collective_thermo`): every rank
+        checks its own particles and the sums are reduced, so every rank raises the error
+        one process raises."""
         sim = self.sim
         sim.check_finite()
         box = sim.box
@@ -265,13 +280,14 @@ class Runner:
         for d in range(3):
             if not box.periodic[d]:
                 out = (pos[:, d] < box.lo[d]) | (pos[:, d] > box.hi[d])
-                if out.any():
-                    k = int(np.flatnonzero(out)[0])
+                count, first = _flagged(sim, out, lambda k: (int(sim.state.tags[k]),
+                                                               pos[k].tolist()))
+                if count:
                     raise SimulationError(
-                        f"{int(out.sum())} particle(s) left the box along non-periodic axis "
-                        f"{'xyz'[d]} (first: tag {int(sim.state.tags[k])} at "
-                        f"{pos[k].tolist()})", sim.step, kind="left_box")
-        t = kinetic_temperature(sim.state, sim.integrator.conserves_momentum)
+                        f"{count} particle(s) left the box along non-periodic axis "
+                        f"{'xyz'[d]} (first: tag {first[0]} at {first[1]})", sim.step,
+                        kind="left_box")
+        t = whole_kinetic_temperature(sim)
         if t > self.max_temperature:
             u = self.units
             raise SimulationError(

@@ -2,8 +2,12 @@
 
 Every rank builds the same simulation (:mod:`dissipy.parallel`) and runs the step loop;
 rank 0 alone owns the output folder (its lock, the writers, the checkpoint and the log). At
-an output or health-check step all ranks gather the owned rows on rank 0
-(:meth:`dissipy.parallel.Domain.global_view`), which writes what one process would write.
+an output step of particles (trajectory, g(r), profiles, checkpoint) all ranks gather the
+owned rows on rank 0 (:meth:`dissipy.parallel.Domain.global_view`), which writes what one
+process would write. Thermo rows and health checks gather nothing where the simulation's
+columns allow it (:func:`dissipy.analysis.thermo.collective_thermo`: no SDPD columns, no
+body force or Hugoniostat): every rank sums its own particles, block by block, and one exact
+reduction gives every rank the single-process values; rank 0 writes the row.
 Whatever rank 0 does alone is collective in its outcome: an exception there (a refused
 folder, a full disk) is sent to every rank and raised on each, so all ranks take the same
 path and end together. Signals: a SIGINT or SIGTERM on any rank is seen by all at the next
@@ -17,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .analysis.thermo import collective_thermo, thermo_quantities
 from .config import build_simulation
 from .io import outdir as od
 from .io.lock import RunLock, held_by
@@ -114,10 +119,21 @@ class DistributedRunner(Runner):
 
         return on_root(self.comm, act)
 
+    def _collective(self) -> bool:
+        """Whether the health checks and the thermo rows are computed on every rank from
+        its own particles (:func:`~dissipy.analysis.thermo.collective_thermo`), so that
+        only the outputs of particles gather them."""
+        return not self._in_view and collective_thermo(self.sim)
+
     def _final_drift(self):
-        self._root_view(lambda: Runner._final_drift(self))  # on the whole system, rank 0
+        if self._collective():
+            Runner._final_drift(self)  # collective sums; rank 0 says it
+        else:
+            self._root_view(lambda: Runner._final_drift(self))  # on the whole system, rank 0
 
     def _health(self):
+        if self._collective():
+            return Runner._health(self)  # every check collective, nothing gathered
         if not self._in_view:
             self.sim.check_finite()  # collective, before gathering a broken state
         self._root_view(lambda: Runner._health(self))
@@ -126,9 +142,25 @@ class DistributedRunner(Runner):
         if self._in_view:
             return Runner._write_due(self, final)
         s = self.sim.step
-        due = any(w.trigger(s) or (final and w.final) for w in self.writers)
-        due = due or (self.checkpoint_trigger is not None and self.checkpoint_trigger(s))
-        if self.comm.bcast(due or final):
+        due = [k for k, w in enumerate(self.writers) if w.trigger(s) or (final and w.final)]
+        checkpoint = self.checkpoint_trigger is not None and self.checkpoint_trigger(s)
+        # rank 0 decides: nothing, a thermo row alone (no particle gathered), or the whole
+        # system gathered for the writers of particles and the checkpoint
+        thermo_only = (bool(due) and not (checkpoint or final) and self._collective()
+                       and all(self.writers[k].name == "thermo" for k in due))
+        plan = self.comm.bcast("thermo" if thermo_only else
+                               "view" if due or checkpoint or final else None)
+        if plan == "thermo":
+            row = thermo_quantities(self.sim)  # collective: the row of one process
+
+            def write():
+                for k in due:
+                    if self.last.get(k) != s:
+                        self.writers[k].write(row)
+                        self.last[k] = s
+
+            on_root(self.comm, write)
+        elif plan == "view":
             try:
                 self._root_view(lambda: Runner._write_due(self, final))
             finally:

@@ -378,9 +378,14 @@ class Simulation:
     def thermo(self) -> dict:
         """Current observables (see :func:`dissipy.analysis.thermo.thermo_quantities`).
 
-        Distributed (``domain``): collective, the dict on rank 0 and None on the others.
+        Distributed (``domain``): collective, the same dict on every rank: the single-process
+        values, from this rank's sums and one exact reduction where the columns allow it
+        (:func:`dissipy.analysis.thermo.collective_thermo`), else computed on rank 0 from the
+        gathered system and broadcast.
         """
         if self.domain is not None:
+            if thermo_mod.collective_thermo(self):
+                return thermo_mod.thermo_quantities(self)
             view = self.domain.global_view(self)
-            return None if view is None else view.thermo()
+            return self.domain.comm.bcast(None if view is None else view.thermo())
         return thermo_mod.thermo_quantities(self)

@@ -14,7 +14,9 @@ so small systems): the same bits as one process.
   started on 1 and resumed on 3, write thermo.csv, trajectory.gsd and rdf.csv byte for byte
   as a single-process run split at the same step; a piston shock (moving and fixed walls,
   DPDE) writes the files of one process on 3; ``dissipy hugoniot`` on 2 processes writes
-  the hugoniot.csv and the run files (thermo, profiles) of the series on one.
+  the hugoniot.csv and the run files (thermo, profiles) of the series on one; thermo rows
+  and health checks gather no particle on rank 0 (a DPDE run and a piston shock), an SDPD
+  run's thermo (its own columns) still does.
 * SDPD between frozen walls, driven by a body force, started on 2 processes and resumed on
   3, writes the files of one process.
 * Failures: an error raised on rank 1 alone ends the whole job (no hang) with one message
@@ -371,3 +373,37 @@ def test_hugoniot_series_on_two_processes_writes_the_files_of_one(tmp_path):
     for name, data in out[1].items():
         assert out[2][name] == data, name
     assert "on 2 processes" in (tmp_path / "p2" / "up_2" / "run.log").read_text()
+
+
+GATHER_SCRIPT = HERE / "gather_script.py"
+
+
+@pytest.mark.parametrize("example, settings, thermo_gathers", [
+    ("dpde_relaxation.toml", ["system.box=8"], False),
+    ("shock_dpde.toml", ["system.box=[24.0,6.0,6.0]", "system.fill.equilibrate_steps=20",
+                         "output.profiles.every=0", "parallel.x_segments=4"], False),
+    ("sdpd_equilibrium_K1.toml", ["system.box=12"], True)])
+def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings,
+                                                      thermo_gathers):
+    """40 steps, a thermo row and a health check every 5 steps, no other output but the
+    checkpoints at the start and the end: the whole system is gathered on rank 0 for those
+    two alone (plus one for the trajectory's last frame where the input writes one); the
+    thermo rows are those of one process. SDPD's thermo columns are computed on the gathered
+    system: a gather at every row (the test can tell the two apart)."""
+    keys = [*settings, "run.steps=40", "run.check_every=5", "output.thermo.every=5",
+            "output.trajectory.every=0", "output.checkpoint.every=0"]
+    example = str(HERE.parents[1] / "examples" / example)
+    rows = {}
+    for nproc in (1, 2):
+        d = tmp_path / f"p{nproc}"
+        p = _launch(nproc, [sys.executable, str(GATHER_SCRIPT), example, str(d), *keys],
+                    cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-3000:]
+        gathers = int(next(x for x in p.stdout.splitlines() if x.startswith("GATHERS "))[8:])
+        rows[nproc] = (d / "thermo.csv").read_text()
+    assert len(rows[1].splitlines()) == 2 + 40 // 5 + 1  # comment, header, steps 0 ... 40
+    assert rows[2] == rows[1]
+    if thermo_gathers:
+        assert gathers >= 40 // 5
+    else:
+        assert gathers <= 3, gathers

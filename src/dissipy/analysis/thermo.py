@@ -26,6 +26,13 @@ DPDE (the state has ``internal_energy`` and the integrator has state ``laws``), 
   (cumulative fractions, NaN before any move);
 * with the energy projection on: ``E_projection`` (energy put into the internal energies
   at the last step, i.e. minus its Verlet error) and ``E_projection_sum`` (since step 0).
+
+Every sum over particles is taken block by block, then in block order
+(:mod:`dissipy.state.ordered_sums`), so its bits do not depend on how the system is split:
+on the MPI ranks of a distributed run (:class:`dissipy.parallel.Domain`) every rank sums
+its own blocks and one exact reduction gives every rank the single-process values, without
+gathering any particle (:func:`collective_thermo` says when a simulation's columns allow
+it; the others are computed on the gathered system, with the same sums).
 """
 
 import numpy as np
@@ -33,7 +40,8 @@ import numpy as np
 from ..errors import InputError
 from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
                                 CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED)
-from ..forces.driver import pair_forces, pair_forces_parallel
+from ..forces.driver import NFLAGS, pair_forces, pair_forces_parallel
+from ..state.ordered_sums import block_partials, column_totals, particle_sum
 
 
 def kinetic_temperature(state, conserves_momentum: bool = True) -> float:
@@ -53,6 +61,11 @@ def configurational_temperature(sim) -> float:
         return float("nan")
     if getattr(sim, "domain_t_conf", None) is not None:  # computed over all MPI ranks
         return sim.domain_t_conf
+    dom = getattr(sim, "domain", None)
+    if dom is not None:  # collective: this rank's rows and task sums, reduced exactly
+        f, parts = dom.configurational_temperature_parts(sim)
+        lap = dom.reduce_parts(parts, np.zeros(NFLAGS, np.int64), np.zeros((2, 6)))[1]
+        return t_conf_ratio(particle_sum(sim, force_squares(f)), lap)
     s = sim.state
     f = np.zeros_like(s.positions)
     virial = np.zeros((2, 6))
@@ -62,7 +75,68 @@ def configurational_temperature(sim) -> float:
                          sim.styles, sim.pair_params, sim.tables, False, sim.thermostat_params,
                          sim.integrator.timestep, sim.seed, 0, True, True, f, virial,
                          sim.nlist.schedule)
-    return float(np.einsum("ij,ij->", f, f) / lap) if lap != 0 else float("nan")
+    return t_conf_ratio(particle_sum(sim, force_squares(f)), lap)
+
+
+def force_squares(f) -> np.ndarray:
+    """``|f_i|^2`` of every row, ``f_x^2 + f_y^2 + f_z^2`` in that order."""
+    return f[:, 0] * f[:, 0] + f[:, 1] * f[:, 1] + f[:, 2] * f[:, 2]
+
+
+def t_conf_ratio(force_squares_sum, laplacian_sum) -> float:
+    """``T_conf`` from its two sums (NaN when the Laplacian sum is 0)."""
+    return float(force_squares_sum / laplacian_sum) if laplacian_sum != 0 else float("nan")
+
+
+def particle_count(sim) -> int:
+    """Particles of the whole system (all ranks of a distributed run)."""
+    dom = getattr(sim, "domain", None)
+    return int(dom.n_global) if dom is not None else int(sim.state.n)
+
+
+def collective_thermo(sim) -> bool:
+    """Whether :func:`thermo_quantities` can run on every rank of a distributed ``sim``
+    itself (collective, nothing gathered): the integrator adds no columns of its own and
+    every modifier's ``thermo`` and ``energy`` are whole-system values on every rank
+    (:attr:`dissipy.dynamics.modifiers.Modifier.collective_thermo`)."""
+    return (not hasattr(sim.integrator, "thermo_columns")
+            and getattr(sim, "bonded", None) is None
+            and all(getattr(m, "collective_thermo", False) for m in sim.modifiers))
+
+
+def particle_totals(sim, values):
+    """``(E_pot, virial, totals)``: the potential energy and virial (2, 6) of the last force
+    evaluation, and the sums over all particles of the columns of ``values`` (n, k), block by
+    block then in block order. On the ranks of a distributed run: collective, one exact
+    reduction, the single-process values on every rank."""
+    partials = block_partials(sim, values)
+    dom = getattr(sim, "domain", None)
+    if dom is None:
+        return float(sim.potential_energy), np.asarray(sim.virial), column_totals(partials)
+    e_pot, virial, (flat,) = dom.evaluation_totals(sim, (partials.ravel(),))
+    return e_pot, virial, column_totals(flat.reshape(partials.shape))
+
+
+def whole_kinetic_temperature(sim) -> float:
+    """``T_kin`` of the whole system as :func:`thermo_quantities` gives it (block sums;
+    collective on MPI ranks) [energy]."""
+    s = sim.state
+    v = s.velocities
+    mv2 = s.masses * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+    n = particle_count(sim)
+    ndof = 3 * n - (3 if sim.integrator.conserves_momentum else 0)
+    return float(particle_sum(sim, mv2)) / max(ndof, 1)
+
+
+def _kinetic_columns(state, extra=()) -> np.ndarray:
+    """Per-particle columns: ``m |v|^2`` (as :func:`dissipy.state.ordered_sums.block_energies`
+    computes it), the kinetic tensor ``m v_a v_b`` (xx, yy, zz, xy, xz, yz), the momentum
+    ``m v``, then ``extra``."""
+    m, v = state.masses, state.velocities
+    vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+    cols = [m * (vx * vx + vy * vy + vz * vz), m * vx * vx, m * vy * vy, m * vz * vz,
+            m * vx * vy, m * vx * vz, m * vy * vz, m * vx, m * vy, m * vz, *extra]
+    return np.stack(cols, axis=1) if state.n else np.zeros((0, len(cols)))
 
 
 def kinetic_tensor(state) -> np.ndarray:
@@ -84,28 +158,35 @@ def thermo_quantities(sim) -> dict:
     """
     s = sim.state
     volume = sim.box.volume
-    kin = kinetic_tensor(s)
-    p_cons = (kin + sim.virial[0]) / volume
-    e_kin = s.kinetic_energy()
+    dpde = is_dpde(sim)
+    extra = ()
+    if dpde:
+        b = sim.integrator.inverse_temperatures(s)
+        extra = (s.internal_energy, b, 1.0 / b)
+    # the bonded terms of molecular systems have no Laplacian here: T_conf is not defined
+    t_conf = (configurational_temperature(sim) if getattr(sim, "bonded", None) is None
+              else float("nan"))
+    e_pot, virial, tot = particle_totals(sim, _kinetic_columns(s, extra))
+    n = particle_count(sim)
+    ndof = 3 * n - (3 if sim.integrator.conserves_momentum else 0)
+    e_kin = 0.5 * tot[0]
+    kin = tot[1:7]
+    p_cons = (kin + virial[0]) / volume
     out = {
         "step": sim.step,
         "time": sim.time,
-        "T_kin": kinetic_temperature(s, sim.integrator.conserves_momentum),
-        # the bonded terms of molecular systems have no Laplacian here: T_conf is not defined
-        "T_conf": (configurational_temperature(sim) if getattr(sim, "bonded", None) is None
-                   else float("nan")),
+        "T_kin": 2.0 * e_kin / max(ndof, 1),
+        "T_conf": t_conf,
         "pressure": float(p_cons[:3].mean()),
-        "pressure_all": (float(((kin + sim.virial[1]) / volume)[:3].mean())
+        "pressure_all": (float(((kin + virial[1]) / volume)[:3].mean())
                          if sim.virial_has_thermostat else float("nan")),
     }
     for k, name in enumerate(("P_xx", "P_yy", "P_zz", "P_xy", "P_xz", "P_yz")):
         out[name] = float(p_cons[k])
-    momentum = s.total_momentum()
-    out.update({"E_pot": float(sim.potential_energy), "E_kin": e_kin,
-                "E_total": float(sim.potential_energy) + e_kin,
-                "p_x": float(momentum[0]), "p_y": float(momentum[1]), "p_z": float(momentum[2])})
-    if is_dpde(sim):
-        out.update(dpde_quantities(sim, out["E_total"]))
+    out.update({"E_pot": float(e_pot), "E_kin": float(e_kin), "E_total": float(e_pot) + e_kin,
+                "p_x": float(tot[7]), "p_y": float(tot[8]), "p_z": float(tot[9])})
+    if dpde:
+        out.update(dpde_quantities(sim, out["E_total"], tot[10:13], n))
     if hasattr(sim.integrator, "thermo_columns"):
         # integrators with their own energy bookkeeping (SDPD: E_total = E_kin + sum eps_i)
         out.update(sim.integrator.thermo_columns(sim))
@@ -161,7 +242,11 @@ def energy_drift(sim) -> float | None:
     if not e0:
         return None
     s = sim.state
-    e = float(sim.potential_energy) + s.kinetic_energy() + float(s.internal_energy.sum())
+    m, v = s.masses, s.velocities
+    columns = np.stack([m * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]),
+                        s.internal_energy], axis=1)
+    e_pot, _, tot = particle_totals(sim, columns)  # collective on MPI ranks
+    e = float(e_pot) + 0.5 * tot[0] + tot[1]
     if getattr(sim, "modifiers", None):
         e += sim.modifier_energy()
     return (e - e0) / abs(e0)
@@ -171,17 +256,17 @@ def _rate(rejected, moves) -> float:
     return float(rejected) / float(moves) if moves else float("nan")
 
 
-def dpde_quantities(sim, e_mech: float) -> dict:
-    """DPDE thermo columns (module docstring); ``e_mech = E_pot + E_kin``."""
+def dpde_quantities(sim, e_mech: float, sums, n: int) -> dict:
+    """DPDE thermo columns (module docstring); ``e_mech = E_pot + E_kin``; ``sums``: the sums
+    over the ``n`` particles of ``eps_i``, ``1/T_i`` and ``T_i`` (:func:`thermo_quantities`)."""
     integ = sim.integrator
-    b = integ.inverse_temperatures(sim.state)
-    e_int = float(sim.state.internal_energy.sum())
+    e_int = float(sums[0])
     e_total = e_mech + e_int
     e0 = integ.energy_reference
     c = integ.counters
     moves = c[CNT_MECH_MOVES] + c[CNT_COND_MOVES]
     rejected = c[CNT_MECH_REJECTED] + c[CNT_COND_REJECTED]
-    out = {"T_int": float(1.0 / b.mean()), "T_int_mean": float((1.0 / b).mean()),
+    out = {"T_int": float(1.0 / (sums[1] / n)), "T_int_mean": float(sums[2] / n),
            "E_int": e_int, "E_total": e_total,
            "E_drift": (e_total - e0) / abs(e0) if e0 else float("nan"),
            "rejected": int(rejected),

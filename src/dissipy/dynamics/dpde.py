@@ -142,11 +142,11 @@ class _DPDEIntegrator(Integrator):
     # --------------------------------------------------------------------------- observables
     @staticmethod
     def total_energy(sim) -> float:
-        """``E_pot + E_kin + sum_i eps_i`` [energy] (``E_pot`` of the last force evaluation)."""
-        if getattr(sim, "domain", None) is not None:  # the sums of one process, over all ranks
-            return sim.domain.root_value(sim, _DPDEIntegrator.total_energy)
-        s = sim.state
-        return float(sim.potential_energy) + s.kinetic_energy() + float(s.internal_energy.sum())
+        """``E_pot + E_kin + sum_i eps_i`` [energy] (``E_pot`` of the last force evaluation),
+        the sums block by block as the thermo output takes them (collective on MPI ranks:
+        the single-process value on every rank, nothing gathered)."""
+        e_pot, e_kin, e_int = _DPDEIntegrator._energy_sums(sim)
+        return e_pot + e_kin + e_int
 
     def inverse_temperatures(self, state) -> np.ndarray:
         """``1/T_i`` of every particle [1/energy] (NaN where the state is invalid)."""

@@ -36,6 +36,11 @@ class Modifier:
     #: bits of one; one whose outputs sum over particles gives rank 0 their sums in a
     #: ``gather_over_ranks(domain, sim)`` hook, which the domain calls at output steps
     distributed = False
+    #: whether ``thermo`` and ``energy``, called on every rank of a distributed run, give
+    #: the whole system's values there (scalars kept the same on every rank, or collective
+    #: block sums): the thermo output then gathers no particle
+    #: (:func:`dissipy.analysis.thermo.collective_thermo`)
+    collective_thermo = False
 
     def attach(self, sim) -> None:
         """Validate against ``sim`` (state, box, types) before any step; compile arrays."""

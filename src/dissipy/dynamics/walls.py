@@ -97,6 +97,7 @@ class Wall(Modifier):
     """
 
     distributed = True  # reflections summed in row order over the ranks (Domain.ordered_sum)
+    collective_thermo = True  # work, impulse and counts are the same on every rank
 
     def __init__(self, side: str = "lo", axis: str = "x", velocity: float = 0.0,
                  position: float | None = None, name: str | None = None):

@@ -43,7 +43,7 @@ from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
 from ..neighbor.cells import cell_of_rows, x_segment_bounds
 from ..neighbor.verlet import NeighborList, rows_of_cell_ranges
 from ..state.geometry import wrap_positions
-from ..state.ordered_sums import ordered_total
+from ..state.ordered_sums import ordered_total, particle_sum
 from ..state.state import State, take_rows_of
 from .decomposition import Decomposition
 
@@ -669,12 +669,13 @@ class Domain:
         got = self.gather(sim, extra)
         if got is None:
             return None
+        from ..analysis.thermo import force_squares, t_conf_ratio  # noqa: PLC0415 (cycle)
+
         state, reference, extras = got
-        t_conf = float("nan")
-        if "t_conf_forces" in extras:
-            f = extras["t_conf_forces"]
-            t_conf = float(np.einsum("ij,ij->", f, f) / lap) if lap != 0 else float("nan")
-        view = GlobalView(sim, state, reference, t_conf)
+        view = GlobalView(sim, state, reference, float("nan"))
+        if "t_conf_forces" in extras:  # the sum of one process: block by block
+            view.domain_t_conf = t_conf_ratio(
+                particle_sum(view, force_squares(extras["t_conf_forces"])), lap)
         if energy is not None:  # else: restored from a checkpoint, no evaluation since
             view.potential_energy, view.virial = float(energy), virial
         return view

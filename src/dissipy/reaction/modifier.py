@@ -77,6 +77,7 @@ class Reaction(Modifier):
 
     #: per-particle steps on every copy; pair terms and sums in the single-process order
     distributed = True
+    collective_thermo = True  # thermo and energy: block sums, collective on MPI ranks
 
     def __init__(self, rate, types=None, energy_split: str = "pair", name: str = "reaction"):
         cls = type(self).__name__
@@ -252,7 +253,9 @@ class Reaction(Modifier):
     def thermo(self, sim) -> dict:
         """``lambda_mean``, ``<name>_heat``, ``<name>_potential``, ``<name>_rate``."""
         p = self.name
-        return {"lambda_mean": float(sim.state.progress.mean()) if sim.state.n else 0.0,
+        n = sim.domain.n_global if getattr(sim, "domain", None) is not None else sim.state.n
+        mean = particle_sum(sim, sim.state.progress) / n if n else 0.0  # collective on ranks
+        return {"lambda_mean": float(mean),
                 f"{p}_heat": self.heat_released, f"{p}_potential": self.potential_change,
                 f"{p}_rate": self.last_rate}
 
