@@ -90,7 +90,9 @@ from ...simulation import Simulation
 from ...state.box import Box
 from ...molecules.observables import centres_of_mass
 from ...state.state import State
+from ...io import figures as fg
 from ...io.profile_writer import profile_path, write_profile
+from ...units import UnitSystem
 from ...dynamics.integrators import VelocityVerlet
 from ...shock.molecular_profiles import molecular_profile, molecule_data
 from ...dynamics.dpde import DPDE_INTEGRATORS
@@ -674,81 +676,151 @@ def _profile_at(run: RunResult, t):
     return min(run.profiles, key=lambda p: abs(p.time - t))
 
 
-def plot_profiles(path: Path, comparisons: list, setup: ShockSetup, smooth: int = 3) -> Path:
-    """``compare_profiles.png``: one row per piston speed; number density, u_x, T_kin (solid:
-    mean, dotted: T_xx) and T_int (dashed: the reference's kinetic internal temperature)
-    against x at the common time, one colour per model, each curve a centred moving average
-    over ``smooth`` bins (:func:`dissipy.shock.analysis.smooth_bins`)."""
-    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
-    matplotlib.use("Agg")
-    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
-    import matplotlib.pyplot as plt
+def _units(units) -> UnitSystem:
+    return units if isinstance(units, UnitSystem) else UnitSystem(units or "reduced")
 
 
+#: what each panel of compare_profiles.png draws (title, symbol, dimension, definition)
+PROFILE_PANELS = (
+    ("number density", "n", "1/length^3",
+     "n: molecules (reference, by centre of mass) or mesoparticles (the models) per volume"),
+    ("flow velocity", "u_x", "velocity",
+     "u_x: mass-weighted mean velocity along the shock axis x"),
+    ("kinetic temperature", "T_kin", "temperature",
+     "T_kin: kinetic temperature in the bin's frame, (T_xx + T_yy + T_zz)/3 (solid), T_xx "
+     "along the shock axis dotted"),
+    ("internal temperature", "T_int", "temperature",
+     "T_int: temperature of the mean internal energy per molecule with the DPDE state law, "
+     "T_law(eps) (solid; reference and DPDE only: plain DPD and the conservative model have "
+     "no internal energy); dashed: the reference's kinetic internal temperature 2 KE_int/dof"),
+)
+
+
+def profiles_figure(comparisons: list, setup: ShockSetup, smooth: int = 3, units="reduced"):
+    """The figure of :func:`plot_profiles` (not written): one row per piston speed; number
+    density, u_x, T_kin and T_int against x at the common time, one colour per model."""
+    units = _units(units)
+    length, time = units.label("length"), units.label("time")
+    velocity = units.label("velocity")
     rows = len(comparisons)
-    fig, axes = plt.subplots(rows, 4, figsize=(16, 3.4 * rows + 0.6), squeeze=False,
-                             layout="constrained")
+    fig, flat = fg.figure(4 * rows, ncols=4, width=4.0, height=3.1)
+    axes = [flat[4 * k:4 * k + 4] for k in range(rows)]
+    clipped = {}
 
     def sm(y):
         return smooth_bins(y, smooth)
 
     for row, comp in zip(axes, comparisons):
         t = comp["time"]
+        x_piston = comp["u_piston"] * t
+        drawn = [[] for _ in row]  # the values of each panel inside its x range
+
+        def draw(k, x, y, **kw):
+            x, y = np.asarray(x, float), np.asarray(y, float)
+            row[k].plot(x, y, **kw)
+            drawn[k].append(y[(x >= x_piston) & (x <= setup.lengths[0])])
+
         for name, run in comp["runs"].items():
             p = _profile_at(run, t)
             c, lab = COLOURS[name], LABELS[name]
-            row[0].plot(p.center, sm(p.number_density), color=c, label=lab)
-            row[1].plot(p.center, sm(p.velocity[:, 0]), color=c)
-            row[2].plot(p.center, sm(p.T_kin_mean), color=c)
-            row[2].plot(p.center, sm(p.T_kin[:, 0]), color=c, ls=":", lw=0.8)
+            draw(0, p.center, sm(p.number_density), color=c, label=lab)
+            draw(1, p.center, sm(p.velocity[:, 0]), color=c)
+            draw(2, p.center, sm(p.T_kin_mean), color=c)
+            draw(2, p.center, sm(p.T_kin[:, 0]), color=c, ls=":", lw=0.8)
             if np.isfinite(p.T_int).any():
-                row[3].plot(p.center, sm(p.T_int), color=c)
+                draw(3, p.center, sm(p.T_int), color=c)
             if run.extra.get("T_int_kinetic"):
                 pk = min(run.extra["T_int_kinetic"], key=lambda q: abs(q.time - t))
-                row[3].plot(pk.center, sm(pk.T_int), color=c, ls="--", lw=0.9)
+                draw(3, pk.center, sm(pk.T_int), color=c, ls="--", lw=0.9)
         for ax in row[2:]:
             ax.axhline(setup.temperature, color="0.6", ls="--", lw=0.8)
-        titles = ("number density [molecules/volume]", "u_x", "T_kin (dotted: T_xx)",
-                  "T_int (dashed: reference 2 KE_int/dof)")
-        x_piston = comp["u_piston"] * t
-        for ax, title in zip(row, titles):
-            ax.set_title(f"{title}; u_p = {comp['u_piston']:g}, t = {t:g}", fontsize=9)
-            ax.set_xlabel("x")
+        for k, (ax, (title, symbol, dim, _)) in enumerate(zip(row, PROFILE_PANELS)):
+            ax.set_title(f"{title}; u_p = {comp['u_piston']:g} {velocity}, t = {t:g} {time}",
+                         fontsize=9)
+            ax.set_xlabel(fg.axis_label("position along the shock axis x", length))
+            ax.set_ylabel(fg.axis_label(symbol, units.label(dim)))
             ax.set_xlim(x_piston, setup.lengths[0])
+            values = [v for v in drawn[k] if v.size]
+            if k >= 2:
+                values.append(np.array([setup.temperature]))
+            if values:  # one sample of the panel's bins, all its curves together
+                n_out = fg.set_robust_ylim(ax, np.concatenate(values), skip=0.0)
+                if n_out:
+                    key = f"{symbol} (u_p = {comp['u_piston']:g})"
+                    clipped[key] = clipped.get(key, 0) + n_out
+            if k == 3 and not drawn[3]:
+                ax.text(0.5, 0.5, "no model with internal energies", ha="center",
+                        va="center", transform=ax.transAxes, fontsize=8, color="0.4")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside upper center", ncol=len(labels), fontsize=9)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    if handles:
+        fig.legend(handles, labels, loc="outside upper center", ncol=len(labels), fontsize=9)
+    fg.add_caption(fig, [
+        f"Units: {units.name} (k_B = 1). Profiles at the common time t of each piston speed "
+        f"u_p, between the piston (x = u_p t) and the fixed wall (x = L_x = "
+        f"{setup.lengths[0]:g} {length}); each curve a centred moving average over {smooth} "
+        f"bins of {setup.bin_width:g} {length}. " + "; ".join(d for *_, d in PROFILE_PANELS)
+        + f". Grey dashed line: the initial temperature T0 = {setup.temperature:g} "
+        f"{units.label('temperature')}.",
+        fg.clipped_note(clipped, samples="the bins drawn")])
+    return fig
 
 
-def plot_spacetime(path: Path, comparisons: list) -> Path:
-    """``compare_spacetime.png``: T_kin(x, t) per model (rows: piston speeds)."""
-    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
-    matplotlib.use("Agg")
-    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
-    import matplotlib.pyplot as plt
+def plot_profiles(path: Path, comparisons: list, setup: ShockSetup, smooth: int = 3,
+                  units="reduced") -> Path:
+    """``compare_profiles.png``: :func:`profiles_figure` (each curve a centred moving average
+    over ``smooth`` bins, :func:`dissipy.shock.analysis.smooth_bins`)."""
+    return fg.save(profiles_figure(comparisons, setup, smooth, units), path, dpi=110)
 
+
+def spacetime_figure(comparisons: list, units="reduced"):
+    """The figure of :func:`plot_spacetime` (not written): ``T_kin(x, t)`` per model, one row
+    per piston speed, one colour scale per row (robust limits)."""
+    units = _units(units)
+    length, time = units.label("length"), units.label("time")
+    temperature = units.label("temperature")
     rows = len(comparisons)
     cols = max(len(c["runs"]) for c in comparisons)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols + 1, 3.2 * rows), squeeze=False,
-                             layout="constrained")
-    for row, comp in zip(axes, comparisons):
-        maps = {n: np.stack([p.T_kin_mean for p in r.profiles]) for n, r in comp["runs"].items()}
-        vmax = np.nanmax([np.nanmax(m) for m in maps.values()])
+    fig, flat = fg.figure(rows * cols, ncols=cols, width=3.6, height=3.2)
+    clipped = {}
+    for r, comp in enumerate(comparisons):
+        row = flat[r * cols:(r + 1) * cols]
+        maps = {n: np.stack([p.T_kin_mean for p in run.profiles])
+                for n, run in comp["runs"].items()}
+        limits = [lim for lim in (fg.robust_limits(m) for m in maps.values()) if lim]
+        vmin = max(0.0, min(lim[0] for lim in limits)) if limits else 0.0
+        vmax = max(lim[1] for lim in limits) if limits else 1.0
+        im = None
         for ax, (name, run) in zip(row, comp["runs"].items()):
             t = np.array([p.time for p in run.profiles])
             half = 0.5 * (t[1] - t[0]) if t.size > 1 else 0.5
             t_edges = np.concatenate([[t[0] - half], 0.5 * (t[1:] + t[:-1]), [t[-1] + half]])
-            im = ax.pcolormesh(run.profiles[0].edges, t_edges, maps[name], vmin=0.0, vmax=vmax,
-                               cmap="inferno", shading="flat")
-            ax.set_title(f"{LABELS[name]}: T_kin, u_p = {comp['u_piston']:g}", fontsize=9)
-            ax.set_xlabel("x")
-            ax.set_ylabel("t")
-        fig.colorbar(im, ax=list(row), label="T_kin")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+            im = ax.pcolormesh(run.profiles[0].edges, t_edges, maps[name], vmin=vmin,
+                               vmax=vmax, cmap="inferno", shading="flat")
+            m = maps[name][np.isfinite(maps[name])]
+            n_out = int(np.count_nonzero((m < vmin) | (m > vmax)))
+            if n_out:
+                clipped[f"{LABELS[name]}, u_p = {comp['u_piston']:g}"] = n_out
+            ax.set_title(f"{LABELS[name]}, u_p = {comp['u_piston']:g} "
+                         f"{units.label('velocity')}", fontsize=9)
+            ax.set_xlabel(fg.axis_label("x", length))
+            ax.set_ylabel(fg.axis_label("t", time))
+        for ax in row[len(comp["runs"]):]:
+            ax.set_axis_off()
+        if im is not None:
+            fig.colorbar(im, ax=list(row), label=fg.axis_label("T_kin", temperature))
+    fg.add_caption(fig, [
+        f"Units: {units.name} (k_B = 1). T_kin(x, t): kinetic temperature in each bin's "
+        "frame, (T_xx + T_yy + T_zz)/3, against the position x along the shock axis and the "
+        "time t since the piston started; the front is the edge between the cold (upstream) "
+        "and hot (downstream) regions, its slope dt/dx is 1/U_s (U_s: shock speed). Empty "
+        "bins are white.",
+        fg.clipped_note(clipped, fate="drawn in the end colours of the colour map")])
+    return fig
+
+
+def plot_spacetime(path: Path, comparisons: list, units="reduced") -> Path:
+    """``compare_spacetime.png``: :func:`spacetime_figure`."""
+    return fg.save(spacetime_figure(comparisons, units), path, dpi=100)
 
 
 def _fmt(a: dict, key: str, digits: int = 3) -> str:
@@ -907,8 +979,9 @@ def compare_shock(input_path, output_dir=None, overwrite: bool = False, override
                                             "wall_time": runs[n].wall_time,
                                             "steps": runs[n].steps}
                                         for n in models}})
-    files = [plot_profiles(outdir / "compare_profiles.png", comparisons, setup),
-             plot_spacetime(outdir / "compare_spacetime.png", comparisons)]
+    files = [plot_profiles(outdir / "compare_profiles.png", comparisons, setup,
+                           units=cfg.units),
+             plot_spacetime(outdir / "compare_spacetime.png", comparisons, units=cfg.units)]
     summary = {"title": cfg.title, "input": str(input_path), "directory": str(outdir),
                "setup": setup.to_dict(), "cg_model": cg.to_dict(), "models": models,
                "runs": summary_runs, "warnings": warnings, "notes": list(NOTES),
