@@ -9,7 +9,10 @@
 3. Equilibrium and size consistency: the same liquid with particles of K = 100 and 337.5
    molecules; mean kinetic and internal temperatures (block averages) and pressure.
 
-Writes ``measurements.json`` and ``sdpd_measurements.png`` in ``--out`` and prints a table.
+Reduced units throughout (k_B = 1; length, mass, energy and time in the units of the
+inputs, temperatures are energies). Writes ``measurements.json`` and ``sdpd_measurements.png``
+(every axis with its unit, the quantities defined in the caption) in ``--out`` and prints a
+table.
 About 2-4 minutes on 2 cores (``--quick``: shorter runs, larger error bars).
 """
 
@@ -19,7 +22,62 @@ import pathlib
 
 import numpy as np
 
+from dissipy.io import figures as fg
 from dissipy.sdpd.measurements import equilibrium, sound, viscosity
+from dissipy.units import UnitSystem
+
+#: acceleration of the body force of dissipy.sdpd.measurements.viscosity [length/time^2]
+G = 0.028
+
+
+def measurements_figure(s, wave, v, poiseuille, eq):
+    """The figure ``sdpd_measurements.png`` from what :func:`sound`, :func:`viscosity` and
+    :func:`equilibrium` return (``wave = (t, A)``, ``poiseuille = (z, profile, fit)``,
+    ``eq``: a list of ``(figures, rows)``), in reduced units, every axis with its unit."""
+    units = UnitSystem("reduced")
+    time, length = units.label("time"), units.label("length")
+    velocity, temperature = units.label("velocity"), units.label("temperature")
+    t, a = wave
+    z, prof, fit = poiseuille
+    fig, ax = fg.figure(3, ncols=3, width=4.6, height=3.8)
+    ax[0].plot(t, a, lw=1)
+    ax[0].set_xlabel(fg.axis_label("time t", time))
+    ax[0].set_ylabel(fg.axis_label("wave amplitude A(t)", units.label("momentum")))
+    ax[0].set_title(f"standing wave: c/c_EOS = {s['ratio']:.4f}", fontsize=10)
+    ax[1].plot(z, prof, "o", ms=3, label="SDPD (mean of the block profiles)")
+    zz = np.linspace(0, z.max() + z[0], 200)
+    half = (z.max() + z[0]) / 2
+    shape = np.where(zz < half, zz * (half - zz), -(zz - half) * (2 * half - zz))
+    ax[1].plot(zz, G / (2 * v["eta_input"]) * shape + fit.slip,
+               label=f"exact at the input eta = {v['eta_input']:g}")
+    ax[1].set_xlabel(fg.axis_label("height z", length))
+    ax[1].set_ylabel(fg.axis_label("flow velocity v_x", velocity))
+    ax[1].set_title(f"periodic Poiseuille: eta/eta_in = {v['ratio']:.3f}", fontsize=10)
+    ax[1].legend(fontsize=7)
+    series = []
+    for e, rows in eq:
+        ax[2].plot(rows[:, 0], rows[:, 1], lw=0.8, label=f"T_kin, K = {e['K']:g}")
+        ax[2].plot(rows[:, 0], rows[:, 2], lw=0.8, label=f"T_int, K = {e['K']:g}")
+        series += [rows[:, 1], rows[:, 2]]
+    n_out = fg.set_robust_ylim(ax[2], *series) if series else 0
+    ax[2].set_xlabel(fg.axis_label("time t", time))
+    ax[2].set_ylabel(fg.axis_label("temperature", temperature))
+    ax[2].set_title("equilibrium at two particle sizes", fontsize=10)
+    ax[2].legend(fontsize=7)
+    fg.add_caption(fig, [
+        f"Reduced units, k_B = 1 (length {length}, mass {units.label('mass')}, energy "
+        f"{units.label('energy')}, time {time}; temperatures are energies). Left: A(t) = "
+        "sum_i m_i v_x,i sin(k x_i), k = 2 pi/L_x, the amplitude of an SPH (sigma = 0) "
+        "standing wave in a Tait liquid; its damped-cosine fit gives the sound speed c, "
+        "against c_EOS = sqrt((dP/drho)_S) of the equation of state. Middle: v_x(z), the mean "
+        f"flow velocity along x in bins of z of a periodic Poiseuille flow driven by a body "
+        f"force of acceleration g = {G:g} {units.label('length/time^2')} reversed at z = L_z/2;"
+        " the line is the exact profile of the input viscosity (with the fitted slip), "
+        "eta/eta_in the fitted over the input shear viscosity. Right: T_kin, kinetic "
+        "temperature, and T_int, internal temperature (harmonic mean of the particles' T_i), "
+        "of particles of K molecules after thermalisation at T = 1.",
+        fg.clipped_note({"temperature": n_out})])
+    return fig
 
 
 def main(argv=None):
@@ -43,30 +101,10 @@ def main(argv=None):
               f"  T_int {e['T_int']:.5f} +- {e['T_int_err']:.5f}  P {e['pressure']:.3f} +- "
               f"{e['pressure_err']:.3f}  E drift {e['E_drift_final']:.1e}")
     try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+        fig = measurements_figure(s, (t, a), v, (z, prof, fit), eq)
+    except ImportError:  # no matplotlib: the table and the JSON only
         return result
-    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
-    ax[0].plot(t, a, lw=1)
-    ax[0].set(xlabel="t", ylabel="A(t) = sum m v_x sin(kx)",
-              title=f"standing wave: c/c_EOS = {s['ratio']:.4f}")
-    ax[1].plot(z, prof, "o", ms=3, label="SDPD")
-    zz = np.linspace(0, z.max() + z[0], 200)
-    half = (z.max() + z[0]) / 2
-    shape = np.where(zz < half, zz * (half - zz), -(zz - half) * (2 * half - zz))
-    ax[1].plot(zz, 0.028 / (2 * v["eta_input"]) * shape + fit.slip, label="input eta")
-    ax[1].set(xlabel="z", ylabel="v_x", title=f"periodic Poiseuille: eta/eta_in = "
-              f"{v['ratio']:.3f}")
-    ax[1].legend()
-    for e, rows in eq:
-        ax[2].plot(rows[:, 0], rows[:, 1], lw=0.8, label=f"T_kin, K = {e['K']:g}")
-        ax[2].plot(rows[:, 0], rows[:, 2], lw=0.8, label=f"T_int, K = {e['K']:g}")
-    ax[2].set(xlabel="t", ylabel="temperature", title="equilibrium at two particle sizes")
-    ax[2].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "sdpd_measurements.png", dpi=120)
+    fg.save(fig, out / "sdpd_measurements.png", dpi=120)
     return result
 
 

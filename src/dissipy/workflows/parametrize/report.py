@@ -23,27 +23,29 @@ from pathlib import Path
 
 import numpy as np
 
+from ...io import figures as fg
 from ...molecules import modes as modes_mod
+from ...units import UnitSystem
 
 
-def _plt():
-    import matplotlib  # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
+def _units(units) -> UnitSystem:
+    return units if isinstance(units, UnitSystem) else UnitSystem(units or "reduced")
 
-    matplotlib.use("Agg")
-    # lazy: matplotlib takes ~0.5 s to import; only plotting needs it
-    import matplotlib.pyplot as plt
 
-    return plt
+def _units_line(units) -> str:
+    return (f"Units: {units.name} units of the fine-grained model (k_B = 1; temperatures "
+            "are energies).")
 
 
 def _mean_curve(curves):
     return curves[0].time, np.mean([c.difference for c in curves], axis=0)
 
 
-def plot_state_law(result, cfg, path):
-    plt = _plt()
+def state_law_figure(result, cfg):
+    """The figure of :func:`plot_state_law` (not written)."""
+    units = _units(cfg.units)
     t = np.linspace(0.02, 2.5, 200) * max(cfg.reference.temperature, cfg.sigma.T_ext)
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, (ax,) = fg.figure(1, width=5.5, height=4.0)
     ax.plot(t, modes_mod.classical_energy(result.modes, t), label="classical (reference engine)")
     if cfg.state_law.hbar is not None:
         ax.plot(t, modes_mod.quantum_energy(result.modes, cfg.state_law.hbar, t),
@@ -51,62 +53,105 @@ def plot_state_law(result, cfg, path):
     ax.axvspan(min(cfg.sigma.T_int, cfg.reference.temperature),
                max(cfg.sigma.T_ext, cfg.reference.temperature), color="0.9",
                label="temperatures of the runs")
-    ax.set_xlabel("k_B T")
-    ax.set_ylabel("internal energy per molecule")
-    ax.legend()
-    ax.set_title("State law of the internal degrees of freedom")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    ax.set_xlabel(fg.axis_label("temperature k_B T", units.label("temperature")))
+    ax.set_ylabel(fg.axis_label("internal energy per molecule eps", units.label("energy")))
+    ax.legend(fontsize=8)
+    ax.set_title("State law of the internal degrees of freedom", fontsize=10)
+    fg.add_caption(fig, [
+        _units_line(units) + " eps(T): mean internal energy of one molecule (internal "
+        "kinetic + intramolecular potential energy, centre-of-mass translation excluded, "
+        "measured from the minimum) at temperature T. Classical: C_int T, what the "
+        "reference's classical engine samples (C_int = n_vibrational + rotational_dof/2 = "
+        f"{modes_mod.classical_heat_capacity(result.modes):g}); Bose-Einstein: quantum "
+        "modes hbar omega_k without the zero-point energy, plus classical rotations. Grey: "
+        "the temperatures of the reference and relaxation runs."])
+    return fig
 
 
-def plot_potential(result, path):
-    plt = _plt()
+def plot_state_law(result, cfg, path):
+    """``state_law.png``: :func:`state_law_figure`."""
+    return fg.save(state_law_figure(result, cfg), path, dpi=120)
+
+
+def potential_figure(result, units="reduced"):
+    """The figure of :func:`plot_potential` (not written)."""
+    units = _units(units)
     fm = result.force_match
     r = np.linspace(fm.r_lo, fm.r_max, 300)
-    fig, axes = plt.subplots(3, 1, figsize=(5.5, 8), sharex=True)
+    fig, axes = fg.figure(3, ncols=1, width=5.5, height=2.6)
     f, e = fm.force(r), fm.force_error(r)
     axes[0].plot(r, f, label="fitted F(r)")
     axes[0].fill_between(r, f - 2 * e, f + 2 * e, alpha=0.3, label="2 block std. errors")
     axes[0].axhline(0, color="0.5", lw=0.5)
-    axes[0].set_ylabel("force")
-    axes[0].legend()
+    axes[0].set_ylabel(fg.axis_label("pair force F", units.label("force")))
+    axes[0].legend(fontsize=8)
+    clipped = {}
+    n_out = fg.set_robust_ylim(axes[0], f - 2 * e, f + 2 * e, skip=0.0)
+    if n_out:
+        clipped["F(r)"] = n_out
     u = fm.potential(r)
     axes[1].plot(r, u)
     axes[1].axhline(0, color="0.5", lw=0.5)
-    axes[1].set_ylabel("U(r)")
+    axes[1].set_ylabel(fg.axis_label("pair potential U", units.label("energy")))
     lo, hi = np.percentile(u, [2, 100])
     axes[1].set_ylim(min(lo, -0.1), hi)
+    n_low = int(np.count_nonzero(u < min(lo, -0.1)))
     counts, edges = fm.histogram, fm.histogram_edges
     axes[2].bar(0.5 * (edges[1:] + edges[:-1]), counts, width=np.diff(edges), color="0.6")
-    axes[2].set_ylabel("pairs sampled")
-    axes[2].set_xlabel("centre-of-mass distance r")
-    axes[0].set_title(f"Force matching: residual {fm.residual:.3f}, {fm.n_frames} frames")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    axes[2].set_ylabel(fg.axis_label("pairs sampled", "1"))
+    length = units.label("length")
+    for ax in axes:
+        ax.set_xlabel(fg.axis_label("centre-of-mass distance r", length))
+        ax.set_xlim(fm.r_lo, fm.r_max)
+    axes[0].set_title(f"Force matching: residual {fm.residual:.3f}, {fm.n_frames} frames",
+                      fontsize=10)
+    fg.add_caption(fig, [
+        _units_line(units) + " F(r): the centre-of-mass pair force fitted to the reference's "
+        "forces between molecules (positive: repulsive), with two block standard errors "
+        "(blocks of frames); U(r): its potential, the integral of F from r to the cut-off "
+        f"r_max = {fm.r_max:g} {length} (U(r_max) = 0); pairs sampled: the centre-of-mass distances "
+        "of the reference's pairs of molecules, all frames, per bin of r. Residual: the "
+        "relative residual of the fit, sum |F_I - F_I^fit|^2 / sum |F_I|^2 over all frames "
+        "and sites.",
+        fg.clipped_note(clipped, samples="the fitted force and its error band"),
+        (f"The axis of U(r) starts at its 2nd percentile (or -0.1): {n_low} of the {u.size} "
+         "points drawn are below it." if n_low else "")])
+    return fig
 
 
-def _relaxation_panel(ax, ref_curves, ref_fit, dpde_curves, ylabel, t_min=0.0):
+def plot_potential(result, path, units="reduced"):
+    """``potential.png``: :func:`potential_figure`."""
+    return fg.save(potential_figure(result, units), path, dpi=120)
+
+
+def _relaxation_panel(ax, ref_curves, ref_fit, dpde_curves, ylabel, units, t_min=0.0):
+    time = units.label("time")
     for c in ref_curves:
         ax.plot(c.time, c.difference, color="C0", alpha=0.25, lw=0.7)
     t, d = _mean_curve(ref_curves)
     ax.plot(t, d, color="C0", label="reference (mean of replicas)")
+    series = [d]
     if ref_fit is not None:
         ax.plot(t, ref_fit.model(t), "C0--", label=f"fit tau = {ref_fit.tau:.3g} +- "
-                f"{ref_fit.tau_error:.2g}")
+                f"{ref_fit.tau_error:.2g} {time}")
     if dpde_curves:
         t2, d2 = _mean_curve(dpde_curves)
         ax.plot(t2, d2, color="C1", label="DPDE at the fitted parameters")
+        series.append(d2)
     if t_min > 0:
         ax.axvline(t_min, color="0.5", ls=":", label="fit starts")
     ax.axhline(0, color="0.5", lw=0.5)
-    ax.set_xlabel("time")
-    ax.set_ylabel(ylabel)
+    ax.set_xlabel(fg.axis_label("time t", time))
+    ax.set_ylabel(fg.axis_label(ylabel, units.label("temperature")))
     ax.legend(fontsize=8)
+    # the decay starts at the largest difference: no transient to skip
+    return fg.set_robust_ylim(ax, *series, np.zeros(1), skip=0.0)
 
 
-def _calibration_panel(ax, calib, target, target_error, xlabel):
+def _calibration_panel(ax, calib, target, target_error, xlabel, unit, units):
+    time = units.label("time")
+    ax.set_xlabel(fg.axis_label(xlabel, unit))
+    ax.set_ylabel(fg.axis_label("relaxation time tau", time))
     if not calib.points:
         ax.text(0.5, 0.5, f"{xlabel} not determined", ha="center", transform=ax.transAxes)
         return
@@ -119,52 +164,94 @@ def _calibration_panel(ax, calib, target, target_error, xlabel):
     if calib.determined:
         ax.axvspan(calib.value - calib.error, calib.value + calib.error, color="C1",
                    alpha=0.2, label=f"{xlabel} = {calib.value:.3g} +- {calib.error:.2g}")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("relaxation time")
     ax.legend(fontsize=8)
 
 
-def plot_sigma(result, path):
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    _relaxation_panel(axes[0], result.sigma_reference, result.sigma_reference_fit,
-                      result.sigma_dpde, "T_ext - T_int")
+#: what the relaxation figures draw, shared by their captions
+_RELAXATION_TEXT = ("Left: faint lines, the reference's replicas; solid, their mean and the "
+                    "mean of the DPDE runs at the fitted parameters; dashed, the exponential "
+                    "fitted to the reference, A exp(-t/tau). Right: the relaxation time tau "
+                    "of DPDE runs (points, one standard error) against the parameter, the "
+                    "model fitted to them (line), the reference's tau (band, one standard "
+                    "error) and the calibrated value (vertical band).")
+
+
+def sigma_figure(result, units="reduced"):
+    """The figure of :func:`plot_sigma` (not written)."""
+    units = _units(units)
+    fig, axes = fg.figure(2, ncols=2, width=5.0, height=4.0)
+    n_out = _relaxation_panel(axes[0], result.sigma_reference, result.sigma_reference_fit,
+                              result.sigma_dpde, "T_ext - T_int", units)
     _calibration_panel(axes[1], result.sigma, result.sigma_reference_fit.tau,
-                       result.sigma_reference_fit.tau_error, "sigma")
-    axes[0].set_title("External/internal relaxation")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+                       result.sigma_reference_fit.tau_error, "sigma",
+                       f"({units.label('mass*energy/time')})^1/2", units)
+    axes[0].set_title("External/internal relaxation", fontsize=10)
+    fg.add_caption(fig, [
+        _units_line(units) + " T_ext: kinetic temperature of the centre-of-mass motion; "
+        "T_int: internal temperature (of the internal energies, with the state law); their "
+        "difference relaxes through the DPDE friction-fluctuation pair, amplitude sigma "
+        "(gamma = sigma^2 / (2 T_i)). " + _RELAXATION_TEXT,
+        fg.clipped_note({"T_ext - T_int": n_out}, samples="the mean curves")])
+    return fig
 
 
-def plot_kappa(result, path):
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+def plot_sigma(result, path, units="reduced"):
+    """``sigma_relaxation.png``: :func:`sigma_figure`."""
+    return fg.save(sigma_figure(result, units), path, dpi=120)
+
+
+def kappa_figure(result, units="reduced"):
+    """The figure of :func:`plot_kappa` (not written)."""
+    units = _units(units)
+    fig, axes = fg.figure(2, ncols=2, width=5.0, height=4.0)
     fit = result.kappa_reference_fit
-    _relaxation_panel(axes[0], result.kappa_reference, fit, result.kappa_dpde,
-                      "T_int(left) - T_int(right)", fit.t_min if fit is not None else 0.0)
+    n_out = _relaxation_panel(axes[0], result.kappa_reference, fit, result.kappa_dpde,
+                              "T_int(left) - T_int(right)", units,
+                              fit.t_min if fit is not None else 0.0)
     _calibration_panel(axes[1], result.kappa, result.kappa.target_tau,
-                       result.kappa.target_error, "kappa")
-    axes[0].set_title("Internal-temperature difference between halves")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+                       result.kappa.target_error, "kappa",
+                       units.label("energy^2/time"), units)
+    axes[0].set_title("Internal-temperature difference between halves", fontsize=10)
+    fg.add_caption(fig, [
+        _units_line(units) + " T_int(left) - T_int(right): difference of the internal "
+        "temperatures of the two halves of the box, relaxing through the heat conduction "
+        "between the internal energies of neighbouring mesoparticles (DPDE conductivity "
+        "kappa). " + _RELAXATION_TEXT + " Dotted: where the fit starts.",
+        fg.clipped_note({"T_int(left) - T_int(right)": n_out}, samples="the mean curves")])
+    return fig
 
 
-def plot_check(result, time, diff, fit, path):
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+def plot_kappa(result, path, units="reduced"):
+    """``kappa_relaxation.png``: :func:`kappa_figure`."""
+    return fg.save(kappa_figure(result, units), path, dpi=120)
+
+
+def check_figure(result, time, diff, fit, units="reduced"):
+    """The figure of :func:`plot_check` (not written)."""
+    units = _units(units)
+    fig, (ax,) = fg.figure(1, width=5.5, height=4.0)
     t, d = _mean_curve(result.sigma_reference)
     ax.plot(t, d, label="reference (mean)")
     ax.plot(time, diff, label=f"dissipy run dpde_input.toml (mean of {fit.n_replicas} seeds)")
-    ax.plot(time, fit.model(time), "--", label=f"fit tau = {fit.tau:.3g} +- {fit.tau_error:.2g}")
+    ax.plot(time, fit.model(time), "--", label=f"fit tau = {fit.tau:.3g} +- "
+            f"{fit.tau_error:.2g} {units.label('time')}")
     ax.axhline(0, color="0.5", lw=0.5)
-    ax.set_xlabel("time")
-    ax.set_ylabel("T_ext - T_int")
+    ax.set_xlabel(fg.axis_label("time t", units.label("time")))
+    ax.set_ylabel(fg.axis_label("T_ext - T_int", units.label("temperature")))
+    n_out = fg.set_robust_ylim(ax, d, diff, np.zeros(1), skip=0.0)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    fg.add_caption(fig, [
+        _units_line(units) + " T_ext - T_int: kinetic temperature of the centre-of-mass "
+        "motion minus the internal temperature, in the reference (mean of its replicas) and "
+        "in the runs of the written DPDE input by dissipy run (mean over seeds); dashed: the "
+        "exponential fitted to those runs, A exp(-t/tau).",
+        fg.clipped_note({"T_ext - T_int": n_out}, samples="the mean curves")])
+    return fig
+
+
+def plot_check(result, time, diff, fit, path, units="reduced"):
+    """``check.png``: :func:`check_figure`."""
+    return fg.save(check_figure(result, time, diff, fit, units), path, dpi=120)
 
 
 def _pm(value, error, digits=4):
@@ -245,15 +332,15 @@ def write_report(cfg, result, summary, outdir, check=None) -> dict:
              "fitted parameters (JSON)": "results.json"}
     plot_state_law(result, cfg, outdir / "state_law.png")
     files["internal energy laws"] = "state_law.png"
-    plot_potential(result, outdir / "potential.png")
+    plot_potential(result, outdir / "potential.png", cfg.units)
     files["fitted force, potential, pair histogram"] = "potential.png"
-    plot_sigma(result, outdir / "sigma_relaxation.png")
+    plot_sigma(result, outdir / "sigma_relaxation.png", cfg.units)
     files["sigma calibration"] = "sigma_relaxation.png"
     if result.kappa is not None:
-        plot_kappa(result, outdir / "kappa_relaxation.png")
+        plot_kappa(result, outdir / "kappa_relaxation.png", cfg.units)
         files["kappa calibration"] = "kappa_relaxation.png"
     if check is not None:
-        plot_check(result, *check, outdir / "check.png")
+        plot_check(result, *check, outdir / "check.png", cfg.units)
         files["relaxation of the written input"] = "check.png"
         files["outputs of those runs (as written, then other seeds)"] = "dpde_run/, dpde_run_<k>/"
     files["this summary"] = "report.md"
