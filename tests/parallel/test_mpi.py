@@ -15,8 +15,8 @@ so small systems): the same bits as one process.
   as a single-process run split at the same step; a piston shock (moving and fixed walls,
   DPDE) writes the files of one process on 3; ``dissipy hugoniot`` on 2 processes writes
   the hugoniot.csv and the run files (thermo, profiles) of the series on one; thermo rows
-  and health checks gather no particle on rank 0 (a DPDE run and a piston shock), an SDPD
-  run's thermo (its own columns) still does.
+  and health checks gather no particle on rank 0 (a DPDE run, a piston shock, SDPD with a
+  body force, reactive DPDE).
 * SDPD between frozen walls, driven by a body force, started on 2 processes and resumed on
   3, writes the files of one process.
 * Failures: an error raised on rank 1 alone ends the whole job (no hang) with one message
@@ -378,21 +378,21 @@ def test_hugoniot_series_on_two_processes_writes_the_files_of_one(tmp_path):
 GATHER_SCRIPT = HERE / "gather_script.py"
 
 
-@pytest.mark.parametrize("example, settings, thermo_gathers", [
-    ("dpde_relaxation.toml", ["system.box=8"], False),
+@pytest.mark.parametrize("example, settings", [
+    ("dpde_relaxation.toml", ["system.box=8"]),
     ("shock_dpde.toml", ["system.box=[24.0,6.0,6.0]", "system.fill.equilibrate_steps=20",
-                         "output.profiles.every=0", "parallel.x_segments=4"], False),
-    ("sdpd_equilibrium_K1.toml", ["system.box=12"], True)])
-def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings,
-                                                      thermo_gathers):
+                         "output.profiles.every=0", "parallel.x_segments=4"]),
+    ("sdpd_poiseuille.toml", ["system.box=[9.0,9.0,15.0]", "output.profiles.every=0"]),
+    (str(HERE / "dpde_reaction.toml"), ["system.box=8"])])
+def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings):
     """40 steps, a thermo row and a health check every 5 steps, no other output but the
     checkpoints at the start and the end: the whole system is gathered on rank 0 for those
-    two alone (plus one for the trajectory's last frame where the input writes one); the
-    thermo rows are those of one process. SDPD's thermo columns are computed on the gathered
-    system: a gather at every row (the test can tell the two apart)."""
+    two alone (plus one for the trajectory's last frame where the input writes one), not at
+    the 9 thermo rows and 8 checks; the thermo rows are those of one process. DPDE, a piston
+    shock (walls), SDPD between frozen walls with a body force, reactive DPDE."""
     keys = [*settings, "run.steps=40", "run.check_every=5", "output.thermo.every=5",
             "output.trajectory.every=0", "output.checkpoint.every=0"]
-    example = str(HERE.parents[1] / "examples" / example)
+    example = str(HERE.parents[1] / "examples" / example)  # an absolute path stays as it is
     rows = {}
     for nproc in (1, 2):
         d = tmp_path / f"p{nproc}"
@@ -403,7 +403,4 @@ def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings
         rows[nproc] = (d / "thermo.csv").read_text()
     assert len(rows[1].splitlines()) == 2 + 40 // 5 + 1  # comment, header, steps 0 ... 40
     assert rows[2] == rows[1]
-    if thermo_gathers:
-        assert gathers >= 40 // 5
-    else:
-        assert gathers <= 3, gathers
+    assert gathers <= 3, gathers

@@ -96,10 +96,12 @@ def particle_count(sim) -> int:
 
 def collective_thermo(sim) -> bool:
     """Whether :func:`thermo_quantities` can run on every rank of a distributed ``sim``
-    itself (collective, nothing gathered): the integrator adds no columns of its own and
+    itself (collective, nothing gathered): the integrator adds no columns of its own, or
+    says that its ``thermo_columns`` are collective (``collective_thermo``: SDPD), and
     every modifier's ``thermo`` and ``energy`` are whole-system values on every rank
     (:attr:`dissipy.dynamics.modifiers.Modifier.collective_thermo`)."""
-    return (not hasattr(sim.integrator, "thermo_columns")
+    integ = sim.integrator
+    return (getattr(integ, "collective_thermo", not hasattr(integ, "thermo_columns"))
             and getattr(sim, "bonded", None) is None
             and all(getattr(m, "collective_thermo", False) for m in sim.modifiers))
 

@@ -53,6 +53,7 @@ class ReactivePotential(Modifier):
     """
 
     distributed = True  # its pair loop colour by colour (Domain.pair_pass)
+    collective_thermo = True  # no energy term or column of its own (its energy is E_pot's)
 
     #: :class:`~dissipy.reaction.Reaction` gives the changes of this energy to the particles
     depends_on_progress = True

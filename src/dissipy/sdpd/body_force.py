@@ -39,6 +39,7 @@ class BodyForce(Modifier):
     """
 
     distributed = True  # the work summed block by block (module docstring)
+    collective_thermo = True  # energy and thermo: the ranks' block sums joined exactly
 
     def __init__(self, acceleration, types=None, reverse_axis=None, name="body_force"):
         self.acceleration = np.asarray(v.real_vector("BodyForce.acceleration", acceleration),
@@ -126,11 +127,19 @@ class BodyForce(Modifier):
                          float(sim.integrator.timestep), self._owned(sim, parts.shape[0]),
                          parts)
 
+    def whole_work(self, sim) -> float:
+        """:attr:`work` of the whole system: on the ranks of a distributed ``sim``
+        collective (every rank's per-block work joined exactly), else :attr:`work`."""
+        dom = getattr(sim, "domain", None)
+        if dom is None:
+            return self.work
+        return ordered_total(dom.comm.allreduce_disjoint(self._own_parts(sim)))
+
     def energy(self, sim) -> float:
-        return -self.work
+        return -self.whole_work(sim)
 
     def thermo(self, sim) -> dict:
-        return {f"{self.name}_work": self.work}
+        return {f"{self.name}_work": self.whole_work(sim)}
 
     def state_dict(self) -> dict:
         parts = self._gathered if self._gathered is not None else self._parts

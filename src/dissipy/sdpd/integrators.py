@@ -33,6 +33,7 @@ from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_
                                 CNT_MECH_REJECTED)
 from .loops import (isentropic_energy, particle_entropy, particle_state, sdpd_density,
                     sdpd_density_parallel, sdpd_forces, sdpd_forces_parallel)
+from ..state.ordered_sums import particle_sums
 from .model import SDPDModel
 from .ser import (sdpd_ser, sdpd_ser_apply, sdpd_ser_parallel, sdpd_ser_pass_kernel,
                   sdpd_ser_pass_parallel_kernel, sdpd_ser_start)
@@ -57,6 +58,9 @@ class SPH(Integrator):
 
     name = "sph"
     scheme = None
+    #: the thermo columns are block sums, collective on MPI ranks (nothing gathered;
+    #: :func:`dissipy.analysis.thermo.collective_thermo`)
+    collective_thermo = True
 
     def __init__(self, timestep, model):
         super().__init__(timestep, None)
@@ -223,12 +227,13 @@ class SPH(Integrator):
     # --------------------------------------------------------------------------- observables
     @staticmethod
     def total_energy(sim) -> float:
-        """``E_kin + sum_i eps_i`` [energy] (on MPI ranks: collective, the sums of one
-        process)."""
-        if getattr(sim, "domain", None) is not None:
-            return sim.domain.root_value(sim, SPH.total_energy)
+        """``E_kin + sum_i eps_i`` [energy], block sums as the thermo output takes them (on
+        MPI ranks: collective, the sums of one process)."""
         s = sim.state
-        return s.kinetic_energy() + float(s.internal_energy.sum())
+        v = s.velocities
+        mv2 = s.masses * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+        tot = particle_sums(sim, np.stack([mv2, s.internal_energy], axis=1))
+        return 0.5 * tot[0] + tot[1]
 
     def internal_temperatures(self, sim) -> np.ndarray:
         """``T_i`` from the equation of state at ``(eps_i, rho_i)`` [energy]."""
@@ -243,18 +248,26 @@ class SPH(Integrator):
         s = sim.state
         T, P, _, _, _ = self.evaluate_state(sim)
         mobile = ~self.arrays["frozen_type"][s.typeid]
-        e_int = float(s.internal_energy.sum())
-        e_tot = s.kinetic_energy() + e_int
+        v = s.velocities
+        mv2 = s.masses * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+        # block sums (collective on MPI ranks): m|v|^2 of all and of the mobile particles,
+        # eps, and T, rho, P and the count of the mobile ones
+        tot = particle_sums(sim, np.stack(
+            [mv2, np.where(mobile, mv2, 0.0), s.internal_energy, np.where(mobile, T, 0.0),
+             np.where(mobile, s.density, 0.0), np.where(mobile, P, 0.0),
+             mobile.astype(np.float64)], axis=1))
+        n_mobile = int(tot[6])
+        e_int = float(tot[2])
+        e_tot = 0.5 * tot[0] + e_int
         e0 = self.energy_reference
-        frozen_any = not mobile.all()
-        dof = 3 * int(mobile.sum()) - (0 if frozen_any else 3)
-        out = {"T_kin": (float(np.einsum("i,ij,ij->", s.masses[mobile], s.velocities[mobile],
-                                         s.velocities[mobile])) / dof if dof > 0 else np.nan),
+        frozen_any = n_mobile < (sim.domain.n_global if sim.domain is not None else s.n)
+        dof = 3 * n_mobile - (0 if frozen_any else 3)
+        out = {"T_kin": float(tot[1]) / dof if dof > 0 else np.nan,
                "E_internal": e_int, "E_total": e_tot,
                "E_drift": (e_tot + sim.modifier_energy() - e0) / abs(e0) if e0 else np.nan,
-               "T_int": float(T[mobile].mean()) if mobile.any() else np.nan,
-               "rho_mean": float(s.density[mobile].mean()) if mobile.any() else np.nan,
-               "P_eos": float(P[mobile].mean()) if mobile.any() else np.nan}
+               "T_int": float(tot[3] / n_mobile) if n_mobile else np.nan,
+               "rho_mean": float(tot[4] / n_mobile) if n_mobile else np.nan,
+               "P_eos": float(tot[5] / n_mobile) if n_mobile else np.nan}
         if self.scheme is not None:
             c = self.counters
             out["pair_moves"] = int(c[CNT_MECH_MOVES])

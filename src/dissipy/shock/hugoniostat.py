@@ -432,6 +432,9 @@ class Hugoniostat(Modifier):
     #: its sums over particles and the energy and virial taken block by block in one
     #: collective reduction per step (and one more for the energy it added)
     distributed = True
+    #: its thermo columns (hugoniot_energy) are collective and its energy term a scalar
+    #: kept the same on every rank: the thermo output gathers nothing
+    collective_thermo = True
 
     def __init__(self, reference: HugoniotReference, tau: float | None = None,
                  into: str | None = None, pressure_smoothing: float | None = None,
