@@ -5,9 +5,9 @@ rank 0 alone owns the output folder (its lock, the writers, the checkpoint and t
 an output step of particles (trajectory, g(r), profiles, checkpoint) all ranks gather the
 owned rows on rank 0 (:meth:`dissipy.parallel.Domain.global_view`), which writes what one
 process would write. Thermo rows and health checks gather nothing where the simulation's
-columns allow it (:func:`dissipy.analysis.thermo.collective_thermo`: no SDPD columns, no
-body force or Hugoniostat): every rank sums its own particles, block by block, and one exact
-reduction gives every rank the single-process values; rank 0 writes the row.
+columns allow it (:func:`dissipy.analysis.thermo.collective_thermo`: every integrator and
+modifier that runs distributed): every rank sums its own particles, block by block, and one
+exact reduction gives every rank the single-process values; rank 0 writes the row.
 Whatever rank 0 does alone is collective in its outcome: an exception there (a refused
 folder, a full disk) is sent to every rank and raised on each, so all ranks take the same
 path and end together. Signals: a SIGINT or SIGTERM on any rank is seen by all at the next
