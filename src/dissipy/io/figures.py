@@ -1,6 +1,7 @@
 """PNG figures: blank matplotlib figures on the Agg canvas (no pyplot, no display; matplotlib
 is imported only when a figure is made), and the rules that every dissipy plot follows
-(``dissipy plot``, ``dissipy hugoniot``):
+(``dissipy plot``, ``dissipy hugoniot``, ``dissipy shock-compare``, the ``dissipy
+parametrize`` report, ``examples/sdpd_measurements.py``):
 
 * every axis names its quantity and its unit, ``name [unit]`` (:func:`axis_label`);
 * a column that is constant (or has no finite value) gets no panel: the figure's caption names
