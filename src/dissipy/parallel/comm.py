@@ -65,6 +65,14 @@ class Comm:
         receive into ``recvs[q]`` (preallocated) from rank ``q``; returns when all are done."""
         raise NotImplementedError
 
+    def send(self, obj, dest: int) -> None:
+        """Point-to-point, not collective: send the pickled ``obj`` to rank ``dest``."""
+        raise NotImplementedError
+
+    def recv(self, source: int):
+        """Point-to-point, not collective: the object rank ``source`` sent with :meth:`send`."""
+        raise NotImplementedError
+
     def barrier(self) -> None:
         """Wait for every rank."""
 
@@ -104,6 +112,12 @@ class SerialComm(Comm):
         if sends or recvs:
             raise ValueError("a single process has no neighbours to exchange with")
 
+    def send(self, obj, dest: int) -> None:
+        raise ValueError("a single process has no other rank to send to")
+
+    def recv(self, source: int):
+        raise ValueError("a single process has no other rank to receive from")
+
 
 class MPIComm(Comm):
     """``MPI.COMM_WORLD`` (or another mpi4py communicator)."""
@@ -141,6 +155,12 @@ class MPIComm(Comm):
 
     def bcast(self, obj, root: int = 0):
         return self._comm.bcast(obj, root=root)
+
+    def send(self, obj, dest: int) -> None:
+        self._comm.send(obj, dest=dest, tag=78)
+
+    def recv(self, source: int):
+        return self._comm.recv(source=source, tag=78)
 
     def alltoall(self, objs: list) -> list:
         return self._comm.alltoall(objs)

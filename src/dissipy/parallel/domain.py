@@ -622,20 +622,38 @@ class Domain:
 
     def gather(self, sim, extra=None):
         """The whole state on rank 0 in single-process row order (None on the others);
-        ``extra``: per-row arrays to gather along (returned in a dict)."""
+        ``extra``: per-row arrays to gather along (returned in a dict).
+
+        In chunks: rank 0 first receives every owned row's sort key (cell of the last
+        build, tag: 16 bytes a row), places every row of the single-process order, makes
+        the whole arrays once and then takes the ranks' rows one rank at a time, each put
+        where it belongs: it holds the whole system and one rank's rows at most, not every
+        rank's rows beside a joined and a sorted copy.
+        """
         s = sim.state
         rows = np.flatnonzero(self.owned)
         payload = take_rows(s, rows)
-        payload["_cell"] = self.row_cell[rows]
-        payload["_reference"] = sim.nlist.reference[rows]
+        payload["_reference"] = take_rows_of(sim.nlist.reference, rows)
         for k, a in (extra or {}).items():
-            payload["_x_" + k] = np.ascontiguousarray(a[rows])
-        every = self.comm.gather(payload, root=0)
+            payload["_x_" + k] = take_rows_of(np.asarray(a), rows)
+        keys = (self.row_cell[rows], s.tags[rows])
+        every = self.comm.gather(keys, root=0)
         if self.rank != 0:
+            self.comm.send(payload, 0)
             return None
-        merged = join_fields(every)
-        order = np.lexsort((merged["tags"], merged.pop("_cell")))
-        merged = {k: take_rows_of(a, order) for k, a in merged.items()}
+        order = np.lexsort((np.concatenate([k[1] for k in every]),
+                            np.concatenate([k[0] for k in every])))
+        place = np.empty_like(order)
+        place[order] = np.arange(order.size)
+        bounds = np.cumsum([0] + [k[0].shape[0] for k in every])
+        del every, order
+        merged = {k: np.empty((place.size,) + a.shape[1:], a.dtype) for k, a in payload.items()}
+        for q in range(self.size):
+            part = payload if q == 0 else self.comm.recv(q)
+            where = place[bounds[q]:bounds[q + 1]]
+            for k, a in part.items():
+                merged[k][where] = a
+            del part
         reference = merged.pop("_reference")
         extras = {k[3:]: merged.pop(k) for k in list(merged) if k.startswith("_x_")}
         return state_from_fields(merged, s.type_names), reference, extras
