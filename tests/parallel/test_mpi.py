@@ -387,9 +387,10 @@ GATHER_SCRIPT = HERE / "gather_script.py"
 def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings):
     """40 steps, a thermo row and a health check every 5 steps, no other output but the
     checkpoints at the start and the end: the whole system is gathered on rank 0 for those
-    two alone (plus one for the trajectory's last frame where the input writes one), not at
-    the 9 thermo rows and 8 checks; the thermo rows are those of one process. DPDE, a piston
-    shock (walls), SDPD between frozen walls with a body force, reactive DPDE."""
+    two and the runner's set-up alone, not at the 9 thermo rows and 8 checks; the thermo rows
+    are those of one process. DPDE, a piston
+    shock (walls), SDPD between frozen walls with a body force, reactive DPDE. The fill's
+    equilibration runs distributed too (one more domain, one more gather)."""
     keys = [*settings, "run.steps=40", "run.check_every=5", "output.thermo.every=5",
             "output.trajectory.every=0", "output.checkpoint.every=0"]
     example = str(HERE.parents[1] / "examples" / example)  # an absolute path stays as it is
@@ -400,7 +401,14 @@ def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings
                     cwd=tmp_path)
         assert p.returncode == 0, p.stderr[-3000:]
         gathers = int(next(x for x in p.stdout.splitlines() if x.startswith("GATHERS "))[8:])
+        attaches = int(next(x for x in p.stdout.splitlines()
+                            if x.startswith("ATTACHES "))[9:])
         rows[nproc] = (d / "thermo.csv").read_text()
     assert len(rows[1].splitlines()) == 2 + 40 // 5 + 1  # comment, header, steps 0 ... 40
     assert rows[2] == rows[1]
-    assert gathers <= 3, gathers
+    # the fill's Langevin relaxation (all but SDPD) is split over the ranks as the run is
+    equilibrated = "sdpd" not in example
+    assert attaches == 1 + equilibrated
+    # the runner's set-up view, the checkpoints at the start and the end (and the relaxed
+    # fill): not the 9 thermo rows nor the 8 health checks
+    assert gathers == 3 + equilibrated, gathers

@@ -97,7 +97,8 @@ def _seed_and_temperature(cfg, fill, units):
     return seed, None if t is None else units.to_internal(t, "temperature")
 
 
-def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progress=None):
+def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progress=None,
+                comm=None):
     """``(State, Box)`` filled as ``cfg.system.fill`` says.
 
     An SDPD input builds ``system.sdpd_fluid`` (:func:`build_sdpd_state`). For a DPDE input
@@ -106,6 +107,8 @@ def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progre
     ``internal=False`` skips this). Raises :class:`InputError`, or :class:`ConfigError` naming
     the key for the DPDE and equilibration parts. ``progress`` (``start``/``update``/``close``
     and ``interval``, as :class:`dissipy.runner.NullProgress`) reports the equilibration.
+    ``comm``: the communicator of a distributed run (every rank calls this and gets the same
+    whole state); the equilibration then runs over its ranks (:func:`equilibrate`).
     """
     if is_sdpd(cfg):
         problems = []
@@ -113,7 +116,7 @@ def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progre
         if problems:
             raise ConfigError(problems, cfg.source)
         return build_sdpd_state(cfg, units, model)
-    state, box = _fill(cfg, units, progress)
+    state, box = _fill(cfg, units, progress, comm)
     if getattr(cfg, "reaction", None) is not None and not hasattr(state, "progress"):
         state.progress = np.full(state.n, float(cfg.reaction.initial_progress))
     if internal and is_dpde(cfg):
@@ -126,7 +129,7 @@ def build_state(cfg, units: UnitSystem, laws=None, internal: bool = True, progre
     return state, box
 
 
-def _fill(cfg, units, progress=None):
+def _fill(cfg, units, progress=None, comm=None):
 
     s = cfg.system
     fill = s.fill
@@ -162,7 +165,7 @@ def _fill(cfg, units, progress=None):
     if fill.equilibrate_steps:
         t_eq = (t if fill.equilibrate_temperature is None
                 else units.to_internal(fill.equilibrate_temperature, "temperature"))
-        state = equilibrate(cfg, state, box, units, seed, t_eq, t, progress)
+        state = equilibrate(cfg, state, box, units, seed, t_eq, t, progress, comm)
     flow = np.array([units.to_internal(u, "velocity") for u in fill.flow_velocity])
     state.velocities += flow
     return state, box
@@ -261,7 +264,7 @@ def build_modifiers(cfg, units: UnitSystem, problems: list) -> list:
 
 
 def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=None,
-                progress=None):
+                progress=None, comm=None):
     """Relax ``state``'s positions by ``system.fill.equilibrate_steps`` Langevin steps.
 
     BAOAB at ``temperature`` [internal] with the input's pair forces, its timestep and skin,
@@ -270,6 +273,12 @@ def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=
     ``temperature``; in tag order, drift removed), the forces zeroed and the image counters
     reset, so the run starts from relaxed positions with a fresh velocity draw.
     ``progress`` (optional) reports the steps as the stage ``"equilibration"``.
+
+    With ``comm`` (a distributed run, every rank calling with the same whole ``state``), the
+    Langevin run is split over its ranks as the run itself is (rows of cells across y and z),
+    so that each rank relaxes its part only, and the relaxed state is gathered and sent to
+    every rank: the bits of one process (the trajectory of a distributed run does not depend
+    on the number of processes). A box too small to split is relaxed on every rank whole.
     """
     if velocity_temperature is None:
         velocity_temperature = temperature
@@ -285,13 +294,33 @@ def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=
     gamma = {t: m / (EQUILIBRATE_RELAXATION_STEPS * dt)
              for t, m in zip(names, _masses(cfg, units))}
     where = "system.fill.equilibrate_steps"
+    def langevin(domain):
+        return Simulation(state, box, forces=forces,
+                          integrator=LangevinBAOAB(dt, kT=temperature, gamma=gamma),
+                          seed=derived_seed(seed, SEED_EQUILIBRATE),
+                          skin=units.to_internal(cfg.neighbor.skin, "length"),
+                          modifiers=_box_walls(box), domain=domain)
+
+    distributed = comm is not None and comm.size > 1
     try:
-        sim = Simulation(state, box, forces=forces,
-                         integrator=LangevinBAOAB(dt, kT=temperature, gamma=gamma),
-                         seed=derived_seed(seed, SEED_EQUILIBRATE),
-                         skin=units.to_internal(cfg.neighbor.skin, "length"),
-                         modifiers=_box_walls(box))
+        sim = None
+        if distributed:
+            from ..parallel import Domain  # lazy: distributed runs only
+
+            try:
+                sim = langevin(Domain(comm))
+            except InputError:  # (the same on every rank) too small to split: whole
+                distributed = False
+        if sim is None:
+            sim = langevin(None)
+        if distributed:  # every rank runs the same chunks (rank 0 reports them)
+            interval = comm.bcast(getattr(progress, "interval", None) if progress else None)
+            if progress is None and interval:
+                progress = _Chunks(interval)
         _run_stage(sim, cfg.system.fill.equilibrate_steps, progress, "equilibration")
+        if distributed:  # the relaxed whole state, in the row order of one process
+            got = sim.domain.gather(sim)
+            sim.state = comm.bcast(None if got is None else got[0])
     except (InputError, SimulationError) as exc:
         raise ConfigError([Problem(where, f"the equilibration of the initial positions "
                                    f"failed: {exc}")], cfg.source) from None
@@ -640,6 +669,23 @@ def _build_sdpd_simulation(cfg, state=None, box=None, domain=None) -> Simulation
         raise ConfigError([Problem(where, str(exc))], cfg.source) from None
 
 
+class _Chunks:
+    """A progress that says nothing, with the ``interval`` of rank 0's (so that every rank
+    of a distributed stage runs the same chunks of steps)."""
+
+    def __init__(self, interval):
+        self.interval = interval
+
+    def start(self, *args, **kwargs):
+        pass
+
+    def update(self, done):
+        pass
+
+    def close(self):
+        pass
+
+
 def _run_stage(sim, steps, progress, label):
     """``sim.run(steps)``, in chunks that ``progress`` reports (if given)."""
     if progress is None:
@@ -704,7 +750,8 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     if state is None:
         try:
             state, box = build_state(cfg, units, laws=laws, internal=laws is not None,
-                                     progress=progress)
+                                     progress=progress,
+                                     comm=domain.comm if domain is not None else None)
         except ConfigError as exc:
             problems.extend(exc.problems)
         except InputError as exc:
