@@ -81,7 +81,8 @@ def build_simulation(dp, scheme, n, dt, skin, seed):
     return dp.Simulation(state, box, forces=[soft], integrator=integrator, seed=seed, skin=skin)
 
 
-def build_dpde_simulation(dp, scheme, n, dt, skin, seed, kappa=1.0, cv=10.0, theta=1.0):
+def build_dpde_simulation(dp, scheme, n, dt, skin, seed, kappa=1.0, cv=10.0, theta=1.0,
+                          domain=None):
     """Build the DPDE fluid with dissipy: the only dissipy-specific DPDE code with `total_energy`.
 
     Parameters
@@ -100,6 +101,8 @@ def build_dpde_simulation(dp, scheme, n, dt, skin, seed, kappa=1.0, cv=10.0, the
     kappa, cv, theta : float
         Heat conductivity parameter, heat capacity of the ideal state law, initial internal
         temperature (the kinetic one is 1).
+    domain : dissipy.parallel.Domain, optional
+        Split the run over MPI ranks (``mpi_scaling.py``).
 
     Returns
     -------
@@ -117,7 +120,8 @@ def build_dpde_simulation(dp, scheme, n, dt, skin, seed, kappa=1.0, cv=10.0, the
     integrator = getattr(dp.dynamics, DPDE_SCHEMES[scheme])(
         timestep=dt, thermostat=thermostat, laws=laws,
         projection=scheme.endswith("_projected"))  # energy projection (the recommended set-up)
-    return dp.Simulation(state, box, forces=[soft], integrator=integrator, seed=seed, skin=skin)
+    return dp.Simulation(state, box, forces=[soft], integrator=integrator, seed=seed, skin=skin,
+                         domain=domain)
 
 
 def total_energy(sim):

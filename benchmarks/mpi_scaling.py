@@ -47,6 +47,14 @@ Examples
     python benchmarks/mpi_scaling.py             # full: 2 schemes x 2 sizes, 2 repeats (~10 min)
     python benchmarks/mpi_scaling.py --quick     # N = 24 000 only, few steps, 1 repeat
     python benchmarks/mpi_scaling.py --model     # only the scaling model (needs the JSON)
+    python benchmarks/mpi_scaling.py --n 98304 --schemes dpde_shardlow dpde_metropolis dpde_ser
+
+DPDE schemes (``--schemes dpde_...``): the DPDE fluid of ``run.py --dpde``
+(``dissipy_case.build_dpde_simulation``: sigma = 3, kappa = 1, ideal law C_v = 10,
+T_kin = T_int = 1 at the start) against LAMMPS's Shardlow-like DPDE (``lammps_peer`` scheme
+``"dpde"``: ``dpd/fdt/energy`` + ``fix shardlow`` + ``fix eos/cv``), the scheme a LAMMPS user
+would run instead; the peer runs once per DPDE scheme (not shared between them). They are
+left out of the scaling model.
 """
 
 import argparse
@@ -61,7 +69,10 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results" / "mpi_scaling.json"
 CONFIG = ROOT / "examples" / "groot_warren.toml"
-INTEGRATOR = {"vv": "velocity_verlet", "shardlow": "shardlow"}
+INTEGRATOR = {"vv": "velocity_verlet", "shardlow": "shardlow", "dpde_shardlow": "dpde_shardlow",
+              "dpde_metropolis": "dpde_metropolis", "dpde_ser": "dpde_ser"}
+#: the schemes of the weak-scaling model (the DPDE ones are measured, not modelled)
+MODELLED = ("vv", "shardlow")
 BOXES = {98304: 32, 24000: 20}  # N = 3 box^3
 
 
@@ -84,9 +95,16 @@ def worker(args):
     overrides = [f"system.box={args.box}", f"run.steps={args.steps}",
                  f"dynamics.integrator={INTEGRATOR[args.scheme]}", f"neighbor.skin={args.skin}",
                  f"dynamics.timestep={args.dt}"]
-    cfg = load_file(str(CONFIG), overrides)
     t0 = time.perf_counter()
-    sim = build_simulation(cfg, domain=Domain(comm) if comm.size > 1 else None)
+    domain = Domain(comm) if comm.size > 1 else None
+    if args.scheme.startswith("dpde"):  # the DPDE fluid of run.py and its LAMMPS peer
+        import dissipy
+        sys.path.insert(0, str(HERE))
+        from dissipy_case import build_dpde_simulation
+        sim = build_dpde_simulation(dissipy, args.scheme, 3 * args.box ** 3, args.dt,
+                                    args.skin, 1, domain=domain)
+    else:
+        sim = build_simulation(load_file(str(CONFIG), overrides), domain=domain)
     sim.run(args.warmup)
     warmup_seconds = time.perf_counter() - t0
     dom = sim.domain
@@ -185,7 +203,8 @@ def run_lammps(scheme, n, steps, ranks, args):
     import lammps_peer
     load = os.getloadavg()[0]
     try:
-        rec = lammps_peer.run_lammps(scheme, n, steps, dt=args.dt, skin=args.skin, ranks=ranks,
+        peer = "dpde" if scheme.startswith("dpde") else scheme  # LAMMPS's Shardlow-like DPDE
+        rec = lammps_peer.run_lammps(peer, n, steps, dt=args.dt, skin=args.skin, ranks=ranks,
                                      equil_steps=args.lammps_equil, timeout=args.timeout)
         return dict(rec, ranks=ranks, load_before=load, load_after=os.getloadavg()[0])
     except Exception as error:  # noqa: BLE001 (reported in the table and JSON)
@@ -396,7 +415,7 @@ def model_from(cases):
             x = r2["per_rank"][0]
             fe = round(x["force_evaluations_per_step"])
             per_step[c["scheme"]] = (fe, round(x["exchange_calls_per_step"] / 6) - fe)
-    rates = {k: v for k, v in rates.items() if k in per_step}
+    rates = {k: v for k, v in rates.items() if k in per_step and k in MODELLED}
     # A loaded machine makes compute look slow and so communication look cheap: take the
     # faster of the rate measured here and the one-thread rate of run.py's speed table.
     source = {k: "measured here" for k in rates}
@@ -421,7 +440,8 @@ def main(argv=None):
     parser.add_argument("--box", type=int, default=20, help=argparse.SUPPRESS)
     parser.add_argument("--scheme", choices=list(INTEGRATOR), default="vv")
     parser.add_argument("--schemes", nargs="+", choices=list(INTEGRATOR),
-                        default=list(INTEGRATOR))
+                        default=list(MODELLED),
+                        help="default vv shardlow; the DPDE schemes are measured on request")
     parser.add_argument("--n", type=int, nargs="+", choices=sorted(BOXES),
                         help="particle counts (default 98304 24000; --quick: 24000)")
     parser.add_argument("--steps", type=int, default=None,
