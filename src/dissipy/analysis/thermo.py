@@ -41,7 +41,8 @@ from ..errors import InputError
 from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
                                 CNT_MECH_MOVES, CNT_MECH_NEGATIVE, CNT_MECH_REJECTED)
 from ..forces.driver import NFLAGS, pair_forces, pair_forces_parallel
-from ..state.ordered_sums import block_partials, column_totals, particle_sum
+from ..state.ordered_sums import (block_partials, column_totals, mass_speed_squares,
+                                   particle_sum)
 
 
 def kinetic_temperature(state, conserves_momentum: bool = True) -> float:
@@ -122,21 +123,18 @@ def particle_totals(sim, values):
 def whole_kinetic_temperature(sim) -> float:
     """``T_kin`` of the whole system as :func:`thermo_quantities` gives it (block sums;
     collective on MPI ranks) [energy]."""
-    s = sim.state
-    v = s.velocities
-    mv2 = s.masses * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
     n = particle_count(sim)
     ndof = 3 * n - (3 if sim.integrator.conserves_momentum else 0)
-    return float(particle_sum(sim, mv2)) / max(ndof, 1)
+    return float(particle_sum(sim, mass_speed_squares(sim.state))) / max(ndof, 1)
 
 
 def _kinetic_columns(state, extra=()) -> np.ndarray:
-    """Per-particle columns: ``m |v|^2`` (as :func:`dissipy.state.ordered_sums.block_energies`
-    computes it), the kinetic tensor ``m v_a v_b`` (xx, yy, zz, xy, xz, yz), the momentum
-    ``m v``, then ``extra``."""
+    """Per-particle columns: ``m |v|^2``
+    (:func:`~dissipy.state.ordered_sums.mass_speed_squares`), the kinetic tensor
+    ``m v_a v_b`` (xx, yy, zz, xy, xz, yz), the momentum ``m v``, then ``extra``."""
     m, v = state.masses, state.velocities
     vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
-    cols = [m * (vx * vx + vy * vy + vz * vz), m * vx * vx, m * vy * vy, m * vz * vz,
+    cols = [mass_speed_squares(state), m * vx * vx, m * vy * vy, m * vz * vz,
             m * vx * vy, m * vx * vz, m * vy * vz, m * vx, m * vy, m * vz, *extra]
     return np.stack(cols, axis=1) if state.n else np.zeros((0, len(cols)))
 
@@ -244,9 +242,7 @@ def energy_drift(sim) -> float | None:
     if not e0:
         return None
     s = sim.state
-    m, v = s.masses, s.velocities
-    columns = np.stack([m * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]),
-                        s.internal_energy], axis=1)
+    columns = np.stack([mass_speed_squares(s), s.internal_energy], axis=1)
     e_pot, _, tot = particle_totals(sim, columns)  # collective on MPI ranks
     e = float(e_pot) + 0.5 * tot[0] + tot[1]
     if getattr(sim, "modifiers", None):

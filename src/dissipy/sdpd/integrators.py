@@ -33,7 +33,7 @@ from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_
                                 CNT_MECH_REJECTED)
 from .loops import (isentropic_energy, particle_entropy, particle_state, sdpd_density,
                     sdpd_density_parallel, sdpd_forces, sdpd_forces_parallel)
-from ..state.ordered_sums import particle_sums
+from ..state.ordered_sums import mass_speed_squares, particle_sums
 from .model import SDPDModel
 from .ser import (sdpd_ser, sdpd_ser_apply, sdpd_ser_parallel, sdpd_ser_pass_kernel,
                   sdpd_ser_pass_parallel_kernel, sdpd_ser_start)
@@ -230,9 +230,7 @@ class SPH(Integrator):
         """``E_kin + sum_i eps_i`` [energy], block sums as the thermo output takes them (on
         MPI ranks: collective, the sums of one process)."""
         s = sim.state
-        v = s.velocities
-        mv2 = s.masses * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
-        tot = particle_sums(sim, np.stack([mv2, s.internal_energy], axis=1))
+        tot = particle_sums(sim, np.stack([mass_speed_squares(s), s.internal_energy], axis=1))
         return 0.5 * tot[0] + tot[1]
 
     def internal_temperatures(self, sim) -> np.ndarray:
@@ -248,8 +246,7 @@ class SPH(Integrator):
         s = sim.state
         T, P, _, _, _ = self.evaluate_state(sim)
         mobile = ~self.arrays["frozen_type"][s.typeid]
-        v = s.velocities
-        mv2 = s.masses * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+        mv2 = mass_speed_squares(s)
         # block sums (collective on MPI ranks): m|v|^2 of all and of the mobile particles,
         # eps, and T, rho, P and the count of the mobile ones
         tot = particle_sums(sim, np.stack(

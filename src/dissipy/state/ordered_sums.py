@@ -15,6 +15,13 @@ import numba as nb
 import numpy as np
 
 
+def mass_speed_squares(state) -> np.ndarray:
+    """``m_i |v_i|^2`` of every row, ``m_i (v_x^2 + v_y^2 + v_z^2)`` in that order: the terms
+    of twice the kinetic energy with the bits :func:`block_energies` sums."""
+    v = state.velocities
+    return state.masses * (v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+
+
 @nb.njit(cache=True)
 def _ordered_total(a):
     total = 0.0
