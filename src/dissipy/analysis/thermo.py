@@ -139,13 +139,6 @@ def _kinetic_columns(state, extra=()) -> np.ndarray:
     return np.stack(cols, axis=1) if state.n else np.zeros((0, len(cols)))
 
 
-def kinetic_tensor(state) -> np.ndarray:
-    """``sum_i m_i v_i (x) v_i`` as (xx, yy, zz, xy, xz, yz)."""
-    m, vel = state.masses, state.velocities
-    t = np.einsum("i,ij,ik->jk", m, vel, vel)
-    return np.array([t[0, 0], t[1, 1], t[2, 2], t[0, 1], t[0, 2], t[1, 2]])
-
-
 def thermo_quantities(sim) -> dict:
     """Observables of ``sim`` at its current step (reduced or the simulation's units).
 

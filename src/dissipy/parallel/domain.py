@@ -600,13 +600,6 @@ class Domain:
         every = self.comm.allgather(mine) if self.size > 1 else [mine]
         return sum(e[0] for e in every), min(e[1] for e in every if e[1] is not None)[2]
 
-    def root_value(self, sim, fn):
-        """Collective: ``fn(view)`` computed on rank 0's :class:`GlobalView` (the sums of a
-        single process), the same value on every rank."""
-        view = self.global_view(sim)
-        value = fn(view) if view is not None else None
-        return self.comm.bcast(value)
-
     def check_finite(self, local_ok: bool) -> bool:
         """Whether every rank's positions and velocities are finite."""
         return not self.comm.allreduce_max(not local_ok)
