@@ -81,17 +81,17 @@ import math
 import numba as nb
 import numpy as np
 
-from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
-                                CNT_FIRST_TAG, CNT_INVALID)
+from ..forces.dpde_pair import CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED
 from ..forces.partners import gather_partners
 from ..kernels import named_after, specialised
 from ..random.batch import block_noise, block_uniform, pair_blocks
 from ..random.philox import STREAM_SDPD_ACCEPT, STREAM_SDPD_COND
 from ..random.ziggurat import pair_noise_fast
-from .eos_kernels import eos_entropy, eos_linear_energy, eos_state
+from .eos_kernels import eos_entropy, eos_state
 from .pair import log_target
 from .smoothing import kernel_f, kernel_id
-from .sweep import SDPD_METROPOLIS, SDPD_SSA, _temperature, _valid
+from .sweep import (SDPD_METROPOLIS, SDPD_SSA, _temperature, _valid, fold_task_counts,
+                    linear_energies)
 
 __all__ = ["conduction_step", "conduction_noise", "sdpd_conduction_sweep",
            "sdpd_conduction_sweep_parallel", "kernel_wavenumber_squared"]
@@ -310,7 +310,6 @@ def _conduction_body(geo, fields, nlist, sph, eos, params, key, scheme, counters
     ``eos = (eps, kind, row, table)`` (``eps`` updated), ``params = (kappa, dt)``,
     ``key = (seed, step)``; ``counters`` accumulated in place.
     """
-    pos = geo[0]
     masses, typeid = fields[0], fields[2]
     nbr, count, schedule = nlist
     rho = sph[3]
@@ -318,12 +317,7 @@ def _conduction_body(geo, fields, nlist, sph, eos, params, key, scheme, counters
     cell_start, task_cells, colour_start = schedule
     ntask = task_cells.shape[0]
     part = np.zeros((ntask, 5), np.int64)
-    n = pos.shape[0]
-    lin_c = np.empty(n)
-    lin_C = np.empty(n)
-    for i in nb.prange(n):
-        t = typeid[i]
-        lin_c[i], lin_C[i] = eos_linear_energy(kind[t], row[t], table[t], masses[i], rho[i])
+    lin_c, lin_C = linear_energies(typeid, kind, row, table, masses, rho)
     cells = (cell_start, task_cells)
     pairs = (nbr, count)
     eos_lin = (eps, kind, row, table, lin_c, lin_C)
@@ -333,15 +327,7 @@ def _conduction_body(geo, fields, nlist, sph, eos, params, key, scheme, counters
                 _TASK_METROPOLIS(t, cells, part, geo, fields, pairs, sph, eos_lin, params, key)
             else:
                 _TASK_SSA(t, cells, part, geo, fields, pairs, sph, eos_lin, params, key)
-    first = counters[CNT_FIRST_TAG]
-    for t in range(ntask):
-        counters[CNT_COND_MOVES] += part[t, 0]
-        counters[CNT_COND_REJECTED] += part[t, 1]
-        counters[CNT_COND_NEGATIVE] += part[t, 2]
-        counters[CNT_INVALID] += part[t, 3]
-        if first < 0:
-            first = part[t, 4]
-    counters[CNT_FIRST_TAG] = first
+    fold_task_counts(part, counters, CNT_COND_MOVES, CNT_COND_REJECTED, CNT_COND_NEGATIVE)
 
 
 @functools.cache

@@ -354,6 +354,38 @@ _TASK_METROPOLIS = _sweep_task_factory(SDPD_METROPOLIS)
 
 
 @nb.njit(inline="always")
+def linear_energies(typeid, kind, row, table, masses, rho):
+    """``(c_i, C_i)`` of every particle: the linearisation ``eps ~ c_i T + C_i`` of its
+    equation of state at its density (:func:`dissipy.sdpd.eos_kernels.eos_linear_energy`),
+    which the sweeps use to propose moves (one pass before the colours, in ``prange``)."""
+    n = typeid.shape[0]
+    lin_c = np.empty(n)
+    lin_C = np.empty(n)
+    for i in nb.prange(n):
+        t = typeid[i]
+        lin_c[i], lin_C[i] = eos_linear_energy(kind[t], row[t], table[t], masses[i], rho[i])
+    return lin_c, lin_C
+
+
+@nb.njit(inline="always")
+def fold_task_counts(part, counters, moves, rejected, negative):
+    """Add the per-task counts ``part[t] = (moves, rejected, negative, invalid, first tag)``
+    of a sweep to ``counters`` in task order (the same sums for any thread count):
+    ``part[:, 0..2]`` go to the counters at indices ``moves``, ``rejected``, ``negative``
+    (the mechanical or the conduction ones), ``part[:, 3]`` to ``CNT_INVALID``, and the
+    first task's offending tag to ``CNT_FIRST_TAG`` if none is set yet."""
+    first = counters[CNT_FIRST_TAG]
+    for t in range(part.shape[0]):
+        counters[moves] += part[t, 0]
+        counters[rejected] += part[t, 1]
+        counters[negative] += part[t, 2]
+        counters[CNT_INVALID] += part[t, 3]
+        if first < 0:
+            first = part[t, 4]
+    counters[CNT_FIRST_TAG] = first
+
+
+@nb.njit(inline="always")
 def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
     """The sweep over the colours and tasks of the schedule.
 
@@ -381,7 +413,6 @@ def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
     counters : (NCOUNTERS,) int64
         Accumulated in place.
     """
-    pos = geo[0]
     typeid, masses = fields[4], fields[1]
     nbr, count, schedule = nlist
     rho = sph[3]
@@ -390,17 +421,12 @@ def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
     cell_start, task_cells, colour_start = schedule
     ntask = task_cells.shape[0]
     part = np.zeros((ntask, 5), np.int64)
-    n = pos.shape[0]
     any_perp = False                    # some pair has a perpendicular friction
     for a in range(visc.shape[0]):
         for b in range(visc.shape[1]):
             if 5.0 / 3.0 * visc[a, b, VISC_ETA] - visc[a, b, VISC_ZETA] > 0.0:
                 any_perp = True
-    lin_c = np.empty(n)
-    lin_C = np.empty(n)
-    for i in nb.prange(n):
-        t = typeid[i]
-        lin_c[i], lin_C[i] = eos_linear_energy(kind[t], row[t], table[t], masses[i], rho[i])
+    lin_c, lin_C = linear_energies(typeid, kind, row, table, masses, rho)
     # (numba's parallel loops take flat tuples only: the nested groups are rebuilt here)
     cells = (cell_start, task_cells)
     pairs = (nbr, count)
@@ -413,15 +439,7 @@ def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
                                  task_params, key)
             else:
                 _TASK_SSA(t, cells, part, geo, fields, pairs, sph, eos_lin, task_params, key)
-    first = counters[CNT_FIRST_TAG]
-    for t in range(ntask):
-        counters[CNT_MECH_MOVES] += part[t, 0]
-        counters[CNT_MECH_REJECTED] += part[t, 1]
-        counters[CNT_MECH_NEGATIVE] += part[t, 2]
-        counters[CNT_INVALID] += part[t, 3]
-        if first < 0:
-            first = part[t, 4]
-    counters[CNT_FIRST_TAG] = first
+    fold_task_counts(part, counters, CNT_MECH_MOVES, CNT_MECH_REJECTED, CNT_MECH_NEGATIVE)
 
 
 def sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count, cut_sq,
