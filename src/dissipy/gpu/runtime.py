@@ -1,0 +1,98 @@
+"""Lazy access to numba-cuda, GPU detection, and the error when no GPU is usable.
+
+:func:`cuda` imports :mod:`numba.cuda` on first use only, so that ``import dissipy`` and every
+CPU run stay free of it (its import costs about half a second and needs the ``gpu`` extra).
+:func:`require_gpu` is what a run with ``device = "gpu"`` calls before anything is built or
+written: it raises :class:`~dissipy.errors.InputError` naming the key, the value, what was
+found and what is valid when numba-cuda is missing, no driver or no GPU is found.
+
+The numba-cuda CPU simulator (``NUMBA_ENABLE_CUDASIM=1`` in the environment *before*
+:mod:`numba.cuda` is first imported) counts as a device: the kernels then run as Python on
+the CPU (slowly: the tests use it on small systems).
+"""
+
+import os
+
+from ..errors import InputError
+
+#: the values of the ``device`` option
+DEVICES = ("cpu", "gpu")
+
+_state = {"cuda": None}
+
+
+def simulator_requested() -> bool:
+    """Whether ``NUMBA_ENABLE_CUDASIM`` asks for numba-cuda's CPU simulator."""
+    return os.environ.get("NUMBA_ENABLE_CUDASIM", "0").strip() not in ("", "0")
+
+
+def cuda():
+    """The :mod:`numba.cuda` module (imported on the first call). Raises ImportError."""
+    if _state["cuda"] is None:
+        from numba import cuda as _cuda  # lazy: only a GPU run (or a GPU test) loads numba-cuda
+
+        _state["cuda"] = _cuda
+    return _state["cuda"]
+
+
+def simulating() -> bool:
+    """Whether the loaded numba-cuda runs kernels in its CPU simulator."""
+    return bool(getattr(cuda().config, "ENABLE_CUDASIM", False)) if _state["cuda"] else \
+        simulator_requested()
+
+
+def probe() -> tuple:
+    """``(usable, what)``: whether a GPU (or the simulator) can run kernels, and in words
+    what was found (the device's name, or why none is usable)."""
+    try:
+        cu = cuda()
+    except ImportError as exc:
+        return False, f"numba-cuda is not installed ({exc})"
+    if getattr(cu.config, "ENABLE_CUDASIM", False):
+        return True, "the numba-cuda CPU simulator (NUMBA_ENABLE_CUDASIM=1)"
+    try:
+        if not cu.is_available():
+            reason = "no CUDA driver or no GPU was found"
+            try:
+                cu.get_current_device()
+            except Exception as exc:  # noqa: BLE001 - the driver's own words, for the message
+                text = " ".join(str(exc).split())
+                reason = text or reason
+            return False, reason
+        dev = cu.get_current_device()
+        name = dev.name.decode() if isinstance(dev.name, bytes) else str(dev.name)
+        cc = ".".join(str(x) for x in dev.compute_capability)
+        return True, f"{name} (compute capability {cc})"
+    except Exception as exc:  # noqa: BLE001 - any driver failure means: no usable GPU
+        return False, " ".join(str(exc).split()) or type(exc).__name__
+
+
+def device_name() -> str:
+    """The name of the GPU in use (or of the simulator)."""
+    return probe()[1]
+
+
+def check_device(value, key: str = "device") -> str:
+    """``value`` if it is one of :data:`DEVICES`, else :class:`InputError` naming ``key``."""
+    if value not in DEVICES:
+        raise InputError(f"{key} = {value!r}: must be one of {list(DEVICES)} (\"cpu\" is the "
+                         "default)", param=key)
+    return value
+
+
+def require_gpu(key: str = "device", value: str = "gpu") -> str:
+    """Check that a GPU run can start; return the device's description.
+
+    Raises
+    ------
+    InputError
+        When numba-cuda is not installed, or no driver or GPU is present; the message names
+        ``key = value``, what was found and what is valid.
+    """
+    ok, what = probe()
+    if ok:
+        return what
+    raise InputError(
+        f"{key} = {value!r}: no usable GPU: {what}. Valid: a machine with an NVIDIA GPU and "
+        "its CUDA driver, and the gpu extra installed (pip install 'dissipy[gpu]'); or "
+        f"{key} = \"cpu\" (the default) to run on the CPU", param=key)
