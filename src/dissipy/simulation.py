@@ -81,11 +81,16 @@ class Simulation:
         (:class:`dissipy.neighbor.verlet.NeighborList`), so that a distributed run can cut
         the box along x; it sets the pair order (the realisation) on any number of
         processes, one included. 1: whole rows.
+    device : {"cpu", "gpu"}
+        Where :meth:`run` makes the steps. ``"gpu"``: on one NVIDIA GPU
+        (:mod:`dissipy.gpu`, docs/gpu.md), the state kept on the device between the steps
+        where a writer or callback acts; refused at once, with the reason, when no GPU is
+        usable or the system uses something the GPU path does not run.
     """
 
     def __init__(self, state: State, box: Box, forces=(), integrator=None, seed=None,
                  skin: float = 0.4, topology=None, modifiers=(), domain=None,
-                 x_segments: int = 1):
+                 x_segments: int = 1, device: str = "cpu"):
         if not isinstance(state, State):
             raise InputError(f"state: expected a dissipy State, got {type(state).__name__}")
         if not isinstance(box, Box):
@@ -93,6 +98,12 @@ class Simulation:
         if integrator is None:
             raise InputError("integrator: required (e.g. dissipy.dynamics.Shardlow(timestep=0.04, "
                              "thermostat=...))")
+        if device not in ("cpu", "gpu"):
+            raise InputError(f"device = {device!r}: must be \"cpu\" (the default) or \"gpu\"",
+                             param="device")
+        #: ``"cpu"`` or ``"gpu"``; :attr:`engine` is the GPU's DeviceSystem (None on the CPU)
+        self.device = device
+        self.engine = None
         self.state = state
         self.box = box
         self.forces = list(forces)
@@ -219,6 +230,11 @@ class Simulation:
             domain.attach(self)
         self.update_neighbors(force=True)
         integrator.initial_forces(self)
+        if device == "gpu":
+            # lazy: only a GPU run imports dissipy.gpu (and numba-cuda)
+            from .gpu.engine import DeviceSystem
+
+            self.engine = DeviceSystem(self)
 
     # ----------------------------------------------------------------- steps used by integrators
     @property
@@ -388,6 +404,12 @@ class Simulation:
     def run(self, steps: int, check_every: int = 100):
         """Advance ``steps`` timesteps; NaN checks every ``check_every`` steps."""
         steps = v.integer("steps", steps, minimum=0)
+        if self.engine is not None:
+            # lazy: only a GPU run imports dissipy.gpu (and numba-cuda)
+            from .gpu.engine import run as run_on_device
+
+            run_on_device(self, steps)
+            return
         for _ in range(steps):
             self._noise_step = self.step + 1
             self.integrator.step(self)

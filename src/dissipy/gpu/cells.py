@@ -24,15 +24,17 @@ The stencils are computed on the host once (:func:`stencils`): the CPU's half st
 import math
 
 import numpy as np
-from numba import cuda, float64, int32, int64, boolean
+from numba import boolean, cuda, float64, int32, int64, njit
 
-from ..neighbor.cells import _cell_index, stencil_table
-from ..state.geometry import _wrap_axis
+from ..neighbor.cells import stencil_table
+from .runtime import array_view
 
 #: cells per thread of the first scan pass
 SCAN_CHUNK = 256
 #: threads per block
 THREADS = 128
+#: wraps the arrays passed to CPU njit functions (identity on a GPU; runtime.array_view)
+as_array = array_view()
 #: the core per-particle fields of a DeviceSystem: device attribute -> State attribute
 CORE = (("pos", "positions"), ("vel", "velocities"), ("forces", "forces"), ("image", "image"),
         ("typeid", "typeid"), ("tags", "tags"), ("masses", "masses"))
@@ -85,6 +87,40 @@ def stencils(ncell, periodic, lengths):
 
 
 # ------------------------------------------------------------------------------ kernels
+# (numba-cuda has no np.floor: these two are the CPU's dissipy.neighbor.cells._cell_index and
+# dissipy.state.geometry._wrap_axis with math.floor, the same values; tests/gpu/test_cells.py
+# checks them against the CPU functions)
+@njit(cache=True, inline="always")
+def _cell_index(x, lo, length, ncell):
+    """Cell of coordinate ``x`` along one axis, clamped to ``[0, ncell - 1]``."""
+    k = np.int64(math.floor((x - lo) / length * ncell))
+    if k < 0:
+        return np.int64(0)
+    if k >= ncell:
+        return np.int64(ncell - 1)
+    return k
+
+
+@njit(cache=True, inline="always")
+def _wrap_axis(pos, image, i, d, lo, length):
+    """Wrap ``pos[i, d]`` into ``[lo, lo + length)``, count the crossings in ``image``."""
+    x = pos[i, d] - lo
+    if x >= 0.0 and x < length:
+        return
+    k = float(math.floor(x / length))
+    x -= k * length
+    if x < 0.0:  # round-off: (x - lo)/L rounded up to an integer
+        x += length
+        k -= 1.0
+    if x >= length:
+        x -= length
+        k += 1.0
+    pos[i, d] = lo + x
+    if pos[i, d] >= lo + length:
+        pos[i, d] = lo
+    image[i, d] += np.int32(k)
+
+
 def _k_zero(a, m):
     k = cuda.grid(1)
     if k < m:
@@ -99,7 +135,7 @@ def _k_wrap(pos, image, lo, L, periodic, n):
             if periodic[d] != 0:
                 x = pos[i, d]
                 if math.isfinite(x):  # a NaN stays (flagged by the force loop)
-                    _wrap_axis(pos, image, i, d, lo[d], L[d])
+                    _wrap_axis(as_array(pos), as_array(image), i, d, lo[d], L[d])
 
 
 def _k_cells(pos, lo, L, ncell, n, cell, counts, slot):

@@ -42,6 +42,7 @@ from ..forces.thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, 
 from ..random.dpd_noise import dpd_pair_noise
 from ..random.philox import STREAM_DPD_FORCE
 from ..state.geometry import min_image
+from .runtime import array_view
 
 #: columns of ``part``: energy, Laplacian (0: not summed here), conservative virial
 #: (xx, yy, zz, xy, xz, yz), dissipative + random virial (same order)
@@ -50,6 +51,8 @@ NPART = 14
 BAD_COUNT, BAD_TAG, BAD_STEP, BAD_WHAT = range(4)
 NBAD = 4
 THREADS = 128
+#: wraps the arrays passed to CPU njit functions (identity on a GPU; runtime.array_view)
+as_array = array_view()
 
 
 @njit(cache=True)
@@ -134,7 +137,8 @@ def _k_forces(pos, vel, typeid, tags, sorted_cell, cell_start, full, L, periodic
             for q in range(nforces):
                 rc = prm[q, ti, tj, 0]
                 if r2 < rc * rc:
-                    u, f, _d2u = conservative_pair(styles[q], r, prm[q, ti, tj], tables)
+                    u, f, _d2u = conservative_pair(styles[q], r, as_array(prm[q, ti, tj]),
+                                                       as_array(tables))
                     energy += u
                     fc += f
             a = fc * inv_r
@@ -153,9 +157,9 @@ def _k_forces(pos, vel, typeid, tags, sorted_cell, cell_start, full, L, periodic
                 if r2 < rct * rct:
                     chi = weight(r, rct, th[ti, tj, TH_EXPONENT])
                     gx, gy, gz = _dpd_pair(vix - vel[j, 0], viy - vel[j, 1], viz - vel[j, 2],
-                                           dx * inv_r, dy * inv_r, dz * inv_r, chi, th, ti,
-                                           tj, inv_sqrt_dt, seed, step, tag_i, tags[j],
-                                           gaussian)
+                                           dx * inv_r, dy * inv_r, dz * inv_r, chi,
+                                           as_array(th), ti, tj, inv_sqrt_dt, seed, step,
+                                           tag_i, tags[j], gaussian)
                     if thermo:
                         txx += dx * gx
                         tyy += dy * gy

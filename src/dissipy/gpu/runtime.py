@@ -96,3 +96,32 @@ def require_gpu(key: str = "device", value: str = "gpu") -> str:
         f"{key} = {value!r}: no usable GPU: {what}. Valid: a machine with an NVIDIA GPU and "
         "its CUDA driver, and the gpu extra installed (pip install 'dissipy[gpu]'); or "
         f"{key} = \"cpu\" (the default) to run on the CPU", param=key)
+
+
+def _same(a):
+    return a
+
+
+def _simulator_array(a):
+    item = getattr(a, "_item", None)  # FakeWithinKernelCUDAArray -> FakeCUDAArray -> ndarray
+    return item._ary if item is not None else a
+
+
+def array_view():
+    """The function kernels wrap an array argument in before passing it to a CPU
+    ``@numba.njit`` function (called as a device function).
+
+    On a GPU (and when compiling to PTX) it is the identity, compiled as a device function
+    (inlined away). In numba-cuda's simulator a kernel's arrays are Python wrappers that a
+    CPU njit function cannot take; there it returns the NumPy array inside. Kernel modules
+    call this once, at import (the simulator is chosen before numba.cuda is imported)::
+
+        as_array = runtime.array_view()
+        ...
+        _wrap_axis(as_array(pos), as_array(image), i, d, lo[d], L[d])   # in a kernel
+    """
+    if simulating():
+        return _simulator_array
+    import numba  # lazy: the runtime module itself stays free of numba at import
+
+    return numba.njit(inline="always")(_same)
