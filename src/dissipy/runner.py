@@ -351,7 +351,10 @@ class Runner:
         sim = self.sim
         end = self.cfg.run.steps
         previous = self._install_signals()  # before the first file: nothing half-opened
-        sim.callbacks.append(self._poll)
+        if getattr(sim, "engine", None) is None:
+            # (a GPU run checks for signals between its stretches of steps: a callback at
+            # every step would bring the state to the host at every step)
+            sim.callbacks.append(self._poll)
         t0 = time.perf_counter()
         first = sim.step
         try:

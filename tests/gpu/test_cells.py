@@ -10,15 +10,24 @@ from dissipy.state.geometry import wrap_positions
 
 
 def _device_sort(pos, tags, lo, L, ncell):
+    """The device's wrap + sort, checked against the CPU's ``wrap_positions`` (positions and
+    images); returns ``(perm, cell_start, sorted_cell)`` and the CPU's wrapped positions."""
     n = pos.shape[0]
     ncells = int(np.prod(ncell))
     work = cells.CellWork(cuda, n, ncells)
     cs = cuda.device_array(ncells + 1, np.int64)
     sc = cuda.device_array(n, np.int64)
     perm = cuda.device_array(n, np.int64)
-    cells.sort_rows(cuda, work, cuda.to_device(pos), cuda.to_device(tags), cuda.to_device(lo),
-                    cuda.to_device(L), cuda.to_device(ncell), ncells, cs, sc, perm)
-    return perm.copy_to_host(), cs.copy_to_host(), sc.copy_to_host()
+    d_pos = cuda.to_device(pos)
+    d_img = cuda.to_device(np.zeros((n, 3), np.int32))
+    cells.sort_rows(cuda, work, d_pos, d_img, cuda.to_device(tags), cuda.to_device(lo),
+                    cuda.to_device(L), cuda.to_device(np.ones(3, np.int64)),
+                    cuda.to_device(ncell), ncells, cs, sc, perm)
+    wrapped, img = pos.copy(), np.zeros((n, 3), np.int32)
+    wrap_positions(wrapped, img, lo, L, np.ones(3, bool))
+    np.testing.assert_array_equal(d_pos.copy_to_host(), wrapped)
+    np.testing.assert_array_equal(d_img.copy_to_host(), img)
+    return perm.copy_to_host(), cs.copy_to_host(), sc.copy_to_host(), wrapped
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -27,15 +36,15 @@ def test_sort_matches_cpu_bit_for_bit(seed):
     L = np.array([5.0, 4.5, 6.2])
     lo = np.array([-1.0, 0.0, 0.5])
     n = 180
-    pos = lo + rng.random((n, 3)) * L
+    pos = lo + (rng.random((n, 3)) * 1.2 - 0.1) * L  # some outside: wrapped first
     pos[0] = lo                      # on the lower faces
-    pos[1] = lo + L * (1 - 1e-16)    # just below the upper faces
+    pos[1] = np.nextafter(lo + L, lo)  # just below the upper faces
     pos[2:12] = pos[2]               # a crowded cell: the tag sort has work to do
     tags = rng.permutation(10 * n)[:n].astype(np.int64)
     ncell = cell_grid(L, 1.0)
     assert ncell.tolist() == [5, 4, 6]
-    perm, cs, sc = _device_sort(pos, tags, lo, L, ncell)
-    perm0, cs0, sc0 = sort_by_cell(pos, tags, lo, L, ncell)
+    perm, cs, sc, wrapped = _device_sort(pos, tags, lo, L, ncell)
+    perm0, cs0, sc0 = sort_by_cell(wrapped, tags, lo, L, ncell)
     np.testing.assert_array_equal(cs, cs0)
     np.testing.assert_array_equal(perm, perm0)
     np.testing.assert_array_equal(sc, sc0)
@@ -50,8 +59,8 @@ def test_scan_spans_several_chunks():
     pos = rng.random((150, 3)) * L
     tags = np.arange(150, dtype=np.int64)[::-1].copy()
     lo = np.zeros(3)
-    perm, cs, sc = _device_sort(pos, tags, lo, L, ncell)
-    perm0, cs0, sc0 = sort_by_cell(pos, tags, lo, L, ncell)
+    perm, cs, sc, wrapped = _device_sort(pos, tags, lo, L, ncell)
+    perm0, cs0, sc0 = sort_by_cell(wrapped, tags, lo, L, ncell)
     np.testing.assert_array_equal(cs, cs0)
     np.testing.assert_array_equal(perm, perm0)
     np.testing.assert_array_equal(sc, sc0)
@@ -106,6 +115,7 @@ def test_reorder_gathers_every_field():
     n = 40
     dev = Dev()
     dev.cuda = cuda
+    dev.n = n
     dev.work = cells.CellWork(cuda, n, 8)
     host = {"pos": rng.random((n, 3)), "vel": rng.random((n, 3)), "forces": rng.random((n, 3)),
             "image": rng.integers(-5, 5, (n, 3)).astype(np.int32),

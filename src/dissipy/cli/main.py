@@ -59,6 +59,9 @@ def _parser():
     r.add_argument("--resume", metavar="DIR",
                    help="continue the run in DIR from its checkpoint (to run.steps)")
     r.add_argument("--quiet", "-q", action="store_true", help="no progress output")
+    r.add_argument("--device", choices=("cpu", "gpu"),
+                   help="where the steps run (the input's run.device; default cpu): gpu "
+                        "needs an NVIDIA GPU and the gpu extra, see docs/gpu.md")
 
     v = sub.add_parser("validate", help="check an input file without running it")
     v.add_argument("input")
@@ -165,6 +168,8 @@ def _run_logged(args, log, comm=None) -> int:
         # lazy: only a distributed run needs it
         from .. import runner_mpi
 
+    if getattr(args, "device", None):  # --device X is --set run.device="X"
+        args.overrides = list(args.overrides) + [f'run.device="{args.device}"']
     quiet = args.quiet or log is None
     sink = log if quiet and log is not None else sys.stderr
     attach = log.attach if log is not None else None

@@ -207,6 +207,8 @@ def simulation_error_key(exc, modifiers=(), sdpd: bool = False) -> str:
     owner = getattr(exc, "owner", None)
     if param == "box":
         return "system.box"
+    if param == "device":
+        return "run.device"
     keys = {m.name: getattr(m, "input_key", "") for m in modifiers}
     if owner in keys:
         return keys[owner]
@@ -711,7 +713,7 @@ def _build_sdpd_simulation(cfg, state=None, box=None, domain=None) -> Simulation
         return Simulation(state, box, integrator=integrator, seed=cfg.dynamics.seed,
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
                           modifiers=modifiers, domain=domain,
-                          x_segments=cfg.parallel.x_segments)
+                          x_segments=cfg.parallel.x_segments, device=cfg.run.device)
     except (InputError, SimulationError) as exc:
         where = getattr(exc, "param", None)
         where = where if domain is not None or str(where).startswith("parallel.") else None
@@ -790,6 +792,15 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     ConfigError
         With every problem the API objects reported.
     """
+    device = cfg.run.device
+    if device == "gpu":  # no GPU: refused before the system is built
+        # lazy: only a GPU run imports dissipy.gpu
+        from ..gpu.runtime import require_gpu
+
+        try:
+            require_gpu("run.device", device)
+        except InputError as exc:
+            raise ConfigError([Problem("run.device", str(exc))], cfg.source) from None
     if state is None:
         check_memory(cfg)  # before allocating: a run that cannot fit is refused
     if is_sdpd(cfg):
@@ -818,7 +829,8 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
         return Simulation(state, box, forces=forces, integrator=integrator, seed=seed,
                           skin=units.to_internal(cfg.neighbor.skin, "length"),
                           modifiers=modifiers, domain=domain,
-                          x_segments=cfg.parallel.x_segments, topology=topology)
+                          x_segments=cfg.parallel.x_segments, topology=topology,
+                          device=cfg.run.device)
     except (InputError, SimulationError) as exc:
         where = getattr(exc, "param", None)
         where = where if domain is not None or str(where).startswith("parallel.") else None

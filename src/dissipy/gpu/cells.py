@@ -138,10 +138,14 @@ def _k_wrap(pos, image, lo, L, periodic, n):
                     _wrap_axis(as_array(pos), as_array(image), i, d, lo[d], L[d])
 
 
-def _k_cells(pos, lo, L, ncell, n, cell, counts, slot):
-    """Cell of every row and its slot in the cell (atomic count)."""
+def _k_cells(pos, image, lo, L, periodic, ncell, n, cell, counts, slot):
+    """Wrap every row into the box (as :func:`_k_wrap`), then its cell and its slot in the
+    cell (an atomic count)."""
     i = cuda.grid(1)
     if i < n:
+        for d in range(3):
+            if periodic[d] != 0 and math.isfinite(pos[i, d]):
+                _wrap_axis(as_array(pos), as_array(image), i, d, lo[d], L[d])
         x = pos[i, 0]
         y = pos[i, 1]
         z = pos[i, 2]
@@ -223,7 +227,25 @@ def _k_gather2(src, perm, n, dst):
             dst[i, d] = src[p, d]
 
 
+def _k_gather_core(perm, n, pos, vel, forces, image, typeid, tags, masses, inv_mass, pos2,
+                   vel2, forces2, image2, typeid2, tags2, masses2, inv_mass2):
+    """Every core field through ``perm`` at once (one launch instead of eight)."""
+    i = cuda.grid(1)
+    if i < n:
+        p = perm[i]
+        for d in range(3):
+            pos2[i, d] = pos[p, d]
+            vel2[i, d] = vel[p, d]
+            forces2[i, d] = forces[p, d]
+            image2[i, d] = image[p, d]
+        typeid2[i] = typeid[p]
+        tags2[i] = tags[p]
+        masses2[i] = masses[p]
+        inv_mass2[i] = inv_mass[p]
+
+
 k_zero = cuda.jit(_k_zero)
+k_gather_core = cuda.jit(_k_gather_core)
 k_wrap = cuda.jit(_k_wrap)
 k_cells = cuda.jit(_k_cells)
 k_scan_chunks = cuda.jit(_k_scan_chunks)
@@ -242,7 +264,9 @@ def ptx_cases():
     return [
         ("cells.zero", _k_zero, (i1, int64)),
         ("cells.wrap", _k_wrap, (f2, int32[:, :], f1, f1, i1, int64)),
-        ("cells.cells", _k_cells, (f2, f1, f1, i1, int64, i1, i1, i1)),
+        ("cells.cells", _k_cells, (f2, int32[:, :], f1, f1, i1, i1, int64, i1, i1, i1)),
+        ("cells.gather_core", _k_gather_core,
+         (i1, int64) + (f2, f2, f2, int32[:, :], int32[:], i1, f1, f1) * 2),
         ("cells.scan_chunks", _k_scan_chunks, (i1, int64, i1, i1)),
         ("cells.scan_totals", _k_scan_totals, (i1, int64, i1, int64)),
         ("cells.add_offsets", _k_add_offsets, (i1, int64, i1)),
@@ -275,11 +299,14 @@ class CellWork:
         self.spare = {}
 
 
-def sort_rows(cu, work, pos, tags, d_lo, d_L, d_ncell, ncells, cell_start, sorted_cell, perm):
-    """Fill ``perm``, ``cell_start``, ``sorted_cell`` (device arrays) as ``sort_by_cell``."""
+def sort_rows(cu, work, pos, image, tags, d_lo, d_L, d_periodic, d_ncell, ncells, cell_start,
+              sorted_cell, perm):
+    """Wrap ``pos`` (counting crossings in ``image``), then fill ``perm``, ``cell_start``,
+    ``sorted_cell`` (device arrays) as ``sort_by_cell`` does."""
     n = pos.shape[0]
     k_zero[_blocks(ncells), THREADS](work.counts, ncells)
-    k_cells[_blocks(n), THREADS](pos, d_lo, d_L, d_ncell, n, work.cell, work.counts, work.slot)
+    k_cells[_blocks(n), THREADS](pos, image, d_lo, d_L, d_periodic, d_ncell, n, work.cell,
+                                 work.counts, work.slot)
     k_scan_chunks[_blocks(work.nchunks), THREADS](work.counts, ncells, cell_start, work.totals)
     k_scan_totals[1, 1](work.totals, work.nchunks, cell_start, ncells)
     k_add_offsets[_blocks(ncells), THREADS](cell_start, ncells, work.totals)
@@ -293,9 +320,11 @@ def wrap(dev) -> None:
 
 
 def build(dev) -> None:
-    """Sort the rows of ``dev`` by (cell, tag): ``dev.perm``, ``cell_start``, ``sorted_cell``."""
-    sort_rows(dev.cuda, dev.work, dev.pos, dev.tags, dev.d_lo, dev.d_L, dev.d_ncell,
-              dev.ncells, dev.cell_start, dev.sorted_cell, dev.perm)
+    """Wrap the positions of ``dev`` and sort its rows by (cell, tag): ``dev.perm``,
+    ``cell_start``, ``sorted_cell``."""
+    sort_rows(dev.cuda, dev.work, dev.pos, dev.image, dev.tags, dev.d_lo, dev.d_L,
+              dev.d_periodic, dev.d_ncell, dev.ncells, dev.cell_start, dev.sorted_cell,
+              dev.perm)
 
 
 def _gather_into(src, perm, dst):
@@ -313,22 +342,24 @@ def gathered(dev, src, perm):
 
 def reorder(dev, perm) -> None:
     """Reorder every per-particle field of ``dev`` through ``perm`` (new row k = old
-    ``perm[k]``), swapping with spare buffers."""
+    ``perm[k]``), swapping with spare buffers (so a step function must read ``dev.pos``,
+    ``dev.fields[...]`` ... again after a rebuild)."""
     spare = dev.work.spare
     names = [a for a, _ in CORE] + ["inv_mass"]
-    for name in names:
-        src = getattr(dev, name)
-        dst = _spare_for(dev, spare, name, src)
-        _gather_into(src, perm, dst)
-        spare[name] = src
-        setattr(dev, name, dst)
+    src = [getattr(dev, name) for name in names]
+    dst = [_spare_for(dev, spare, name, a) for name, a in zip(names, src)]
+    n = dev.n
+    k_gather_core[_blocks(n), THREADS](perm, n, *src, *dst)
+    for name, a, b in zip(names, src, dst):
+        spare[name] = a
+        setattr(dev, name, b)
     for name in list(dev.fields):
-        src = dev.fields[name]
+        a = dev.fields[name]
         key = "field:" + name
-        dst = _spare_for(dev, spare, key, src)
-        _gather_into(src, perm, dst)
-        spare[key] = src
-        dev.fields[name] = dst
+        b = _spare_for(dev, spare, key, a)
+        _gather_into(a, perm, b)
+        spare[key] = a
+        dev.fields[name] = b
 
 
 def _spare_for(dev, spare, key, src):

@@ -191,7 +191,6 @@ class DeviceSystem:
     def rebuild(self) -> None:
         """Wrap the positions into the box, sort the rows by (cell, tag) and reorder every
         field (the cell list of this step, :mod:`dissipy.gpu.cells`)."""
-        cells.wrap(self)
         cells.build(self)
         cells.reorder(self, self.perm)
 

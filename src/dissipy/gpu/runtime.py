@@ -56,7 +56,7 @@ def probe() -> tuple:
             try:
                 cu.get_current_device()
             except Exception as exc:  # noqa: BLE001 - the driver's own words, for the message
-                text = " ".join(str(exc).split())
+                text = " ".join(str(exc).split()).rstrip(" :.")
                 reason = text or reason
             return False, reason
         dev = cu.get_current_device()

@@ -33,6 +33,19 @@ def _k_drift(pos, vel, h, n):
         pos[i, 2] += h * vel[i, 2]
 
 
+def _k_kick_drift(vel, forces, inv_mass, hk, pos, hd, n):
+    """``v_i += hk F_i / m_i`` then ``q_i += hd v_i`` (the two CPU kernels, one launch)."""
+    i = cuda.grid(1)
+    if i < n:
+        c = hk * inv_mass[i]
+        vel[i, 0] += c * forces[i, 0]
+        vel[i, 1] += c * forces[i, 1]
+        vel[i, 2] += c * forces[i, 2]
+        pos[i, 0] += hd * vel[i, 0]
+        pos[i, 1] += hd * vel[i, 1]
+        pos[i, 2] += hd * vel[i, 2]
+
+
 def _k_predict(vel, forces, inv_mass, h, n, out):
     """``out_i = v_i + h F_i / m_i`` (Groot–Warren's predicted velocity)."""
     i = cuda.grid(1)
@@ -45,6 +58,7 @@ def _k_predict(vel, forces, inv_mass, h, n, out):
 k_kick = cuda.jit(_k_kick)
 k_drift = cuda.jit(_k_drift)
 k_predict = cuda.jit(_k_predict)
+k_kick_drift = cuda.jit(_k_kick_drift)
 
 
 def ptx_cases():
@@ -52,7 +66,8 @@ def ptx_cases():
     f2, f1 = float64[:, :], float64[:]
     return [("steps.kick", _k_kick, (f2, f2, f1, float64, int64)),
             ("steps.drift", _k_drift, (f2, f2, float64, int64)),
-            ("steps.predict", _k_predict, (f2, f2, f1, float64, int64, f2))]
+            ("steps.predict", _k_predict, (f2, f2, f1, float64, int64, f2)),
+            ("steps.kick_drift", _k_kick_drift, (f2, f2, f1, float64, f2, float64, int64))]
 
 
 def kick(dev, h: float) -> None:
@@ -63,6 +78,12 @@ def kick(dev, h: float) -> None:
 def drift(dev, h: float) -> None:
     """``dev.pos += h dev.vel``."""
     k_drift[dev.blocks(), THREADS](dev.pos, dev.vel, float(h), dev.n)
+
+
+def kick_drift(dev, hk: float, hd: float) -> None:
+    """``dev.vel += hk dev.forces / m`` then ``dev.pos += hd dev.vel`` (one launch)."""
+    k_kick_drift[dev.blocks(), THREADS](dev.vel, dev.forces, dev.inv_mass, float(hk), dev.pos,
+                                        float(hd), dev.n)
 
 
 def predict(dev, h: float, out) -> None:
@@ -80,8 +101,7 @@ def make_verlet_step(dev, sim):
     buf = {}
 
     def step(dev, thermo):
-        kick(dev, 0.5 * dt)
-        drift(dev, dt)
+        kick_drift(dev, 0.5 * dt, dt)
         dev.rebuild()
         v_force = dev.vel
         if predicted:
