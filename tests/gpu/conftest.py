@@ -40,11 +40,3 @@ def _cuda_simulator(request):
 def pytest_configure(config):
     config.addinivalue_line("markers", "no_simulator: the test runs a subprocess without the "
                                        "CUDA simulator")
-
-
-def clean_env():
-    """The environment of a subprocess without the simulator (and with this checkout's
-    sources first on the path)."""
-    env = dict(os.environ)
-    env.pop("NUMBA_ENABLE_CUDASIM", None)
-    return env
