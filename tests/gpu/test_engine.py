@@ -3,7 +3,7 @@
 After one step the positions and velocities of the GPU run differ from the CPU's by round-off
 (~1e-15: the order of the sums over partners, and the wrap of the positions at every step
 instead of at list rebuilds); the difference grows with the chaos of the dynamics (the
-validation-tier run of test_run_cli.py measures it over 30 steps). These fast tests make
+validation-tier run of test_run_cli.py measures 4e-14 after 30 steps). These fast tests make
 1 to 3 steps (the simulator makes about one step per second at N = 100) and bound the
 difference by 1e-12 after one step, 1e-11 after three.
 """
