@@ -465,8 +465,7 @@ class Run(Strict):
     check_every: PosInt = 100            # NaN / lost particle / temperature checks
     max_temperature: PosReal | None = None  # [temperature]; default 10 x the target
     max_energy_drift: PosReal = 0.01     # |E_drift| above which a DPDE run warns (1 = 100 %)
-    # where the steps run: "cpu", or "gpu" (one NVIDIA GPU, numba-cuda; docs/gpu.md)
-    device: Literal["cpu", "gpu"] = "cpu"
+    device: Literal["cpu", "gpu"] = "cpu"  # where the steps run; "gpu": see docs/gpu.md
 
 
 class Output(Strict):
