@@ -99,3 +99,22 @@ def test_cli_gpu_run_matches_cpu(tmp_path):
 def test_cli_gpu_run_matches_cpu_30_steps(tmp_path):
     n = _compare(tmp_path, density=2.5, steps=30, every=5, tol=1e-9)
     assert n == 160
+
+
+def test_gpu_run_resumes_bit_for_bit(tmp_path):
+    """2 steps, then --resume to 3 (on the GPU: run.device is in the saved input) gives the
+    bits of 3 steps in one go (the GPU trajectory does not depend on where stretches end,
+    and the checkpoint carries the forces between steps)."""
+    src = tmp_path / "in.toml"
+    src.write_text(INPUT.format(density=1.6, steps=3, every=1))
+    assert main(["run", str(src), "--device", "gpu", "-o", str(tmp_path / "ref"), "-q"]) == 0
+    assert main(["run", str(src), "--device", "gpu", "-o", str(tmp_path / "cut"), "-q",
+                 "--set", "run.steps=2"]) == 0
+    assert main(["run", "--resume", str(tmp_path / "cut"), "-q", "--set", "run.steps=3"]) == 0
+    a = read_checkpoint(tmp_path / "ref" / "checkpoint.h5")
+    b = read_checkpoint(tmp_path / "cut" / "checkpoint.h5")
+    assert a.step == b.step == 3
+    sa, sb = a.state(), b.state()
+    oa, ob = np.argsort(sa.tags), np.argsort(sb.tags)
+    for name in ("positions", "velocities", "forces", "image"):
+        np.testing.assert_array_equal(getattr(sa, name)[oa], getattr(sb, name)[ob])
