@@ -124,3 +124,17 @@ def test_device_value_checked():
     with pytest.raises(InputError, match="device = 'tpu'"):
         dp.Simulation(state, box, forces=[soft],
                       integrator=dp.dynamics.VelocityVerlet(timestep=0.02), device="tpu")
+
+
+def test_blow_up_is_reported_with_the_tag_and_step():
+    box, state, soft = soft_fluid(L=4.0, density=1.6, state_seed=4)
+    sim = dp.Simulation(state, box, forces=[soft],
+                        integrator=dp.dynamics.VelocityVerlet(timestep=0.01), device="gpu")
+    sim.run(1)
+    row = 5
+    tag = int(sim.state.tags[row])
+    sim.state.positions[row, 1] = np.nan
+    with pytest.raises(dp.SimulationError) as err:
+        sim.run(3)
+    assert err.value.kind == "nan" and err.value.step == 2
+    assert f"particle tag {tag}" in str(err.value)

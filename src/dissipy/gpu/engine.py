@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import InputError, SimulationError
 from ..forces.driver import blowup_error
-from ..forces.partners import BAD_POSITION, FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS
+from ..forces.partners import FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS
 from ..neighbor.cells import cell_grid
 from . import cells, integrators, runtime
 from .forces import BAD_COUNT, BAD_STEP, BAD_TAG, BAD_WHAT, NBAD, NPART, compute_forces
@@ -262,7 +262,7 @@ def _fresh_bad():
     b = np.zeros(NBAD, np.int64)
     b[BAD_TAG] = np.iinfo(np.int64).max
     b[BAD_STEP] = np.iinfo(np.int64).max
-    b[BAD_WHAT] = BAD_POSITION
+    b[BAD_WHAT] = 0
     return b
 
 
