@@ -2,17 +2,19 @@
 
 ``NUMBA_ENABLE_CUDASIM=1`` must be set before :mod:`numba.cuda` is first imported; numba
 itself is imported already (the root conftest imports dissipy), so its configuration is
-re-read (:func:`numba.config.reload_config`). Only :mod:`numba.cuda` reads that setting: the
-CPU kernels of the other test folders are unaffected (and no CPU code path imports
-:mod:`numba.cuda`). The variable stays set for the rest of the session; tests that need a
-process without the simulator (the PTX compile, the no-GPU error) start a subprocess with it
-removed from the environment.
+re-read (:func:`numba.config.reload_config`), :mod:`numba.cuda` is imported (it keeps the
+simulator for the rest of the process: :func:`dissipy.gpu.runtime.simulating` reads the mode
+from the loaded module), and the variable and the configuration are then put back as they
+were. So nothing else changes for the other test folders: their CPU kernels never read that
+setting, and the subprocesses they start do not inherit it. Tests here that need a process
+without the simulator (the PTX compile, the no-GPU error) start one with ``gpu_env.clean_env``.
 
 If :mod:`numba.cuda` was imported without the simulator before this file (a test elsewhere
 imported it), the kernel tests here fail at once with that reason instead of trying a driver
 that is not there.
 """
 
+import importlib
 import os
 import sys
 
@@ -20,12 +22,20 @@ import numba
 import pytest
 
 _ALREADY = "numba.cuda" in sys.modules
+_BEFORE = os.environ.get("NUMBA_ENABLE_CUDASIM")
 os.environ["NUMBA_ENABLE_CUDASIM"] = "1"
 numba.config.reload_config()
 
-from numba import cuda  # noqa: E402  (after the simulator is switched on)
+importlib.import_module("numba.cuda")  # here, with the simulator on
 
-SIMULATOR = bool(cuda.config.ENABLE_CUDASIM)
+from dissipy.gpu import runtime  # noqa: E402
+
+if _BEFORE is None:
+    del os.environ["NUMBA_ENABLE_CUDASIM"]
+else:
+    os.environ["NUMBA_ENABLE_CUDASIM"] = _BEFORE
+numba.config.reload_config()
+SIMULATOR = runtime.simulating()
 
 
 @pytest.fixture(autouse=True)

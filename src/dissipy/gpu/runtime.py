@@ -12,6 +12,7 @@ the CPU (slowly: the tests use it on small systems).
 """
 
 import os
+import sys as _sys
 
 from ..errors import InputError
 
@@ -36,9 +37,16 @@ def cuda():
 
 
 def simulating() -> bool:
-    """Whether the loaded numba-cuda runs kernels in its CPU simulator."""
-    return bool(getattr(cuda().config, "ENABLE_CUDASIM", False)) if _state["cuda"] else \
-        simulator_requested()
+    """Whether numba-cuda runs kernels in its CPU simulator: read from the loaded module
+    (its API comes from ``numba.cuda.simulator`` then), which keeps the mode it was imported
+    in; before it is loaded, whether ``NUMBA_ENABLE_CUDASIM`` asks for it."""
+    if _state["cuda"] is None and "numba.cuda" not in _sys.modules:
+        return simulator_requested()
+    try:
+        cu = cuda()
+    except ImportError:
+        return False
+    return str(getattr(cu.jit, "__module__", "")).startswith("numba.cuda.simulator")
 
 
 def probe() -> tuple:
@@ -48,7 +56,7 @@ def probe() -> tuple:
         cu = cuda()
     except ImportError as exc:
         return False, f"numba-cuda is not installed ({exc})"
-    if getattr(cu.config, "ENABLE_CUDASIM", False):
+    if simulating():
         return True, "the numba-cuda CPU simulator (NUMBA_ENABLE_CUDASIM=1)"
     try:
         if not cu.is_available():
