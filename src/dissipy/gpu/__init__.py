@@ -1,0 +1,1 @@
+"""The GPU backend (numba-cuda): device kernels of the hot loops."""
