@@ -60,6 +60,8 @@ from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJE
                                 valid_inverse_temperature)
 from ..forces.dpde_thermostat import (DE_ALPHA, DE_EXPONENT, DE_KAPPA, DE_RCUT, DE_SIGMA,
                                       DE_SIGMA_PERP)
+from ..errors import InputError
+from ..forces.driver import blowup_error
 from ..forces.partners import (BAD_COINCIDENT, BAD_FORCE, BAD_POSITION, FL_BAD_ROWS,
                                FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS)
 from ..forces.sweep import (DPDE_METROPOLIS, DPDE_SSA, EXACT_OU, SHARDLOW_S1, _any_perp,
@@ -72,6 +74,7 @@ from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_M
 from ..random.ziggurat import pair_noise_fast
 from ..statelaws.dispatch import entropy_and_inverse_temperature, inverse_temperature
 from .colouring import colour_schedule
+from .steps import drift, kick
 
 #: per-task partials: DPDE counters (0-6: as the ``CNT_*`` counts), first tag (7), and the
 #: blow-up flags (8: bad rows, 9: tag, 10: partner tag, 11: BAD_*), as the CPU sweep's
@@ -83,6 +86,21 @@ NACC = 10
 NONE = np.int64(2 ** 62)
 #: threads per block of every kernel here
 THREADS = 64
+if nb.config.ENABLE_CUDASIM:
+    def _np(a):
+        """Under the simulator: the NumPy array behind a kernel's array argument (the CPU
+        ``njit`` functions the kernels call take NumPy arrays, not the simulator's wrappers)."""
+        item = a.__dict__.get("_item") if hasattr(a, "__dict__") else None
+        if item is not None:
+            a = item
+        return getattr(a, "_ary", a)
+else:
+    @nb.njit(inline="always")
+    def _np(a):
+        """On the GPU: the array itself (the simulator's version unwraps it)."""
+        return a
+
+
 _COUNTER_OF_PART = (CNT_MECH_MOVES, CNT_MECH_REJECTED, CNT_MECH_NEGATIVE, CNT_COND_MOVES,
                     CNT_COND_REJECTED, CNT_COND_NEGATIVE, CNT_INVALID)
 
@@ -508,8 +526,9 @@ def _fd_colour(colour_cells, first, n, part, pos, vel, inv_mass, typeid, tags, c
     if t < n:
         p = first + t
         n_bad, tag, partner, what = fd_cell_task(
-            colour_cells[p], pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, th,
-            kT, dt, (seed, stream, step, gaussian), scheme)
+            colour_cells[p], _np(pos), _np(vel), _np(inv_mass), _np(typeid), _np(tags),
+            _np(cell_start), _np(stencil), _np(shift), _np(th), kT, dt,
+            (seed, stream, step, gaussian), scheme)
         for q in range(P_FIRST_TAG):
             part[p, q] = 0
         part[p, P_FIRST_TAG] = -1
@@ -527,9 +546,10 @@ def _dpde_colour(colour_cells, first, n, part, pos, vel, inv_mass, typeid, tags,
     t = cuda.grid(1)
     if t < n:
         p = first + t
-        cnt = dpde_cell_task(colour_cells[p], pos, vel, inv_mass, typeid, tags, cell_start,
-                             stencil, shift, de, dt, with_perp, (seed, step, gaussian), scheme,
-                             eps, law_kind, law_row, law_table, cache)
+        cnt = dpde_cell_task(colour_cells[p], _np(pos), _np(vel), _np(inv_mass), _np(typeid),
+                             _np(tags), _np(cell_start), _np(stencil), _np(shift), _np(de), dt,
+                             with_perp, (seed, step, gaussian), scheme, _np(eps),
+                             _np(law_kind), _np(law_row), _np(law_table), _np(cache))
         part[p, 0] = cnt[0]
         part[p, 1] = cnt[1]
         part[p, 2] = cnt[2]
@@ -551,9 +571,10 @@ def _ser_colour(colour_cells, first, n, part, second, pos, vel, inv_mass, typeid
     t = cuda.grid(1)
     if t < n:
         p = first + t
-        moves = ser_cell_task(second, colour_cells[p], pos, vel, inv_mass, typeid, tags,
-                              cell_start, stencil, shift, de, dt, with_perp,
-                              (seed, step, gaussian), beta, dp, deps)
+        moves = ser_cell_task(second, colour_cells[p], _np(pos), _np(vel), _np(inv_mass),
+                              _np(typeid), _np(tags), _np(cell_start), _np(stencil),
+                              _np(shift), _np(de), dt, with_perp, (seed, step, gaussian),
+                              _np(beta), _np(dp), _np(deps))
         if second:
             part[p, 3] = moves
         else:
@@ -585,7 +606,8 @@ def _metropolis_cache(eps, typeid, law_kind, law_row, law_table, cache):
     k = cuda.grid(1)
     if k < eps.shape[0]:
         tk = typeid[k]
-        s, b = entropy_and_inverse_temperature(law_kind[tk], law_row[tk], law_table[tk], eps[k])
+        s, b = entropy_and_inverse_temperature(law_kind[tk], _np(law_row)[tk],
+                                               _np(law_table)[tk], eps[k])
         cache[0, k] = s
         cache[1, k] = b
 
@@ -596,7 +618,7 @@ def _ser_begin(eps, typeid, law_kind, law_row, law_table, beta, dp, deps, acc):
     i = cuda.grid(1)
     if i < eps.shape[0]:
         ti = typeid[i]
-        b = inverse_temperature(law_kind[ti], law_row[ti], law_table[ti], eps[i])
+        b = inverse_temperature(law_kind[ti], _np(law_row)[ti], _np(law_table)[ti], eps[i])
         beta[i] = b
         dp[i, 0] = 0.0
         dp[i, 1] = 0.0
@@ -656,8 +678,9 @@ def ptx_cases():
     f8, i8, b1 = nb.float64, nb.int64, nb.boolean
     a1, a2, a3 = f8[::1], f8[:, ::1], f8[:, :, ::1]
     i1, i2 = i8[::1], i8[:, ::1]
+    t1 = nb.int32[::1]  # typeid (DeviceSystem's)
     sched = (i1, i8, i8, i2)
-    geo = (a2, a2, a1, i1, i1, i1, i2, a3)
+    geo = (a2, a2, a1, t1, i1, i1, i2, a3)
     laws = (i1, a2, a3)
     return [
         ("fd_colour", _fd_colour, sched + geo + (a3, f8, f8, i8, i8, i8, b1, i8)),
@@ -666,8 +689,8 @@ def ptx_cases():
         ("ser_colour", _ser_colour,
          sched + (b1,) + geo + (a3, f8, b1, i8, i8, b1, a1, a2, a1)),
         ("reduce_partials", _reduce_partials, (i2, i8, i1)),
-        ("metropolis_cache", _metropolis_cache, (a1, i1) + laws + (a2,)),
-        ("ser_begin", _ser_begin, (a1, i1) + laws + (a1, a2, a1, i1)),
+        ("metropolis_cache", _metropolis_cache, (a1, t1) + laws + (a2,)),
+        ("ser_begin", _ser_begin, (a1, t1) + laws + (a1, a2, a1, i1)),
         ("ser_end", _ser_end, (a2, a1, a1, a2, a1, i1)),
         ("pair_noise", _pair_noise_kernel, (i8, i8, i8, i1, i1, b1, b1, a2)),
     ]
@@ -678,9 +701,19 @@ def _blocks(n):
     return max(1, (int(n) + THREADS - 1) // THREADS)
 
 
+def _is_device(x):
+    """Whether ``x`` is a device array (numba's, another CUDA library's, the simulator's)."""
+    return bool(getattr(x, "__cuda_ndarray__", False)) or hasattr(x, "__cuda_array_interface__")
+
+
+def _host(x):
+    """``x`` as a host NumPy array (copied back if on the device)."""
+    return np.asarray(x.copy_to_host() if _is_device(x) else x)
+
+
 def _device(x, dtype=None):
     """``x`` on the device: device arrays as they are, host arrays copied (C order)."""
-    if cuda.is_cuda_array(x):
+    if _is_device(x):
         return x
     return cuda.to_device(np.ascontiguousarray(x, dtype=dtype))
 
@@ -808,7 +841,7 @@ def fd_sweep_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, s
     -------
     flags : (NFLAGS,) int64
     """
-    th_host = np.asarray(th.copy_to_host() if cuda.is_cuda_array(th) else th)
+    th_host = _host(th)
     _perp, stream = _fd_arguments(th_host, int(scheme), bool(second_half))
     schedule.run_colours("fd_colour", (), (
         pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, _device(th, np.float64),
@@ -840,7 +873,7 @@ def dpde_sweep_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift,
     (:mod:`dissipy.forces.dpde_pair`): the integrators' ``check`` turns them into errors.
     Noise: ``STREAM_DPDE_MECH``, ``STREAM_DPDE_COND``, ``STREAM_DPDE_ACCEPT`` at ``step``.
     """
-    de_host = np.asarray(de.copy_to_host() if cuda.is_cuda_array(de) else de)
+    de_host = _host(de)
     kind, row, table = _law_arrays(law_kind, law_row, law_table)
     n = int(eps.shape[0])
     metro = int(scheme) == DPDE_METROPOLIS
@@ -868,7 +901,7 @@ def ser_step_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, s
     (``CNT_FIRST_TAG``: the first row's tag, in row order). Arguments as
     :func:`dpde_sweep_gpu`.
     """
-    de_host = np.asarray(de.copy_to_host() if cuda.is_cuda_array(de) else de)
+    de_host = _host(de)
     kind, row, table = _law_arrays(law_kind, law_row, law_table)
     n = int(eps.shape[0])
     beta = schedule.work("ser_beta", (n,))
@@ -913,4 +946,100 @@ def pair_noise_gpu(seed, stream, step, tags_i, tags_j, gaussian=True, with_perp=
 
 __all__ = ["SHARDLOW_S1", "EXACT_OU", "DPDE_SSA", "DPDE_METROPOLIS", "SweepSchedule",
            "sweep_schedule", "fd_sweep_gpu", "dpde_sweep_gpu", "ser_step_gpu",
-           "pair_noise_gpu", "ptx_cases", "kernel"]
+           "pair_noise_gpu", "ptx_cases", "kernel", "make_fd_step", "make_dpde_step"]
+
+
+# ------------------------------------------------------------------ GPU step builders
+def _stale_cells(dev, memo):
+    """Whether the device cell list may not match the rows (first step of a stretch: the
+    engine uploads the host rows at each stretch, replacing ``dev.pos``)."""
+    return memo.get("pos") is not dev.pos
+
+
+def make_fd_step(dev, sim):
+    """The GPU step of ``shardlow`` and ``peters`` (:mod:`dissipy.gpu.integrators`).
+
+    As :class:`dissipy.dynamics.Shardlow`: ``fd_sweep(dt)`` (or ``dt/2`` with
+    ``splitting="strang"``), then velocity Verlet with the conservative forces, then (Strang)
+    the second half-sweep on its own stream. Noise level ``dev.step`` (the CPU's
+    ``sim.step``). A NaN or infinite velocity after a sweep raises the CPU's
+    :func:`dissipy.forces.driver.blowup_error`.
+    """
+    integ = sim.integrator
+    dt = float(integ.timestep)
+    scheme = int(integ.scheme)
+    strang = getattr(integ, "splitting", "lie") == "strang"
+    kT = float(integ.thermostat.kT)
+    gaussian = bool(integ.thermostat.gaussian)
+    schedule = sweep_schedule(dev.ncell, dev.periodic)
+    flags = np.zeros(NFLAGS, np.int64)
+    memo = {}
+
+    def sweep(dev, h, second_half):
+        fd_sweep_gpu(dev.pos, dev.vel, dev.inv_mass, dev.typeid, dev.tags, dev.cell_start,
+                     dev.stencil, dev.shift, schedule, dev.th, kT, h, dev.seed, dev.step,
+                     gaussian, scheme, second_half, flags)
+        if flags[FL_BAD_ROWS]:
+            raise blowup_error(flags, dev.step + 1)
+
+    def step(dev, thermo):
+        if _stale_cells(dev, memo):
+            dev.rebuild()
+        sweep(dev, 0.5 * dt if strang else dt, False)
+        kick(dev, 0.5 * dt)
+        drift(dev, dt)
+        dev.rebuild()
+        dev.compute_forces(dev.vel, False, thermo)
+        kick(dev, 0.5 * dt)
+        if strang:
+            sweep(dev, 0.5 * dt, True)
+        memo["pos"] = dev.pos
+
+    return step
+
+
+def make_dpde_step(dev, sim):
+    """The GPU step of ``dpde_shardlow``, ``dpde_metropolis`` and ``dpde_ser``.
+
+    As :mod:`dissipy.dynamics.dpde`: Verlet with the conservative forces, then the DPDE
+    sweep (or the SER step) at noise level ``dev.step``, then the integrator's own
+    ``check`` on the counters (the CPU's errors). The internal energies are the device field
+    ``internal_energy`` (the State's). ``projection=True`` is refused (it needs the total
+    energy at every step: CPU only).
+    """
+    integ = sim.integrator
+    if getattr(integ, "projection", False):
+        raise InputError(f"device = \"gpu\": {integ.name} with projection = true has no GPU "
+                         "path; use projection = false or device = \"cpu\"", param="device")
+    if "internal_energy" not in dev.fields:
+        dev.add_field("internal_energy", sim.state.internal_energy, "internal_energy")
+    dt = float(integ.timestep)
+    gaussian = bool(integ.thermostat.gaussian)
+    de = cuda.to_device(np.ascontiguousarray(integ.params, np.float64))
+    laws = _law_arrays(integ.law_kind, integ.law_row, integ.law_table)
+    schedule = sweep_schedule(dev.ncell, dev.periodic)
+    ser = integ.name == "dpde_ser"
+    scheme = -1 if ser else int(integ.scheme)
+
+    class _At:  # what the integrator's check reads of the simulation: the step
+        step = 0
+
+    at = _At()
+
+    def step(dev, thermo):
+        kick(dev, 0.5 * dt)
+        drift(dev, dt)
+        dev.rebuild()
+        dev.compute_forces(dev.vel, False, thermo)
+        kick(dev, 0.5 * dt)
+        args = (dev.pos, dev.vel, dev.inv_mass, dev.typeid, dev.tags, dev.cell_start,
+                dev.stencil, dev.shift, schedule, de, dev.fields["internal_energy"]) + laws + (
+                dt, dev.seed, dev.step, gaussian)
+        if ser:
+            ser_step_gpu(*args, integ.counters)
+        else:
+            dpde_sweep_gpu(*args, scheme, integ.counters)
+        at.step = dev.step
+        integ.check(at)
+
+    return step
