@@ -129,9 +129,10 @@ class System:
         return snap, rows
 
 
-def isolated_pairs(seed=3, with_eps=True):
+def isolated_pairs(seed=3, with_eps=True, coincident=False):
     """8 pairs (r = 0.3 .. 0.9) at least 2 apart in a periodic box of 6 (6^3 cells); half
-    of them straddle the x boundary; two types with different masses."""
+    of them straddle the x boundary; two types with different masses. ``coincident``: the
+    second pair at r = 0."""
     rng = np.random.default_rng(seed)
     pos = []
     for a in range(2):
@@ -142,6 +143,8 @@ def isolated_pairs(seed=3, with_eps=True):
                 d *= rng.uniform(0.15, 0.45) / np.linalg.norm(d)
                 pos += [centre + d, centre - d]
     pos = np.mod(np.array(pos), 6.0)
+    if coincident:  # the second pair at r = 0
+        pos[3] = pos[2]
     n = len(pos)
     typeid = np.arange(n, dtype=np.int64) % 2
     masses = np.where(typeid == 0, 1.0, 2.5)
@@ -368,17 +371,11 @@ def test_random_system_dpde_equals_reference_order(scheme):
 
 # ------------------------------------------------------------------------- bad states
 def test_coincident_pair_sets_the_cpus_flags():
-    s = isolated_pairs(with_eps=False)
-    s.pos[3] = s.pos[2]  # rows 2, 3: one cell, same position (r = 0)
-    s.nbr[:] = -1
-    s.count[:] = 0
-    for i in range(len(s.pos)):  # the brute-force list again, for the moved particle
-        row = [j for j in range(i + 1, len(s.pos)) if s._r(i, j) < 1.0]
-        s.nbr[i, :len(row)] = row
-        s.count[i] = len(row)
+    s = isolated_pairs(with_eps=False, coincident=True)
     th = dpd_thermostat()
     _, flags = gpu_fd(s, th, 0.05, SHARDLOW_S1)
     _, ref_flags = cpu_fd(s, th, 0.05, SHARDLOW_S1)
+    assert flags[0] == 2
     np.testing.assert_array_equal(flags, ref_flags)
     assert str(blowup_error(flags, STEP + 1)) == str(blowup_error(ref_flags, STEP + 1))
     assert "same position" in str(blowup_error(flags, STEP + 1))
@@ -386,11 +383,18 @@ def test_coincident_pair_sets_the_cpus_flags():
 
 def test_negative_energy_counted_as_on_cpu():
     s = isolated_pairs()
-    s.eps[:] = 1e-3  # a strong noise with a tiny heat content: moves refused
+    # at rest, T_int = eps / c_v = 1 but a tiny heat content: the noise's kick needs more
+    # energy than the pair holds, so the moves are refused and counted
+    s.vel[:] = 0.0
+    s.eps[:] = 0.01
     th = dpde_thermostat(sigma=6.0, kappa=0.0, two_types=True)
-    laws = ideal_laws(c_v=1.0, two_types=True)
+    laws = ideal_laws(c_v=0.01, two_types=True)
     _, ge, gc = gpu_dpde(s, th, laws, 0.5, DPDE_SSA)
     _, ce, cc = cpu_dpde(s, th, laws, 0.5, DPDE_SSA)
-    np.testing.assert_array_equal(gc, cc)
-    assert gc[2] > 0 and gc[7] >= 0
+    np.testing.assert_array_equal(gc[:7], cc[:7])
+    assert gc[2] > 0
     np.testing.assert_allclose(ge, ce, rtol=1e-12)
+    # the first tag is the first refused particle in the sweep order (the GPU's order, so
+    # not necessarily the CPU's): one whose pair move was refused (its energy unchanged)
+    row = int(np.flatnonzero(s.tags == gc[7])[0])
+    assert ge[row] == 0.01

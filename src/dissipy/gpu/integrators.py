@@ -30,6 +30,11 @@ from ..errors import InputError
 ENTRIES = (
     ("velocity_verlet", "dissipy.gpu.steps:make_verlet_step"),
     ("groot_warren", "dissipy.gpu.steps:make_verlet_step"),
+    ("shardlow", "dissipy.gpu.sweeps:make_fd_step"),
+    ("peters", "dissipy.gpu.sweeps:make_fd_step"),
+    ("dpde_shardlow", "dissipy.gpu.sweeps:make_dpde_step"),
+    ("dpde_metropolis", "dissipy.gpu.sweeps:make_dpde_step"),
+    ("dpde_ser", "dissipy.gpu.sweeps:make_dpde_step"),
 )
 
 
