@@ -64,13 +64,13 @@ from ..errors import InputError
 from ..forces.driver import blowup_error
 from ..forces.partners import (BAD_COINCIDENT, BAD_FORCE, BAD_POSITION, FL_BAD_ROWS,
                                FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS)
-from ..forces.sweep import (DPDE_METROPOLIS, DPDE_SSA, EXACT_OU, SHARDLOW_S1, _any_perp,
-                            _fd_arguments, _impulse)
+from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, EXACT_OU, SHARDLOW_S1, _any_perp, _impulse
 from ..forces.thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                                  TH_SIGMA_PERP, weight)
 from ..random.dpd_noise import dpd_pair_noise
 from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_MECH,
-                             pair_uniforms)
+                             STREAM_PETERS, STREAM_PETERS_SECOND_HALF, STREAM_SHARDLOW,
+                             STREAM_SHARDLOW_SECOND_HALF, pair_uniforms)
 from ..random.ziggurat import pair_noise_fast
 from ..statelaws.dispatch import entropy_and_inverse_temperature, inverse_temperature
 from .colouring import colour_schedule
@@ -841,8 +841,10 @@ def fd_sweep_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, s
     -------
     flags : (NFLAGS,) int64
     """
-    th_host = _host(th)
-    _perp, stream = _fd_arguments(th_host, int(scheme), bool(second_half))
+    if int(scheme) == SHARDLOW_S1:
+        stream = STREAM_SHARDLOW_SECOND_HALF if second_half else STREAM_SHARDLOW
+    else:
+        stream = STREAM_PETERS_SECOND_HALF if second_half else STREAM_PETERS
     schedule.run_colours("fd_colour", (), (
         pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, _device(th, np.float64),
         float(kT), float(dt), int(seed), int(stream), int(step), bool(gaussian), int(scheme)))
@@ -863,7 +865,7 @@ def _law_arrays(law_kind, law_row, law_table):
 
 def dpde_sweep_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, schedule, de,
                    eps, law_kind, law_row, law_table, dt, seed, step, gaussian, scheme,
-                   counters):
+                   counters, with_perp=None):
     """One DPDE sweep on the device (the GPU :func:`dissipy.forces.sweep.dpde_sweep`).
 
     Arguments as :func:`fd_sweep_gpu`, with ``de`` the DPDE rows, ``eps`` (device, updated)
@@ -871,9 +873,11 @@ def dpde_sweep_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift,
     compile`, ``scheme`` ``DPDE_SSA`` or ``DPDE_METROPOLIS``, and ``counters``
     ``(NCOUNTERS,)`` int64 (host) accumulated in place, in the CPU layout
     (:mod:`dissipy.forces.dpde_pair`): the integrators' ``check`` turns them into errors.
+    ``with_perp``: whether some pair has ``sigma_perp > 0`` (None: read from ``de``).
     Noise: ``STREAM_DPDE_MECH``, ``STREAM_DPDE_COND``, ``STREAM_DPDE_ACCEPT`` at ``step``.
     """
-    de_host = _host(de)
+    if with_perp is None:
+        with_perp = _any_perp(_host(de))
     kind, row, table = _law_arrays(law_kind, law_row, law_table)
     n = int(eps.shape[0])
     metro = int(scheme) == DPDE_METROPOLIS
@@ -882,7 +886,7 @@ def dpde_sweep_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift,
         kernel("metropolis_cache")[_blocks(n), THREADS](eps, typeid, kind, row, table, cache)
     schedule.run_colours("dpde_colour", (), (
         pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, _device(de, np.float64),
-        float(dt), _any_perp(de_host), int(seed), int(step), bool(gaussian), int(scheme), eps,
+        float(dt), bool(with_perp), int(seed), int(step), bool(gaussian), int(scheme), eps,
         kind, row, table, cache))
     sums, first_tag, _n_bad, _bad = schedule.reduce()
     _add_counters(counters, sums, first_tag)
@@ -890,7 +894,8 @@ def dpde_sweep_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift,
 
 
 def ser_step_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, schedule, de,
-                 eps, law_kind, law_row, law_table, dt, seed, step, gaussian, counters):
+                 eps, law_kind, law_row, law_table, dt, seed, step, gaussian, counters,
+                 with_perp=None):
     """One SER step on the device (the GPU :func:`dissipy.forces.ser.ser_step`).
 
     Pass 0 (``1/T`` of every row), passes 1 (``dp``) and 2 (``deps``) over the coloured cell
@@ -901,7 +906,8 @@ def ser_step_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, s
     (``CNT_FIRST_TAG``: the first row's tag, in row order). Arguments as
     :func:`dpde_sweep_gpu`.
     """
-    de_host = _host(de)
+    if with_perp is None:
+        with_perp = _any_perp(_host(de))
     kind, row, table = _law_arrays(law_kind, law_row, law_table)
     n = int(eps.shape[0])
     beta = schedule.work("ser_beta", (n,))
@@ -917,7 +923,7 @@ def ser_step_gpu(pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift, s
             counters[CNT_FIRST_TAG] = int(tags[int(a[1])])
         return counters
     common = (pos, vel, inv_mass, typeid, tags, cell_start, stencil, shift,
-              _device(de, np.float64), float(dt), _any_perp(de_host), int(seed), int(step),
+              _device(de, np.float64), float(dt), bool(with_perp), int(seed), int(step),
               bool(gaussian), beta, dp, deps)
     schedule.run_colours("ser_colour", (), (False,) + common)
     schedule.run_colours("ser_colour", (), (True,) + common)
@@ -1016,6 +1022,7 @@ def make_dpde_step(dev, sim):
     dt = float(integ.timestep)
     gaussian = bool(integ.thermostat.gaussian)
     de = cuda.to_device(np.ascontiguousarray(integ.params, np.float64))
+    with_perp = _any_perp(integ.params)
     laws = _law_arrays(integ.law_kind, integ.law_row, integ.law_table)
     schedule = sweep_schedule(dev.ncell, dev.periodic)
     ser = integ.name == "dpde_ser"
@@ -1036,9 +1043,9 @@ def make_dpde_step(dev, sim):
                 dev.stencil, dev.shift, schedule, de, dev.fields["internal_energy"]) + laws + (
                 dt, dev.seed, dev.step, gaussian)
         if ser:
-            ser_step_gpu(*args, integ.counters)
+            ser_step_gpu(*args, integ.counters, with_perp)
         else:
-            dpde_sweep_gpu(*args, scheme, integ.counters)
+            dpde_sweep_gpu(*args, scheme, integ.counters, with_perp)
         at.step = dev.step
         integ.check(at)
 
