@@ -28,6 +28,9 @@ REQUIRED = {
               "cells.scatter", "cells.sort_cells", "cells.gather_core", "cells.wrap"},
     "forces": {"forces.pair_forces"},
     "steps": {"steps.kick", "steps.drift", "steps.kick_drift", "steps.predict"},
+    "sweeps": {"sweeps.fd_colour", "sweeps.dpde_colour", "sweeps.ser_colour",
+               "sweeps.reduce_partials", "sweeps.metropolis_cache", "sweeps.ser_begin",
+               "sweeps.ser_end", "sweeps.pair_noise"},
 }
 
 

@@ -683,16 +683,16 @@ def ptx_cases():
     geo = (a2, a2, a1, t1, i1, i1, i2, a3)
     laws = (i1, a2, a3)
     return [
-        ("fd_colour", _fd_colour, sched + geo + (a3, f8, f8, i8, i8, i8, b1, i8)),
-        ("dpde_colour", _dpde_colour,
+        ("sweeps.fd_colour", _fd_colour, sched + geo + (a3, f8, f8, i8, i8, i8, b1, i8)),
+        ("sweeps.dpde_colour", _dpde_colour,
          sched + geo + (a3, f8, b1, i8, i8, b1, i8, a1) + laws + (a2,)),
-        ("ser_colour", _ser_colour,
+        ("sweeps.ser_colour", _ser_colour,
          sched + (b1,) + geo + (a3, f8, b1, i8, i8, b1, a1, a2, a1)),
-        ("reduce_partials", _reduce_partials, (i2, i8, i1)),
-        ("metropolis_cache", _metropolis_cache, (a1, t1) + laws + (a2,)),
-        ("ser_begin", _ser_begin, (a1, t1) + laws + (a1, a2, a1, i1)),
-        ("ser_end", _ser_end, (a2, a1, a1, a2, a1, i1)),
-        ("pair_noise", _pair_noise_kernel, (i8, i8, i8, i1, i1, b1, b1, a2)),
+        ("sweeps.reduce_partials", _reduce_partials, (i2, i8, i1)),
+        ("sweeps.metropolis_cache", _metropolis_cache, (a1, t1) + laws + (a2,)),
+        ("sweeps.ser_begin", _ser_begin, (a1, t1) + laws + (a1, a2, a1, i1)),
+        ("sweeps.ser_end", _ser_end, (a2, a1, a1, a2, a1, i1)),
+        ("sweeps.pair_noise", _pair_noise_kernel, (i8, i8, i8, i1, i1, b1, b1, a2)),
     ]
 
 
