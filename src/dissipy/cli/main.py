@@ -255,9 +255,23 @@ def _parametrize(args) -> int:
     from ..errors import SimulationError
 
     try:
-        parametrize(args.input, args.output, args.overwrite, args.overrides, log, args.check)
+        comm = _mpi_comm()  # under mpiexec: the chain's runs shared among the processes
+    except ImportError as exc:
+        return _error(str(exc))
+    try:
+        parametrize(args.input, args.output, args.overwrite, args.overrides, log, args.check,
+                    comm=comm)
     except SimulationError as exc:
         print(f"dissipy: a parametrization run failed: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # noqa: BLE001 - one rank's failure, raised on every rank
+        origin = getattr(exc, "dissipy_rank", None)  # workflows.parametrize.distributed
+        if comm is None or origin is None or isinstance(exc, InputError):
+            raise
+        _traceback(getattr(args, "debug", False))  # every rank is here: rank 0 alone says it (main)
+        print(f"dissipy: rank {origin} of {comm.size}: internal error ({type(exc).__name__}: "
+              f"{exc}); this is a bug in dissipy {__version__}: please report it with the "
+              "output of the same command run with --debug", file=sys.stderr)
         return 1
     return 0
 
@@ -424,7 +438,7 @@ def _guarded(args) -> int:
 
 
 #: the commands that run on several MPI processes (the others run on one)
-DISTRIBUTED_COMMANDS = ("run", "hugoniot")
+DISTRIBUTED_COMMANDS = ("run", "hugoniot", "parametrize")
 
 
 def _single_process_command(command):

@@ -54,6 +54,7 @@ from ...state.builders import random_state, set_internal_temperature
 from ...statelaws import StateLaw, StateLaws
 from ...statelaws.canonical import canonical_mean_energy, equilibrium_temperature  # noqa: F401
 from ...parametrize.relaxation import RelaxationCurve, RelaxationFit, fit_relaxation
+from . import distributed as dist
 
 #: DPDE integrators a MesoModel may name
 INTEGRATORS = {"dpde_metropolis": DPDEMetropolis, "dpde_shardlow": DPDEShardlow}
@@ -177,8 +178,47 @@ def _set_kinetic_temperature(state, temperature: float) -> None:
     vel *= math.sqrt(temperature / _kinetic_temperature(state))
 
 
+def whole_state(sim):
+    """The whole state of ``sim`` on every rank, rows in single-process order: ``sim.state``
+    on one process; distributed, the owned rows gathered on rank 0 and broadcast."""
+    if sim.domain is None:
+        return sim.state
+    got = sim.domain.gather(sim)
+    return sim.domain.comm.bcast(None if got is None else got[0])
+
+
+def _domain(comm):
+    """A :class:`~dissipy.parallel.Domain` of ``comm``, or None (one process)."""
+    if comm is None:
+        return None
+    from ...parallel import Domain  # lazy: MPI runs only
+
+    return Domain(comm)
+
+
+def decomposes(model: MesoModel, comm) -> tuple:
+    """``(True, "")`` when the DPDE runs of ``model`` can be cut over the ranks of ``comm``
+    (enough cells of the list radius along every axis), else ``(False, why)``: the test
+    builds the equilibration's and the DPDE run's simulations with a domain, on a random
+    state, and runs nothing."""
+    def build(domain):
+        box = model.box()
+        state = random_state(box, n=model.n_particles, types=[model.type_name],
+                             masses=model.mass, temperature=1.0, seed=0)
+        integ = LangevinBAOAB(model.timestep, kT=1.0, gamma=1.0)
+        Simulation(state, box, forces=model.forces, integrator=integ, seed=0,
+                   skin=model.skin, domain=domain)
+        th = model.thermostat(1.0, 0.0)
+        integ = INTEGRATORS[model.integrator](model.timestep, th, model.laws())
+        set_internal_temperature(state, model.laws(), 1.0, seed=0)
+        Simulation(state, box, forces=model.forces, integrator=integ, seed=0,
+                   skin=model.skin, domain=type(domain)(domain.comm))
+
+    return dist.decomposes(comm, build)
+
+
 def equilibrated_state(model: MesoModel, temperature: float, seed: int,
-                       equilibrate_steps: int = EQUILIBRATE_STEPS):
+                       equilibrate_steps: int = EQUILIBRATE_STEPS, comm=None):
     """Random positions at ``model.density``, relaxed by Langevin dynamics at ``temperature``.
 
     ``random_state`` (uniform positions, Maxwell-Boltzmann velocities at ``temperature``),
@@ -187,6 +227,9 @@ def equilibrated_state(model: MesoModel, temperature: float, seed: int,
     ``m / (25 dt)`` (velocities relax in 25 steps); finally the total momentum is removed
     and the velocities rescaled to the kinetic temperature ``temperature`` (3N - 3 degrees of
     freedom) exactly; forces and image counters are reset.
+
+    ``comm``: the Langevin run is distributed over its ranks, and the whole state is
+    returned on every rank (the bits of one process).
 
     Returns
     -------
@@ -204,29 +247,49 @@ def equilibrated_state(model: MesoModel, temperature: float, seed: int,
         integ = LangevinBAOAB(dt, kT=temperature,
                               gamma=model.mass / (EQUILIBRATE_RELAXATION_STEPS * dt))
         sim = Simulation(state, box, forces=model.forces, integrator=integ,
-                         seed=_derived_seed(seed, _SEED_LANGEVIN), skin=model.skin)
+                         seed=_derived_seed(seed, _SEED_LANGEVIN), skin=model.skin,
+                         domain=_domain(comm))
         sim.run(steps)
-        state = sim.state
+        state = whole_state(sim)
     state.forces[:] = 0.0
     state.image[:] = 0
     _set_kinetic_temperature(state, temperature)
     return box, state
 
 
-def _dpde_simulation(model, state, box, sigma, kappa, seed):
+def _dpde_simulation(model, state, box, sigma, kappa, seed, comm=None):
     th = model.thermostat(sigma, kappa)
     integ = INTEGRATORS[model.integrator](model.timestep, th, model.laws())
     return Simulation(state, box, forces=model.forces, integrator=integ,
-                      seed=_derived_seed(seed, _SEED_DPDE), skin=model.skin)
+                      seed=_derived_seed(seed, _SEED_DPDE), skin=model.skin,
+                      domain=_domain(comm))
+
+
+class _Whole:
+    """What a record reads of a distributed simulation: the whole state (gathered on rank
+    0), the potential energy of one process and the time."""
+
+    def __init__(self, sim, state, energy):
+        self.state, self.potential_energy, self.time = state, energy, sim.time
+
+
+def _observe(sim, record):
+    """``record(sim)``; distributed, computed on rank 0 from the gathered whole state (the
+    single-process rows) and broadcast, so that every rank has the values of one process."""
+    if sim.domain is None:
+        return record(sim)
+    energy = sim.domain.evaluation_totals(sim)[0]  # collective, the sum of one process
+    got = sim.domain.gather(sim)
+    return dist.root(sim.domain.comm, lambda: record(_Whole(sim, got[0], energy)))
 
 
 def _sample(sim, steps, sample_every, record):
     steps = v.integer("steps", steps, minimum=1)
     every = v.integer("sample_every", sample_every, minimum=1)
-    rows = [record(sim)]
+    rows = [_observe(sim, record)]
     for _ in range(steps // every):
         sim.run(every)
-        rows.append(record(sim))
+        rows.append(_observe(sim, record))
     keys = rows[0].keys()
     return {k: np.array([r[k] for r in rows], dtype=float) for k in keys}
 
@@ -241,7 +304,8 @@ def _mechanics(sim):
 
 def dpde_two_temperature(model: MesoModel, sigma: float, kappa: float, T_ext: float,
                          T_int: float, steps: int, sample_every: int, seed: int,
-                         equilibrate_steps: int = EQUILIBRATE_STEPS) -> RelaxationCurve:
+                         equilibrate_steps: int = EQUILIBRATE_STEPS,
+                         comm=None) -> RelaxationCurve:
     """Relaxation of ``T_ext - T_int`` in DPDE from a two-temperature start.
 
     Protocol (lecture: "initialise internal and external degrees of freedom at different
@@ -283,6 +347,10 @@ def dpde_two_temperature(model: MesoModel, sigma: float, kappa: float, T_ext: fl
     seed : int
         Seeds every draw of the run (positions, Langevin noise, internal energies, DPDE).
     equilibrate_steps : int
+    comm : dissipy.parallel.comm.Comm, optional
+        Run the equilibration and the DPDE run distributed over the ranks of ``comm``
+        (every rank calls this function); the curve is that of one process, bit for bit,
+        on every rank. The box must be cut-able (:func:`decomposes`).
 
     Returns
     -------
@@ -292,10 +360,10 @@ def dpde_two_temperature(model: MesoModel, sigma: float, kappa: float, T_ext: fl
     seed = v.seed("seed", seed)
     T_ext = v.positive_real("T_ext", T_ext)
     T_int = v.positive_real("T_int", T_int)
-    box, state = equilibrated_state(model, T_int, seed, equilibrate_steps)
+    box, state = equilibrated_state(model, T_int, seed, equilibrate_steps, comm)
     _set_kinetic_temperature(state, T_ext)
     set_internal_temperature(state, model.laws(), T_int, seed=_derived_seed(seed, _SEED_INTERNAL))
-    sim = _dpde_simulation(model, state, box, sigma, kappa, seed)
+    sim = _dpde_simulation(model, state, box, sigma, kappa, seed, comm)
     law = model.law
 
     def record(sim):
@@ -314,7 +382,8 @@ def dpde_two_temperature(model: MesoModel, sigma: float, kappa: float, T_ext: fl
 
 def dpde_two_halves(model: MesoModel, sigma: float, kappa: float, T: float, dT: float,
                     steps: int, sample_every: int, seed: int,
-                    equilibrate_steps: int = EQUILIBRATE_STEPS) -> RelaxationCurve:
+                    equilibrate_steps: int = EQUILIBRATE_STEPS,
+                    comm=None) -> RelaxationCurve:
     """Relaxation of the internal-temperature difference between the two halves of the box.
 
     Protocol: :func:`equilibrated_state` at ``T`` (velocities at kinetic temperature ``T``
@@ -337,7 +406,7 @@ def dpde_two_halves(model: MesoModel, sigma: float, kappa: float, T: float, dT: 
     sigma, kappa : float
     T, dT : float
         Mean temperature and initial difference [energy] (``dT < 2 T``).
-    steps, sample_every, seed, equilibrate_steps
+    steps, sample_every, seed, equilibrate_steps, comm
         As :func:`dpde_two_temperature`.
 
     Returns
@@ -350,7 +419,7 @@ def dpde_two_halves(model: MesoModel, sigma: float, kappa: float, T: float, dT: 
     dT = v.real("dT", dT)
     if not abs(dT) < 2.0 * T:
         raise InputError(f"dpde_two_halves: |dT| = {abs(dT)} must be below 2 T = {2 * T}")
-    box, state = equilibrated_state(model, T, seed, equilibrate_steps)
+    box, state = equilibrated_state(model, T, seed, equilibrate_steps, comm)
     laws = model.laws()
     lo_x, lx = box.lo[0], box.lengths[0]
 
@@ -363,7 +432,7 @@ def dpde_two_halves(model: MesoModel, sigma: float, kappa: float, T: float, dT: 
     cold = set_internal_temperature(state, laws, T - 0.5 * dT,
                                     seed=_derived_seed(seed, _SEED_INTERNAL_2)).copy()
     state.internal_energy = np.where(left, hot, cold)
-    sim = _dpde_simulation(model, state, box, sigma, kappa, seed)
+    sim = _dpde_simulation(model, state, box, sigma, kappa, seed, comm)
     law = model.law
 
     def record(sim):

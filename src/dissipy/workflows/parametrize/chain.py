@@ -32,6 +32,7 @@ from ...molecules import modes as modes_mod
 from ...molecules.template import MoleculeTemplate
 from ...statelaws.ideal import IdealLaw
 from . import calibrate as cal
+from . import distributed as dist
 from . import reference as ref
 from ...parametrize.force_matching import force_match
 from ...parametrize.relaxation import fit_relaxation
@@ -62,6 +63,9 @@ class ChainResult:
     kappa_dpde: list = field(default_factory=list)
     check: dict = field(default_factory=dict)
     files: dict = field(default_factory=dict)
+    #: whether the DPDE runs of each stage ran distributed (``{"sigma": bool, "kappa":
+    #: bool}``; all False on one process); not part of the results, which do not depend on it
+    distributed: dict = field(default_factory=dict)
 
 
 def template_from_config(cfg) -> MoleculeTemplate:
@@ -130,8 +134,23 @@ def _stage(what, func, *args, **kw):
                          "would give a resolvable relaxation") from None
 
 
-def _replicas(make, count, seed0):
-    return [make(seed0 + 1000 * r) for r in range(count)]
+def _replicas(make, count, seed0, comm=None, distributed=False):
+    """``count`` replicas ``make(seed, comm_or_None)``, seeds ``seed0 + 1000 r``
+    (:func:`dissipy.workflows.parametrize.distributed.replicas`)."""
+    return dist.replicas(comm, make, count, seed0, distributed)
+
+
+def _where(comm, model, stage, log) -> bool:
+    """Whether the DPDE runs of ``stage`` run distributed over ``comm`` (logged)."""
+    if comm is None:
+        return False
+    ok, why = cal.decomposes(model, comm)
+    if ok:
+        log(f"      {stage}: every DPDE run on all {comm.size} processes, one run at a time")
+    else:
+        log(f"      {stage}: the DPDE box is too small to cut over {comm.size} processes "
+            f"({why}); each DPDE replica runs on one process")
+    return ok
 
 
 def _half_edges(n, density, aspect):
@@ -172,8 +191,15 @@ def check_sizes(cfg) -> None:
         raise InputError("; ".join(dict.fromkeys(problems)))
 
 
-def run_chain(cfg, outdir, log=print) -> ChainResult:
-    """Run steps 1-6 of the module docstring; write the files into ``outdir``."""
+def run_chain(cfg, outdir, log=print, comm=None) -> ChainResult:
+    """Run steps 1-6 of the module docstring; write the files into ``outdir``.
+
+    ``comm``: the communicator of ``mpiexec -n P`` (every rank calls this function, rank 0
+    writes the files): the work is shared as :mod:`.distributed` says, and the result is
+    that of one process, bit for bit, on every rank. The molecule, its normal modes and the
+    state law are computed on every rank (small, the same arithmetic); the calibrations
+    run on every rank with the values rank 0 fitted.
+    """
     check_sizes(cfg)
     outdir = Path(outdir)
     template = template_from_config(cfg)
@@ -190,13 +216,18 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
                                aspect=tuple(cfg.kappa.aspect))
     fm_cfg = cfg.force_matching
     log(f"[3/6] force matching: reference at T = {r.temperature:g}, {fm_cfg.steps} steps")
-    eq = ref.equilibrium_frames(model, r.temperature, fm_cfg.steps, fm_cfg.sample_every,
-                                r.seed, fm_cfg.equilibrate_steps)
-    r_min = fm_cfg.r_min if fm_cfg.r_min is not None else default_r_min(eq)
-    fm = force_match(eq.positions, eq.forces, eq.box, fm_cfg.r_max, r_min=r_min,
-                     n_basis=fm_cfg.n_basis, n_blocks=fm_cfg.n_blocks)
     table_path = outdir / TABLE_FILE
-    fm.write_lammps_table(table_path, keyword=TABLE_KEYWORD)
+
+    def matched():  # rank 0: one fine-grained run (a molecular topology) and the fit
+        eq = ref.equilibrium_frames(model, r.temperature, fm_cfg.steps, fm_cfg.sample_every,
+                                    r.seed, fm_cfg.equilibrate_steps)
+        r_min = fm_cfg.r_min if fm_cfg.r_min is not None else default_r_min(eq)
+        fm = force_match(eq.positions, eq.forces, eq.box, fm_cfg.r_max, r_min=r_min,
+                         n_basis=fm_cfg.n_basis, n_blocks=fm_cfg.n_blocks)
+        fm.write_lammps_table(table_path, keyword=TABLE_KEYWORD)
+        return eq, fm
+
+    eq, fm = dist.root(comm, matched)
     log(f"      residual {fm.residual:.3f} (relative), {fm.n_pairs} pairs, table {table_path}")
 
     d = cfg.dpde
@@ -209,28 +240,34 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
     s = cfg.sigma
     log(f"[4/6] sigma: reference T_ext = {s.T_ext:g}, T_int = {s.T_int:g}, {s.replicas} "
         "replicas")
-    sig_ref = _replicas(lambda seed: ref.two_temperature(
+    sig_ref = _replicas(lambda seed, _: ref.two_temperature(
         model, s.T_ext, s.T_int, s.steps, s.sample_every, seed, s.equilibrate_steps),
-        s.replicas, r.seed + 11)
-    sig_ref_fit = _stage("sigma: the reference T_ext - T_int", fit_relaxation, sig_ref)
+        s.replicas, r.seed + 11, comm)
+    sig_ref_fit = dist.root(comm, lambda: _stage("sigma: the reference T_ext - T_int",
+                                                 fit_relaxation, sig_ref))
     log(f"      tau_ref = {sig_ref_fit.tau:.4g} +- {sig_ref_fit.tau_error:.2g}")
     span = s.steps * r.timestep
     dpde_steps = s.dpde_steps or max(10, int(round(span / d.timestep)))
     every = max(1, int(round(s.sample_every * r.timestep / d.timestep)))
+    sigma_dist = _where(comm, meso, "sigma", log)
 
     def sigma_curves(sigma, seed0=d.seed):
-        return _replicas(lambda seed: cal.dpde_two_temperature(
+        return _replicas(lambda seed, c: cal.dpde_two_temperature(
             meso, sigma, 0.0, s.T_ext, s.T_int, dpde_steps, every, seed,
-            equilibrate_steps=s.equilibrate_steps), s.dpde_replicas, seed0)
+            equilibrate_steps=s.equilibrate_steps, comm=c), s.dpde_replicas, seed0, comm,
+            sigma_dist)
 
     def sigma_run(sigma):
-        fit = fit_relaxation(sigma_curves(sigma))
+        sigma = _agreed(comm, sigma)
+        curves = sigma_curves(sigma)
+        fit = dist.root(comm, lambda: fit_relaxation(curves))
         log(f"      DPDE sigma = {sigma:.4g}: tau = {fit.tau:.4g} +- {fit.tau_error:.2g}")
         return fit
 
     sigma = _stage("sigma: the DPDE runs", cal.calibrate, sig_ref_fit.tau,
                    sig_ref_fit.tau_error, sigma_run, s.guess, kind="sigma",
                    max_runs=s.max_runs)
+    sigma = _agreed(comm, sigma)
     if not sigma.determined:
         raise InputError(f"sigma: not determined: {sigma.reason}; change sigma.guess or run "
                          "more sigma.dpde_replicas")
@@ -238,16 +275,17 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
     sig_dpde = sigma_curves(sigma.value, d.seed + 500)
     result = ChainResult(template.mass, modes, c_int, law, quantum, eq, fm, sig_ref,
                          sig_ref_fit, sigma, sig_dpde)
+    result.distributed["sigma"] = sigma_dist
     # ----------------------------------------------------------------------------- kappa
     k = cfg.kappa
     if k.enabled:
         log(f"[5/6] kappa: reference two halves, dT = {k.dT:g}, {k.replicas} replicas")
         t_from = k.fit_from * sig_ref_fit.tau
-        kap_ref = _replicas(lambda seed: ref.two_halves(
+        kap_ref = _replicas(lambda seed, _: ref.two_halves(
             model, r.temperature, k.dT, k.steps, k.sample_every, seed, k.equilibrate_steps),
-            k.replicas, r.seed + 23)
+            k.replicas, r.seed + 23, comm)
         try:
-            kap_ref_fit = fit_relaxation(kap_ref, t_min=t_from)
+            kap_ref_fit = dist.root(comm, lambda: fit_relaxation(kap_ref, t_min=t_from))
         except InputError as exc:
             kap_ref_fit = None
             why = (f"the reference difference between the halves gave no relaxation time "
@@ -257,21 +295,27 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
         kmeso = cal.MesoModel(**{**meso.__dict__, "box_aspect": tuple(k.aspect)})
         k_steps = max(10, int(round(k.steps * r.timestep / d.timestep)))
         k_every = max(1, int(round(k.sample_every * r.timestep / d.timestep)))
+        kappa_dist = _where(comm, kmeso, "kappa", log)
+        result.distributed["kappa"] = kappa_dist
 
         def kappa_curves(kappa, seed0=d.seed + 7):
-            return _replicas(lambda seed: cal.dpde_two_halves(
+            return _replicas(lambda seed, c: cal.dpde_two_halves(
                 kmeso, sigma.value, kappa, r.temperature, k.dT, k_steps, k_every, seed,
-                equilibrate_steps=k.equilibrate_steps), k.dpde_replicas, seed0)
+                equilibrate_steps=k.equilibrate_steps, comm=c), k.dpde_replicas, seed0,
+                comm, kappa_dist)
 
         def kappa_run(kappa):
-            fit = fit_relaxation(kappa_curves(kappa), t_min=t_from)
+            kappa = _agreed(comm, kappa)
+            curves = kappa_curves(kappa)
+            fit = dist.root(comm, lambda: fit_relaxation(curves, t_min=t_from))
             log(f"      DPDE kappa = {kappa:.4g}: tau = {fit.tau:.4g} +- {fit.tau_error:.2g}")
             return fit
 
         if kap_ref_fit is not None:
             try:
-                kappa = cal.calibrate(kap_ref_fit.tau, kap_ref_fit.tau_error, kappa_run,
-                                      k.guess, kind="kappa", max_runs=k.max_runs)
+                kappa = _agreed(comm, cal.calibrate(
+                    kap_ref_fit.tau, kap_ref_fit.tau_error, kappa_run, k.guess, kind="kappa",
+                    max_runs=k.max_runs))
             except InputError as exc:
                 kap_ref_fit, why = None, (
                     f"a DPDE two-halves run gave no relaxation time ({exc}); more "
@@ -288,6 +332,12 @@ def run_chain(cfg, outdir, log=print) -> ChainResult:
     else:
         log("[5/6] kappa: skipped (kappa.enabled = false); the input uses kappa = 0")
     return result
+
+
+def _agreed(comm, value):
+    """Rank 0's ``value`` on every rank (the calibrations run on every rank from the same
+    broadcast fits; this keeps rank 0's numbers authoritative)."""
+    return value if comm is None else comm.bcast(value)
 
 
 def kappa_value(result) -> float:
