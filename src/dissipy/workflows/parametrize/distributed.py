@@ -24,10 +24,10 @@ whole job (:func:`dissipy.cli.main._guarded`).
 
 import pickle
 
+from ...errors import InputError
+
 #: the attribute of an exception raised on every rank that names the rank it came from
 ORIGIN = "dissipy_rank"
-
-from ...errors import InputError
 
 
 def _portable(exc) -> bytes:
