@@ -63,6 +63,43 @@ def _impulse(scheme, u, mu_inv, gamma, sigma, kT, chi, dt, xi):
     return exact_ou_impulse(u, mu_inv, gamma, kT, chi, dt, xi)
 
 
+@nb.njit(cache=True, inline="always")
+def perp_impulse(scheme, e, v, u, chi, gperp, gp, mu_inv, kT, dt, x1, x2, x3):
+    """The impulse in the plane perpendicular to ``e_ij`` (isothermal DPD), shared by the
+    CPU sweeps and the GPU's (:mod:`dissipy.gpu.sweeps`).
+
+    The update is linear and isotropic in the plane, so it is applied along ``a = w/|w|``
+    (``w``: in-plane relative velocity) and ``b = e x a``, with the in-plane part of the
+    noise vector projected on them. ``scheme``: ``SHARDLOW_S1`` or ``EXACT_OU``.
+    """
+    ex, ey, ez = e
+    vx, vy, vz = v
+    wx = vx - u * ex
+    wy = vy - u * ey
+    wz = vz - u * ez
+    xe = x1 * ex + x2 * ey + x3 * ez
+    nx = x1 - xe * ex
+    ny = x2 - xe * ey
+    nz = x3 - xe * ez
+    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if wn > 0.0:
+        ax, ay, az = wx / wn, wy / wn, wz / wn
+    else:  # any unit vector in the plane
+        an = math.sqrt(ex * ex + ey * ey)
+        if an == 0.0:
+            ax, ay, az = 1.0, 0.0, 0.0
+        else:
+            ax, ay, az = ey / an, -ex / an, 0.0
+    bx = ey * az - ez * ay
+    by = ez * ax - ex * az
+    bz = ex * ay - ey * ax
+    na = nx * ax + ny * ay + nz * az
+    nb_ = nx * bx + ny * by + nz * bz
+    da = _impulse(scheme, wn, mu_inv, gperp, gp, kT, chi, dt, na)
+    db = _impulse(scheme, 0.0, mu_inv, gperp, gp, kT, chi, dt, nb_)
+    return da * ax + db * bx, da * ay + db * by, da * az + db * bz
+
+
 def _sweep_factory(SCHEME, PERP=False):
     """The pair loop of every sweep, specialised on the constants ``SCHEME`` and ``PERP``.
 
@@ -96,46 +133,10 @@ def _sweep_factory(SCHEME, PERP=False):
       laws (DPDE only; placeholders otherwise).
 
     Per pair: the DPDE update (conduction, then the mechanical move; in the loop) or
-    :func:`_dpd_pair` (the impulse along ``e_ij``, and :func:`_perp_impulse` in the
+    :func:`_dpd_pair` (the impulse along ``e_ij``, and :func:`perp_impulse` in the
     perpendicular plane); the per-pair helpers are inlined and take arrays as such (an
     array taken from a tuple inside the pair loop costs a reference count per pair).
     """
-
-    @nb.njit(inline="always")
-    def _perp_impulse(e, v, u, chi, gperp, gp, mu_inv, kT, dt, x1, x2, x3):
-        """The impulse in the plane perpendicular to ``e_ij``.
-
-        The update is linear and isotropic there, so it is applied along ``a = w/|w|``
-        (``w``: in-plane relative velocity) and ``b = e x a``, with the in-plane noise
-        projected on them (each N(0, 1), independent). ``e = (ex, ey, ez)``, ``v = (vx, vy,
-        vz)``, ``u = e.v``; ``gperp``, ``gp``: perpendicular friction and noise amplitude.
-        """
-        ex, ey, ez = e
-        vx, vy, vz = v
-        wx = vx - u * ex
-        wy = vy - u * ey
-        wz = vz - u * ez
-        xe = x1 * ex + x2 * ey + x3 * ez
-        nx = x1 - xe * ex
-        ny = x2 - xe * ey
-        nz = x3 - xe * ez
-        wn = math.sqrt(wx * wx + wy * wy + wz * wz)
-        if wn > 0.0:
-            ax, ay, az = wx / wn, wy / wn, wz / wn
-        else:  # any unit vector in the plane
-            an = math.sqrt(ex * ex + ey * ey)
-            if an == 0.0:
-                ax, ay, az = 1.0, 0.0, 0.0
-            else:
-                ax, ay, az = ey / an, -ex / an, 0.0
-        bx = ey * az - ez * ay
-        by = ez * ax - ex * az
-        bz = ex * ay - ey * ax
-        na = nx * ax + ny * ay + nz * az
-        nb_ = nx * bx + ny * by + nz * bz
-        da = _impulse(SCHEME, wn, mu_inv, gperp, gp, kT, chi, dt, na)
-        db = _impulse(SCHEME, 0.0, mu_inv, gperp, gp, kT, chi, dt, nb_)
-        return da * ax + db * bx, da * ay + db * by, da * az + db * bz
 
     @nb.njit(inline="always")
     def _dpd_pair(pair, e, v, chi, mu_inv, th, coef, words, key, tags):
@@ -161,8 +162,8 @@ def _sweep_factory(SCHEME, PERP=False):
         py = dp * ey
         pz = dp * ez
         if gperp > 0.0:
-            qx, qy, qz = _perp_impulse(e, v, u, chi, gperp, th[ti, tj, TH_SIGMA_PERP], mu_inv,
-                                       kT, dt, x1, x2, x3)
+            qx, qy, qz = perp_impulse(SCHEME, e, v, u, chi, gperp, th[ti, tj, TH_SIGMA_PERP],
+                                      mu_inv, kT, dt, x1, x2, x3)
             px += qx
             py += qy
             pz += qz

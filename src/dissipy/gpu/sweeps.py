@@ -64,7 +64,8 @@ from ..errors import InputError
 from ..forces.driver import blowup_error
 from ..forces.partners import (BAD_COINCIDENT, BAD_FORCE, BAD_POSITION, FL_BAD_ROWS,
                                FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS)
-from ..forces.sweep import DPDE_METROPOLIS, DPDE_SSA, EXACT_OU, SHARDLOW_S1, _any_perp, _impulse
+from ..forces.sweep import (DPDE_METROPOLIS, DPDE_SSA, EXACT_OU, SHARDLOW_S1, _any_perp,
+                            _impulse, perp_impulse)
 from ..forces.thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                                  TH_SIGMA_PERP, weight)
 from ..random.dpd_noise import dpd_pair_noise
@@ -113,43 +114,6 @@ def pair_geometry(dx, dy, dz, r2, rc, exponent):
     r = math.sqrt(r2)
     inv_r = 1.0 / r
     return dx * inv_r, dy * inv_r, dz * inv_r, weight(r, rc, exponent)
-
-
-@nb.njit(cache=True, error_model="numpy")
-def perp_impulse(scheme, e, v, u, chi, gperp, gp, mu_inv, kT, dt, x1, x2, x3):
-    """The impulse in the plane perpendicular to ``e_ij`` (isothermal DPD).
-
-    The same formulas as the CPU sweep's in-plane update (:mod:`dissipy.forces.sweep`):
-    the update is linear and isotropic in the plane, so it is applied along ``a = w/|w|``
-    (``w``: in-plane relative velocity) and ``b = e x a``, with the in-plane part of the
-    noise vector projected on them. ``scheme``: ``SHARDLOW_S1`` or ``EXACT_OU``.
-    """
-    ex, ey, ez = e
-    vx, vy, vz = v
-    wx = vx - u * ex
-    wy = vy - u * ey
-    wz = vz - u * ez
-    xe = x1 * ex + x2 * ey + x3 * ez
-    nx = x1 - xe * ex
-    ny = x2 - xe * ey
-    nz = x3 - xe * ez
-    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
-    if wn > 0.0:
-        ax, ay, az = wx / wn, wy / wn, wz / wn
-    else:  # any unit vector in the plane
-        an = math.sqrt(ex * ex + ey * ey)
-        if an == 0.0:
-            ax, ay, az = 1.0, 0.0, 0.0
-        else:
-            ax, ay, az = ey / an, -ex / an, 0.0
-    bx = ey * az - ez * ay
-    by = ez * ax - ex * az
-    bz = ex * ay - ey * ax
-    na = nx * ax + ny * ay + nz * az
-    nb_ = nx * bx + ny * by + nz * bz
-    da = _impulse(scheme, wn, mu_inv, gperp, gp, kT, chi, dt, na)
-    db = _impulse(scheme, 0.0, mu_inv, gperp, gp, kT, chi, dt, nb_)
-    return da * ax + db * bx, da * ay + db * by, da * az + db * bz
 
 
 @nb.njit(cache=True, error_model="numpy")
