@@ -552,9 +552,10 @@ def resume(directory, overrides=(), progress=None, on_directory=None, say=None) 
 
 
 def _resume_locked(directory, overrides, progress, on_directory, say, build=None,
-                   runner_cls=None) -> RunResult:
-    """The resume itself; ``build(cfg, state, box)`` and ``runner_cls`` are the distributed
-    run's own (:mod:`dissipy.runner_mpi`), by default the single-process ones."""
+                   runner_cls=None, read=None) -> RunResult:
+    """The resume itself; ``build(cfg, checkpoint)``, ``runner_cls`` and ``read(path)`` (the
+    checkpoint) are the distributed run's own (:mod:`dissipy.runner_mpi`), by default the
+    single-process ones."""
     t0 = time.perf_counter()
     ckpath = directory / od.CHECKPOINT
     source = f"{ckpath} (saved input)"
@@ -572,7 +573,7 @@ def _resume_locked(directory, overrides, progress, on_directory, say, build=None
     if problems:
         raise ConfigError(problems, source)
     try:
-        ck = read_checkpoint(ckpath)
+        ck = (read or read_checkpoint)(ckpath)
     except DamagedCheckpointError as exc:
         raise ConfigError([Problem("--resume", f"{exc}; the run cannot continue from it "
                                    "exactly: start it again (dissipy run INPUT --overwrite), "
@@ -598,7 +599,7 @@ def _resume_locked(directory, overrides, progress, on_directory, say, build=None
     if build is None:
         sim = build_simulation(cfg, state=ck.state(), box=ck.box)
     else:
-        sim = build(cfg, ck.state(), ck.box)
+        sim = build(cfg, ck)
     # the modifiers' state first: restoring the neighbour list of a sheared box needs the
     # Lees-Edwards offset of its last build
     for m in sim.modifiers:

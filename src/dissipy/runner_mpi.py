@@ -24,6 +24,7 @@ import numpy as np
 from .analysis.thermo import collective_thermo, thermo_quantities
 from .config import build_simulation
 from .io import outdir as od
+from .io.checkpoint import CheckpointRows, read_checkpoint
 from .io.lock import RunLock, held_by
 from .parallel import Domain
 from .runner import (NullProgress, Runner, RunResult, _resume_locked, _Stop, _with_notes,
@@ -249,13 +250,19 @@ def resume(directory, comm, overrides=(), progress=None, on_directory=None, say=
     lock = RunLock(directory, f"{directory / od.CHECKPOINT} (saved input)", "--resume") \
         if root else None
     on_root(comm, lambda: lock.acquire())
+    def build(cfg, ck):  # each rank reads its own rows of the checkpoint
+        domain = Domain(comm, _resume_grid(comm, grid, cfg))
+        domain.source = CheckpointRows(ck)
+        return build_simulation(cfg, state=domain.source.template(), box=ck.box,
+                                domain=domain)
+
     try:
         return _resume_locked(
             directory, overrides, progress if root else None,
-            on_directory if root else None, say if root else None,
-            build=lambda cfg, state, box: build_simulation(
-                cfg, state=state, box=box, domain=Domain(comm, _resume_grid(comm, grid, cfg))),
-            runner_cls=DistributedRunner)
+            on_directory if root else None, say if root else None, build=build,
+            runner_cls=DistributedRunner,
+            # rank 0 verifies the file in chunks; the per-particle data stay on disk
+            read=lambda path: on_root(comm, lambda: read_checkpoint(path, particles=False)))
     finally:
         if root:
             lock.release()

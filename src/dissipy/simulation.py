@@ -209,16 +209,44 @@ class Simulation:
         #: :attr:`callbacks`)
         self.operations = Operations(self.callbacks)
         self._noise_step = 0  # forces computed during step n use the noise of time level n + 1
-        for m in self.modifiers:
-            with _raised_by(m):
-                m.attach(self)
         #: the MPI domain decomposition (dissipy.parallel.Domain), or None (one process)
         self.domain = domain
-        if domain is not None:
+        sourced = domain is not None and domain.source is not None
+        if sourced:  # ``state`` is a template: this rank's rows first, then every check
+            domain.check_supported(self)
+            domain.attach(self)
+            domain.collectively(self._take_source_rows)
+
+        def attach_modifiers():
+            for m in self.modifiers:
+                with _raised_by(m):
+                    m.attach(self)
+
+        if sourced:  # a check may fail on some ranks' rows only: all raise
+            domain.collectively(attach_modifiers)
+        else:
+            attach_modifiers()
+        if domain is not None and not sourced:
             domain.check_supported(self)
             domain.attach(self)
         self.update_neighbors(force=True)
         integrator.initial_forces(self)
+
+    def _take_source_rows(self) -> None:
+        """This rank's rows from ``domain.source`` in place of the template rows, and the
+        integrator's checks and compiled per-particle data made again on them. A modifier
+        that sums over the whole state when attached (``attach_sums_particles``: the
+        Hugoniostat's mass, in NumPy's order) gets it: every rank takes every row."""
+        whole = any(getattr(m, "attach_sums_particles", False) for m in self.modifiers)
+        self.domain.take_source_rows(self, whole=whole)
+        try:
+            self.integrator.attach(self)
+        except InputError as exc:
+            exc.param = getattr(exc, "param", None) or "integrator"
+            raise
+        if hasattr(self.integrator, "gamma_per_particle"):
+            self.integrator.gamma_per_particle(self.state)
+        self.inv_mass = 1.0 / self.state.masses
 
     # ----------------------------------------------------------------- steps used by integrators
     @property

@@ -36,6 +36,7 @@ from ..simulation import Simulation
 from ..state.box import Box
 from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
                               set_internal_temperature)
+from ..state.fill_rows import lattice_rows, random_rows
 from ..statelaws import BoseEinsteinLaw, GriddedLaw, IdealLaw, StateLaws, TabulatedLaw
 from .checks import (DEFAULT_SMOOTHING_RATIO, check_flory_huggins, expand_types,
                      molecule_templates, sdpd_frozen_types, sdpd_types)
@@ -171,6 +172,51 @@ def _fill(cfg, units, progress=None, comm=None):
                                                                        "1/length^3")
         state = random_state(box, n=fill.n, density=density, **common)
     return _relaxed(cfg, fill, state, box, units, seed, t, progress, comm)
+
+
+def _fills_by_rows(cfg) -> bool:
+    """Whether the fill of ``cfg`` can be made rank by rank (:func:`fill_rows`): a random or
+    lattice fill without a relaxation (``equilibrate_steps``, which runs on the whole
+    state) nor canonical internal energies (drawn type by type over the whole system)."""
+    fill = cfg.system.fill
+    if is_sdpd(cfg) or isinstance(fill, (FileFill, MoleculesFill)):
+        return False
+    if fill.equilibrate_steps:
+        return False
+    return not (is_dpde(cfg) and getattr(fill, "internal_distribution", None) == "canonical")
+
+
+def fill_rows(cfg, units: UnitSystem, laws=None, internal: bool = True):
+    """The :class:`~dissipy.state.fill_rows.RowSource` of ``cfg``'s fill (a random or
+    lattice fill, :func:`_fills_by_rows`): the rows :func:`build_state` makes, bit for bit,
+    made only where a rank asks for them (its flow velocity, reaction progress and equal
+    internal energies added per row)."""
+    s, fill = cfg.system, cfg.system.fill
+    names = list(s.types)
+    box = build_box(cfg, units)
+    seed, t = _seed_and_temperature(cfg, fill, units)
+    fractions = None if fill.fractions is None else [fill.fractions.get(x, 0.0) for x in names]
+    flow = np.array([units.to_internal(u, "velocity") for u in fill.flow_velocity])
+    reaction = getattr(cfg, "reaction", None)
+    if internal and is_dpde(cfg) and laws is None:
+        problems = []
+        laws = build_laws(cfg, units, problems)
+        if problems:
+            raise ConfigError(problems, cfg.source)
+
+    def finish(state):  # what _relaxed and build_state add, per row
+        state.velocities += flow
+        if reaction is not None and not hasattr(state, "progress"):
+            state.progress = np.full(state.n, float(reaction.initial_progress))
+        if internal and is_dpde(cfg):
+            set_internal_energies(cfg, state, laws, units)
+
+    common = dict(types=names, fractions=fractions, masses=_masses(cfg, units), temperature=t,
+                  seed=seed, finish=finish)
+    if isinstance(fill, LatticeFill):
+        return lattice_rows(box, fill.cells, fill.lattice, **common)
+    density = None if fill.density is None else units.to_internal(fill.density, "1/length^3")
+    return random_rows(box, n=fill.n, density=density, **common)
 
 
 def _relaxed(cfg, fill, state, box, units, seed, t, progress, comm):
@@ -797,7 +843,16 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     units = UnitSystem(cfg.units)
     problems = []
     laws = build_laws(cfg, units, problems) if is_dpde(cfg) else None
-    if state is None:
+    source = None
+    if state is None and domain is not None and _fills_by_rows(cfg):
+        try:  # each rank makes its own rows only (Domain.take_source_rows); a template here
+            source = fill_rows(cfg, units, laws=laws, internal=laws is not None)
+            state, box = source.template(), build_box(cfg, units)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+        except InputError as exc:
+            problems.append(Problem("system", str(exc)))
+    elif state is None:
         try:
             state, box = build_state(cfg, units, laws=laws, internal=laws is not None,
                                      progress=progress,
@@ -813,6 +868,8 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     modifiers = build_modifiers(cfg, units, problems)
     if problems:  # (the fill's relaxation may have reported a reaction problem already)
         raise ConfigError(list(dict.fromkeys(problems)), cfg.source)
+    if source is not None:
+        domain.source = source
     seed = cfg.dynamics.seed
     try:
         return Simulation(state, box, forces=forces, integrator=integrator, seed=seed,

@@ -141,6 +141,8 @@ class Checkpoint:
     threads: int = 0
     version: int = VERSION
     verified: bool = False
+    #: the file read (where :class:`CheckpointRows` reads the rows left on disk)
+    path: str = ""
 
     def state(self) -> State:
         """A new :class:`State` holding the saved fields (rows in the saved order)."""
@@ -173,18 +175,62 @@ def _digest(*chunks: bytes) -> str:
     return h.hexdigest()
 
 
-def _read_tree(f):
+#: rows read at a time from a per-particle dataset when the particles are not read whole
+ROWS_CHUNK = 1 << 16
+
+
+class RowsOnDisk:
+    """A per-particle dataset of a checkpoint left on disk (``read_checkpoint(path,
+    particles=False)``): its shape and dtype, and what one pass over it in chunks of
+    :data:`ROWS_CHUNK` rows found: the checksum part's digest (the bytes
+    :func:`_canonical` would hash, streamed), the count of values that are not finite
+    (floats) and the range of the values (integers)."""
+
+    def __init__(self, path: str, dset):
+        self.path = path
+        self.shape, self.dtype = tuple(dset.shape), np.dtype(dset.dtype)
+        self.nonfinite, self.min, self.max = 0, None, None
+        head = b"\0".join([b"array", self.dtype.str.encode(), repr(self.shape).encode(), b""])
+        body = int(np.prod(self.shape, dtype=np.int64)) * self.dtype.itemsize
+        h = hashlib.sha256()
+        for c in (b"dataset", path.encode()):
+            h.update(len(c).to_bytes(8, "little"))
+            h.update(c)
+        h.update((len(head) + body).to_bytes(8, "little"))
+        h.update(head)
+        n = self.shape[0] if self.shape else 0
+        for lo in range(0, n, ROWS_CHUNK):
+            a = np.ascontiguousarray(dset[lo:lo + ROWS_CHUNK])
+            h.update(a.tobytes())
+            if a.dtype.kind == "f":
+                self.nonfinite += int((~np.isfinite(a)).sum())
+            elif a.size and a.dtype.kind in "iu":
+                lo_v, hi_v = int(a.min()), int(a.max())
+                self.min = lo_v if self.min is None else min(self.min, lo_v)
+                self.max = hi_v if self.max is None else max(self.max, hi_v)
+        self.digest = h.hexdigest()
+
+
+def _per_particle(path: str) -> bool:
+    """Whether the dataset at ``path`` holds one row per particle (a state field or the
+    list's reference positions): left on disk by ``read_checkpoint(particles=False)``."""
+    return path.startswith("/state/") or path == "/neighbor/reference"
+
+
+def _read_tree(f, particles: bool = True):
     """``(groups, datasets, attrs)`` of an open h5py file: every object, as read back.
 
     ``groups`` is a list of group paths (ending in ``/``), ``datasets`` maps a path to its
-    array and ``attrs`` maps an object path to its ``{name: value}``.
+    array and ``attrs`` maps an object path to its ``{name: value}``. ``particles`` False:
+    the per-particle datasets are read in chunks and left on disk (:class:`RowsOnDisk`).
     """
     groups, datasets, attrs = ["/"], {}, {"/": {k: f.attrs[k] for k in f.attrs}}
 
     def visit(name, obj):
         path = "/" + name
         if isinstance(obj, h5py.Dataset):
-            datasets[path] = obj[()]
+            datasets[path] = (obj[()] if particles or not _per_particle(path)
+                              else RowsOnDisk(path, obj))
         elif isinstance(obj, h5py.Group):
             groups.append(path + "/")
         else:  # pragma: no cover - h5py visits groups and datasets only
@@ -201,6 +247,9 @@ def _parts(groups, datasets, attrs) -> dict:
     for g in groups:
         parts[g] = _digest(b"group", g.encode())
     for path, a in datasets.items():
+        if isinstance(a, RowsOnDisk):
+            parts[path] = a.digest
+            continue
         a = np.asarray(a)
         parts[path] = _digest(b"dataset", path.encode(), _canonical(a))
     for path, values in attrs.items():
@@ -389,12 +438,17 @@ def _hdf5_image(sim, input_text, units, extra, userblock) -> io.BytesIO:
 
 
 # --------------------------------------------------------------------------------- reading
-def read_checkpoint(path) -> Checkpoint:
+def read_checkpoint(path, particles: bool = True) -> Checkpoint:
     """Read and verify a checkpoint written by :func:`write_checkpoint`.
 
     Parameters
     ----------
     path : path-like
+    particles : bool
+        False: verify the per-particle datasets (state fields, reference positions) in
+        chunks and leave them on disk (:class:`RowsOnDisk` in ``fields`` and
+        ``reference``); a process then reads its own rows with
+        :meth:`Checkpoint.read_rows` (a distributed resume: memory O(N/P)).
 
     Returns
     -------
@@ -426,7 +480,7 @@ def read_checkpoint(path) -> Checkpoint:
         raise broken("cannot open it as an HDF5 file", exc) from None
     try:
         with f:
-            tree = _read_tree(f)
+            tree = _read_tree(f, particles)
     except Exception as exc:  # noqa: BLE001 - any failure of h5py here is a broken file
         raise broken("cannot read its contents", exc) from None
     groups, datasets, attrs = tree
@@ -463,6 +517,7 @@ def read_checkpoint(path) -> Checkpoint:
     except Exception as exc:  # noqa: BLE001 - missing groups/attrs, bad JSON, bad types
         raise broken("its structure is broken", exc) from None
     ck.version, ck.verified = version, verified
+    ck.path = str(path)
     problem = _insane(ck)
     if problem:
         raise DamagedCheckpointError(f"{path}: damaged checkpoint: {problem}",
@@ -618,6 +673,8 @@ def _topology(datasets, attrs) -> dict:
 
 def _insane(ck: Checkpoint) -> str:
     """What makes no sense in ``ck`` (``"<field>: why"``), or ``""``."""
+    if isinstance(ck.fields["positions"], RowsOnDisk):
+        return _insane_on_disk(ck)
     pos = np.asarray(ck.fields["positions"])
     if pos.ndim != 2 or pos.shape[1] != 3:
         return f"positions: shape {pos.shape}, not (N, 3)"
@@ -642,6 +699,89 @@ def _insane(ck: Checkpoint) -> str:
     if ck.step < 0:
         return f"step: {ck.step} < 0"
     return ""
+
+
+def _insane_on_disk(ck: Checkpoint) -> str:
+    """:func:`_insane` from what the chunked pass of each :class:`RowsOnDisk` found."""
+    pos = ck.fields["positions"]
+    if len(pos.shape) != 2 or pos.shape[1] != 3:
+        return f"positions: shape {pos.shape}, not (N, 3)"
+    n = pos.shape[0]
+    for name, a in ck.fields.items():
+        spec = FIELDS.get(name)
+        if spec is not None and a.shape != (n, *spec.shape):
+            return f"{name}: shape {a.shape}, not {(n, *spec.shape)} as positions say"
+        if spec is not None and a.dtype.kind != np.dtype(spec.dtype).kind:
+            return f"{name}: dtype {a.dtype}, not {np.dtype(spec.dtype)}"
+    for name in ("positions", "velocities", "masses"):
+        if ck.fields[name].nonfinite:
+            return f"{name}: {ck.fields[name].nonfinite} values are not finite"
+    typeid = ck.fields["typeid"]
+    if n and (typeid.min < 0 or typeid.max >= len(ck.type_names)):
+        return (f"typeid: values in [{typeid.min}, {typeid.max}], not within the "
+                f"{len(ck.type_names)} type names")
+    if ck.reference.shape != (n, 3):
+        return f"reference: shape {ck.reference.shape}, not ({n}, 3)"
+    if ck.step < 0:
+        return f"step: {ck.step} < 0"
+    return ""
+
+
+class CheckpointRows:
+    """The rows of a checkpoint read with ``particles=False``, as a row source for
+    :class:`dissipy.parallel.Domain` (``domain.source``): each rank reads only its rows.
+
+    :meth:`rows` reads the file in chunks of :data:`ROWS_CHUNK` rows and keeps the rows whose
+    saved position or list reference position ``select`` accepts (the cells a rank holds
+    at the first build from the positions and at the restored list from the reference),
+    in the saved order; it makes them the checkpoint's ``fields`` and ``reference``, which
+    :func:`restore` then installs.
+    """
+
+    def __init__(self, ck: Checkpoint):
+        self.ck = ck
+        self.n = ck.fields["positions"].shape[0]
+        self.type_names = list(ck.type_names)
+
+    def _read(self, keep_of_chunk):
+        ck = self.ck
+        names = list(ck.fields)
+        got = {k: [] for k in names + ["_reference"]}
+        with h5py.File(ck.path, "r") as f:
+            data = {k: f[ck.fields[k].path] for k in names}
+            ref = f[ck.reference.path]
+            for lo in range(0, self.n, ROWS_CHUNK):
+                hi = min(self.n, lo + ROWS_CHUNK)
+                r, p = ref[lo:hi], data["positions"][lo:hi]
+                keep = np.flatnonzero(keep_of_chunk(lo, r, p))
+                if not keep.size:
+                    continue
+                got["_reference"].append(r[keep])
+                for k in names:
+                    got[k].append(p[keep] if k == "positions" else data[k][lo:hi][keep])
+        out = {}
+        for k, parts in got.items():
+            shape = (ck.reference if k == "_reference" else ck.fields[k]).shape[1:]
+            dtype = (ck.reference if k == "_reference" else ck.fields[k]).dtype
+            out[k] = np.concatenate(parts) if parts else np.zeros((0, *shape), dtype)
+        return out
+
+    def rows(self, select, chunk: int = ROWS_CHUNK) -> State:
+        """This rank's rows (class docstring), installed as the checkpoint's fields."""
+        got = self._read(lambda lo, r, p: np.asarray(select(r), bool)
+                         | np.asarray(select(p), bool))
+        self.ck.reference = got.pop("_reference")
+        self.ck.fields = got
+        return self.ck.state()
+
+    def template(self) -> State:
+        """The first saved row, for the checks made before a rank takes its rows."""
+        got = self._read(lambda lo, r, p: np.arange(lo, lo + r.shape[0]) < 1)
+        got.pop("_reference")
+        f = dict(got)
+        core = {k: f.pop(k) for k in ("positions", "velocities", "masses", "typeid")}
+        return State(core["positions"], core["velocities"], core["masses"], core["typeid"],
+                     self.type_names, **f)
 
 
 def restore(sim, ck: Checkpoint) -> None:

@@ -34,6 +34,8 @@ ranks): then the segments are the tasks and the box can be cut along x too (a lo
 box along its long axis).
 """
 
+import pickle
+
 import numpy as np
 
 from ..errors import InputError, SimulationError
@@ -158,7 +160,11 @@ class Domain:
 
     Attach it with ``Simulation(..., domain=Domain(world()))``; every rank builds the same
     simulation (the same full initial state), and the domain keeps each rank's part from the
-    first neighbour-list build on.
+    first neighbour-list build on. With a ``source`` (a
+    :class:`dissipy.state.fill_rows.RowSource`, or a checkpoint read by slices) no rank
+    builds the whole state: the simulation is given a few template rows for its checks and
+    each rank takes from the source only the rows of the cells it holds
+    (:meth:`take_source_rows`), memory O(N/P).
     """
 
     def __init__(self, comm, grid=None):
@@ -176,6 +182,11 @@ class Domain:
         #: what was added to that evaluation's energy and virial since, in order (modifiers'
         #: pair terms, :meth:`add_energy_term`)
         self.extra_terms = []
+        #: where this rank's initial rows come from (None: the whole state given)
+        self.source = None
+        #: rows of the initial state this rank was given or built (the whole system unless
+        #: a :attr:`source` gave it its part only)
+        self.rows_built = 0
 
     @property
     def rank(self) -> int:
@@ -248,10 +259,68 @@ class Domain:
                     recvs[q] = r
             self.send_cells.append(sends)
             self.recv_cells.append(recvs)
-        self.n_global = sim.state.n
+        self.n_global = sim.state.n if self.source is None else int(self.source.n)
+        self.rows_built = sim.state.n
         # the cell ranges of the blocks this rank owns: the rows whose lists its tasks use
         mine = np.flatnonzero(d.owner == self.rank)
         self.own_cells = (d.block_cells[mine], d.block_cells[mine + 1])
+
+    def held_mask(self, box, positions) -> np.ndarray:
+        """Whether this rank holds (owns or keeps a ghost copy of) the cell of each of
+        ``positions`` ``(k, 3)``, wrapped into the box as the first list build wraps them
+        (the positions themselves are not changed)."""
+        p = np.array(positions, dtype=np.float64, order="C")
+        wrap_positions(p, np.zeros(p.shape, np.int32), box.lo_array, box.L, box.periodic_array)
+        block = self.decomp.block_of_cell(cell_of_rows(p, box.lo_array, box.L, self.ncell))
+        return self.decomp.held[self.rank, block]
+
+    def take_source_rows(self, sim, whole: bool = False) -> None:
+        """Replace ``sim.state`` (template rows) by this rank's rows of :attr:`source`: those
+        in the cells it holds, in the source's order (after :meth:`attach`); ``whole``:
+        every row (the first list build then keeps this rank's)."""
+        box = sim.box
+        sim.state = self.source.rows(
+            (lambda p: np.ones(p.shape[0], bool)) if whole else
+            (lambda p: self.held_mask(box, p)))
+        self.rows_built = sim.state.n
+
+    def collectively(self, fn):
+        """Run ``fn()`` on every rank; when it raises on any, raise on every rank the error of
+        the lowest such rank (a copy where it can be pickled, else a RuntimeError with its
+        text), so that no rank goes on into a collective the others left."""
+        error = None
+        try:
+            value = fn()
+        except Exception as exc:  # noqa: BLE001 - handed to every rank
+            error = exc
+        if self.size == 1:
+            if error is not None:
+                raise error
+            return value
+        payload = None
+        if error is not None:
+            try:
+                payload = pickle.dumps(error)
+                pickle.loads(payload)
+            except Exception:  # noqa: BLE001 - an exception that does not travel
+                payload = pickle.dumps(RuntimeError(str(error)))
+        first = next((e for e in self.comm.allgather(payload) if e is not None), None)
+        if first is not None:
+            if error is not None:
+                raise error
+            raise pickle.loads(first)
+        return value
+
+    def _check_complete(self) -> None:
+        """After the first build from a :attr:`source`: every particle is owned by one rank
+        (a particle moved by a boundary between the source's choice and the build, into a
+        cell no rank had taken it for, would be lost: an error, never a silent loss)."""
+        owned = self.comm.allreduce_sum_int(int(self.owned.sum()))
+        if owned != self.n_global:
+            raise SimulationError(
+                f"the ranks took {owned} of the {self.n_global} particles of the initial "
+                "state (a boundary moved particles across the cells the ranks hold before the "
+                "first list build); run on one process or report it", 0, kind="left_box")
 
     # ------------------------------------------------------------------------ rebuilds
     def needs_rebuild(self, sim) -> bool:
@@ -294,6 +363,8 @@ class Domain:
         sim.state = state_from_fields(local, s.type_names)
         sim.nlist.build(sim.state, box, sim.step, cells=self.own_cells)
         self._after_build(sim)
+        if initial and self.source is not None:
+            self._check_complete()
 
     def restore(self, sim, state, reference, capacity: int) -> None:
         """Take this rank's rows of a whole saved ``state`` (single-process row order) and

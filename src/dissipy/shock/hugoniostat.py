@@ -432,6 +432,8 @@ class Hugoniostat(Modifier):
     #: its sums over particles and the energy and virial taken block by block in one
     #: collective reduction per step (and one more for the energy it added)
     distributed = True
+    #: its attach sums the masses of the whole state (a distributed run then builds it whole)
+    attach_sums_particles = True
     #: its thermo columns (hugoniot_energy) are collective and its energy term a scalar
     #: kept the same on every rank: the thermo output gathers nothing
     collective_thermo = True

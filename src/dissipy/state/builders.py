@@ -14,6 +14,14 @@ from ..statelaws import IdealLaw, StateLaws
 
 
 def _types_and_masses(n, types, fractions, masses, rng):
+    types, counts, per_type = _type_counts(n, types, fractions, masses)
+    typeid = np.repeat(np.arange(len(types), dtype=np.int32), counts)
+    rng.shuffle(typeid)
+    return types, typeid, per_type[typeid]
+
+
+def _type_counts(n, types, fractions, masses):
+    """``(type names, particles per type, mass per type)`` of a fill (checked)."""
     types = [types] if isinstance(types, str) else list(types)
     if not types:
         raise InputError("types: give at least one particle type name")
@@ -24,8 +32,6 @@ def _types_and_masses(n, types, fractions, masses, rng):
         raise InputError(f"fractions = {fractions.tolist()}: need one non-negative value per type, summing to 1")
     counts = np.floor(fractions * n).astype(int)
     counts[: n - counts.sum()] += 1  # distribute the remainder
-    typeid = np.repeat(np.arange(len(types), dtype=np.int32), counts)
-    rng.shuffle(typeid)
     if masses is None:
         masses = 1.0
     if np.isscalar(masses):
@@ -39,7 +45,7 @@ def _types_and_masses(n, types, fractions, masses, rng):
         per_type = np.array([v.positive_real(f"masses[{i}]", m) for i, m in enumerate(masses)])
         if per_type.shape != (len(types),):
             raise InputError(f"masses: need one value per type ({len(types)})")
-    return types, typeid, per_type[typeid]
+    return types, counts, per_type
 
 
 def maxwell_boltzmann(masses, temperature, rng, remove_drift=True):
