@@ -93,21 +93,26 @@ def table(ranks, boxes, steps) -> None:
             got = json.loads(out.stdout.strip().splitlines()[-1])
             rows.append(got)
             peak = max(r["hwm_end"] for r in got["ranks"])
-            print(f"P={p} N={got['N']}: peak per rank (MiB) "
+            print(f"P={p} N={got['N']}: peak per rank after the build (MiB) "
+                  f"{[round(r['hwm_built'] / 2**20, 1) for r in got['ranks']]}, at the end "
                   f"{[round(r['hwm_end'] / 2**20, 1) for r in got['ranks']]}, after imports "
                   f"{[round(r['rss_imports'] / 2**20, 1) for r in got['ranks']]}, rows held "
                   f"{[r['rows'] for r in got['ranks']]}, largest peak {peak / 2**20:.1f} MiB",
                   flush=True)
     print()
-    print("| P | fixed part (MiB) | resident after imports (MiB) | bytes per particle of the "
-          "system, per rank | x P |")
-    print("| --- | --- | --- | --- | --- |")
+    print("Largest rank's peak = fixed + slope * N (slope: bytes per particle of the system, "
+          "per rank), at the end of the build and after the steps:")
+    print()
+    print("| P | resident after imports (MiB) | build: fixed (MiB) | build: slope (B) | "
+          "run: fixed (MiB) | run: slope (B) | run: slope x P (B) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for p in ranks:
         mine = [r for r in rows if r["P"] == p]
+        fb, sb = _fit([(r["N"], max(x["hwm_built"] for x in r["ranks"])) for r in mine])
         fixed, slope = _fit([(r["N"], max(x["hwm_end"] for x in r["ranks"])) for r in mine])
         imports = max(x["rss_imports"] for r in mine for x in r["ranks"])
-        print(f"| {p} | {fixed / 2**20:.0f} | {imports / 2**20:.0f} | {slope:.0f} | "
-              f"{slope * p:.0f} |")
+        print(f"| {p} | {imports / 2**20:.0f} | {fb / 2**20:.0f} | {sb:.0f} | "
+              f"{fixed / 2**20:.0f} | {slope:.0f} | {slope * p:.0f} |")
 
 
 def main() -> None:

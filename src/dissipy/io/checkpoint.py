@@ -742,14 +742,15 @@ class CheckpointRows:
         self.ck = ck
         self.n = ck.fields["positions"].shape[0]
         self.type_names = list(ck.type_names)
+        self._disk = dict(ck.fields, _reference=ck.reference)  # RowsOnDisk each
 
     def _read(self, keep_of_chunk):
-        ck = self.ck
-        names = list(ck.fields)
-        got = {k: [] for k in names + ["_reference"]}
+        ck, disk = self.ck, self._disk
+        names = [k for k in disk if k != "_reference"]
+        got = {k: [] for k in disk}
         with h5py.File(ck.path, "r") as f:
-            data = {k: f[ck.fields[k].path] for k in names}
-            ref = f[ck.reference.path]
+            data = {k: f[disk[k].path] for k in names}
+            ref = f[disk["_reference"].path]
             for lo in range(0, self.n, ROWS_CHUNK):
                 hi = min(self.n, lo + ROWS_CHUNK)
                 r, p = ref[lo:hi], data["positions"][lo:hi]
@@ -759,12 +760,8 @@ class CheckpointRows:
                 got["_reference"].append(r[keep])
                 for k in names:
                     got[k].append(p[keep] if k == "positions" else data[k][lo:hi][keep])
-        out = {}
-        for k, parts in got.items():
-            shape = (ck.reference if k == "_reference" else ck.fields[k]).shape[1:]
-            dtype = (ck.reference if k == "_reference" else ck.fields[k]).dtype
-            out[k] = np.concatenate(parts) if parts else np.zeros((0, *shape), dtype)
-        return out
+        return {k: np.concatenate(parts) if parts else
+                np.zeros((0, *disk[k].shape[1:]), disk[k].dtype) for k, parts in got.items()}
 
     def rows(self, select, chunk: int = ROWS_CHUNK) -> State:
         """This rank's rows (class docstring), installed as the checkpoint's fields."""

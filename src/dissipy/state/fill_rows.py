@@ -143,7 +143,7 @@ class _FillRows(RowSource):
             total = numpy_pairwise_total(n, lambda a, b: per_type[codes[a:b]],
                                          constant=bool(np.all(per_type == per_type[0])))
             vel -= momentum / total
-        del codes
+        codes = None  # (one byte a particle) freed before the state is made
         state = State(pos, vel, per_type[typeid], typeid, self.type_names, tags=tags)
         if self.finish is not None:
             self.finish(state)
