@@ -73,9 +73,11 @@ class Simulation:
         applied in the order given.
     domain : dissipy.parallel.Domain, optional
         Split the run over MPI ranks (:mod:`dissipy.parallel`): every rank builds the same
-        simulation from the same whole state; from the first neighbour-list build on,
-        ``state`` holds the rank's particles and ghost copies, and the trajectory is the
-        single-process one bit for bit. None: one process.
+        simulation from the same whole state, or, when the domain has a ``source``
+        (:class:`dissipy.state.fill_rows.RowSource`, a checkpoint read by slices), from
+        template rows, each rank then taking only its own rows of the source; from the first
+        neighbour-list build on, ``state`` holds the rank's particles and ghost copies, and
+        the trajectory is the single-process one bit for bit. None: one process.
     x_segments : int
         Cut the x-rows of cells of the pair schedule into this many segments
         (:class:`dissipy.neighbor.verlet.NeighborList`), so that a distributed run can cut

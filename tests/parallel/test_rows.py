@@ -3,7 +3,10 @@ initial state (each is given only the rows of the cells it holds: ``Domain.rows_
 below the system's size on every rank), and the trajectory is still the one of one process,
 bit for bit (final state hashed, thermo series): a random fill (the Groot-Warren fluid), an
 fcc lattice of two types of different masses with a flow velocity (shuffled types, NumPy's
-pairwise mass sum of the drift removal), and a DPDE fluid with equal internal energies.
+pairwise mass sum of the drift removal), a DPDE fluid with equal internal energies, and
+fills relaxed by ``equilibrate_steps`` over the ranks (the relaxed state handed over
+without gathering it; the velocities redrawn in tag order): DPDE with canonical internal
+energies, reactive DPDE, the two-type lattice.
 
 Skipped where mpi4py or mpiexec is missing (``pip install ".[mpi]"`` brings both).
 """
@@ -29,7 +32,12 @@ SCRIPT = HERE / "rows_script.py"
 SPECS = (f"{EXAMPLES / 'groot_warren.toml'}+system.box=8",
          str(HERE / "lattice_fill.toml"),
          f"{EXAMPLES / 'dpde_relaxation.toml'}+system.box=8+system.fill.equilibrate_steps=0"
-         "+system.fill.internal_distribution=equal")
+         "+system.fill.internal_distribution=equal",
+         # relaxed over the ranks (nothing gathered), canonical internal energies
+         f"{EXAMPLES / 'dpde_relaxation.toml'}+system.box=8",
+         # and a reaction's progress; a relaxed two-type lattice
+         f"{HERE / 'dpde_reaction.toml'}+system.box=8",
+         f"{HERE / 'lattice_fill.toml'}+system.fill.equilibrate_steps=30")
 TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
 
 

@@ -57,3 +57,23 @@ def test_pairwise_total_is_numpys_sum(n):
     assert numpy_pairwise_total(n, lambda lo, hi: a[lo:hi]) == np.sum(a)
     c = np.full(n, 1.7)
     assert numpy_pairwise_total(n, lambda lo, hi: c[lo:hi], constant=True) == np.sum(c)
+
+
+@pytest.mark.parametrize("chunk", [5, 1 << 16])
+def test_canonical_internal_energies_of_some_rows_are_those_of_the_whole_draw(chunk):
+    from dissipy.state import builders
+    from dissipy.statelaws import BoseEinsteinLaw, IdealLaw, StateLaws
+
+    laws = StateLaws({"A": IdealLaw(10.0),
+                      "B": BoseEinsteinLaw([1.0, 3.0, 7.0], rotational_dof=3)})
+    kind = dict(types=["A", "B"], fractions=[0.6, 0.4], masses=[1.0, 2.0])
+    temps = {"A": 2.0, "B": 1.5}
+    whole = random_state(BOX, density=3.0, seed=3, **kind)
+    builders.set_internal_temperature(whole, laws, temps, seed=99)
+    src = random_rows(BOX, density=3.0, seed=3, **kind)
+    src.keep_codes = True
+    part = src.rows(lambda p: p[:, 0] < 2.5)
+    keep = whole.positions[:, 0] < 2.5
+    eps = builders._canonical_rows(part, laws, temps, 99, src.codes, chunk=chunk)
+    assert 0 < part.n < whole.n
+    assert eps.tobytes() == whole.internal_energy[keep].tobytes()

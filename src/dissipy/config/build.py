@@ -174,23 +174,27 @@ def _fill(cfg, units, progress=None, comm=None):
     return _relaxed(cfg, fill, state, box, units, seed, t, progress, comm)
 
 
-def _fills_by_rows(cfg) -> bool:
+def _fills_by_rows(cfg, comm) -> bool:
     """Whether the fill of ``cfg`` can be made rank by rank (:func:`fill_rows`): a random or
-    lattice fill without a relaxation (``equilibrate_steps``, which runs on the whole
-    state) nor canonical internal energies (drawn type by type over the whole system)."""
+    lattice fill (relaxed over the ranks of ``comm`` when it has ``equilibrate_steps`` and
+    there are several)."""
     fill = cfg.system.fill
     if is_sdpd(cfg) or isinstance(fill, (FileFill, MoleculesFill)):
         return False
-    if fill.equilibrate_steps:
-        return False
-    return not (is_dpde(cfg) and getattr(fill, "internal_distribution", None) == "canonical")
+    return not fill.equilibrate_steps or comm.size > 1
 
 
-def fill_rows(cfg, units: UnitSystem, laws=None, internal: bool = True):
+def fill_rows(cfg, units: UnitSystem, laws=None, internal: bool = True, progress=None,
+              comm=None):
     """The :class:`~dissipy.state.fill_rows.RowSource` of ``cfg``'s fill (a random or
     lattice fill, :func:`_fills_by_rows`): the rows :func:`build_state` makes, bit for bit,
-    made only where a rank asks for them (its flow velocity, reaction progress and equal
-    internal energies added per row)."""
+    made only where a rank asks for them (its flow velocity, reaction progress and internal
+    energies added per row, the canonical ones drawn for the whole system in chunks).
+
+    With ``equilibrate_steps`` the fill is first relaxed over the ranks of ``comm``
+    (collective; each rank relaxes its part, :func:`equilibrate`'s dynamics) and the source
+    is a :class:`~dissipy.parallel.relaxed_rows.RelaxedRows`; None when the box is too small
+    to split the relaxation (the caller then builds the state whole)."""
     s, fill = cfg.system, cfg.system.fill
     names = list(s.types)
     box = build_box(cfg, units)
@@ -204,19 +208,77 @@ def fill_rows(cfg, units: UnitSystem, laws=None, internal: bool = True):
         if problems:
             raise ConfigError(problems, cfg.source)
 
-    def finish(state):  # what _relaxed and build_state add, per row
+    def finish(state, codes):  # what _relaxed and build_state add, per row
         state.velocities += flow
         if reaction is not None and not hasattr(state, "progress"):
             state.progress = np.full(state.n, float(reaction.initial_progress))
         if internal and is_dpde(cfg):
-            set_internal_energies(cfg, state, laws, units)
+            set_internal_energies(cfg, state, laws, units, codes=codes)
 
+    relax = bool(fill.equilibrate_steps)
     common = dict(types=names, fractions=fractions, masses=_masses(cfg, units), temperature=t,
-                  seed=seed, finish=finish)
+                  seed=seed, finish=None if relax else finish)
     if isinstance(fill, LatticeFill):
-        return lattice_rows(box, fill.cells, fill.lattice, **common)
-    density = None if fill.density is None else units.to_internal(fill.density, "1/length^3")
-    return random_rows(box, n=fill.n, density=density, **common)
+        src = lattice_rows(box, fill.cells, fill.lattice, **common)
+    else:
+        density = None if fill.density is None else units.to_internal(fill.density,
+                                                                       "1/length^3")
+        src = random_rows(box, n=fill.n, density=density, **common)
+    if not relax:
+        return src
+    t_eq = (t if fill.equilibrate_temperature is None
+            else units.to_internal(fill.equilibrate_temperature, "temperature"))
+    return _relaxed_rows(cfg, src, box, units, seed, t_eq, t, progress, comm, finish)
+
+
+def _equilibration_parts(cfg, units, box, seed, temperature):
+    """The pair forces, topology and Langevin integrator of :func:`equilibrate` (same
+    dynamics whether the state is whole or made rank by rank)."""
+    problems = []
+    forces = build_forces(cfg, units, problems)
+    # a reactive potential relaxes the positions as pure reactant (lambda = 0)
+    forces += [m.reactant for m in build_reaction(cfg, units, problems)
+               if hasattr(m, "reactant")]
+    topology = build_topology(cfg, units, problems)
+    if problems:
+        raise ConfigError(problems, cfg.source)
+    names = list(cfg.system.types)
+    dt = units.to_internal(cfg.dynamics.timestep, "time")
+    gamma = {t: m / (EQUILIBRATE_RELAXATION_STEPS * dt)
+             for t, m in zip(names, _masses(cfg, units))}
+    return dict(forces=forces, integrator=LangevinBAOAB(dt, kT=temperature, gamma=gamma),
+                topology=topology, seed=derived_seed(seed, SEED_EQUILIBRATE),
+                skin=units.to_internal(cfg.neighbor.skin, "length"),
+                modifiers=_box_walls(box))
+
+
+def _relaxed_rows(cfg, src, box, units, seed, temperature, velocity_temperature, progress,
+                  comm, finish):
+    """:func:`equilibrate` over the ranks of ``comm`` from the rows of ``src`` (made rank by
+    rank), nothing gathered: a :class:`~dissipy.parallel.relaxed_rows.RelaxedRows`, or None
+    when the box is too small to split."""
+    from ..parallel import Domain  # lazy: distributed runs only
+    from ..parallel.relaxed_rows import RelaxedRows  # lazy: distributed runs only
+
+    where = "system.fill.equilibrate_steps"
+    parts = _equilibration_parts(cfg, units, box, seed, temperature)
+    src.keep_codes = True  # the velocity draw after the relaxation needs every tag's type
+    domain = Domain(comm)
+    domain.source = src
+    try:
+        try:
+            sim = Simulation(src.template(), box, domain=domain, **parts)
+        except InputError:  # (the same on every rank) too small to split
+            return None
+        interval = comm.bcast(getattr(progress, "interval", None) if progress else None)
+        if progress is None and interval:
+            progress = _Chunks(interval)
+        _run_stage(sim, cfg.system.fill.equilibrate_steps, progress, "equilibration")
+    except (InputError, SimulationError) as exc:
+        raise ConfigError([Problem(where, f"the equilibration of the initial positions "
+                                   f"failed: {exc}")], cfg.source) from None
+    return RelaxedRows(sim, src, derived_seed(seed, SEED_VELOCITIES), velocity_temperature,
+                       finish)
 
 
 def _relaxed(cfg, fill, state, box, units, seed, t, progress, comm):
@@ -350,26 +412,12 @@ def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=
     """
     if velocity_temperature is None:
         velocity_temperature = temperature
-    problems = []
-    forces = build_forces(cfg, units, problems)
-    # a reactive potential relaxes the positions as pure reactant (lambda = 0)
-    forces += [m.reactant for m in build_reaction(cfg, units, problems)
-               if hasattr(m, "reactant")]
-    topology = build_topology(cfg, units, problems)
-    if problems:
-        raise ConfigError(problems, cfg.source)
-    names = list(cfg.system.types)
-    dt = units.to_internal(cfg.dynamics.timestep, "time")
-    gamma = {t: m / (EQUILIBRATE_RELAXATION_STEPS * dt)
-             for t, m in zip(names, _masses(cfg, units))}
+    _equilibration_parts(cfg, units, box, seed, temperature)  # its problems, before any run
     where = "system.fill.equilibrate_steps"
-    def langevin(domain):
-        return Simulation(state, box, forces=forces,
-                          integrator=LangevinBAOAB(dt, kT=temperature, gamma=gamma),
-                          topology=topology,
-                          seed=derived_seed(seed, SEED_EQUILIBRATE),
-                          skin=units.to_internal(cfg.neighbor.skin, "length"),
-                          modifiers=_box_walls(box), domain=domain)
+
+    def langevin(domain):  # (a fresh integrator for each try)
+        return Simulation(state, box, domain=domain,
+                          **_equilibration_parts(cfg, units, box, seed, temperature))
 
     distributed = comm is not None and comm.size > 1
     try:
@@ -469,14 +517,15 @@ def build_laws(cfg, units: UnitSystem, problems: list):
         return None
 
 
-def set_internal_energies(cfg, state, laws, units: UnitSystem) -> None:
+def set_internal_energies(cfg, state, laws, units: UnitSystem, codes=None) -> None:
     """``state.internal_energy`` from ``system.fill.internal_temperature`` (DPDE).
 
     Default temperature: for a file fill the file's internal energies when it has them, else
     the external start temperature (``system.fill.temperature``, else
     ``dynamics.temperature``). ``internal_distribution = "canonical"`` draws each ``eps_i``
     from its canonical law (seed derived from the fill seed), ``"equal"`` sets every
-    ``T_i`` to the temperature.
+    ``T_i`` to the temperature. ``codes``: ``state`` holds some rows of the fill, whose
+    tag ``j`` has type ``codes[j]`` (:func:`fill_rows`; the draws of the whole fill).
     """
     fill = cfg.system.fill
     where = "system.fill.internal_temperature"
@@ -503,7 +552,7 @@ def set_internal_energies(cfg, state, laws, units: UnitSystem) -> None:
                                        "internal_distribution = \"equal\")")], cfg.source)
         seed = derived_seed(base, SEED_INTERNAL)
     try:
-        set_internal_temperature(state, laws, t, seed=seed)
+        set_internal_temperature(state, laws, t, seed=seed, codes=codes)
     except InputError as exc:
         raise ConfigError([Problem(where, str(exc), t_int)], cfg.source) from None
 
@@ -829,7 +878,9 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     A given ``state`` is used as it is (a resumed run: for DPDE it holds its internal
     energies already). ``progress`` reports the fill's equilibration, if any. ``domain``
     (:class:`dissipy.parallel.Domain`) splits the run over MPI ranks; every rank calls this
-    with the same input and builds the same whole state first.
+    with the same input. A random or lattice fill without relaxation is then made rank by
+    rank (:func:`fill_rows`: each rank makes only the rows of the cells it holds, with the
+    bits of the whole build); other fills are built whole on every rank first.
 
     Raises
     ------
@@ -844,10 +895,15 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     problems = []
     laws = build_laws(cfg, units, problems) if is_dpde(cfg) else None
     source = None
-    if state is None and domain is not None and _fills_by_rows(cfg):
+    if state is None and domain is not None and _fills_by_rows(cfg, domain.comm):
         try:  # each rank makes its own rows only (Domain.take_source_rows); a template here
-            source = fill_rows(cfg, units, laws=laws, internal=laws is not None)
-            state, box = source.template(), build_box(cfg, units)
+            source = fill_rows(cfg, units, laws=laws, internal=laws is not None,
+                               progress=progress, comm=domain.comm)
+            if source is None:  # a relaxation too small to split: built whole, as before
+                state, box = build_state(cfg, units, laws=laws, internal=laws is not None,
+                                         progress=progress, comm=domain.comm)
+            else:
+                state, box = source.template(), build_box(cfg, units)
         except ConfigError as exc:
             problems.extend(exc.problems)
         except InputError as exc:

@@ -279,9 +279,12 @@ class Domain:
         in the cells it holds, in the source's order (after :meth:`attach`); ``whole``:
         every row (the first list build then keeps this rank's)."""
         box = sim.box
-        sim.state = self.source.rows(
-            (lambda p: np.ones(p.shape[0], bool)) if whole else
-            (lambda p: self.held_mask(box, p)))
+        if hasattr(self.source, "rows_on"):  # a source spread over the ranks: collective
+            sim.state = self.source.rows_on(self, box, whole)
+        else:
+            sim.state = self.source.rows(
+                (lambda p: np.ones(p.shape[0], bool)) if whole else
+                (lambda p: self.held_mask(box, p)))
         self.rows_built = sim.state.n
 
     def collectively(self, fn):

@@ -136,7 +136,7 @@ def state_from_arrays(positions, velocities=None, masses=1.0, typeid=None, type_
     return State(pos, velocities, masses, typeid, type_names, **fields)
 
 
-def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
+def set_internal_temperature(state, laws, temperature, seed=None, codes=None) -> np.ndarray:
     """Give every particle the internal energy of internal temperature ``temperature`` (DPDE).
 
     Two choices, as in the two ways DPDE runs are started:
@@ -167,6 +167,11 @@ def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
         ``T_int`` [energy, k_B = 1], one value or one per type name.
     seed : int, optional
         See above.
+    codes : numpy.ndarray, optional
+        With ``seed``: ``state`` holds some rows of a larger system whose particle of tag
+        ``j`` has type ``codes[j]`` (tags ``0 .. len(codes)-1``): the draws are those of the
+        whole system, made in chunks, and each row gets its own (a distributed fill,
+        :mod:`dissipy.state.fill_rows`).
 
     Returns
     -------
@@ -192,6 +197,8 @@ def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
         for k, name in enumerate(state.type_names):
             sel = state.typeid == k
             eps[sel] = laws.laws[name].energy(np.full(int(sel.sum()), per_type[name]))
+    elif codes is not None:
+        eps = _canonical_rows(state, laws, per_type, seed, codes)
     else:
         rng = np.random.Generator(np.random.Philox(v.seed("seed", seed)))
         order = np.argsort(state.tags, kind="stable")
@@ -220,8 +227,47 @@ def set_internal_temperature(state, laws, temperature, seed=None) -> np.ndarray:
 
 def _canonical_draws(law, temperature, uniforms, points=GRID_POINTS):
     """Inverse-CDF draws from ``p(eps) ∝ exp(s(eps) - eps/T)`` on a grid (any state law)."""
+    cdf, grid = _canonical_cdf(law, temperature, points)
+    return np.interp(uniforms, cdf, grid)
+
+
+def _canonical_cdf(law, temperature, points=GRID_POINTS):
+    """``(cdf, grid)`` of :func:`_canonical_draws`."""
     grid = energy_grid(law, temperature, points)
     w = canonical_weights(law, grid, temperature)
     cdf = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
     cdf /= cdf[-1]
-    return np.interp(uniforms, cdf, grid)
+    return cdf, grid
+
+
+def _canonical_rows(state, laws, per_type, seed, codes, chunk=1 << 16):
+    """The canonical draws of :func:`set_internal_temperature` for the rows of ``state``
+    among a system whose tag ``j`` has type ``codes[j]``: the whole draw (type after type,
+    each in tag order), made in chunks of ``chunk`` values, each row taking its own."""
+    from .fill_rows import type_ranks  # lazy: fill_rows imports this module
+
+    rng = np.random.Generator(np.random.Philox(v.seed("seed", seed)))
+    order = np.argsort(state.tags, kind="stable")
+    tags, tid = state.tags[order], state.typeid[order]
+    drawn = np.empty(state.n)
+    for k, name in enumerate(state.type_names):
+        place = type_ranks(codes, tags, tid, k)
+        count = int(sum(int((codes[a:a + chunk] == k).sum())
+                        for a in range(0, codes.shape[0], chunk)))
+        law, t = laws.laws[name], per_type[name]
+        ideal = isinstance(law, IdealLaw)
+        if ideal:
+            c_v = float(np.asarray(law.heat_capacity(t)))
+        else:
+            cdf, grid = _canonical_cdf(law, t)
+        mine = np.empty(place.shape[0])
+        for lo in range(0, count, chunk):
+            m = min(chunk, count - lo)
+            d = (rng.gamma(c_v + 1.0, t, size=m) if ideal
+                 else np.interp(rng.random(m), cdf, grid))
+            a, b = np.searchsorted(place, [lo, lo + m])
+            mine[a:b] = d[place[a:b] - lo]
+        drawn[tid == k] = mine
+    eps = np.empty(state.n)
+    eps[order] = drawn
+    return eps

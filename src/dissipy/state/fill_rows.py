@@ -66,6 +66,52 @@ def numpy_pairwise_total(n: int, leaf, constant: bool = False) -> float:
     return 0.0 + total(0, n) if n else 0.0
 
 
+def velocities_of_rows(rng, codes, per_type, temperature, tags, chunk: int = CHUNK):
+    """Rows ``tags`` (sorted) of ``maxwell_boltzmann(per_type[codes], temperature, rng)``
+    (drift removed), drawn for the whole system chunk by chunk, bit for bit.
+
+    ``codes``: the type index of every tag ``0 .. n-1`` (the whole build's rows, or the
+    rows in tag order where the whole build draws in tag order); ``rng`` is advanced as the
+    whole draw advances it. NumPy's momentum sum (row after row) is carried across chunks,
+    its pairwise mass sum rebuilt by :func:`numpy_pairwise_total`.
+    """
+    n, t = codes.shape[0], float(temperature)
+    vel, momentum = [], None
+    for lo in range(0, n, chunk):
+        hi = min(n, lo + chunk)
+        m = per_type[codes[lo:hi]]
+        vc = rng.standard_normal((hi - lo, 3)) * np.sqrt(t / m)[:, None]
+        mv = m[:, None] * vc
+        # NumPy's sum over axis 0 of (n, 3): row after row, carried across chunks
+        momentum = mv.sum(axis=0) if momentum is None else np.concatenate(
+            [momentum[None, :], mv]).sum(axis=0)
+        a, b = np.searchsorted(tags, [lo, hi])
+        vel.append(vc[tags[a:b] - lo])
+    vel = np.concatenate(vel) if vel else np.zeros((0, 3))
+    if n > 1:  # maxwell_boltzmann(remove_drift=True)
+        total = numpy_pairwise_total(n, lambda a, b: per_type[codes[a:b]],
+                                     constant=bool(np.all(per_type == per_type[0])))
+        vel -= momentum / total
+    return vel
+
+
+def type_ranks(codes, tags, typeid, k, chunk: int = CHUNK) -> np.ndarray:
+    """For the rows of type ``k`` among ``tags`` (sorted; their types ``typeid``): the
+    number of tags of type ``k`` below each (its place in a draw made type by type in tag
+    order), from ``codes`` (the type of every tag) read in chunks."""
+    mine = tags[typeid == k]
+    out = np.empty(mine.shape[0], np.int64)
+    offset = 0
+    for lo in range(0, codes.shape[0], chunk):
+        hi = min(codes.shape[0], lo + chunk)
+        is_k = codes[lo:hi] == k
+        a, b = np.searchsorted(mine, [lo, hi])
+        if b > a:
+            out[a:b] = offset + np.cumsum(is_k)[mine[a:b] - lo] - 1
+        offset += int(is_k.sum())
+    return out
+
+
 class RowSource:
     """A whole initial state that is made in pieces (module docstring).
 
@@ -75,8 +121,9 @@ class RowSource:
         Particles of the whole system (tags ``0 .. n-1``).
     type_names : list of str
     finish : callable or None
-        ``finish(state)``: what the input adds to the rows once they are made (a flow
-        velocity, internal energies, a reaction progress), per row.
+        ``finish(state, codes)``: what the input adds to the rows once they are made (a flow
+        velocity, internal energies, a reaction progress); ``codes`` is the type of every
+        tag (None for the template), for draws made type by type over the whole system.
     """
 
     def __init__(self, n, type_names, finish=None):
@@ -99,6 +146,9 @@ class RowSource:
 
 class _FillRows(RowSource):
     """:func:`random_rows` and :func:`lattice_rows`: positions, shuffled types, velocities."""
+
+    #: keep the type of every tag after :meth:`rows` (``codes``)
+    keep_codes = False
 
     def __init__(self, box, n, seed, types, fractions, masses, temperature, finish=None):
         self.box = box
@@ -126,27 +176,12 @@ class _FillRows(RowSource):
                           self.counts)
         rng.shuffle(codes)  # the draws of the whole build's shuffle (int32 there)
         typeid = codes[tags].astype(np.int32)
-        per_type, t = self.per_type, self.temperature
-        vel, momentum = [], None
-        for lo in range(0, n, chunk):
-            hi = min(n, lo + chunk)
-            m = per_type[codes[lo:hi]]
-            vc = rng.standard_normal((hi - lo, 3)) * np.sqrt(t / m)[:, None]
-            mv = m[:, None] * vc
-            # NumPy's sum over axis 0 of (n, 3): row after row, carried across chunks
-            momentum = mv.sum(axis=0) if momentum is None else np.concatenate(
-                [momentum[None, :], mv]).sum(axis=0)
-            a, b = np.searchsorted(tags, [lo, hi])
-            vel.append(vc[tags[a:b] - lo])
-        vel = np.concatenate(vel) if vel else np.zeros((0, 3))
-        if n > 1:  # maxwell_boltzmann(remove_drift=True)
-            total = numpy_pairwise_total(n, lambda a, b: per_type[codes[a:b]],
-                                         constant=bool(np.all(per_type == per_type[0])))
-            vel -= momentum / total
-        codes = None  # (one byte a particle) freed before the state is made
-        state = State(pos, vel, per_type[typeid], typeid, self.type_names, tags=tags)
+        vel = velocities_of_rows(rng, codes, self.per_type, self.temperature, tags, chunk)
+        state = State(pos, vel, self.per_type[typeid], typeid, self.type_names, tags=tags)
+        #: the type of every tag (kept for a relaxation's velocity draw, else None)
+        self.codes = codes if self.keep_codes else None
         if self.finish is not None:
-            self.finish(state)
+            self.finish(state, codes)
         return state
 
     def template(self) -> State:
@@ -155,7 +190,7 @@ class _FillRows(RowSource):
         typeid = np.arange(nt, dtype=np.int32)
         state = State(pos, np.zeros((nt, 3)), self.per_type, typeid, self.type_names)
         if self.finish is not None:
-            self.finish(state)
+            self.finish(state, None)
         return state
 
 
