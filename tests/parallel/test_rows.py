@@ -73,3 +73,56 @@ def test_no_rank_builds_the_whole_state_and_bits_are_those_of_one_process(one_pr
         assert res["thermo"] == ref["thermo"], spec
         assert res["state"] == ref["state"], spec
     assert len({one_process[s]["state"] for s in SPECS}) == len(SPECS)
+
+
+FILE_FILL = """title = "a checkpoint as the fill"
+units = "reduced"
+[system]
+types = ["A"]
+masses = {{ A = 1.5 }}
+[system.fill]
+method = "file"
+path = "{path}"
+temperature = 1.2
+seed = 5
+[[pair.soft]]
+types = ["A", "A"]
+a = 25.0
+r_cut = 1.0
+[dynamics]
+integrator = "shardlow"
+timestep = 0.04
+temperature = 1.0
+seed = 42
+[[dynamics.thermostat]]
+types = ["A", "A"]
+gamma = 4.5
+r_cut = 1.0
+[run]
+steps = 10
+"""
+
+
+def test_a_checkpoint_file_fill_is_read_by_slices(tmp_path):
+    """A checkpoint as ``system.fill`` (new masses, velocities redrawn in file order): each of
+    2 ranks reads its rows only, and the run is the one of one process."""
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    env.pop("PMI_SIZE", None)
+    run = subprocess.run(
+        [sys.executable, "-m", "dissipy.cli.main", "run", str(EXAMPLES / "groot_warren.toml"),
+         "--set", "system.box=8", "--set", "run.steps=10", "--output", str(tmp_path / "a"),
+         "--quiet"], capture_output=True, text=True, timeout=TIMEOUT, env=env)
+    assert run.returncode == 0, run.stderr[-3000:]
+    spec = tmp_path / "ff.toml"
+    spec.write_text(FILE_FILL.format(path=tmp_path / "a" / "checkpoint.h5"))
+    got = {}
+    for nproc in (1, 2):
+        cmd = ([MPIEXEC, "-n", str(nproc)] if nproc > 1 else []) + [
+            sys.executable, str(SCRIPT), "10", str(spec)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, env=env)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        line = next(x for x in proc.stdout.splitlines() if x.startswith("RESULT "))
+        got[nproc] = json.loads(line[len("RESULT "):])[str(spec)]
+    assert got[1]["n"] == got[2]["n"] == 1536
+    assert all(0 < r < 1536 for r in got[2]["rows_built"])
+    assert got[2]["state"] == got[1]["state"] and got[2]["thermo"] == got[1]["thermo"]

@@ -49,7 +49,7 @@ from .schema import (SDPD_PARAMETER_KINDS, FENEBondInput, FileFill, HarmonicAngl
                      pair_parameter_kinds)
 from ..analysis.thermo import kinetic_temperature
 from ..units import SYSTEMS, UnitSystem
-from ..io.checkpoint import read_checkpoint_state
+from ..io.checkpoint import CheckpointFillRows, read_checkpoint, read_checkpoint_state
 from ..state.readers import read_gsd_state, read_gsd_topology
 from ..io.checkpoint import read_checkpoint_topology
 from ..molecules.polymers import make_topology, polymer_system, topology_of
@@ -179,7 +179,9 @@ def _fills_by_rows(cfg, comm) -> bool:
     lattice fill (relaxed over the ranks of ``comm`` when it has ``equilibrate_steps`` and
     there are several)."""
     fill = cfg.system.fill
-    if is_sdpd(cfg) or isinstance(fill, (FileFill, MoleculesFill)):
+    if isinstance(fill, FileFill):  # a checkpoint, read by slices (not a GSD frame)
+        return not is_sdpd(cfg) and fill.path.endswith((".h5", ".hdf5"))
+    if is_sdpd(cfg) or isinstance(fill, MoleculesFill):
         return False
     return not fill.equilibrate_steps or comm.size > 1
 
@@ -197,6 +199,8 @@ def fill_rows(cfg, units: UnitSystem, laws=None, internal: bool = True, progress
     to split the relaxation (the caller then builds the state whole)."""
     s, fill = cfg.system, cfg.system.fill
     names = list(s.types)
+    if isinstance(fill, FileFill):
+        return _file_rows(cfg, units, laws, internal, comm)
     box = build_box(cfg, units)
     seed, t = _seed_and_temperature(cfg, fill, units)
     fractions = None if fill.fractions is None else [fill.fractions.get(x, 0.0) for x in names]
@@ -229,6 +233,65 @@ def fill_rows(cfg, units: UnitSystem, laws=None, internal: bool = True, progress
     t_eq = (t if fill.equilibrate_temperature is None
             else units.to_internal(fill.equilibrate_temperature, "temperature"))
     return _relaxed_rows(cfg, src, box, units, seed, t_eq, t, progress, comm, finish)
+
+
+def _file_rows(cfg, units, laws, internal, comm):
+    """The :class:`~dissipy.io.checkpoint.CheckpointFillRows` of a checkpoint file fill:
+    process 0 verifies the file in chunks; None where internal energies would be drawn
+    from their canonical law (drawn type by type over the whole state: built whole)."""
+    s, fill = cfg.system, cfg.system.fill
+
+    def verified():
+        return read_checkpoint(fill.path, particles=False)
+
+    ck = _on_root(comm, verified)
+    if ck.units != units.name:
+        raise InputError(f"{fill.path}: written in units = {ck.units!r}, but the input has "
+                         f"units = {units.name!r}")
+    dpde = internal and is_dpde(cfg)
+    draws = dpde and fill.internal_distribution == "canonical" and (
+        fill.internal_temperature is not None or "internal_energy" not in ck.fields)
+    if draws:
+        return None
+    velocities = None
+    if fill.temperature is not None:
+        seed, t = _seed_and_temperature(cfg, fill, units)
+        if seed is None:
+            raise InputError("system.fill.seed (or dynamics.seed) is needed to draw "
+                             "velocities at system.fill.temperature")
+        velocities = (seed, t)
+    reaction = getattr(cfg, "reaction", None)
+    if dpde and laws is None:
+        problems = []
+        laws = build_laws(cfg, units, problems)
+        if problems:
+            raise ConfigError(problems, cfg.source)
+
+    def finish(state, codes):  # what build_state adds, per row
+        if reaction is not None and not hasattr(state, "progress"):
+            state.progress = np.full(state.n, float(reaction.initial_progress))
+        if dpde:
+            set_internal_energies(cfg, state, laws, units)
+
+    src = CheckpointFillRows(ck, list(s.types),
+                             masses=_masses(cfg, units) if s.masses else None,
+                             velocities=velocities, finish=finish)
+    src.box = build_box(cfg, units) if s.box is not None else ck.box
+    return src
+
+
+def _on_root(comm, fn):
+    """``fn()`` on rank 0 of ``comm``, its value (or its error) on every rank."""
+    value, error = None, None
+    if comm.rank == 0:
+        try:
+            value = fn()
+        except Exception as exc:  # noqa: BLE001 - handed to every rank
+            error = exc
+    value, error = comm.bcast((value, error)) if comm.size > 1 else (value, error)
+    if error is not None:
+        raise error
+    return value
 
 
 def _equilibration_parts(cfg, units, box, seed, temperature):
@@ -903,7 +966,8 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
                 state, box = build_state(cfg, units, laws=laws, internal=laws is not None,
                                          progress=progress, comm=domain.comm)
             else:
-                state, box = source.template(), build_box(cfg, units)
+                state = source.template()
+                box = getattr(source, "box", None) or build_box(cfg, units)
         except ConfigError as exc:
             problems.extend(exc.problems)
         except InputError as exc:

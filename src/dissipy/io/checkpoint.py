@@ -86,6 +86,7 @@ from .. import __version__
 from ..errors import InputError
 from ..state.box import Box
 from ..state.fields import FIELDS
+from ..state.fill_rows import velocities_of_masses
 from ..state.readers import type_ids
 from ..state.state import State
 
@@ -748,6 +749,7 @@ class CheckpointRows:
         ck, disk = self.ck, self._disk
         names = [k for k in disk if k != "_reference"]
         got = {k: [] for k in disk}
+        got["_row"] = []
         with h5py.File(ck.path, "r") as f:
             data = {k: f[disk[k].path] for k in names}
             ref = f[disk["_reference"].path]
@@ -758,15 +760,20 @@ class CheckpointRows:
                 if not keep.size:
                     continue
                 got["_reference"].append(r[keep])
+                got["_row"].append(lo + keep)
                 for k in names:
                     got[k].append(p[keep] if k == "positions" else data[k][lo:hi][keep])
-        return {k: np.concatenate(parts) if parts else
-                np.zeros((0, *disk[k].shape[1:]), disk[k].dtype) for k, parts in got.items()}
+        rows = got.pop("_row")
+        out = {k: np.concatenate(parts) if parts else
+               np.zeros((0, *disk[k].shape[1:]), disk[k].dtype) for k, parts in got.items()}
+        out["_row"] = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+        return out
 
     def rows(self, select, chunk: int = ROWS_CHUNK) -> State:
         """This rank's rows (class docstring), installed as the checkpoint's fields."""
         got = self._read(lambda lo, r, p: np.asarray(select(r), bool)
                          | np.asarray(select(p), bool))
+        got.pop("_row")
         self.ck.reference = got.pop("_reference")
         self.ck.fields = got
         return self.ck.state()
@@ -774,11 +781,73 @@ class CheckpointRows:
     def template(self) -> State:
         """The first saved row, for the checks made before a rank takes its rows."""
         got = self._read(lambda lo, r, p: np.arange(lo, lo + r.shape[0]) < 1)
-        got.pop("_reference")
+        got.pop("_reference"), got.pop("_row")
         f = dict(got)
         core = {k: f.pop(k) for k in ("positions", "velocities", "masses", "typeid")}
         return State(core["positions"], core["velocities"], core["masses"], core["typeid"],
                      self.type_names, **f)
+
+
+class CheckpointFillRows(CheckpointRows):
+    """A file fill from a checkpoint (``system.fill.method = "file"``, an ``.h5`` path) made
+    rank by rank: the rows of :func:`read_checkpoint_state`'s state, bit for bit, that a
+    selection of positions keeps, with what the fill changes (:func:`dissipy.config.build
+    ._fill`): the input's masses per type (``masses``, or None: the file's), new velocities
+    from Maxwell-Boltzmann in file order (``velocities = (seed, temperature)``, or None),
+    then ``finish(state, None)``. The velocity draw is made for every row of the file in
+    chunks (:func:`dissipy.state.fill_rows.velocities_of_masses`), the masses read in
+    chunks too."""
+
+    def __init__(self, ck, type_names, masses=None, velocities=None, finish=None):
+        super().__init__(ck)
+        self.remap = type_ids(list(ck.type_names), list(type_names), ck.path)
+        self.type_names = list(type_names)
+        self.masses = None if masses is None else np.asarray(masses, dtype=np.float64)
+        self.velocities, self.finish = velocities, finish
+
+    def _masses_of(self):
+        """``masses_of(a, b)``: the masses of file rows ``a:b`` as the fill has them, read
+        a block of :data:`ROWS_CHUNK` rows at a time (the pairwise sum asks for 128)."""
+        f = h5py.File(self.ck.path, "r")
+        name = "typeid" if self.masses is not None else "masses"
+        dset, block = f[self._disk[name].path], {"lo": -1, "hi": -1, "a": None}
+
+        def masses_of(a, b):
+            if not (block["lo"] <= a and b <= block["hi"]):
+                hi = max(b, min(self.n, a + ROWS_CHUNK))
+                block.update(lo=a, hi=hi, a=np.asarray(dset[a:hi]))
+            got = block["a"][a - block["lo"]:b - block["lo"]]
+            return self.masses[self.remap[got]] if self.masses is not None else got
+
+        return f, masses_of
+
+    def _state(self, got, draw: bool = True) -> State:
+        rows = got.pop("_row")
+        got.pop("_reference")
+        got.pop("forces", None)
+        typeid = self.remap[got.pop("typeid")]
+        masses = got.pop("masses")
+        if self.masses is not None:
+            masses = self.masses[typeid]
+        vel = got.pop("velocities")
+        if self.velocities is not None and draw:
+            seed, t = self.velocities
+            f, masses_of = self._masses_of()
+            with f:
+                vel = velocities_of_masses(np.random.Generator(np.random.Philox(seed)), self.n,
+                                           masses_of, t, rows)
+        pos = got.pop("positions")
+        state = State(pos, vel, masses, typeid, self.type_names, **got)
+        if self.finish is not None:
+            self.finish(state, None)
+        return state
+
+    def rows(self, select, chunk: int = ROWS_CHUNK) -> State:
+        return self._state(self._read(lambda lo, r, p: np.asarray(select(p), bool)))
+
+    def template(self) -> State:
+        return self._state(self._read(lambda lo, r, p: np.arange(lo, lo + r.shape[0]) < 1),
+                           draw=False)
 
 
 def restore(sim, ck: Checkpoint) -> None:

@@ -75,11 +75,20 @@ def velocities_of_rows(rng, codes, per_type, temperature, tags, chunk: int = CHU
     whole draw advances it. NumPy's momentum sum (row after row) is carried across chunks,
     its pairwise mass sum rebuilt by :func:`numpy_pairwise_total`.
     """
-    n, t = codes.shape[0], float(temperature)
+    return velocities_of_masses(rng, codes.shape[0], lambda a, b: per_type[codes[a:b]],
+                                temperature, tags, chunk,
+                                constant=bool(np.all(per_type == per_type[0])))
+
+
+def velocities_of_masses(rng, n, masses_of, temperature, tags, chunk: int = CHUNK,
+                         constant: bool = False):
+    """:func:`velocities_of_rows` with the masses of rows ``a:b`` given by
+    ``masses_of(a, b)`` (``constant``: all equal)."""
+    t = float(temperature)
     vel, momentum = [], None
     for lo in range(0, n, chunk):
         hi = min(n, lo + chunk)
-        m = per_type[codes[lo:hi]]
+        m = masses_of(lo, hi)
         vc = rng.standard_normal((hi - lo, 3)) * np.sqrt(t / m)[:, None]
         mv = m[:, None] * vc
         # NumPy's sum over axis 0 of (n, 3): row after row, carried across chunks
@@ -89,9 +98,7 @@ def velocities_of_rows(rng, codes, per_type, temperature, tags, chunk: int = CHU
         vel.append(vc[tags[a:b] - lo])
     vel = np.concatenate(vel) if vel else np.zeros((0, 3))
     if n > 1:  # maxwell_boltzmann(remove_drift=True)
-        total = numpy_pairwise_total(n, lambda a, b: per_type[codes[a:b]],
-                                     constant=bool(np.all(per_type == per_type[0])))
-        vel -= momentum / total
+        vel -= momentum / numpy_pairwise_total(n, masses_of, constant=constant)
     return vel
 
 
