@@ -894,5 +894,6 @@ def read_checkpoint_state(path, type_names, units):
 
 def read_checkpoint_topology(path) -> dict | None:
     """The bonds and angles (as tags, with their type names) saved in a checkpoint, or None
-    when it holds no bonded molecules (keys as :attr:`Checkpoint.topology`)."""
-    return read_checkpoint(path).topology or None
+    when it holds no bonded molecules (keys as :attr:`Checkpoint.topology`). The particles'
+    rows are verified in chunks, not kept."""
+    return read_checkpoint(path, particles=False).topology or None
