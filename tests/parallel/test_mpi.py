@@ -396,7 +396,7 @@ def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings
     two and the runner's set-up alone, not at the 9 thermo rows and 8 checks; the thermo rows
     are those of one process. DPDE, a piston
     shock (walls), SDPD between frozen walls with a body force, reactive DPDE. The fill's
-    equilibration runs distributed too (one more domain, one more gather)."""
+    equilibration runs distributed too (one more domain, no gather)."""
     keys = [*settings, "run.steps=40", "run.check_every=5", "output.thermo.every=5",
             "output.trajectory.every=0", "output.checkpoint.every=0"]
     example = str(HERE.parents[1] / "examples" / example)  # an absolute path stays as it is
@@ -415,6 +415,7 @@ def test_thermo_and_health_checks_gather_no_particle(tmp_path, example, settings
     # the fill's Langevin relaxation (all but SDPD) is split over the ranks as the run is
     equilibrated = "sdpd" not in example
     assert attaches == 1 + equilibrated
-    # the runner's set-up view, the checkpoints at the start and the end (and the relaxed
-    # fill): not the 9 thermo rows nor the 8 health checks
-    assert gathers == 3 + equilibrated, gathers
+    # the runner's set-up view, the checkpoints at the start and the end: not the 9 thermo
+    # rows nor the 8 health checks, nor the relaxed fill (handed from the relaxation's
+    # ranks to the run's by one all-to-all, dissipy.parallel.relaxed_rows)
+    assert gathers == 3, gathers

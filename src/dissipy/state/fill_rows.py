@@ -20,8 +20,9 @@ mass by NumPy's pairwise tree (blocks of 8 accumulators up to 128 values, halves
 its leaves summed by NumPy itself. The shuffle needs the type of every particle at once: one
 byte a particle (``uint8`` codes, up to 255 types; the shuffle's draws do not depend on the
 item size), freed once the velocities are drawn. So a rank holds its rows, one chunk and
-these codes; it spends the time of drawing the whole system (a fill costs a few seconds per
-10^7 particles), the price of a result that does not depend on the number of processes.
+these codes; it spends the time of drawing the whole system (about 10 s per 10^7 particles
+on a loaded 2-core machine), the price of a result that does not depend on the number of
+processes.
 """
 
 import numpy as np
