@@ -14,7 +14,6 @@ path and end together. Signals: a SIGINT or SIGTERM on any rank is seen by all a
 step (one reduction per step), and the run checkpoints and stops as one process does.
 """
 
-import pickle
 import signal
 import time
 from pathlib import Path
@@ -27,36 +26,9 @@ from .io import outdir as od
 from .io.checkpoint import CheckpointRows, read_checkpoint
 from .io.lock import RunLock, held_by
 from .parallel import Domain
+from .parallel.comm import on_root
 from .runner import (NullProgress, Runner, RunResult, _resume_locked, _Stop, _with_notes,
                      default_directory)
-
-
-def on_root(comm, fn):
-    """Run ``fn()`` on rank 0; return its value on every rank, or raise its exception on
-    every rank (a copy where it can be pickled, else a RuntimeError with its text)."""
-    value, error = None, None
-    if comm.rank == 0:
-        try:
-            value = fn()
-        except BaseException as exc:  # noqa: BLE001 - handed to every rank
-            error = exc
-    if comm.size == 1:
-        if error is not None:
-            raise error
-        return value
-    payload = None
-    if error is not None:
-        try:
-            payload = pickle.dumps(error)
-            pickle.loads(payload)
-        except Exception:  # noqa: BLE001 - an exception that does not travel
-            payload = pickle.dumps(RuntimeError(str(error)))
-    payload, value = comm.bcast((payload, value if error is None else None))
-    if payload is not None:
-        if error is not None:
-            raise error
-        raise pickle.loads(payload)
-    return value
 
 
 class _Progress:

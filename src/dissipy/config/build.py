@@ -32,6 +32,7 @@ import numpy as np
 from ..dynamics import INTEGRATORS, LangevinBAOAB
 from ..errors import InputError, SimulationError
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style
+from ..parallel.comm import on_root
 from ..simulation import Simulation
 from ..state.box import Box
 from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
@@ -244,7 +245,7 @@ def _file_rows(cfg, units, laws, internal, comm):
     def verified():
         return read_checkpoint(fill.path, particles=False)
 
-    ck = _on_root(comm, verified)
+    ck = on_root(comm, verified)
     if ck.units != units.name:
         raise InputError(f"{fill.path}: written in units = {ck.units!r}, but the input has "
                          f"units = {units.name!r}")
@@ -278,20 +279,6 @@ def _file_rows(cfg, units, laws, internal, comm):
                              velocities=velocities, finish=finish)
     src.box = build_box(cfg, units) if s.box is not None else ck.box
     return src
-
-
-def _on_root(comm, fn):
-    """``fn()`` on rank 0 of ``comm``, its value (or its error) on every rank."""
-    value, error = None, None
-    if comm.rank == 0:
-        try:
-            value = fn()
-        except Exception as exc:  # noqa: BLE001 - handed to every rank
-            error = exc
-    value, error = comm.bcast((value, error)) if comm.size > 1 else (value, error)
-    if error is not None:
-        raise error
-    return value
 
 
 def _equilibration_parts(cfg, units, box, seed, temperature):

@@ -13,6 +13,7 @@ unless said otherwise.
 """
 
 import os
+import pickle
 
 import numpy as np
 
@@ -214,3 +215,31 @@ def world() -> Comm:
                 comm = MPI.COMM_WORLD
                 _WORLD = MPIComm(comm) if comm.Get_size() > 1 else SerialComm()
     return _WORLD
+
+
+def on_root(comm, fn):
+    """Run ``fn()`` on rank 0; return its value on every rank, or raise its exception on
+    every rank (a copy where it can be pickled, else a RuntimeError with its text)."""
+    value, error = None, None
+    if comm.rank == 0:
+        try:
+            value = fn()
+        except BaseException as exc:  # noqa: BLE001 - handed to every rank
+            error = exc
+    if comm.size == 1:
+        if error is not None:
+            raise error
+        return value
+    payload = None
+    if error is not None:
+        try:
+            payload = pickle.dumps(error)
+            pickle.loads(payload)
+        except Exception:  # noqa: BLE001 - an exception that does not travel
+            payload = pickle.dumps(RuntimeError(str(error)))
+    payload, value = comm.bcast((payload, value if error is None else None))
+    if payload is not None:
+        if error is not None:
+            raise error
+        raise pickle.loads(payload)
+    return value
