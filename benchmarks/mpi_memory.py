@@ -22,6 +22,10 @@ system), ``slope * P`` what it costs the ranks together, ``fixed`` the interpret
 numba, MPI and the compiled kernels (also seen directly as the resident set after the
 imports, before any particle exists). With memory O(N/P) the slope falls as 1/P; when every
 rank builds the whole system it does not fall at all.
+
+On a source tree whose numba cache is cold for large systems, the first measurement also
+holds the compiler's memory (kernels chosen only at large N are compiled then): run the
+table twice and keep the second.
 """
 
 import argparse
