@@ -73,9 +73,11 @@ class Simulation:
         applied in the order given.
     domain : dissipy.parallel.Domain, optional
         Split the run over MPI ranks (:mod:`dissipy.parallel`): every rank builds the same
-        simulation from the same whole state; from the first neighbour-list build on,
-        ``state`` holds the rank's particles and ghost copies, and the trajectory is the
-        single-process one bit for bit. None: one process.
+        simulation from the same whole state, or, when the domain has a ``source``
+        (:class:`dissipy.state.fill_rows.RowSource`, a checkpoint read by slices), from
+        template rows, each rank then taking only its own rows of the source; from the first
+        neighbour-list build on, ``state`` holds the rank's particles and ghost copies, and
+        the trajectory is the single-process one bit for bit. None: one process.
     x_segments : int
         Cut the x-rows of cells of the pair schedule into this many segments
         (:class:`dissipy.neighbor.verlet.NeighborList`), so that a distributed run can cut
@@ -220,12 +222,24 @@ class Simulation:
         #: :attr:`callbacks`)
         self.operations = Operations(self.callbacks)
         self._noise_step = 0  # forces computed during step n use the noise of time level n + 1
-        for m in self.modifiers:
-            with _raised_by(m):
-                m.attach(self)
         #: the MPI domain decomposition (dissipy.parallel.Domain), or None (one process)
         self.domain = domain
-        if domain is not None:
+        sourced = domain is not None and domain.source is not None
+        if sourced:  # ``state`` is a template: this rank's rows first, then every check
+            domain.check_supported(self)
+            domain.attach(self)
+            domain.collectively(self._take_source_rows)
+
+        def attach_modifiers():
+            for m in self.modifiers:
+                with _raised_by(m):
+                    m.attach(self)
+
+        if sourced:  # a check may fail on some ranks' rows only: all raise
+            domain.collectively(attach_modifiers)
+        else:
+            attach_modifiers()
+        if domain is not None and not sourced:
             domain.check_supported(self)
             domain.attach(self)
         self.update_neighbors(force=True)
@@ -235,6 +249,22 @@ class Simulation:
             from .gpu.engine import DeviceSystem
 
             self.engine = DeviceSystem(self)
+
+    def _take_source_rows(self) -> None:
+        """This rank's rows from ``domain.source`` in place of the template rows, and the
+        integrator's checks and compiled per-particle data made again on them. A modifier
+        that sums over the whole state when attached (``attach_sums_particles``: the
+        Hugoniostat's mass, in NumPy's order) gets it: every rank takes every row."""
+        whole = any(getattr(m, "attach_sums_particles", False) for m in self.modifiers)
+        self.domain.take_source_rows(self, whole=whole)
+        try:
+            self.integrator.attach(self)
+        except InputError as exc:
+            exc.param = getattr(exc, "param", None) or "integrator"
+            raise
+        if hasattr(self.integrator, "gamma_per_particle"):
+            self.integrator.gamma_per_particle(self.state)
+        self.inv_mass = 1.0 / self.state.masses
 
     # ----------------------------------------------------------------- steps used by integrators
     @property

@@ -32,10 +32,12 @@ import numpy as np
 from ..dynamics import INTEGRATORS, LangevinBAOAB
 from ..errors import InputError, SimulationError
 from ..forces import DPDEThermostat, DPDThermostat, declare, pair_style
+from ..parallel.comm import on_root
 from ..simulation import Simulation
 from ..state.box import Box
 from ..state.builders import (lattice_state, maxwell_boltzmann, random_state,
                               set_internal_temperature)
+from ..state.fill_rows import lattice_rows, random_rows
 from ..statelaws import BoseEinsteinLaw, GriddedLaw, IdealLaw, StateLaws, TabulatedLaw
 from .checks import (DEFAULT_SMOOTHING_RATIO, check_flory_huggins, expand_types,
                      molecule_templates, sdpd_frozen_types, sdpd_types)
@@ -48,7 +50,7 @@ from .schema import (SDPD_PARAMETER_KINDS, FENEBondInput, FileFill, HarmonicAngl
                      pair_parameter_kinds)
 from ..analysis.thermo import kinetic_temperature
 from ..units import SYSTEMS, UnitSystem
-from ..io.checkpoint import read_checkpoint_state
+from ..io.checkpoint import CheckpointFillRows, read_checkpoint, read_checkpoint_state
 from ..state.readers import read_gsd_state, read_gsd_topology
 from ..io.checkpoint import read_checkpoint_topology
 from ..molecules.polymers import make_topology, polymer_system, topology_of
@@ -171,6 +173,162 @@ def _fill(cfg, units, progress=None, comm=None):
                                                                        "1/length^3")
         state = random_state(box, n=fill.n, density=density, **common)
     return _relaxed(cfg, fill, state, box, units, seed, t, progress, comm)
+
+
+def _fills_by_rows(cfg, comm) -> bool:
+    """Whether the fill of ``cfg`` can be made rank by rank (:func:`fill_rows`): a random or
+    lattice fill (relaxed over the ranks of ``comm`` when it has ``equilibrate_steps`` and
+    there are several)."""
+    fill = cfg.system.fill
+    if isinstance(fill, FileFill):  # a checkpoint, read by slices (not a GSD frame)
+        return not is_sdpd(cfg) and fill.path.endswith((".h5", ".hdf5"))
+    if is_sdpd(cfg) or isinstance(fill, MoleculesFill):
+        return False
+    return not fill.equilibrate_steps or comm.size > 1
+
+
+def fill_rows(cfg, units: UnitSystem, laws=None, internal: bool = True, progress=None,
+              comm=None):
+    """The :class:`~dissipy.state.fill_rows.RowSource` of ``cfg``'s fill (a random or
+    lattice fill, :func:`_fills_by_rows`): the rows :func:`build_state` makes, bit for bit,
+    made only where a rank asks for them (its flow velocity, reaction progress and internal
+    energies added per row, the canonical ones drawn for the whole system in chunks).
+
+    With ``equilibrate_steps`` the fill is first relaxed over the ranks of ``comm``
+    (collective; each rank relaxes its part, :func:`equilibrate`'s dynamics) and the source
+    is a :class:`~dissipy.parallel.relaxed_rows.RelaxedRows`; None when the box is too small
+    to split the relaxation (the caller then builds the state whole)."""
+    s, fill = cfg.system, cfg.system.fill
+    names = list(s.types)
+    if isinstance(fill, FileFill):
+        return _file_rows(cfg, units, laws, internal, comm)
+    box = build_box(cfg, units)
+    seed, t = _seed_and_temperature(cfg, fill, units)
+    fractions = None if fill.fractions is None else [fill.fractions.get(x, 0.0) for x in names]
+    flow = np.array([units.to_internal(u, "velocity") for u in fill.flow_velocity])
+    reaction = getattr(cfg, "reaction", None)
+    if internal and is_dpde(cfg) and laws is None:
+        problems = []
+        laws = build_laws(cfg, units, problems)
+        if problems:
+            raise ConfigError(problems, cfg.source)
+
+    def finish(state, codes):  # what _relaxed and build_state add, per row
+        state.velocities += flow
+        if reaction is not None and not hasattr(state, "progress"):
+            state.progress = np.full(state.n, float(reaction.initial_progress))
+        if internal and is_dpde(cfg):
+            set_internal_energies(cfg, state, laws, units, codes=codes)
+
+    relax = bool(fill.equilibrate_steps)
+    common = dict(types=names, fractions=fractions, masses=_masses(cfg, units), temperature=t,
+                  seed=seed, finish=None if relax else finish)
+    if isinstance(fill, LatticeFill):
+        src = lattice_rows(box, fill.cells, fill.lattice, **common)
+    else:
+        density = None if fill.density is None else units.to_internal(fill.density,
+                                                                       "1/length^3")
+        src = random_rows(box, n=fill.n, density=density, **common)
+    if not relax:
+        return src
+    t_eq = (t if fill.equilibrate_temperature is None
+            else units.to_internal(fill.equilibrate_temperature, "temperature"))
+    return _relaxed_rows(cfg, src, box, units, seed, t_eq, t, progress, comm, finish)
+
+
+def _file_rows(cfg, units, laws, internal, comm):
+    """The :class:`~dissipy.io.checkpoint.CheckpointFillRows` of a checkpoint file fill:
+    process 0 verifies the file in chunks; None where internal energies would be drawn
+    from their canonical law (drawn type by type over the whole state: built whole)."""
+    s, fill = cfg.system, cfg.system.fill
+
+    def verified():
+        return read_checkpoint(fill.path, particles=False)
+
+    ck = on_root(comm, verified)
+    if ck.units != units.name:
+        raise InputError(f"{fill.path}: written in units = {ck.units!r}, but the input has "
+                         f"units = {units.name!r}")
+    dpde = internal and is_dpde(cfg)
+    draws = dpde and fill.internal_distribution == "canonical" and (
+        fill.internal_temperature is not None or "internal_energy" not in ck.fields)
+    if draws:
+        return None
+    velocities = None
+    if fill.temperature is not None:
+        seed, t = _seed_and_temperature(cfg, fill, units)
+        if seed is None:
+            raise InputError("system.fill.seed (or dynamics.seed) is needed to draw "
+                             "velocities at system.fill.temperature")
+        velocities = (seed, t)
+    reaction = getattr(cfg, "reaction", None)
+    if dpde and laws is None:
+        problems = []
+        laws = build_laws(cfg, units, problems)
+        if problems:
+            raise ConfigError(problems, cfg.source)
+
+    def finish(state, codes):  # what build_state adds, per row
+        if reaction is not None and not hasattr(state, "progress"):
+            state.progress = np.full(state.n, float(reaction.initial_progress))
+        if dpde:
+            set_internal_energies(cfg, state, laws, units)
+
+    src = CheckpointFillRows(ck, list(s.types),
+                             masses=_masses(cfg, units) if s.masses else None,
+                             velocities=velocities, finish=finish)
+    src.box = build_box(cfg, units) if s.box is not None else ck.box
+    return src
+
+
+def _equilibration_parts(cfg, units, box, seed, temperature):
+    """The pair forces, topology and Langevin integrator of :func:`equilibrate` (same
+    dynamics whether the state is whole or made rank by rank)."""
+    problems = []
+    forces = build_forces(cfg, units, problems)
+    # a reactive potential relaxes the positions as pure reactant (lambda = 0)
+    forces += [m.reactant for m in build_reaction(cfg, units, problems)
+               if hasattr(m, "reactant")]
+    topology = build_topology(cfg, units, problems)
+    if problems:
+        raise ConfigError(problems, cfg.source)
+    names = list(cfg.system.types)
+    dt = units.to_internal(cfg.dynamics.timestep, "time")
+    gamma = {t: m / (EQUILIBRATE_RELAXATION_STEPS * dt)
+             for t, m in zip(names, _masses(cfg, units))}
+    return dict(forces=forces, integrator=LangevinBAOAB(dt, kT=temperature, gamma=gamma),
+                topology=topology, seed=derived_seed(seed, SEED_EQUILIBRATE),
+                skin=units.to_internal(cfg.neighbor.skin, "length"),
+                modifiers=_box_walls(box))
+
+
+def _relaxed_rows(cfg, src, box, units, seed, temperature, velocity_temperature, progress,
+                  comm, finish):
+    """:func:`equilibrate` over the ranks of ``comm`` from the rows of ``src`` (made rank by
+    rank), nothing gathered: a :class:`~dissipy.parallel.relaxed_rows.RelaxedRows`, or None
+    when the box is too small to split."""
+    from ..parallel import Domain  # lazy: distributed runs only
+    from ..parallel.relaxed_rows import RelaxedRows  # lazy: distributed runs only
+
+    where = "system.fill.equilibrate_steps"
+    parts = _equilibration_parts(cfg, units, box, seed, temperature)
+    src.keep_codes = True  # the velocity draw after the relaxation needs every tag's type
+    domain = Domain(comm)
+    domain.source = src
+    try:
+        try:
+            sim = Simulation(src.template(), box, domain=domain, **parts)
+        except InputError:  # (the same on every rank) too small to split
+            return None
+        interval = comm.bcast(getattr(progress, "interval", None) if progress else None)
+        if progress is None and interval:
+            progress = _Chunks(interval)
+        _run_stage(sim, cfg.system.fill.equilibrate_steps, progress, "equilibration")
+    except (InputError, SimulationError) as exc:
+        raise ConfigError([Problem(where, f"the equilibration of the initial positions "
+                                   f"failed: {exc}")], cfg.source) from None
+    return RelaxedRows(sim, src, derived_seed(seed, SEED_VELOCITIES), velocity_temperature,
+                       finish)
 
 
 def _relaxed(cfg, fill, state, box, units, seed, t, progress, comm):
@@ -306,26 +464,12 @@ def equilibrate(cfg, state, box, units, seed, temperature, velocity_temperature=
     """
     if velocity_temperature is None:
         velocity_temperature = temperature
-    problems = []
-    forces = build_forces(cfg, units, problems)
-    # a reactive potential relaxes the positions as pure reactant (lambda = 0)
-    forces += [m.reactant for m in build_reaction(cfg, units, problems)
-               if hasattr(m, "reactant")]
-    topology = build_topology(cfg, units, problems)
-    if problems:
-        raise ConfigError(problems, cfg.source)
-    names = list(cfg.system.types)
-    dt = units.to_internal(cfg.dynamics.timestep, "time")
-    gamma = {t: m / (EQUILIBRATE_RELAXATION_STEPS * dt)
-             for t, m in zip(names, _masses(cfg, units))}
+    _equilibration_parts(cfg, units, box, seed, temperature)  # its problems, before any run
     where = "system.fill.equilibrate_steps"
-    def langevin(domain):
-        return Simulation(state, box, forces=forces,
-                          integrator=LangevinBAOAB(dt, kT=temperature, gamma=gamma),
-                          topology=topology,
-                          seed=derived_seed(seed, SEED_EQUILIBRATE),
-                          skin=units.to_internal(cfg.neighbor.skin, "length"),
-                          modifiers=_box_walls(box), domain=domain)
+
+    def langevin(domain):  # (a fresh integrator for each try)
+        return Simulation(state, box, domain=domain,
+                          **_equilibration_parts(cfg, units, box, seed, temperature))
 
     distributed = comm is not None and comm.size > 1
     try:
@@ -425,14 +569,15 @@ def build_laws(cfg, units: UnitSystem, problems: list):
         return None
 
 
-def set_internal_energies(cfg, state, laws, units: UnitSystem) -> None:
+def set_internal_energies(cfg, state, laws, units: UnitSystem, codes=None) -> None:
     """``state.internal_energy`` from ``system.fill.internal_temperature`` (DPDE).
 
     Default temperature: for a file fill the file's internal energies when it has them, else
     the external start temperature (``system.fill.temperature``, else
     ``dynamics.temperature``). ``internal_distribution = "canonical"`` draws each ``eps_i``
     from its canonical law (seed derived from the fill seed), ``"equal"`` sets every
-    ``T_i`` to the temperature.
+    ``T_i`` to the temperature. ``codes``: ``state`` holds some rows of the fill, whose
+    tag ``j`` has type ``codes[j]`` (:func:`fill_rows`; the draws of the whole fill).
     """
     fill = cfg.system.fill
     where = "system.fill.internal_temperature"
@@ -459,7 +604,7 @@ def set_internal_energies(cfg, state, laws, units: UnitSystem) -> None:
                                        "internal_distribution = \"equal\")")], cfg.source)
         seed = derived_seed(base, SEED_INTERNAL)
     try:
-        set_internal_temperature(state, laws, t, seed=seed)
+        set_internal_temperature(state, laws, t, seed=seed, codes=codes)
     except InputError as exc:
         raise ConfigError([Problem(where, str(exc), t_int)], cfg.source) from None
 
@@ -785,7 +930,9 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     A given ``state`` is used as it is (a resumed run: for DPDE it holds its internal
     energies already). ``progress`` reports the fill's equilibration, if any. ``domain``
     (:class:`dissipy.parallel.Domain`) splits the run over MPI ranks; every rank calls this
-    with the same input and builds the same whole state first.
+    with the same input. A random or lattice fill without relaxation is then made rank by
+    rank (:func:`fill_rows`: each rank makes only the rows of the cells it holds, with the
+    bits of the whole build); other fills are built whole on every rank first.
 
     Raises
     ------
@@ -808,7 +955,22 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     units = UnitSystem(cfg.units)
     problems = []
     laws = build_laws(cfg, units, problems) if is_dpde(cfg) else None
-    if state is None:
+    source = None
+    if state is None and domain is not None and _fills_by_rows(cfg, domain.comm):
+        try:  # each rank makes its own rows only (Domain.take_source_rows); a template here
+            source = fill_rows(cfg, units, laws=laws, internal=laws is not None,
+                               progress=progress, comm=domain.comm)
+            if source is None:  # a relaxation too small to split: built whole, as before
+                state, box = build_state(cfg, units, laws=laws, internal=laws is not None,
+                                         progress=progress, comm=domain.comm)
+            else:
+                state = source.template()
+                box = getattr(source, "box", None) or build_box(cfg, units)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+        except InputError as exc:
+            problems.append(Problem("system", str(exc)))
+    elif state is None:
         try:
             state, box = build_state(cfg, units, laws=laws, internal=laws is not None,
                                      progress=progress,
@@ -824,6 +986,8 @@ def build_simulation(cfg, state=None, box=None, progress=None, domain=None) -> S
     modifiers = build_modifiers(cfg, units, problems)
     if problems:  # (the fill's relaxation may have reported a reaction problem already)
         raise ConfigError(list(dict.fromkeys(problems)), cfg.source)
+    if source is not None:
+        domain.source = source
     seed = cfg.dynamics.seed
     try:
         return Simulation(state, box, forces=forces, integrator=integrator, seed=seed,
