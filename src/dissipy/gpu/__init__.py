@@ -1,0 +1,1 @@
+"""The GPU backend (numba-cuda); see docs/gpu.md."""
