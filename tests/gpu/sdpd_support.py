@@ -48,7 +48,7 @@ def small_fluid(L=5.0, h=1.6, seed=3, jitter=0.25, T=0.05, spread=0.1, kernel="l
                 eta=2.0, zeta=0.4):
     """A disordered SDPD fluid of 125 particles of mass 1 in a periodic cube ``L``
     (3 x 3 x 3 cells of edge >= h): lattice plus uniform jitter, random velocities, internal
-    energies spread by +-``spread`` around ``eps(T, rho_i)``. Returns ``(state, box,
+    temperatures spread by +-``spread`` around ``T``. Returns ``(state, box,
     model)``."""
     box = dp.Box([L, L, L])
     model = tait_model(h, eta=eta, zeta=zeta, kernel=kernel)
@@ -60,7 +60,8 @@ def small_fluid(L=5.0, h=1.6, seed=3, jitter=0.25, T=0.05, spread=0.1, kernel="l
     # a tag order that is not the row order (the sort is by (cell, tag))
     s.tags[:] = rng.permutation(s.n)
     set_internal_energies(s, box, model, T)
-    s.internal_energy *= rng.uniform(1.0 - spread, 1.0 + spread, s.n)
+    # internal temperatures spread by +-spread: eps = eps_c(rho) + C T, C = m c_v - 3/2
+    s.internal_energy += (100.0 - 1.5) * T * rng.uniform(-spread, spread, s.n)
     return s, box, model
 
 

@@ -1,0 +1,235 @@
+"""The GPU Shardlow-like SDPD sweep under numba-cuda's simulator: the colouring, a hand-built
+case of isolated pairs against the CPU sweep kernel (same noise), a NumPy reference of the
+GPU's pair order, and conservation of energy and momentum to round-off."""
+
+import numpy as np
+import pytest
+
+import dissipy as dp
+from dissipy.dynamics.dpde import new_counters as cpu_counters
+from dissipy.forces.dpde_pair import CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE
+from dissipy.neighbor.cells import stencil_table
+from dissipy.neighbor.verlet import NeighborList
+from dissipy.sdpd.eos_kernels import eos_linear_energy
+from dissipy.sdpd.noise import sdpd_pair_noise
+from dissipy.sdpd.setup import set_internal_energies
+from dissipy.sdpd.smoothing import kernel_f
+from dissipy.sdpd.sweep import SDPD_SSA, sdpd_sweep
+from dissipy.state.builders import state_from_arrays
+
+from sdpd_reference import ssa_pair
+from sdpd_support import DT, SEED, STEP, cpu_eval, cuda, gpu_sdpd, small_fluid, sorted_copy
+from sdpd_support import tait_model
+
+
+# ------------------------------------------------------------------------------ colouring
+def _footprint(c, table):
+    return {int(x) for x in table[c] if x >= 0}
+
+
+@pytest.mark.parametrize("ncell,periodic", [((3, 3, 3), (True,) * 3), ((4, 5, 3), (True,) * 3),
+                                            ((6, 6, 4), (True,) * 3), ((7, 3, 5), (True,) * 3),
+                                            ((4, 4, 5), (False, True, False))])
+def test_colours_touch_disjoint_cells(ncell, periodic):
+    """Every cell once; two cells of one colour never share a cell of their footprints (the
+    cell and its half stencil), so they never share a particle."""
+    cells, start = gpu_sdpd.cell_colours(ncell, periodic)
+    total = int(np.prod(ncell))
+    assert sorted(cells.tolist()) == list(range(total))
+    table, _, _, half = stencil_table(np.array(ncell), np.array(periodic), np.ones(3))
+    assert half
+    for k in range(len(start) - 1):
+        seen = set()
+        for c in cells[start[k]:start[k + 1]]:
+            fp = _footprint(int(c), table)
+            assert not (fp & seen), f"colour {k}: cell {c} overlaps"
+            seen |= fp
+    if ncell == (6, 6, 4):      # counts divisible by the periods: 3 x 3 x 2 colours
+        assert len(start) - 1 == 18
+
+
+def test_too_few_cells_refused():
+    with pytest.raises(dp.InputError, match="at least 3 cells per axis"):
+        gpu_sdpd.cell_colours((2, 4, 4), (True,) * 3)
+
+
+# -------------------------------------------------------------------- running the sweep
+def _gpu_sweep(state, box, model, rho_by_tag, visc=None):
+    """GPU sweep of a sorted copy of ``state``; returns (sorted state after, counters)."""
+    s, ncell, cell_start, sorted_cell = sorted_copy(state, box, model.h)
+    rank = np.argsort(np.argsort(s.tags))
+    rho = rho_by_tag[rank]
+    a = model.compile(s)
+    table, shift, _, _ = stencil_table(ncell, box.periodic_array, box.L)
+    cells, start = gpu_sdpd.cell_colours(ncell, box.periodic_array)
+    d = cuda.to_device
+    vel, eps = d(s.velocities), d(s.internal_energy)
+    counters = gpu_sdpd.new_counters()
+    eos = tuple(d(a[k]) for k in ("kind", "row", "table"))
+    gpu_sdpd.sweep(d(cells), start, d(s.positions), d(cell_start), d(table), d(shift), vel,
+                   d(s.masses), d(1.0 / s.masses), d(a["frozen_type"]), d(s.typeid), d(s.tags),
+                   model.kernel, model.h, d(rho), eps, eos, cuda.device_array(s.n),
+                   cuda.device_array(s.n), d(a["visc"] if visc is None else visc), DT, SEED,
+                   STEP, counters)
+    s.velocities[:] = vel.copy_to_host()
+    s.internal_energy[:] = eps.copy_to_host()
+    return s, gpu_sdpd.host_counters(counters), (cells, start, cell_start, table, shift, rho)
+
+
+def _cpu_sweep(state, box, model, rho_by_tag):
+    s = state.copy()
+    nl = NeighborList(model.h, 0.0)
+    nl.build(s, box)
+    rho = rho_by_tag[np.argsort(np.argsort(s.tags))]
+    a = model.compile(s)
+    c = cpu_counters()
+    nt = len(s.type_names)
+    sdpd_sweep(s.positions, s.velocities, s.masses, 1.0 / s.masses, np.zeros(s.n, bool),
+               s.typeid, s.tags, box.L, box.periodic_array, nl.nbr, nl.count,
+               np.full((nt, nt), model.h ** 2), model.kernel, model.h, rho, s.internal_energy,
+               a["kind"], a["row"], a["table"], a["visc"], DT, SEED, STEP, True, SDPD_SSA, c,
+               nl.schedule)
+    return s, c
+
+
+def _by_tag(s, values):
+    return np.asarray(values)[np.argsort(s.tags)]
+
+
+def test_isolated_pairs_match_cpu_sweep():
+    """Hand-built: five pairs farther than h from each other (one across the periodic
+    boundary, one inside a cell, one across cells), so the pair order does not matter: the
+    GPU and CPU sweeps give the same velocities and energies to round-off, with the same
+    noise (the GPU draws each pair's numbers on its own, the CPU by blocks of a row)."""
+    h, L = 1.6, 8.0                           # 5 x 5 x 5 cells
+    centres = np.array([[1.0, 1.0, 1.0], [4.5, 1.2, 1.3], [1.2, 4.6, 4.1], [4.4, 4.4, 6.5],
+                        [7.7, 6.0, 3.0]])
+    seps = np.array([[0.6, 0.3, -0.2], [-0.4, 0.8, 0.5], [0.9, -0.1, 0.3], [0.2, 0.2, 1.1],
+                     [0.7, 0.0, 0.0]])
+    pos = np.concatenate([centres - seps / 2, centres + seps / 2]) % L
+    n = len(pos)
+    rng = np.random.default_rng(4)
+    box = dp.Box([L, L, L])
+    model = tait_model(h, eta=2.0, zeta=0.4)
+    s = state_from_arrays(pos, velocities=rng.normal(0, 0.3, (n, 3)), masses=np.full(n, 1.0),
+                          internal_energy=np.full(n, 1.0), type_names=["F"])
+    s.tags[:] = rng.permutation(n) * 3 + 1
+    set_internal_energies(s, box, model, 0.05)
+    s.internal_energy += 98.5 * 0.05 * rng.uniform(-0.1, 0.1, n)    # C T (1 +- 0.1)
+    rho = cpu_eval(s, box, model).rho[np.argsort(s.tags)]
+    g, cg, _ = _gpu_sweep(s, box, model, rho)
+    c, cc = _cpu_sweep(s, box, model, rho)
+    assert cg[CNT_MECH_MOVES] == cc[CNT_MECH_MOVES] == 5
+    vg, vc = _by_tag(g, g.velocities), _by_tag(c, c.velocities)
+    assert np.abs(vg - _by_tag(s, s.velocities)).max() > 1e-3     # the sweep did something
+    np.testing.assert_allclose(vg, vc, rtol=0, atol=1e-14 * np.abs(vc).max())
+    np.testing.assert_allclose(_by_tag(g, g.internal_energy), _by_tag(c, c.internal_energy),
+                               rtol=1e-14, atol=0)
+
+
+def _reference_sweep(s, box, model, cells, start, cell_start, table, shift, rho):
+    """The GPU's pair order written out in Python, with the pair move of
+    ``sdpd_reference.ssa_pair`` (the formulas of dissipy.sdpd.pair) and the pair noise of
+    dissipy.sdpd.noise: colours in order, cells of a colour in order, rows ``i`` of the
+    cell, half-stencil columns, rows ``j`` (``j > i`` in the cell itself), ``r_ij < h``."""
+    a = model.compile(s)
+    vel, eps = s.velocities.copy(), s.internal_energy.copy()
+    m = s.masses
+    eta, zeta = a["visc"][0, 0]
+    lin = np.array([eos_linear_energy(a["kind"][0], a["row"][0], a["table"][0], m[i], rho[i])
+                    for i in range(s.n)])
+    moves = 0
+    for k in range(len(start) - 1):
+        for c in cells[start[k]:start[k + 1]]:
+            for i in range(cell_start[c], cell_start[c + 1]):
+                for col in range(table.shape[1]):
+                    nc = table[c, col]
+                    j0 = i + 1 if col == 0 else cell_start[nc]
+                    for j in range(j0, cell_start[nc + 1]):
+                        d = s.positions[i] - (s.positions[j] + shift[c, col])
+                        r = np.sqrt(d @ d)
+                        if not r < model.h:
+                            continue
+                        T_i = (eps[i] - lin[i, 0]) / lin[i, 1]
+                        T_j = (eps[j] - lin[j, 0]) / lin[j, 1]
+                        chi = m[i] * m[j] * kernel_f(model.kernel, r, model.h) / (rho[i] * rho[j])
+                        xi, x1, x2, x3 = sdpd_pair_noise(SEED, STEP, s.tags[i], s.tags[j], True)
+                        dp_i, de = ssa_pair(vel[i], vel[j], m[i], m[j], d / r, eta, zeta, T_i,
+                                            T_j, lin[i, 1], lin[j, 1], chi, DT, xi,
+                                            np.array([x1, x2, x3]))
+                        vel[i] += dp_i / m[i]
+                        vel[j] -= dp_i / m[j]
+                        eps[i] += de
+                        eps[j] += de
+                        moves += 1
+    return vel, eps, moves
+
+
+def test_sweep_follows_the_reference_order():
+    """A dense fluid (125 particles, ~9 partners each, 4 x 4 x 4 cells: 32 colours of 2
+    cells): the GPU sweep and the Python reference of the same order agree to round-off
+    (they differ only in the operation order inside a pair move; 1e-12 of the scale bounds
+    what ~600 chained moves add up). The CPU's x-row order gives another realisation."""
+    state, box, model = small_fluid(h=1.25)
+    rho = cpu_eval(state, box, model).rho[np.argsort(state.tags)]
+    g, cg, (cells, start, cell_start, table, shift, rho_s) = _gpu_sweep(state, box, model, rho)
+    assert len(start) - 1 == 32
+    s, _, _, _ = sorted_copy(state, box, model.h)
+    vel, eps, moves = _reference_sweep(s, box, model, cells, start, cell_start, table, shift,
+                                       rho_s)
+    assert cg[CNT_MECH_MOVES] == moves > 300
+    assert cg[CNT_MECH_NEGATIVE] == cg[CNT_INVALID] == 0
+    np.testing.assert_allclose(g.velocities, vel, rtol=0, atol=1e-12 * np.abs(vel).max())
+    np.testing.assert_allclose(g.internal_energy, eps, rtol=1e-12, atol=0)
+    c, cc = _cpu_sweep(state, box, model, rho)
+    assert cc[CNT_MECH_MOVES] == moves
+    assert np.abs(_by_tag(c, c.velocities) - _by_tag(g, g.velocities)).max() > 1e-6
+
+
+def test_dense_sweep_matches_cpu_on_27_cells():
+    """On 3 x 3 x 3 cells every colour is one cell, in cell order: the GPU's pair order is
+    then the CPU's (rows in (cell, tag) order, partners in stencil order), so the dense
+    sweep (125 particles, ~17 partners each, ~1000 chained moves) equals the CPU sweep
+    kernel to round-off, with the same noise."""
+    state, box, model = small_fluid()
+    rho = cpu_eval(state, box, model).rho[np.argsort(state.tags)]
+    g, cg, (cells, start, *_) = _gpu_sweep(state, box, model, rho)
+    assert cells.tolist() == list(range(27)) and len(start) == 28
+    c, cc = _cpu_sweep(state, box, model, rho)
+    assert cg[CNT_MECH_MOVES] == cc[CNT_MECH_MOVES] > 500
+    vg, vc = _by_tag(g, g.velocities), _by_tag(c, c.velocities)
+    np.testing.assert_allclose(vg, vc, rtol=0, atol=1e-12 * np.abs(vc).max())
+    np.testing.assert_allclose(_by_tag(g, g.internal_energy), _by_tag(c, c.internal_energy),
+                               rtol=1e-12, atol=0)
+
+
+def test_sweep_conserves_energy_and_momentum():
+    """Each pair move conserves p_i + p_j and eps_i + eps_j + kinetic energy: the sweep
+    conserves both totals to round-off (1e-13 of the scale)."""
+    state, box, model = small_fluid()
+    rho = cpu_eval(state, box, model).rho[np.argsort(state.tags)]
+    g, cg, _ = _gpu_sweep(state, box, model, rho)
+
+    def totals(s):
+        p = (s.masses[:, None] * s.velocities).sum(axis=0)
+        e = s.internal_energy.sum() + 0.5 * (s.masses[:, None] * s.velocities ** 2).sum()
+        return p, e
+
+    p0, e0 = totals(state)
+    p1, e1 = totals(g)
+    p_scale = (state.masses[:, None] * np.abs(state.velocities)).sum()
+    assert np.abs(g.velocities - state.velocities[np.argsort(state.tags)][
+        np.argsort(np.argsort(g.tags))]).max() > 1e-3
+    assert np.abs(p1 - p0).max() < 1e-13 * p_scale
+    assert abs(e1 - e0) < 1e-13 * e0
+
+
+def test_zero_viscosity_moves_nothing():
+    state, box, model = small_fluid()
+    rho = cpu_eval(state, box, model).rho[np.argsort(state.tags)]
+    visc = np.zeros((1, 1, 2))
+    g, cg, _ = _gpu_sweep(state, box, model, rho, visc=visc)
+    s, _, _, _ = sorted_copy(state, box, model.h)
+    assert cg[CNT_MECH_MOVES] == 0
+    np.testing.assert_array_equal(g.velocities, s.velocities)
+    np.testing.assert_array_equal(g.internal_energy, s.internal_energy)
