@@ -106,7 +106,8 @@ class HostBuiltDevice:
     host (wrap, CPU ``sort_by_cell``, stencils) and uploaded: a test stand-in for
     ``dissipy.gpu.engine.DeviceSystem``."""
 
-    def __init__(self, state, box, r_list, seed=SEED):
+    def __init__(self, state, box, r_list, seed=SEED,
+                 fields=("internal_energy", "density", "entropy")):
         self.box = box
         self.r_list = float(r_list)
         self.lo = np.asarray(box.lo_array, float)
@@ -114,8 +115,9 @@ class HostBuiltDevice:
         self.periodic = np.asarray(box.periodic_array, bool)
         self.seed = int(seed)
         self.step = 0
-        self.fields = {}
         self._host = state.copy()
+        self.fields = {k: cuda.to_device(np.array(getattr(state, k), dtype=np.float64))
+                       for k in fields if hasattr(state, k)}
         self._upload(self._host)
 
     def add_field(self, name, host_array):

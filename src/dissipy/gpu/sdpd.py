@@ -71,8 +71,12 @@ else:
         return a
 
 
-def _blocks(n):
-    return max(1, (int(n) + THREADS - 1) // THREADS)
+def _grid(n):
+    """``(blocks, threads)`` covering ``n`` rows: blocks of :data:`THREADS`, or one block of
+    ``n`` threads when fewer (a colour of a few cells launches no idle threads)."""
+    n = max(1, int(n))
+    t = min(THREADS, n)
+    return (n + t - 1) // t, t
 
 
 # ----------------------------------------------------------------------- row evaluators
@@ -539,9 +543,8 @@ def new_flag():
 def density(pos, masses, cell_start, sorted_cell, full_stencil, full_shift, kernel, h, rho):
     """Kernel densities into the device array ``rho`` (N,) [mass/length^3]."""
     n = rho.shape[0]
-    _kernel(density_kernel)[_blocks(n), THREADS](pos, masses, cell_start, sorted_cell,
-                                                 full_stencil, full_shift, int(kernel),
-                                                 float(h), rho)
+    _kernel(density_kernel)[_grid(n)](pos, masses, cell_start, sorted_cell, full_stencil,
+                                      full_shift, int(kernel), float(h), rho)
 
 
 def forces(pos, masses, rho, P, cell_start, sorted_cell, full_stencil, full_shift, kernel, h,
@@ -549,31 +552,31 @@ def forces(pos, masses, rho, P, cell_start, sorted_cell, full_stencil, full_shif
     """SPH forces into ``forces_out`` (N, 3) (overwritten) and the per-row virial halves into
     ``vpart`` (N, 6); ``vpart`` summed over rows is the CPU's pair virial."""
     n = forces_out.shape[0]
-    _kernel(forces_kernel)[_blocks(n), THREADS](pos, masses, rho, P, cell_start, sorted_cell,
-                                                full_stencil, full_shift, int(kernel),
-                                                float(h), forces_out, vpart)
+    _kernel(forces_kernel)[_grid(n)](pos, masses, rho, P, cell_start, sorted_cell,
+                                     full_stencil, full_shift, int(kernel), float(h),
+                                     forces_out, vpart)
 
 
 def particle_state(eps, rho, masses, typeid, eos, T, P, C, bad, flag, slot=0):
     """``T, P, C`` of every row (``eos = (kind, row, table)`` device arrays); bad rows get
     ``bad[i] = 1`` and are counted in ``flag[slot]``."""
     n = eps.shape[0]
-    _kernel(state_kernel)[_blocks(n), THREADS](eps, rho, masses, typeid, *eos, T, P, C, bad,
-                                               flag, int(slot))
+    _kernel(state_kernel)[_grid(n)](eps, rho, masses, typeid, *eos, T, P, C, bad, flag,
+                                    int(slot))
 
 
 def particle_entropy(eps, rho, masses, typeid, eos, S):
     """``S_i = S(eps_i, rho_i)`` into ``S``."""
     n = eps.shape[0]
-    _kernel(entropy_kernel)[_blocks(n), THREADS](eps, rho, masses, typeid, *eos, S)
+    _kernel(entropy_kernel)[_grid(n)](eps, rho, masses, typeid, *eos, S)
 
 
 def isentropic_energy(S, rho, masses, typeid, eos, frozen_type, eps, bad, flag, slot=0):
     """``eps_i = eps(S_i, rho_i)`` for the rows not frozen; flags as
     :func:`particle_state`."""
     n = eps.shape[0]
-    _kernel(isentropic_kernel)[_blocks(n), THREADS](S, rho, masses, typeid, *eos,
-                                                    frozen_type, eps, bad, flag, int(slot))
+    _kernel(isentropic_kernel)[_grid(n)](S, rho, masses, typeid, *eos, frozen_type, eps,
+                                         bad, flag, int(slot))
 
 
 def sweep(cells, colour_start, pos, cell_start, stencil, shift, vel, masses, inv_mass,
@@ -583,21 +586,20 @@ def sweep(cells, colour_start, pos, cell_start, stencil, shift, vel, masses, inv
     colour, on device arrays; ``vel`` and ``eps`` updated, counts added to ``counters``
     (``lin_c, lin_C`` scratch (N,), filled here from ``rho``)."""
     n = eps.shape[0]
-    _kernel(linear_kernel)[_blocks(n), THREADS](rho, masses, typeid, *eos, lin_c, lin_C)
+    _kernel(linear_kernel)[_grid(n)](rho, masses, typeid, *eos, lin_c, lin_C)
     k = _kernel(sweep_kernel)
     bounds = np.asarray(colour_start)
     for col in range(bounds.shape[0] - 1):
         first, count = int(bounds[col]), int(bounds[col + 1] - bounds[col])
-        k[_blocks(count), THREADS](cells, first, count, pos, cell_start, stencil, shift, vel,
-                                   masses, inv_mass, frozen_type, typeid, tags, int(kernel),
-                                   float(h), rho, eps, *eos, lin_c, lin_C, visc, float(dt),
-                                   int(seed), int(step), counters)
+        k[_grid(count)](cells, first, count, pos, cell_start, stencil, shift, vel, masses,
+                        inv_mass, frozen_type, typeid, tags, int(kernel), float(h), rho, eps,
+                        *eos, lin_c, lin_C, visc, float(dt), int(seed), int(step), counters)
 
 
 def kick(vel, forces_in, inv_mass, half_dt):
     """``v += half_dt F/m`` on device arrays."""
     n = vel.shape[0]
-    _kernel(kick_kernel)[_blocks(n), THREADS](vel, forces_in, inv_mass, float(half_dt))
+    _kernel(kick_kernel)[_grid(n)](vel, forces_in, inv_mass, float(half_dt))
 
 
 NO_TAG = np.int64(2 ** 62)
@@ -643,7 +645,7 @@ def part_kernel(vpart, part):
 def drift(pos, vel, dt):
     """``pos += dt vel`` on device arrays."""
     n = pos.shape[0]
-    _kernel(drift_kernel)[_blocks(n), THREADS](pos, vel, float(dt))
+    _kernel(drift_kernel)[_grid(n)](pos, vel, float(dt))
 
 
 # ------------------------------------------------------------------- what the GPU runs
@@ -781,7 +783,7 @@ class SDPDStep:
             self._state(dev, ST_STATE_SWEEP)
             self._forces(dev)
         if thermo and hasattr(dev, "part"):
-            _kernel(part_kernel)[_blocks(dev.n), THREADS](self.vpart, dev.part)
+            _kernel(part_kernel)[_grid(dev.n)](self.vpart, dev.part)
             dev.virial_has_thermostat = False
             dev.thermo_ready = True
         self.check(dev)
