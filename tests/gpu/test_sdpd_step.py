@@ -133,3 +133,28 @@ def test_unsupported_options_are_refused(make, key):
 def test_supported_inputs_pass():
     for cls in (SPH, SDPDShardlow):
         assert gpu_sdpd.unsupported(_sim(cls)) == []
+
+
+@pytest.mark.parametrize("integrator_cls", [SPH, SDPDShardlow])
+def test_simulation_on_the_device_matches_cpu(integrator_cls):
+    """``Simulation(..., device="gpu")`` (the engine's DeviceSystem, device cell build, the
+    registry's step): four steps in two stretches equal the CPU run to round-off (3 x 3 x 3
+    cells: the same pair order), and so do the thermo columns (counters, virial)."""
+    state, box, model = small_fluid()
+    cpu = dp.Simulation(state.copy(), box, integrator=integrator_cls(DT, model), seed=SEED,
+                        skin=0.0)
+    gpu = dp.Simulation(state.copy(), box, integrator=integrator_cls(DT, model), seed=SEED,
+                        device="gpu")
+    for sim in (cpu, gpu):
+        sim.run(2)
+        sim.run(2)
+    assert gpu.step == cpu.step == 4
+    a, b = cpu.state, gpu.state
+    for name in ("velocities", "internal_energy", "density", "forces"):
+        x, y = _by_tag(a.tags, getattr(a, name)), _by_tag(b.tags, getattr(b, name))
+        np.testing.assert_allclose(y, x, rtol=0, atol=1e-10 * np.abs(x).max())
+    np.testing.assert_allclose(gpu.virial, cpu.virial, rtol=0,
+                               atol=1e-10 * np.abs(cpu.virial).max())
+    tc, tg = cpu.integrator.thermo_columns(cpu), gpu.integrator.thermo_columns(gpu)
+    for k, v in tc.items():
+        assert tg[k] == pytest.approx(v, rel=1e-10, abs=1e-14), k

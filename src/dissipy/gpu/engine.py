@@ -24,7 +24,7 @@ from ..errors import InputError, SimulationError
 from ..forces.driver import blowup_error
 from ..forces.partners import BAD_POSITION, FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS
 from ..neighbor.cells import cell_grid
-from . import cells, integrators, runtime
+from . import cells, integrators, runtime, sdpd
 from .forces import BAD_COUNT, BAD_STEP, BAD_TAG, BAD_WHAT, NBAD, NPART, compute_forces
 
 from .cells import CORE, THREADS
@@ -56,6 +56,7 @@ def unsupported(sim) -> list:
         out.append(("system.box", f"the box {list(map(float, box.L))} holds "
                                   f"{list(map(int, ncell))} cells of the largest cut-off "
                                   f"{sim.r_cut:g}; the GPU path needs at least 3 per axis"))
+    out += sdpd.unsupported(sim)  # the SDPD options the GPU does not run (empty otherwise)
     return out
 
 

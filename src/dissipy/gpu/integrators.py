@@ -30,6 +30,8 @@ from ..errors import InputError
 ENTRIES = (
     ("velocity_verlet", "dissipy.gpu.steps:make_verlet_step"),
     ("groot_warren", "dissipy.gpu.steps:make_verlet_step"),
+    ("sph", "dissipy.gpu.sdpd:make_step"),
+    ("sdpd_shardlow", "dissipy.gpu.sdpd:make_step"),
 )
 
 

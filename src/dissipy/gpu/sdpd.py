@@ -35,8 +35,10 @@ Data layout: the contract of :mod:`dissipy.gpu` (rows sorted by (cell, tag), ``c
 ``full_stencil``/``full_shift``; cell ``c = cx + ncx (cy + ncy cz)``; >= 3 cells per axis).
 
 Under numba-cuda's simulator (``NUMBA_ENABLE_CUDASIM=1``) a kernel's arrays are Python
-wrappers that compiled CPU functions cannot take; :func:`_raw` unwraps them there and is
-the identity on the device.
+wrappers that compiled CPU functions cannot take; ``_raw``
+(:func:`dissipy.gpu.runtime.array_view`) unwraps them there and is the identity on the
+device. The row evaluators hold the loops, so that a simulated thread makes one compiled
+call (the simulator runs the kernels' own lines as Python).
 """
 
 import math
@@ -44,7 +46,6 @@ import math
 import numba as nb
 import numpy as np
 from numba import cuda
-from numba.cuda.core import config as _cuda_config
 
 from ..errors import InputError, SimulationError
 from ..forces.dpde_pair import CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE
@@ -53,22 +54,14 @@ from ..sdpd.noise import sdpd_pair_noise
 from ..sdpd.pair import fd_coefficients
 from ..sdpd.smoothing import kernel_f, kernel_w
 from ..sdpd.sweep import VISC_ETA, VISC_ZETA, _ssa_move, _temperature, _valid
+from . import runtime
+from .cells import full_stencil_table
 
-SIMULATOR = bool(_cuda_config.ENABLE_CUDASIM)
+SIMULATOR = runtime.simulating()
 THREADS = 128
-
-if SIMULATOR:
-    def _raw(a):
-        """The NumPy array behind a simulator kernel argument (scalars pass through)."""
-        item = getattr(a, "_item", None)
-        if item is not None:
-            return item._ary
-        return getattr(a, "_ary", a)
-else:
-    @nb.njit(inline="always")
-    def _raw(a):
-        """Identity on the device (see the module docstring)."""
-        return a
+#: wraps an array argument of a kernel before it is passed to a CPU njit function
+#: (:func:`dissipy.gpu.runtime.array_view`: the identity on the device)
+_raw = runtime.array_view()
 
 
 def _grid(n):
@@ -501,37 +494,6 @@ def cell_colours(ncell, periodic):
     counts = counts[counts > 0]
     colour_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     return order, colour_start
-
-
-def full_stencil_table(ncell, periodic, lengths):
-    """The 27-column full stencil ``(table (ncells, 27), shift (ncells, 27, 3))``: the
-    neighbour cells ``(dx, dy, dz)`` in ``{-1, 0, 1}^3`` (dx fastest), ``-1`` beyond a
-    non-periodic wall, ``shift`` the image shift to add to the neighbour's positions
-    (what :mod:`dissipy.gpu.cells` builds on the device; a host version for tests)."""
-    ncell = np.asarray(ncell, dtype=np.int64)
-    L = np.asarray(lengths, dtype=np.float64)
-    total = int(np.prod(ncell))
-    table = np.full((total, 27), -1, np.int64)
-    shift = np.zeros((total, 27, 3))
-    offsets = [(dx, dy, dz) for dz in (-1, 0, 1) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
-    for c in range(total):
-        x = c % ncell[0]
-        y = (c // ncell[0]) % ncell[1]
-        z = c // (ncell[0] * ncell[1])
-        for k, off in enumerate(offsets):
-            q = [x + off[0], y + off[1], z + off[2]]
-            ok = True
-            for d in range(3):
-                w = q[d] // ncell[d]
-                if w != 0:
-                    if not periodic[d]:
-                        ok = False
-                        break
-                    shift[c, k, d] = w * L[d]
-                    q[d] -= w * ncell[d]
-            if ok:
-                table[c, k] = q[0] + ncell[0] * (q[1] + ncell[1] * q[2])
-    return table, shift
 
 
 # ----------------------------------------------------------------------- host launchers
