@@ -1,12 +1,13 @@
-"""The GPU Shardlow-like SDPD sweep under numba-cuda's simulator: the colouring, a hand-built
-case of isolated pairs against the CPU sweep kernel (same noise), a NumPy reference of the
-GPU's pair order, and conservation of energy and momentum to round-off."""
+"""The GPU Shardlow-like SDPD sweep under numba-cuda's simulator: a hand-built case of
+isolated pairs and a dense 27-cell case against the CPU sweep kernel (same noise), a Python
+reference of the GPU's pair order (the colour schedule of :mod:`dissipy.gpu.colouring`,
+tested there), and conservation of energy and momentum to round-off."""
 
 import numpy as np
-import pytest
 
 import dissipy as dp
 from dissipy.dynamics.dpde import new_counters as cpu_counters
+from dissipy.gpu.colouring import colour_schedule
 from dissipy.forces.dpde_pair import CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE
 from dissipy.neighbor.cells import stencil_table
 from dissipy.neighbor.verlet import NeighborList
@@ -22,37 +23,6 @@ from sdpd_support import DT, SEED, STEP, cpu_eval, cuda, gpu_sdpd, small_fluid, 
 from sdpd_support import tait_model
 
 
-# ------------------------------------------------------------------------------ colouring
-def _footprint(c, table):
-    return {int(x) for x in table[c] if x >= 0}
-
-
-@pytest.mark.parametrize("ncell,periodic", [((3, 3, 3), (True,) * 3), ((4, 5, 3), (True,) * 3),
-                                            ((6, 6, 4), (True,) * 3), ((7, 3, 5), (True,) * 3),
-                                            ((4, 4, 5), (False, True, False))])
-def test_colours_touch_disjoint_cells(ncell, periodic):
-    """Every cell once; two cells of one colour never share a cell of their footprints (the
-    cell and its half stencil), so they never share a particle."""
-    cells, start = gpu_sdpd.cell_colours(ncell, periodic)
-    total = int(np.prod(ncell))
-    assert sorted(cells.tolist()) == list(range(total))
-    table, _, _, half = stencil_table(np.array(ncell), np.array(periodic), np.ones(3))
-    assert half
-    for k in range(len(start) - 1):
-        seen = set()
-        for c in cells[start[k]:start[k + 1]]:
-            fp = _footprint(int(c), table)
-            assert not (fp & seen), f"colour {k}: cell {c} overlaps"
-            seen |= fp
-    if ncell == (6, 6, 4):      # counts divisible by the periods: 3 x 3 x 2 colours
-        assert len(start) - 1 == 18
-
-
-def test_too_few_cells_refused():
-    with pytest.raises(dp.InputError, match="at least 3 cells per axis"):
-        gpu_sdpd.cell_colours((2, 4, 4), (True,) * 3)
-
-
 # -------------------------------------------------------------------- running the sweep
 def _gpu_sweep(state, box, model, rho_by_tag, visc=None):
     """GPU sweep of a sorted copy of ``state``; returns (sorted state after, counters)."""
@@ -61,7 +31,7 @@ def _gpu_sweep(state, box, model, rho_by_tag, visc=None):
     rho = rho_by_tag[rank]
     a = model.compile(s)
     table, shift, _, _ = stencil_table(ncell, box.periodic_array, box.L)
-    cells, start = gpu_sdpd.cell_colours(ncell, box.periodic_array)
+    cells, start = colour_schedule(ncell, box.periodic_array)
     d = cuda.to_device
     vel, eps = d(s.velocities), d(s.internal_energy)
     counters = gpu_sdpd.new_counters()

@@ -23,7 +23,7 @@ the loops are new:
   the cell in row order, then the half-stencil columns in order (column 0, the cell
   itself, with ``j > i`` only), then ``j`` in row order, within ``r_ij < h``; cells are
   coloured so that the cells of one colour touch disjoint particles, one thread per cell,
-  colours in sequence (:func:`cell_colours`). Each pair sees the velocities and energies
+  colours in sequence (:func:`dissipy.gpu.colouring.colour_schedule`). Each pair sees the velocities and energies
   left by the pairs before it, as on the CPU; the order differs from the CPU's x-row tasks,
   which changes the realisation of the noise, not its law.
 
@@ -56,6 +56,7 @@ from ..sdpd.smoothing import kernel_f, kernel_w
 from ..sdpd.sweep import VISC_ETA, VISC_ZETA, _ssa_move, _temperature, _valid
 from . import runtime
 from .cells import full_stencil_table
+from .colouring import colour_schedule
 
 SIMULATOR = runtime.simulating()
 THREADS = 128
@@ -453,49 +454,6 @@ def ptx_cases():
     ]
 
 
-# -------------------------------------------------------------------------- colouring
-def _axis_colours(n, period, periodic):
-    """Colour of each of the ``n`` cells of one axis so that two cells of one colour are
-    at least ``period`` apart (cyclically on a periodic axis): ``x mod period``, and on a
-    periodic axis whose count ``period`` does not divide, one new colour for each of the
-    last ``n mod period`` cells. Returns ``(colour (n,), number of colours)``."""
-    x = np.arange(n)
-    if not periodic or n % period == 0:
-        return x % period, min(period, n)
-    r = n % period
-    col = x % period
-    col[n - r:] = period + np.arange(r)
-    return col, period + r
-
-
-def cell_colours(ncell, periodic):
-    """Cells in sweep order and the colour boundaries: ``(cells (ncells,), colour_start)``.
-
-    Two cells of one colour have footprints (the cell and its half stencil: ``dx, dy`` in
-    ``{-1, 0, 1}``, ``dz`` in ``{0, 1}``) that share no cell, hence no particle: periods 3
-    along x and y and 2 along z (:func:`_axis_colours`). Colours are numbered
-    ``col_x + n_x (col_y + n_y col_z)``, run in increasing order, and hold their cells in
-    increasing index; empty colours are dropped. (A local colouring, to give way to
-    :mod:`dissipy.gpu.colouring` when it is merged.)
-    """
-    ncell = np.asarray(ncell, dtype=np.int64)
-    if np.any(ncell < 3):
-        raise InputError(f"the GPU cell loops need at least 3 cells per axis; the box has "
-                         f"{ncell.tolist()} cells of edge >= h (enlarge the box)")
-    cx, nx = _axis_colours(int(ncell[0]), 3, bool(periodic[0]))
-    cy, ny = _axis_colours(int(ncell[1]), 3, bool(periodic[1]))
-    cz, _ = _axis_colours(int(ncell[2]), 2, bool(periodic[2]))
-    gx, gy, gz = np.meshgrid(cx, cy, cz, indexing="ij")
-    colour = (gx + nx * (gy + ny * gz))
-    # cell index c = x + ncx (y + ncy z): transpose the (x, y, z) grid to that order
-    colour = colour.transpose(2, 1, 0).reshape(-1)
-    order = np.argsort(colour, kind="stable").astype(np.int64)
-    counts = np.bincount(colour)
-    counts = counts[counts > 0]
-    colour_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    return order, colour_start
-
-
 # ----------------------------------------------------------------------- host launchers
 def new_flag():
     """A device counter of bad rows (1,) int64, zero."""
@@ -704,7 +662,7 @@ class SDPDStep:
         if status[CNT_FIRST_TAG] < 0:
             status[CNT_FIRST_TAG] = NO_TAG
         self.status = to(status)
-        self.cells, self.colour_start = cell_colours(dev.ncell, dev.periodic)
+        self.cells, self.colour_start = colour_schedule(dev.ncell, dev.periodic)
         self.d_cells = to(self.cells)
 
     # ----------------------------------------------------------------------- pieces
@@ -801,7 +759,7 @@ def make_step(dev, sim):
     return SDPDStep(dev, sim.integrator)
 
 
-__all__ = ["GPU_INTEGRATORS", "SDPDStep", "SIMULATOR", "cell_colours", "check_supported",
+__all__ = ["GPU_INTEGRATORS", "SDPDStep", "SIMULATOR", "check_supported",
            "density", "drift", "forces", "full_stencil_table", "host_counters",
            "isentropic_energy", "kick", "make_step", "new_counters", "new_flag",
            "particle_entropy", "particle_state", "ptx_cases", "sweep", "unsupported"]
