@@ -45,13 +45,13 @@ def tait_model(h, eta=2.0, zeta=0.4, kernel="lucy", density="kernel"):
 
 
 def small_fluid(L=5.0, h=1.6, seed=3, jitter=0.25, T=0.05, spread=0.1, kernel="lucy",
-                eta=2.0, zeta=0.4):
+                eta=2.0, zeta=0.4, density="kernel"):
     """A disordered SDPD fluid of 125 particles of mass 1 in a periodic cube ``L``
     (3 x 3 x 3 cells of edge >= h): lattice plus uniform jitter, random velocities, internal
     temperatures spread by +-``spread`` around ``T``. Returns ``(state, box,
     model)``."""
     box = dp.Box([L, L, L])
-    model = tait_model(h, eta=eta, zeta=zeta, kernel=kernel)
+    model = tait_model(h, eta=eta, zeta=zeta, kernel=kernel, density=density)
     s = fluid_state(box, model, 1.0, 1.0, T, seed=seed)
     rng = np.random.default_rng(seed)
     s.positions[:] = (s.positions + rng.uniform(-jitter, jitter, s.positions.shape)) % L

@@ -117,7 +117,6 @@ def _sim(integ_cls=SDPDShardlow, modifiers=(), **model_kw):
 
 
 @pytest.mark.parametrize("make,key", [
-    (lambda: _sim(density="normalized"), "sdpd.density"),
     (lambda: _sim(conductivity=0.5), "sdpd.conduction.kappa"),
     (lambda: _sim(SDPDMetropolis), "dynamics.integrator"),
     (lambda: _sim(modifiers=[BodyForce([0.1, 0.0, 0.0], name="drive")]), "body_forces"),
@@ -133,14 +132,18 @@ def test_unsupported_options_are_refused(make, key):
 def test_supported_inputs_pass():
     for cls in (SPH, SDPDShardlow):
         assert gpu_sdpd.unsupported(_sim(cls)) == []
+    assert gpu_sdpd.unsupported(_sim(density="normalized")) == []
 
 
-@pytest.mark.parametrize("integrator_cls", [SPH, SDPDShardlow])
-def test_simulation_on_the_device_matches_cpu(integrator_cls):
+@pytest.mark.parametrize("integrator_cls,density", [(SPH, "kernel"), (SDPDShardlow, "kernel"),
+                                                    (SDPDShardlow, "normalized")])
+def test_simulation_on_the_device_matches_cpu(integrator_cls, density):
     """``Simulation(..., device="gpu")`` (the engine's DeviceSystem, device cell build, the
     registry's step): four steps in two stretches equal the CPU run to round-off (3 x 3 x 3
-    cells: the same pair order), and so do the thermo columns (counters, virial)."""
-    state, box, model = small_fluid()
+    cells: the same pair order), and so do the thermo columns (counters, virial), with the
+    kernel densities and with the normalised ones of the bundled examples (whose sums
+    g = sum m/rho / V and P_w run on the device)."""
+    state, box, model = small_fluid(density=density)
     cpu = dp.Simulation(state.copy(), box, integrator=integrator_cls(DT, model), seed=SEED,
                         skin=0.0)
     gpu = dp.Simulation(state.copy(), box, integrator=integrator_cls(DT, model), seed=SEED,

@@ -49,6 +49,7 @@ from numba import cuda
 
 from ..errors import InputError, SimulationError
 from ..forces.dpde_pair import CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE
+from ..sdpd.density import NORMALIZED
 from ..sdpd.eos_kernels import eos_energy, eos_entropy, eos_linear_energy, eos_state
 from ..sdpd.noise import sdpd_pair_noise
 from ..sdpd.pair import fd_coefficients
@@ -451,6 +452,11 @@ def ptx_cases():
         ("sdpd_kick", kick_kernel, (a2, a2, a1, f8)),
         ("sdpd_drift", drift_kernel, (a2, a2, f8)),
         ("sdpd_part", part_kernel, (a2, a2)),
+        ("sdpd_ratio_partials", ratio_partials_kernel, (a1, a1, a1, T.boolean, a1)),
+        ("sdpd_ratio_total", ratio_total_kernel, (a1, f8, a1, i8)),
+        ("sdpd_normalize", normalize_kernel, (a1, a1)),
+        ("sdpd_force_pressure", force_pressure_kernel, (a1, a1, a1)),
+        ("sdpd_volume_virial", volume_virial_kernel, (a2, a1, f8)),
     ]
 
 
@@ -562,6 +568,67 @@ def part_kernel(vpart, part):
             part[i, 2 + a] = vpart[i, a]
 
 
+#: rows summed by one thread of the first pass of :func:`ratio_sum`
+CHUNK = 256
+
+
+def ratio_partials_kernel(num, fac, den, use_fac, partial):
+    """Thread ``b``: ``partial[b] = sum_{i in chunk b} num_i (fac_i) / den_i`` in row order
+    (chunks of :data:`CHUNK` rows; ``fac`` only when ``use_fac``)."""
+    b = cuda.grid(1)
+    if b < partial.shape[0]:
+        n = num.shape[0]
+        acc = 0.0
+        for i in range(b * CHUNK, min(n, (b + 1) * CHUNK)):
+            x = num[i] / den[i]
+            if use_fac:
+                x = num[i] * fac[i] / den[i]
+            acc += x
+        partial[b] = acc
+
+
+def ratio_total_kernel(partial, scale, out, slot):
+    """One thread: ``out[slot] = scale * sum_b partial[b]`` (the partials in order)."""
+    if cuda.grid(1) == 0:
+        acc = 0.0
+        for b in range(partial.shape[0]):
+            acc += partial[b]
+        out[slot] = scale * acc
+
+
+def normalize_kernel(rho, scal):
+    """``rho_i *= g`` with ``g = scal[0]`` (:func:`dissipy.sdpd.density.normalize`)."""
+    i = cuda.grid(1)
+    if i < rho.shape[0]:
+        rho[i] *= scal[0]
+
+
+def force_pressure_kernel(P, scal, out):
+    """``out_i = g (P_i - P_w)``, ``g = scal[0]``, ``P_w = scal[1]``
+    (:func:`dissipy.sdpd.density.force_pressures`)."""
+    i = cuda.grid(1)
+    if i < P.shape[0]:
+        out[i] = scal[0] * (P[i] - scal[1])
+
+
+def volume_virial_kernel(part, scal, volume):
+    """``P_w V`` on the diagonal of row 0's virial partials (the CPU adds it to task 0's)."""
+    if cuda.grid(1) == 0:
+        for a in range(3):
+            part[0, 2 + a] += scal[1] * volume
+
+
+def ratio_sum(num, fac, den, partial, out, slot, scale):
+    """``out[slot] = scale sum_i num_i (fac_i) / den_i`` on the device, deterministic (row
+    order: chunks of :data:`CHUNK` rows, then the chunks in order); ``fac`` may be None;
+    ``partial``: scratch of ``ceil(N / CHUNK)`` floats."""
+    use_fac = fac is not None
+    nb_ = partial.shape[0]
+    _kernel(ratio_partials_kernel)[_grid(nb_)](num, fac if use_fac else num, den, use_fac,
+                                               partial)
+    _kernel(ratio_total_kernel)[1, 1](partial, float(scale), out, int(slot))
+
+
 def drift(pos, vel, dt):
     """``pos += dt vel`` on device arrays."""
     n = pos.shape[0]
@@ -577,7 +644,6 @@ def unsupported(sim) -> list:
     """``(key, why)`` of every SDPD feature of ``sim`` that the GPU path does not run
     (empty: all supported; nothing is checked for a non-SDPD integrator)."""
     from ..sdpd.body_force import BodyForce  # lazy: the sdpd modifiers are only needed here
-    from ..sdpd.density import NORMALIZED  # lazy: as above
     from ..sdpd.integrators import SPH  # lazy: as above
     integ = sim.integrator
     if not isinstance(integ, SPH):
@@ -587,9 +653,6 @@ def unsupported(sim) -> list:
         out.append(("dynamics.integrator", f"integrator = {integ.name!r} (the GPU runs the "
                                            f"SDPD integrators {list(GPU_INTEGRATORS)})"))
     model = integ.model
-    if model.density == NORMALIZED:
-        out.append(("sdpd.density", "density = 'normalized' (the GPU runs density = "
-                                    "'kernel')"))
     if model.has_conduction():
         out.append(("sdpd.conduction.kappa", "heat conduction (a conductivity kappa > 0; the "
                                              "GPU runs kappa = 0)"))
@@ -664,6 +727,13 @@ class SDPDStep:
         self.status = to(status)
         self.cells, self.colour_start = colour_schedule(dev.ncell, dev.periodic)
         self.d_cells = to(self.cells)
+        # density = "normalized": g and P_w on the device (scal), the force pressures
+        self.normalized = model.density == NORMALIZED
+        self.volume = float(np.prod(np.asarray(dev.L, np.float64)))
+        if self.normalized:
+            self.scal = to(np.array([float(integ.density_scale), 0.0]))
+            self.partial = cuda.device_array(max(1, (n + CHUNK - 1) // CHUNK))
+            self.P_force = cuda.device_array(n)
 
     # ----------------------------------------------------------------------- pieces
     def _state(self, dev, which):
@@ -674,7 +744,13 @@ class SDPDStep:
 
     def _forces(self, dev):
         f = dev.fields
-        forces(dev.pos, dev.masses, f["density"], self.P, dev.cell_start, dev.sorted_cell,
+        P = self.P
+        if self.normalized:  # P'_i = g (P_i - P_w), P_w = sum_i m_i P_i / rho_i / V
+            ratio_sum(dev.masses, self.P, f["density"], self.partial, self.scal, 1,
+                      1.0 / self.volume)
+            _kernel(force_pressure_kernel)[_grid(dev.n)](self.P, self.scal, self.P_force)
+            P = self.P_force
+        forces(dev.pos, dev.masses, f["density"], P, dev.cell_start, dev.sorted_cell,
                dev.full_stencil, dev.full_shift, self.kernel, self.h, dev.forces, self.vpart)
 
     def __call__(self, dev, thermo=False):
@@ -689,6 +765,10 @@ class SDPDStep:
         f = dev.fields                      # (the rebuild may swap the arrays)
         density(dev.pos, dev.masses, dev.cell_start, dev.sorted_cell, dev.full_stencil,
                 dev.full_shift, self.kernel, self.h, f["density"])
+        if self.normalized:  # rho~ = g rho, g = sum_j m_j / rho_j / V
+            ratio_sum(dev.masses, None, f["density"], self.partial, self.scal, 0,
+                      1.0 / self.volume)
+            _kernel(normalize_kernel)[_grid(dev.n)](f["density"], self.scal)
         isentropic_energy(f["entropy"], f["density"], dev.masses, dev.typeid, self.eos,
                           self.frozen_type, f["internal_energy"], self.bad[0], self.status,
                           ST_ISENTROPIC)
@@ -704,13 +784,20 @@ class SDPDStep:
             self._forces(dev)
         if thermo and hasattr(dev, "part"):
             _kernel(part_kernel)[_grid(dev.n)](self.vpart, dev.part)
+            if self.normalized:
+                _kernel(volume_virial_kernel)[1, 1](dev.part, self.scal, self.volume)
+                self.integ.density_scale = float(self.scal.copy_to_host()[0])
             dev.virial_has_thermostat = False
             dev.thermo_ready = True
         self.check(dev)
 
     def virial(self):
-        """The pair virial of the last force evaluation (xx, yy, zz, xy, xz, yz) [energy]."""
-        return self.vpart.copy_to_host().sum(axis=0)
+        """The virial of the last force evaluation (xx, yy, zz, xy, xz, yz) [energy]: the
+        pair virial, plus ``P_w V`` on the diagonal with normalised densities."""
+        w = self.vpart.copy_to_host().sum(axis=0)
+        if self.normalized:
+            w[:3] += self.scal.copy_to_host()[1] * self.volume
+        return w
 
     def check(self, dev):
         """Read the status; raise the CPU's errors (in the CPU's order) at step
