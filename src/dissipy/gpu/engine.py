@@ -56,7 +56,8 @@ def unsupported(sim) -> list:
         out.append(("system.box", f"the box {list(map(float, box.L))} holds "
                                   f"{list(map(int, ncell))} cells of the largest cut-off "
                                   f"{sim.r_cut:g}; the GPU path needs at least 3 per axis"))
-    out += sdpd.unsupported(sim)  # the SDPD options the GPU does not run (empty otherwise)
+    keys = {k for k, _ in out}  # the SDPD options the GPU does not run (empty otherwise)
+    out += [x for x in sdpd.unsupported(sim) if x[0] not in keys]
     return out
 
 

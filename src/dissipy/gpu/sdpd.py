@@ -1,5 +1,6 @@
 """SDPD on the GPU: kernel densities, equation-of-state passes, SPH forces, the coloured
-Shardlow-like fluctuation/dissipation sweep, and the SDPD Shardlow step (numba-cuda).
+Shardlow-like fluctuation/dissipation sweep, and the SPH and SDPD Shardlow steps
+(numba-cuda).
 
 The physics is that of :mod:`dissipy.sdpd` (energy formulation; Español & Revenga, Phys.
 Rev. E 67, 026705 (2003); Faure, Maillet, Roussel & Stoltz, Phys. Rev. E 94, 043305
@@ -17,18 +18,28 @@ the loops are new:
   atomics, deterministic); the virial as per-particle halves ``W_i = 1/2 sum_j r_ij (x)
   F_ij`` (xx, yy, zz, xy, xz, yz) [energy], reduced on the host at output steps;
 * per-particle passes ``S_i = S(eps_i, rho_i)``, ``eps_i = eps(S_i, rho_i)`` and
-  ``(T_i, P_i, C_i)``, with invalid states flagged per particle plus a count (one device
-  word read by the host, which then builds the CPU path's error);
+  ``(T_i, P_i, C_i)``, with invalid states flagged per particle plus a count (read by the
+  host after each step, which then raises the CPU path's error);
+* with ``density = "normalized"`` (:mod:`dissipy.sdpd.density`) the sums
+  ``g = sum_j (m_j/rho_j) / V`` and ``P_w = sum_i m_i P_i / (rho_i V)`` on the device, in
+  row order (chunks of :data:`CHUNK` rows, then the chunks in order: deterministic), the
+  densities scaled by ``g``, the force pressures ``g (P_i - P_w)`` and ``P_w V`` added to
+  the virial's diagonal;
 * the Shardlow-like sweep: tasks are single cells, visiting the pairs ``(i, j)``, ``i`` in
   the cell in row order, then the half-stencil columns in order (column 0, the cell
   itself, with ``j > i`` only), then ``j`` in row order, within ``r_ij < h``; cells are
   coloured so that the cells of one colour touch disjoint particles, one thread per cell,
-  colours in sequence (:func:`dissipy.gpu.colouring.colour_schedule`). Each pair sees the velocities and energies
-  left by the pairs before it, as on the CPU; the order differs from the CPU's x-row tasks,
-  which changes the realisation of the noise, not its law.
+  colours in sequence (:func:`dissipy.gpu.colouring.colour_schedule`). Each pair sees the
+  velocities and energies left by the pairs before it, as on the CPU; the order differs
+  from the CPU's x-row tasks (except on 3 x 3 x 3 cells, where the two coincide), which
+  changes the realisation of the noise, not its law.
 
 The pair noise is keyed on ``(seed, STREAM_SDPD_*, step, min tag, max tag)`` as on the
-CPU, so a pair receives the same numbers on both.
+CPU (``step``: the step number at the start of the step, the CPU scheme's level), so a
+pair receives the same numbers on both. :class:`SDPDStep` composes the passes in the CPU's
+order; :func:`make_step` is its builder for :mod:`dissipy.gpu.integrators`;
+:func:`unsupported` lists the SDPD options the GPU does not run (conduction, walls of
+frozen particles, body forces, the Metropolized and SER schemes).
 
 Data layout: the contract of :mod:`dissipy.gpu` (rows sorted by (cell, tag), ``cell_start``
 (ncells + 1), ``sorted_cell`` (N), the half stencil ``stencil``/``shift`` and the full one
