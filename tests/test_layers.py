@@ -10,7 +10,7 @@ Layers, lowest first; a module may import its own layer and the layers below it 
    (used by all)
 1. **engine**: state, neighbor, random, forces, dynamics, statelaws, analysis, sdpd, molecules,
    reaction, shock (physics), parametrize (force matching and relaxation fits), simulation,
-   operations (writers and callbacks attached to a simulation)
+   operations (writers and callbacks attached to a simulation), parallel, gpu (the GPU path)
 2. **io**: file formats: writers, checkpoints, output folders, run log
 3. **config**: input files and the builders of simulations from them
 4. **runner**: one run with its outputs, checkpoints and signals
@@ -32,7 +32,7 @@ LAYERS = {
              "input_types"),
     "engine": ("state", "neighbor", "random", "forces", "dynamics", "statelaws", "analysis",
                "sdpd", "molecules", "reaction", "shock", "parametrize", "simulation",
-               "operations", "parallel"),
+               "operations", "parallel", "gpu"),
     "io": ("io",),
     "config": ("config",),
     "runner": ("runner", "runner_mpi"),
