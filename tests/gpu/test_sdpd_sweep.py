@@ -4,18 +4,20 @@ reference of the GPU's pair order (the colour schedule of :mod:`dissipy.gpu.colo
 tested there), and conservation of energy and momentum to round-off."""
 
 import numpy as np
+import pytest
 
 import dissipy as dp
 from dissipy.dynamics.dpde import new_counters as cpu_counters
 from dissipy.gpu.colouring import colour_schedule
-from dissipy.forces.dpde_pair import CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE
+from dissipy.forces.dpde_pair import (CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
+                                      CNT_MECH_REJECTED)
 from dissipy.neighbor.cells import stencil_table
 from dissipy.neighbor.verlet import NeighborList
 from dissipy.sdpd.eos_kernels import eos_linear_energy
 from dissipy.sdpd.noise import sdpd_pair_noise
 from dissipy.sdpd.setup import set_internal_energies
 from dissipy.sdpd.smoothing import kernel_f
-from dissipy.sdpd.sweep import SDPD_SSA, sdpd_sweep
+from dissipy.sdpd.sweep import SDPD_METROPOLIS, SDPD_SSA, sdpd_sweep
 from dissipy.state.builders import state_from_arrays
 
 from sdpd_reference import ssa_pair
@@ -24,7 +26,7 @@ from sdpd_support import tait_model
 
 
 # -------------------------------------------------------------------- running the sweep
-def _gpu_sweep(state, box, model, rho_by_tag, visc=None):
+def _gpu_sweep(state, box, model, rho_by_tag, visc=None, metropolis=False):
     """GPU sweep of a sorted copy of ``state``; returns (sorted state after, counters)."""
     s, ncell, cell_start, sorted_cell = sorted_copy(state, box, model.h)
     rank = np.argsort(np.argsort(s.tags))
@@ -40,13 +42,13 @@ def _gpu_sweep(state, box, model, rho_by_tag, visc=None):
                    d(s.masses), d(1.0 / s.masses), d(a["frozen_type"]), d(s.typeid), d(s.tags),
                    model.kernel, model.h, d(rho), eps, eos, cuda.device_array(s.n),
                    cuda.device_array(s.n), d(a["visc"] if visc is None else visc), DT, SEED,
-                   STEP, counters)
+                   STEP, counters, metropolis=metropolis)
     s.velocities[:] = vel.copy_to_host()
     s.internal_energy[:] = eps.copy_to_host()
     return s, gpu_sdpd.host_counters(counters), (cells, start, cell_start, table, shift, rho)
 
 
-def _cpu_sweep(state, box, model, rho_by_tag):
+def _cpu_sweep(state, box, model, rho_by_tag, scheme=SDPD_SSA):
     s = state.copy()
     nl = NeighborList(model.h, 0.0)
     nl.build(s, box)
@@ -57,7 +59,7 @@ def _cpu_sweep(state, box, model, rho_by_tag):
     sdpd_sweep(s.positions, s.velocities, s.masses, 1.0 / s.masses, np.zeros(s.n, bool),
                s.typeid, s.tags, box.L, box.periodic_array, nl.nbr, nl.count,
                np.full((nt, nt), model.h ** 2), model.kernel, model.h, rho, s.internal_energy,
-               a["kind"], a["row"], a["table"], a["visc"], DT, SEED, STEP, True, SDPD_SSA, c,
+               a["kind"], a["row"], a["table"], a["visc"], DT, SEED, STEP, True, scheme, c,
                nl.schedule)
     return s, c
 
@@ -156,17 +158,23 @@ def test_sweep_follows_the_reference_order():
     assert np.abs(_by_tag(c, c.velocities) - _by_tag(g, g.velocities)).max() > 1e-6
 
 
-def test_dense_sweep_matches_cpu_on_27_cells():
+@pytest.mark.parametrize("metropolis", [False, True])
+def test_dense_sweep_matches_cpu_on_27_cells(metropolis):
     """On 3 x 3 x 3 cells every colour is one cell, in cell order: the GPU's pair order is
     then the CPU's (rows in (cell, tag) order, partners in stencil order), so the dense
     sweep (125 particles, ~17 partners each, ~1000 chained moves) equals the CPU sweep
-    kernel to round-off, with the same noise."""
+    kernel to round-off, with the same noise, Shardlow-like or Metropolized (the same
+    acceptance uniforms; some moves are rejected, the same ones)."""
     state, box, model = small_fluid()
     rho = cpu_eval(state, box, model).rho[np.argsort(state.tags)]
-    g, cg, (cells, start, *_) = _gpu_sweep(state, box, model, rho)
+    g, cg, (cells, start, *_) = _gpu_sweep(state, box, model, rho, metropolis=metropolis)
     assert cells.tolist() == list(range(27)) and len(start) == 28
-    c, cc = _cpu_sweep(state, box, model, rho)
+    c, cc = _cpu_sweep(state, box, model, rho,
+                       scheme=SDPD_METROPOLIS if metropolis else SDPD_SSA)
     assert cg[CNT_MECH_MOVES] == cc[CNT_MECH_MOVES] > 500
+    assert cg[CNT_MECH_REJECTED] == cc[CNT_MECH_REJECTED]
+    if metropolis:
+        assert cc[CNT_MECH_REJECTED] > 0
     vg, vc = _by_tag(g, g.velocities), _by_tag(c, c.velocities)
     np.testing.assert_allclose(vg, vc, rtol=0, atol=1e-12 * np.abs(vc).max())
     np.testing.assert_allclose(_by_tag(g, g.internal_energy), _by_tag(c, c.internal_energy),

@@ -37,6 +37,7 @@ ENTRIES = (
     ("dpde_ser", "dissipy.gpu.sweeps:make_dpde_step"),
     ("sph", "dissipy.gpu.sdpd:make_step"),
     ("sdpd_shardlow", "dissipy.gpu.sdpd:make_step"),
+    ("sdpd_metropolis", "dissipy.gpu.sdpd:make_step"),
 )
 
 

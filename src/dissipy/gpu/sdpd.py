@@ -1,6 +1,6 @@
 """SDPD on the GPU: kernel densities, equation-of-state passes, SPH forces, the coloured
-Shardlow-like fluctuation/dissipation sweep, and the SPH and SDPD Shardlow steps
-(numba-cuda).
+Shardlow-like and Metropolized fluctuation/dissipation sweeps, and the SPH and SDPD
+Shardlow/Metropolis steps (numba-cuda).
 
 The physics is that of :mod:`dissipy.sdpd` (energy formulation; Español & Revenga, Phys.
 Rev. E 67, 026705 (2003); Faure, Maillet, Roussel & Stoltz, Phys. Rev. E 94, 043305
@@ -39,7 +39,7 @@ CPU (``step``: the step number at the start of the step, the CPU scheme's level)
 pair receives the same numbers on both. :class:`SDPDStep` composes the passes in the CPU's
 order; :func:`make_step` is its builder for :mod:`dissipy.gpu.integrators`;
 :func:`unsupported` lists the SDPD options the GPU does not run (conduction, walls of
-frozen particles, body forces, the Metropolized and SER schemes).
+frozen particles, body forces, the SER scheme).
 
 Data layout: the contract of :mod:`dissipy.gpu` (rows sorted by (cell, tag), ``cell_start``
 (ncells + 1), ``sorted_cell`` (N), the half stencil ``stencil``/``shift`` and the full one
@@ -59,13 +59,15 @@ import numpy as np
 from numba import cuda
 
 from ..errors import InputError, SimulationError
-from ..forces.dpde_pair import CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE
+from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
+                                CNT_MECH_REJECTED)
 from ..sdpd.density import NORMALIZED
 from ..sdpd.eos_kernels import eos_energy, eos_entropy, eos_linear_energy, eos_state
 from ..sdpd.noise import sdpd_pair_noise
 from ..sdpd.pair import fd_coefficients
 from ..sdpd.smoothing import kernel_f, kernel_w
-from ..sdpd.sweep import VISC_ETA, VISC_ZETA, _ssa_move, _temperature, _valid
+from ..random.philox import STREAM_SDPD_ACCEPT, pair_uniforms
+from ..sdpd.sweep import VISC_ETA, VISC_ZETA, _metropolis_move, _ssa_move, _temperature, _valid
 from . import runtime
 from .cells import full_stencil_table
 from .colouring import colour_schedule
@@ -214,7 +216,10 @@ def linear_row(i, rho, masses, typeid, kind, row, table, lin_c, lin_C):
 
 @nb.njit(cache=True, error_model="numpy")
 def sweep_cell(c, geo, fields, sph, eos, params, key):
-    """The S1 pair moves of cell task ``c`` in the order of the module docstring.
+    """The pair moves of cell task ``c`` in the order of the module docstring: the S1 move
+    (``dissipy.sdpd.sweep._ssa_move``) or, ``metropolis``, the Metropolized one
+    (``dissipy.sdpd.sweep._metropolis_move``, acceptance uniform: word 0 of the pair's
+    ``STREAM_SDPD_ACCEPT`` block, as the CPU sweep).
 
     Parameters
     ----------
@@ -231,25 +236,27 @@ def sweep_cell(c, geo, fields, sph, eos, params, key):
         ``(eps, kind, row, table, lin_c, lin_C)``: internal energies (updated), the
         equations of state, the linear fast path.
     params : tuple
-        ``(visc, dt)``: viscosities (nt, nt, 2) and the time step.
+        ``(visc, dt, metropolis)``: viscosities (nt, nt, 2), the time step, the scheme.
     key : tuple
         ``(seed, step)`` of the pair noise.
 
     Returns
     -------
     tuple
-        ``(moves, negative, invalid, bad_tag)``: pair moves attempted, moves refused
-        because an energy would leave its domain, pairs met in an invalid state or with
-        ``d_ij >= 1``, and the smallest tag involved in either (-1: none).
+        ``(moves, rejected, negative, invalid, bad_tag)``: pair moves attempted, moves
+        rejected by the Metropolis test (invalid proposals included), moves refused or
+        rejected because an energy would leave its domain, pairs met in an invalid state or
+        with ``d_ij >= 1``, and the smallest tag of the S1 refusals and invalid pairs (-1:
+        none).
     """
     pos, cell_start, stencil, shift = geo
     vel, masses, inv_mass, frozen_type, typeid, tags = fields
     kernel, h, rho = sph
     eps, kind, row, table, lin_c, lin_C = eos
-    visc, dt = params
+    visc, dt, metropolis = params
     seed, step = key
     h2 = h * h
-    n_mv = n_neg = n_inv = 0
+    n_mv = n_rej = n_neg = n_inv = 0
     bad_tag = -1
     for i in range(cell_start[c], cell_start[c + 1]):
         ti = typeid[i]
@@ -305,15 +312,33 @@ def sweep_cell(c, geo, fields, sph, eos, params, key):
                 noise = sdpd_pair_noise(seed, step, tags[i], tags[j], s_perp > 0.0)
                 n_mv += 1
                 pair = (i, j, ti, tj, fr_i, fr_j)
-                px, py, pz, de, ok, T1i, C1i, _, _ = _ssa_move(
-                    v_ij, unit, (mu_inv, s_par, s_perp, b_i, b_j, chi, dt),
-                    (eps_i, T_i, C_i, eps_j, T_j, C_j), pair, lin_c, lin_C, kind, row,
-                    table, masses, rho, noise)
-                if not ok:
-                    n_neg += 1
-                    bad_tag = _min_tag(bad_tag, tags[i] if not _valid(T1i, C1i, fr_i)
-                                       else tags[j])
-                    continue
+                if metropolis:
+                    S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i], eps_i, rho[i])
+                    S_j = 0.0
+                    if not fr_j:
+                        S_j = eos_entropy(kind[tj], row[tj], table[tj], masses[j], eps_j,
+                                          rho[j])
+                    uni = pair_uniforms(seed, STREAM_SDPD_ACCEPT, step, tags[i], tags[j])[0]
+                    px, py, pz, delta, ok, neg, _, _, _, _ = _metropolis_move(
+                        v_ij, unit, (mu_inv, chi, dt, eta, zeta), (eps_i, T_i, ic_i, S_i),
+                        (eps_j, T_j, ic_j, S_j), pair, kind, row, table, masses, rho, noise,
+                        uni)
+                    de = -delta
+                    if not ok:
+                        n_rej += 1
+                        if neg:
+                            n_neg += 1
+                        continue
+                else:
+                    px, py, pz, de, ok, T1i, C1i, _, _ = _ssa_move(
+                        v_ij, unit, (mu_inv, s_par, s_perp, b_i, b_j, chi, dt),
+                        (eps_i, T_i, C_i, eps_j, T_j, C_j), pair, lin_c, lin_C, kind, row,
+                        table, masses, rho, noise)
+                    if not ok:
+                        n_neg += 1
+                        bad_tag = _min_tag(bad_tag, tags[i] if not _valid(T1i, C1i, fr_i)
+                                           else tags[j])
+                        continue
                 vel[i, 0] += px * mi
                 vel[i, 1] += py * mi
                 vel[i, 2] += pz * mi
@@ -324,7 +349,7 @@ def sweep_cell(c, geo, fields, sph, eos, params, key):
                     eps[i] = eps_i + de
                 if not fr_j:
                     eps[j] = eps_j + de
-    return n_mv, n_neg, n_inv, bad_tag
+    return n_mv, n_rej, n_neg, n_inv, bad_tag
 
 
 @nb.njit(cache=True, inline="always")
@@ -396,7 +421,7 @@ def linear_kernel(rho, masses, typeid, kind, row, table, lin_c, lin_C):
 
 def sweep_kernel(cells, first, count, pos, cell_start, stencil, shift, vel, masses,
                  inv_mass, frozen_type, typeid, tags, kernel, h, rho, eps, kind, row, table,
-                 lin_c, lin_C, visc, dt, seed, step, counters):
+                 lin_c, lin_C, visc, dt, metropolis, seed, step, counters):
     """One thread per cell ``cells[first + t]``, ``t < count`` (one colour):
     :func:`sweep_cell`; its counts added to ``counters`` (``CNT_*`` layout, with
     ``counters[CNT_FIRST_TAG]`` the smallest bad tag, ``2**62`` for none)."""
@@ -407,10 +432,13 @@ def sweep_kernel(cells, first, count, pos, cell_start, stencil, shift, vel, mass
         fields = (_raw(vel), _raw(masses), _raw(inv_mass), _raw(frozen_type), _raw(typeid),
                   _raw(tags))
         eos = (_raw(eps), _raw(kind), _raw(row), _raw(table), _raw(lin_c), _raw(lin_C))
-        n_mv, n_neg, n_inv, bad_tag = sweep_cell(c, geo, fields, (kernel, h, _raw(rho)), eos,
-                                                 (_raw(visc), dt), (seed, step))
+        n_mv, n_rej, n_neg, n_inv, bad_tag = sweep_cell(
+            c, geo, fields, (kernel, h, _raw(rho)), eos, (_raw(visc), dt, metropolis),
+            (seed, step))
         if n_mv > 0:
             cuda.atomic.add(counters, CNT_MECH_MOVES, n_mv)
+        if n_rej > 0:
+            cuda.atomic.add(counters, CNT_MECH_REJECTED, n_rej)
         if n_neg > 0:
             cuda.atomic.add(counters, CNT_MECH_NEGATIVE, n_neg)
         if n_inv > 0:
@@ -459,7 +487,7 @@ def ptx_cases():
         ("sdpd_linear", linear_kernel, (a1, a1, ti) + eos + (a1, a1)),
         ("sdpd_sweep", sweep_kernel,
          (i1, i8, i8, a2, i1, i2, a3, a2, a1, a1, T.boolean[::1], ti, i1, i8, f8, a1, a1)
-         + eos + (a1, a1, a3, f8, i8, i8, i1)),
+         + eos + (a1, a1, a3, f8, T.boolean, i8, i8, i1)),
         ("sdpd_kick", kick_kernel, (a2, a2, a1, f8)),
         ("sdpd_drift", drift_kernel, (a2, a2, f8)),
         ("sdpd_part", part_kernel, (a2, a2)),
@@ -518,10 +546,11 @@ def isentropic_energy(S, rho, masses, typeid, eos, frozen_type, eps, bad, flag, 
 
 def sweep(cells, colour_start, pos, cell_start, stencil, shift, vel, masses, inv_mass,
           frozen_type, typeid, tags, kernel, h, rho, eps, eos, lin_c, lin_C, visc, dt, seed,
-          step, counters):
-    """One Shardlow-like SDPD sweep of length ``dt`` (module docstring), colour after
-    colour, on device arrays; ``vel`` and ``eps`` updated, counts added to ``counters``
-    (``lin_c, lin_C`` scratch (N,), filled here from ``rho``)."""
+          step, counters, metropolis=False):
+    """One SDPD fluctuation/dissipation sweep of length ``dt`` (module docstring), colour
+    after colour, on device arrays, Shardlow-like or (``metropolis``) Metropolized; ``vel``
+    and ``eps`` updated, counts added to ``counters`` (``lin_c, lin_C`` scratch (N,), filled
+    here from ``rho``)."""
     n = eps.shape[0]
     _kernel(linear_kernel)[_grid(n)](rho, masses, typeid, *eos, lin_c, lin_C)
     k = _kernel(sweep_kernel)
@@ -530,7 +559,8 @@ def sweep(cells, colour_start, pos, cell_start, stencil, shift, vel, masses, inv
         first, count = int(bounds[col]), int(bounds[col + 1] - bounds[col])
         k[_grid(count)](cells, first, count, pos, cell_start, stencil, shift, vel, masses,
                         inv_mass, frozen_type, typeid, tags, int(kernel), float(h), rho, eps,
-                        *eos, lin_c, lin_C, visc, float(dt), int(seed), int(step), counters)
+                        *eos, lin_c, lin_C, visc, float(dt), bool(metropolis), int(seed),
+                        int(step), counters)
 
 
 def kick(vel, forces_in, inv_mass, half_dt):
@@ -648,7 +678,7 @@ def drift(pos, vel, dt):
 
 # ------------------------------------------------------------------- what the GPU runs
 #: the SDPD integrators with a GPU step (input names)
-GPU_INTEGRATORS = ("sph", "sdpd_shardlow")
+GPU_INTEGRATORS = ("sph", "sdpd_shardlow", "sdpd_metropolis")
 
 
 def unsupported(sim) -> list:
@@ -698,12 +728,14 @@ NSTATUS = 11
 
 
 class SDPDStep:
-    """The GPU step of :class:`dissipy.sdpd.SPH` and :class:`dissipy.sdpd.SDPDShardlow`,
-    in the CPU's order (:mod:`dissipy.sdpd.integrators`)::
+    """The GPU step of :class:`dissipy.sdpd.SPH`, :class:`dissipy.sdpd.SDPDShardlow` and
+    :class:`dissipy.sdpd.SDPDMetropolis`, in the CPU's order
+    (:mod:`dissipy.sdpd.integrators`)::
 
         S = S(eps, rho) ; v += dt/2 F/m ; q += dt v ; rebuild (wrap, (cell, tag) sort)
         rho(q) ; eps = eps(S, rho) ; (T, P, C) ; F(q, P) ; v += dt/2 F/m
-        [sdpd_shardlow:] sweep(dt) at noise level dev.step ; (T, P, C) ; F(q, P)
+        [sdpd_shardlow, sdpd_metropolis:] sweep(dt) at noise level dev.step ;
+        (T, P, C) ; F(q, P)
 
     ``dev`` holds the contract's arrays (:class:`dissipy.gpu.engine.DeviceSystem`) with the
     fields ``internal_energy``, ``density`` and ``entropy``; ``integ`` the attached CPU
@@ -716,6 +748,7 @@ class SDPDStep:
         self.integ = integ
         self.dt = float(integ.timestep)
         self.sweeps = integ.scheme is not None
+        self.metropolis = bool(getattr(integ, "metropolized", False))
         model = integ.model
         self.kernel, self.h = int(model.kernel), float(model.h)
         a = integ.arrays
@@ -790,7 +823,8 @@ class SDPDStep:
             sweep(self.d_cells, self.colour_start, dev.pos, dev.cell_start, dev.stencil,
                   dev.shift, dev.vel, dev.masses, dev.inv_mass, self.frozen_type, dev.typeid,
                   dev.tags, self.kernel, self.h, f["density"], f["internal_energy"], self.eos,
-                  self.lin_c, self.lin_C, self.visc, dt, dev.seed, dev.step, self.status)
+                  self.lin_c, self.lin_C, self.visc, dt, dev.seed, dev.step, self.status,
+                  metropolis=self.metropolis)
             self._state(dev, ST_STATE_SWEEP)
             self._forces(dev)
         if thermo and hasattr(dev, "part"):
