@@ -118,7 +118,6 @@ def _sim(integ_cls=SDPDShardlow, modifiers=(), **model_kw):
 
 @pytest.mark.parametrize("make,key", [
     (lambda: _sim(conductivity=0.5), "sdpd.conduction.kappa"),
-    (lambda: _sim(SDPDSER), "dynamics.integrator"),
     (lambda: _sim(modifiers=[BodyForce([0.1, 0.0, 0.0], name="drive")]), "body_forces"),
 ])
 def test_unsupported_options_are_refused(make, key):
@@ -130,14 +129,15 @@ def test_unsupported_options_are_refused(make, key):
 
 
 def test_supported_inputs_pass():
-    for cls in (SPH, SDPDShardlow, SDPDMetropolis):
+    for cls in (SPH, SDPDShardlow, SDPDMetropolis, SDPDSER):
         assert gpu_sdpd.unsupported(_sim(cls)) == []
     assert gpu_sdpd.unsupported(_sim(density="normalized")) == []
 
 
 @pytest.mark.parametrize("integrator_cls,density", [(SPH, "kernel"), (SDPDShardlow, "kernel"),
                                                     (SDPDShardlow, "normalized"),
-                                                    (SDPDMetropolis, "kernel")])
+                                                    (SDPDMetropolis, "kernel"),
+                                                    (SDPDSER, "kernel")])
 def test_simulation_on_the_device_matches_cpu(integrator_cls, density):
     """``Simulation(..., device="gpu")`` (the engine's DeviceSystem, device cell build, the
     registry's step): four steps in two stretches equal the CPU run to round-off (3 x 3 x 3

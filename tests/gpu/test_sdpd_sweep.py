@@ -1,7 +1,7 @@
-"""The GPU Shardlow-like SDPD sweep under numba-cuda's simulator: a hand-built case of
-isolated pairs and a dense 27-cell case against the CPU sweep kernel (same noise), a Python
-reference of the GPU's pair order (the colour schedule of :mod:`dissipy.gpu.colouring`,
-tested there), and conservation of energy and momentum to round-off."""
+"""The GPU SDPD sweeps under numba-cuda's simulator: a hand-built case of isolated pairs and
+a dense 27-cell case against the CPU sweep kernel (same noise), a Python reference of the
+GPU's pair order (the colour schedule of :mod:`dissipy.gpu.colouring`, tested there),
+conservation of energy and momentum to round-off; and the SER step against the CPU's."""
 
 import numpy as np
 import pytest
@@ -17,6 +17,7 @@ from dissipy.sdpd.eos_kernels import eos_linear_energy
 from dissipy.sdpd.noise import sdpd_pair_noise
 from dissipy.sdpd.setup import set_internal_energies
 from dissipy.sdpd.smoothing import kernel_f
+from dissipy.sdpd.ser import sdpd_ser
 from dissipy.sdpd.sweep import SDPD_METROPOLIS, SDPD_SSA, sdpd_sweep
 from dissipy.state.builders import state_from_arrays
 
@@ -211,3 +212,50 @@ def test_zero_viscosity_moves_nothing():
     assert cg[CNT_MECH_MOVES] == 0
     np.testing.assert_array_equal(g.velocities, s.velocities)
     np.testing.assert_array_equal(g.internal_energy, s.internal_energy)
+
+
+def test_ser_matches_cpu_ser():
+    """SER: every pair sees the state at the start, so the result does not depend on the
+    pair order, and on 4 x 4 x 4 cells (where the sweep orders differ) the GPU step (one
+    thread per row, full stencil) equals the CPU SER kernel to round-off with the same
+    noise; energy and momentum are conserved to round-off."""
+    state, box, model = small_fluid(h=1.25)
+    rho = cpu_eval(state, box, model).rho[np.argsort(state.tags)]
+    s, ncell, cell_start, sorted_cell = sorted_copy(state, box, model.h)
+    rho_s = rho[np.argsort(np.argsort(s.tags))]
+    a = model.compile(s)
+    full, fshift = gpu_sdpd.full_stencil_table(ncell, box.periodic_array, box.L)
+    d = cuda.to_device
+    vel, eps = d(s.velocities), d(s.internal_energy)
+    counters = gpu_sdpd.new_counters()
+    n = s.n
+    scratch = (cuda.device_array(n), cuda.device_array(n), cuda.device_array((n, 3)),
+               cuda.device_array(n))
+    gpu_sdpd.ser(d(s.positions), d(cell_start), d(sorted_cell), d(full), d(fshift), vel,
+                 d(s.masses), d(1.0 / s.masses), d(a["frozen_type"]), d(s.typeid), d(s.tags),
+                 model.kernel, model.h, d(rho_s), eps,
+                 tuple(d(a[k]) for k in ("kind", "row", "table")), d(a["visc"]), DT, SEED,
+                 STEP, counters, scratch)
+    cg = gpu_sdpd.host_counters(counters)
+    c = state.copy()
+    nl = NeighborList(model.h, 0.0)
+    nl.build(c, box)
+    cc = cpu_counters()
+    sdpd_ser(c.positions, c.velocities, c.masses, 1.0 / c.masses, np.zeros(c.n, bool),
+             c.typeid, c.tags, box.L, box.periodic_array, nl.nbr, nl.count,
+             np.full((1, 1), model.h ** 2), model.kernel, model.h,
+             rho[np.argsort(np.argsort(c.tags))], c.internal_energy, a["kind"], a["row"],
+             a["table"], a["visc"], DT, SEED, STEP, cc, nl.schedule)
+    assert cg[CNT_MECH_MOVES] == cc[CNT_MECH_MOVES] > 300
+    assert cg[CNT_INVALID] == cc[CNT_INVALID] == 0 and cg[CNT_MECH_NEGATIVE] == 0
+    vg = vel.copy_to_host()[np.argsort(s.tags)]
+    vc = c.velocities[np.argsort(c.tags)]
+    assert np.abs(vc - state.velocities[np.argsort(state.tags)]).max() > 1e-3
+    np.testing.assert_allclose(vg, vc, rtol=0, atol=1e-13 * np.abs(vc).max())
+    eg = eps.copy_to_host()[np.argsort(s.tags)]
+    np.testing.assert_allclose(eg, c.internal_energy[np.argsort(c.tags)], rtol=1e-13, atol=0)
+    m = s.masses[0]
+    e0 = state.internal_energy.sum() + 0.5 * m * (state.velocities ** 2).sum()
+    assert abs(eg.sum() + 0.5 * m * (vg ** 2).sum() - e0) < 1e-13 * e0
+    assert np.abs(m * (vg.sum(axis=0) - state.velocities.sum(axis=0))).max() < \
+        1e-13 * m * np.abs(vg).sum()

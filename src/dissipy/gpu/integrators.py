@@ -38,6 +38,7 @@ ENTRIES = (
     ("sph", "dissipy.gpu.sdpd:make_step"),
     ("sdpd_shardlow", "dissipy.gpu.sdpd:make_step"),
     ("sdpd_metropolis", "dissipy.gpu.sdpd:make_step"),
+    ("sdpd_ser", "dissipy.gpu.sdpd:make_step"),
 )
 
 

@@ -1,6 +1,6 @@
 """SDPD on the GPU: kernel densities, equation-of-state passes, SPH forces, the coloured
-Shardlow-like and Metropolized fluctuation/dissipation sweeps, and the SPH and SDPD
-Shardlow/Metropolis steps (numba-cuda).
+Shardlow-like and Metropolized fluctuation/dissipation sweeps, the SER step, and the SPH
+and SDPD steps (numba-cuda).
 
 The physics is that of :mod:`dissipy.sdpd` (energy formulation; Español & Revenga, Phys.
 Rev. E 67, 026705 (2003); Faure, Maillet, Roussel & Stoltz, Phys. Rev. E 94, 043305
@@ -39,7 +39,8 @@ CPU (``step``: the step number at the start of the step, the CPU scheme's level)
 pair receives the same numbers on both. :class:`SDPDStep` composes the passes in the CPU's
 order; :func:`make_step` is its builder for :mod:`dissipy.gpu.integrators`;
 :func:`unsupported` lists the SDPD options the GPU does not run (conduction, walls of
-frozen particles, body forces, the SER scheme).
+frozen particles, body forces). The SER step (:func:`ser`) needs no colours: one thread
+per particle over the full stencil, as the forces.
 
 Data layout: the contract of :mod:`dissipy.gpu` (rows sorted by (cell, tag), ``cell_start``
 (ncells + 1), ``sorted_cell`` (N), the half stencil ``stencil``/``shift`` and the full one
@@ -60,7 +61,7 @@ from numba import cuda
 
 from ..errors import InputError, SimulationError
 from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
-                                CNT_MECH_REJECTED)
+                                CNT_MECH_REJECTED, ser_pair_impulse)
 from ..sdpd.density import NORMALIZED
 from ..sdpd.eos_kernels import eos_energy, eos_entropy, eos_linear_energy, eos_state
 from ..sdpd.noise import sdpd_pair_noise
@@ -352,6 +353,120 @@ def sweep_cell(c, geo, fields, sph, eos, params, key):
     return n_mv, n_rej, n_neg, n_inv, bad_tag
 
 
+@nb.njit(cache=True, error_model="numpy")
+def ser_start_row(i, eps, rho, masses, typeid, frozen_type, kind, row, table, T, icap):
+    """SER pass 0 (:func:`dissipy.sdpd.ser.sdpd_ser`): ``T_i`` and ``1/C_i`` (0 for frozen
+    rows); returns whether the state is invalid."""
+    t = typeid[i]
+    Ti, _, Ci = eos_state(kind[t], row[t], table[t], masses[i], eps[i], rho[i])
+    fr = frozen_type[t]
+    T[i] = Ti
+    icap[i] = 0.0 if fr else 1.0 / Ci
+    return not (Ti > 0.0 and Ti < math.inf and (fr or Ci > 0.0))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ser_pair_row(i, second, geo, fields, sph, temps, params, key, dp, deps):
+    """SER pass 1 (``dp_i = sum_j f_ij``) or, ``second``, pass 2 (``deps_i = -1/2 sum_j
+    f_ij . (v_ij + dp_i/(2 m_i) - dp_j/(2 m_j))``) for row ``i`` over the full stencil,
+    with the CPU's pair impulse (:func:`dissipy.forces.dpde_pair.ser_pair_impulse`, SDPD
+    coefficients) and noise. Every pair sees the state at the start, so the pairs are
+    independent: row ``i`` sums its own pairs (each pair is evaluated on both sides, ``f_ji
+    = -f_ij``), no atomics. Returns ``(moves, refused)`` over the pairs with ``tag_j >
+    tag_i`` (each pair counted once; refused: ``d_ij >= 1``).
+
+    ``geo = (pos, cell_start, sorted_cell, full_stencil, full_shift)``, ``fields`` and
+    ``sph`` as :func:`sweep_cell`, ``temps = (T, icap)`` of pass 0, ``params = (visc,
+    dt)``, ``key = (seed, step)``.
+    """
+    pos, cell_start, sorted_cell, stencil, shift = geo
+    vel, masses, inv_mass, frozen_type, typeid, tags = fields
+    kernel, h, rho = sph
+    T, icap = temps
+    visc, dt = params
+    seed, step = key
+    h2 = h * h
+    c = sorted_cell[i]
+    ti = typeid[i]
+    fr_i = frozen_type[ti]
+    hi_ = 0.5 * inv_mass[i]
+    ax = ay = az = ae = 0.0
+    nm = nr = 0
+    for k in range(stencil.shape[1]):
+        nc = stencil[c, k]
+        if nc < 0:
+            continue
+        sx = shift[c, k, 0]
+        sy = shift[c, k, 1]
+        sz = shift[c, k, 2]
+        for j in range(cell_start[nc], cell_start[nc + 1]):
+            if j == i:
+                continue
+            dx = pos[i, 0] - (pos[j, 0] + sx)
+            dy = pos[i, 1] - (pos[j, 1] + sy)
+            dz = pos[i, 2] - (pos[j, 2] + sz)
+            r2 = dx * dx + dy * dy + dz * dz
+            if not r2 < h2:
+                continue
+            tj = typeid[j]
+            eta = visc[ti, tj, VISC_ETA]
+            zeta = visc[ti, tj, VISC_ZETA]
+            if (fr_i and frozen_type[tj]) or (eta == 0.0 and zeta == 0.0):
+                continue
+            s_par, s_perp, b_i, b_j, d = fd_coefficients(eta, zeta, T[i], T[j], icap[i],
+                                                         icap[j])
+            once = tags[j] > tags[i]
+            if not (d < 1.0):
+                if once:
+                    nr += 1
+                continue
+            r = math.sqrt(r2)
+            ex = dx / r
+            ey = dy / r
+            ez = dz / r
+            chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
+            vx = vel[i, 0] - vel[j, 0]
+            vy = vel[i, 1] - vel[j, 1]
+            vz = vel[i, 2] - vel[j, 2]
+            noise = sdpd_pair_noise(seed, step, tags[i], tags[j], s_perp > 0.0)
+            fx, fy, fz = ser_pair_impulse((vx, vy, vz), (ex, ey, ez), s_par, s_perp, b_i,
+                                          b_j, math.sqrt(chi), dt, noise)
+            if not second:
+                if once:
+                    nm += 1
+                ax += fx
+                ay += fy
+                az += fz
+            else:
+                hj_ = 0.5 * inv_mass[j]
+                ae += -0.5 * (fx * (vx + dp[i, 0] * hi_ - dp[j, 0] * hj_)
+                              + fy * (vy + dp[i, 1] * hi_ - dp[j, 1] * hj_)
+                              + fz * (vz + dp[i, 2] * hi_ - dp[j, 2] * hj_))
+    if not second:
+        dp[i, 0] = ax
+        dp[i, 1] = ay
+        dp[i, 2] = az
+    else:
+        deps[i] = ae
+    return nm, nr
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ser_apply_row(i, vel, dp, deps, eps, rho, masses, inv_mass, typeid, frozen_type, kind,
+                  row, table):
+    """``p_i += dp_i``, ``eps_i += deps_i`` unless frozen; returns whether the new energy
+    lies outside the equation of state's domain (as the CPU's SER)."""
+    t = typeid[i]
+    if frozen_type[t]:
+        return False
+    for a in range(3):
+        vel[i, a] += dp[i, a] * inv_mass[i]
+    e = eps[i] + deps[i]
+    Ti, _, _ = eos_state(kind[t], row[t], table[t], masses[i], e, rho[i])
+    eps[i] = e
+    return not (Ti > 0.0 and Ti < math.inf)
+
+
 @nb.njit(cache=True, inline="always")
 def _min_tag(a, b):
     if a < 0 or b < a:
@@ -447,6 +562,52 @@ def sweep_kernel(cells, first, count, pos, cell_start, stencil, shift, vel, mass
             cuda.atomic.min(counters, CNT_FIRST_TAG, bad_tag)
 
 
+def ser_start_kernel(eps, rho, masses, typeid, frozen_type, kind, row, table, tags, T, icap,
+                     counters):
+    """One thread per row: SER pass 0; an invalid state counted in ``CNT_INVALID``."""
+    i = cuda.grid(1)
+    if i < eps.shape[0]:
+        b = ser_start_row(i, _raw(eps), _raw(rho), _raw(masses), _raw(typeid),
+                          _raw(frozen_type), _raw(kind), _raw(row), _raw(table), _raw(T),
+                          _raw(icap))
+        if b:
+            cuda.atomic.add(counters, CNT_INVALID, 1)
+            cuda.atomic.min(counters, CNT_FIRST_TAG, tags[i])
+
+
+def ser_pass_kernel(second, pos, cell_start, sorted_cell, stencil, shift, vel, masses,
+                    inv_mass, frozen_type, typeid, tags, kernel, h, rho, T, icap, visc, dt,
+                    seed, step, dp, deps, counters):
+    """One thread per row: SER pass 1 or 2 (:func:`ser_pair_row`); pass 1 adds the pair
+    moves and the refused pairs to ``counters``."""
+    i = cuda.grid(1)
+    if i < deps.shape[0]:
+        geo = (_raw(pos), _raw(cell_start), _raw(sorted_cell), _raw(stencil), _raw(shift))
+        fields = (_raw(vel), _raw(masses), _raw(inv_mass), _raw(frozen_type), _raw(typeid),
+                  _raw(tags))
+        nm, nr = ser_pair_row(i, second, geo, fields, (kernel, h, _raw(rho)),
+                              (_raw(T), _raw(icap)), (_raw(visc), dt), (seed, step),
+                              _raw(dp), _raw(deps))
+        if nm > 0:
+            cuda.atomic.add(counters, CNT_MECH_MOVES, nm)
+        if nr > 0:
+            cuda.atomic.add(counters, CNT_INVALID, nr)
+
+
+def ser_apply_kernel(vel, dp, deps, eps, rho, masses, inv_mass, typeid, frozen_type, kind,
+                     row, table, tags, counters):
+    """One thread per row: the SER update; an energy leaving its domain counted in
+    ``CNT_MECH_NEGATIVE``."""
+    i = cuda.grid(1)
+    if i < eps.shape[0]:
+        b = ser_apply_row(i, _raw(vel), _raw(dp), _raw(deps), _raw(eps), _raw(rho),
+                          _raw(masses), _raw(inv_mass), _raw(typeid), _raw(frozen_type),
+                          _raw(kind), _raw(row), _raw(table))
+        if b:
+            cuda.atomic.add(counters, CNT_MECH_NEGATIVE, 1)
+            cuda.atomic.min(counters, CNT_FIRST_TAG, tags[i])
+
+
 def kick_kernel(vel, forces, inv_mass, half_dt):
     """``v_i += half_dt F_i / m_i`` (``inv_mass`` zero for frozen rows)."""
     i = cuda.grid(1)
@@ -475,7 +636,7 @@ def ptx_cases():
     a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
     i1, i2 = T.int64[::1], T.int64[:, ::1]
     ti = T.int32[::1]
-    eos = (ti, T.float64[:, ::1], T.float64[:, :, :, ::1])
+    eos = (i1, T.float64[:, ::1], T.float64[:, :, :, ::1])
     return [
         ("sdpd_density", density_kernel, (a2, a1, i1, i1, i2, a3, i8, f8, a1)),
         ("sdpd_forces", forces_kernel, (a2, a1, a1, a1, i1, i1, i2, a3, i8, f8, a2, a2)),
@@ -488,6 +649,13 @@ def ptx_cases():
         ("sdpd_sweep", sweep_kernel,
          (i1, i8, i8, a2, i1, i2, a3, a2, a1, a1, T.boolean[::1], ti, i1, i8, f8, a1, a1)
          + eos + (a1, a1, a3, f8, T.boolean, i8, i8, i1)),
+        ("sdpd_ser_start", ser_start_kernel,
+         (a1, a1, a1, ti, T.boolean[::1]) + eos + (i1, a1, a1, i1)),
+        ("sdpd_ser_pass", ser_pass_kernel,
+         (T.boolean, a2, i1, i1, i2, a3, a2, a1, a1, T.boolean[::1], ti, i1, i8, f8, a1, a1,
+          a1, a3, f8, i8, i8, a2, a1, i1)),
+        ("sdpd_ser_apply", ser_apply_kernel,
+         (a2, a2, a1, a1, a1, a1, a1, ti, T.boolean[::1]) + eos + (i1, i1)),
         ("sdpd_kick", kick_kernel, (a2, a2, a1, f8)),
         ("sdpd_drift", drift_kernel, (a2, a2, f8)),
         ("sdpd_part", part_kernel, (a2, a2)),
@@ -561,6 +729,31 @@ def sweep(cells, colour_start, pos, cell_start, stencil, shift, vel, masses, inv
                         inv_mass, frozen_type, typeid, tags, int(kernel), float(h), rho, eps,
                         *eos, lin_c, lin_C, visc, float(dt), bool(metropolis), int(seed),
                         int(step), counters)
+
+
+def ser(pos, cell_start, sorted_cell, full_stencil, full_shift, vel, masses, inv_mass,
+        frozen_type, typeid, tags, kernel, h, rho, eps, eos, visc, dt, seed, step, counters,
+        scratch):
+    """One SDPD SER step of length ``dt`` (:func:`dissipy.sdpd.ser.sdpd_ser`: all pairs at
+    once, energy reinjected) on device arrays, one thread per row over the full stencil
+    (no colours: the pairs are independent); ``vel`` and ``eps`` updated, counts added to
+    ``counters``. ``scratch = (T, icap, dp, deps)`` device arrays (N,), (N,), (N, 3), (N,).
+
+    Unlike the CPU kernel, which returns at once when pass 0 meets an invalid state, the
+    passes run anyway (without a host round trip); the count makes the step raise the
+    CPU's error all the same."""
+    T, icap, dp, deps = scratch
+    n = eps.shape[0]
+    kind, row, table = eos
+    _kernel(ser_start_kernel)[_grid(n)](eps, rho, masses, typeid, frozen_type, kind, row,
+                                        table, tags, T, icap, counters)
+    k = _kernel(ser_pass_kernel)
+    for second in (False, True):
+        k[_grid(n)](second, pos, cell_start, sorted_cell, full_stencil, full_shift, vel,
+                    masses, inv_mass, frozen_type, typeid, tags, int(kernel), float(h), rho,
+                    T, icap, visc, float(dt), int(seed), int(step), dp, deps, counters)
+    _kernel(ser_apply_kernel)[_grid(n)](vel, dp, deps, eps, rho, masses, inv_mass, typeid,
+                                        frozen_type, kind, row, table, tags, counters)
 
 
 def kick(vel, forces_in, inv_mass, half_dt):
@@ -678,7 +871,7 @@ def drift(pos, vel, dt):
 
 # ------------------------------------------------------------------- what the GPU runs
 #: the SDPD integrators with a GPU step (input names)
-GPU_INTEGRATORS = ("sph", "sdpd_shardlow", "sdpd_metropolis")
+GPU_INTEGRATORS = ("sph", "sdpd_shardlow", "sdpd_metropolis", "sdpd_ser")
 
 
 def unsupported(sim) -> list:
@@ -728,14 +921,15 @@ NSTATUS = 11
 
 
 class SDPDStep:
-    """The GPU step of :class:`dissipy.sdpd.SPH`, :class:`dissipy.sdpd.SDPDShardlow` and
-    :class:`dissipy.sdpd.SDPDMetropolis`, in the CPU's order
+    """The GPU step of :class:`dissipy.sdpd.SPH`, :class:`dissipy.sdpd.SDPDShardlow`,
+    :class:`dissipy.sdpd.SDPDMetropolis` and :class:`dissipy.sdpd.SDPDSER`, in the CPU's
+    order
     (:mod:`dissipy.sdpd.integrators`)::
 
         S = S(eps, rho) ; v += dt/2 F/m ; q += dt v ; rebuild (wrap, (cell, tag) sort)
         rho(q) ; eps = eps(S, rho) ; (T, P, C) ; F(q, P) ; v += dt/2 F/m
         [sdpd_shardlow, sdpd_metropolis:] sweep(dt) at noise level dev.step ;
-        (T, P, C) ; F(q, P)
+        (T, P, C) ; F(q, P)       ([sdpd_ser:] the SER step instead of the sweep)
 
     ``dev`` holds the contract's arrays (:class:`dissipy.gpu.engine.DeviceSystem`) with the
     fields ``internal_energy``, ``density`` and ``entropy``; ``integ`` the attached CPU
@@ -749,6 +943,7 @@ class SDPDStep:
         self.dt = float(integ.timestep)
         self.sweeps = integ.scheme is not None
         self.metropolis = bool(getattr(integ, "metropolized", False))
+        self.all_pairs = integ.name == "sdpd_ser"       # SER instead of the sweep
         model = integ.model
         self.kernel, self.h = int(model.kernel), float(model.h)
         a = integ.arrays
@@ -763,6 +958,9 @@ class SDPDStep:
         self.T, self.P, self.C = (cuda.device_array(n) for _ in range(3))
         self.lin_c, self.lin_C = cuda.device_array(n), cuda.device_array(n)
         self.vpart = cuda.device_array((n, 6))
+        if self.all_pairs:
+            self.ser_scratch = (cuda.device_array(n), cuda.device_array(n),
+                                cuda.device_array((n, 3)), cuda.device_array(n))
         self.bad = [cuda.device_array(n, np.uint8) for _ in range(3)]
         status = np.zeros(NSTATUS, np.int64)
         status[:8] = integ.counters
@@ -819,7 +1017,14 @@ class SDPDStep:
         self._state(dev, ST_STATE_VERLET)
         self._forces(dev)
         kick(dev.vel, dev.forces, dev.inv_mass, 0.5 * dt)
-        if self.sweeps:
+        if self.all_pairs:
+            ser(dev.pos, dev.cell_start, dev.sorted_cell, dev.full_stencil, dev.full_shift,
+                dev.vel, dev.masses, dev.inv_mass, self.frozen_type, dev.typeid, dev.tags,
+                self.kernel, self.h, f["density"], f["internal_energy"], self.eos, self.visc,
+                dt, dev.seed, dev.step, self.status, self.ser_scratch)
+            self._state(dev, ST_STATE_SWEEP)
+            self._forces(dev)
+        elif self.sweeps:
             sweep(self.d_cells, self.colour_start, dev.pos, dev.cell_start, dev.stencil,
                   dev.shift, dev.vel, dev.masses, dev.inv_mass, self.frozen_type, dev.typeid,
                   dev.tags, self.kernel, self.h, f["density"], f["internal_energy"], self.eos,
@@ -891,7 +1096,7 @@ def make_step(dev, sim):
     return SDPDStep(dev, sim.integrator)
 
 
-__all__ = ["GPU_INTEGRATORS", "SDPDStep", "SIMULATOR", "check_supported",
+__all__ = ["GPU_INTEGRATORS", "SDPDStep", "SIMULATOR", "check_supported", "ser",
            "density", "drift", "forces", "full_stencil_table", "host_counters",
            "isentropic_energy", "kick", "make_step", "new_counters", "new_flag",
            "particle_entropy", "particle_state", "ptx_cases", "sweep", "unsupported"]
