@@ -98,6 +98,7 @@ nav:
       - Smoothed DPD: sdpd.md
       - Parametrizing DPDE: parametrize.md
       - Performance: performance.md
+      - GPU: gpu.md
       - Architecture: architecture.md
       - Derivations: derivations.md
       - Recipes:
