@@ -31,6 +31,9 @@ REQUIRED = {
     "sweeps": {"sweeps.fd_colour", "sweeps.dpde_colour", "sweeps.ser_colour",
                "sweeps.reduce_partials", "sweeps.metropolis_cache", "sweeps.ser_begin",
                "sweeps.ser_end", "sweeps.pair_noise"},
+    "sdpd": {"sdpd.density", "sdpd.forces", "sdpd.state", "sdpd.entropy", "sdpd.isentropic",
+             "sdpd.linear", "sdpd.sweep", "sdpd.conduct", "sdpd.ser_start", "sdpd.ser_pass",
+             "sdpd.ser_apply"},
 }
 
 

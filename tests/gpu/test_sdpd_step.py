@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import dissipy as dp
+from dissipy.forces.dpde_pair import CNT_COND_MOVES, CNT_COND_REJECTED
 from dissipy.sdpd import SPH, BodyForce, SDPDMetropolis, SDPDModel, SDPDSER, SDPDShardlow
 from dissipy.sdpd.eos import Tait
 
@@ -117,7 +118,6 @@ def _sim(integ_cls=SDPDShardlow, modifiers=(), **model_kw):
 
 
 @pytest.mark.parametrize("make,key", [
-    (lambda: _sim(conductivity=0.5), "sdpd.conduction.kappa"),
     (lambda: _sim(modifiers=[BodyForce([0.1, 0.0, 0.0], name="drive")]), "body_forces"),
 ])
 def test_unsupported_options_are_refused(make, key):
@@ -132,19 +132,27 @@ def test_supported_inputs_pass():
     for cls in (SPH, SDPDShardlow, SDPDMetropolis, SDPDSER):
         assert gpu_sdpd.unsupported(_sim(cls)) == []
     assert gpu_sdpd.unsupported(_sim(density="normalized")) == []
+    assert gpu_sdpd.unsupported(_sim(conductivity=0.5)) == []
 
 
 @pytest.mark.parametrize("integrator_cls,density", [(SPH, "kernel"), (SDPDShardlow, "kernel"),
                                                     (SDPDShardlow, "normalized"),
                                                     (SDPDMetropolis, "kernel"),
-                                                    (SDPDSER, "kernel")])
+                                                    (SDPDSER, "kernel"),
+                                                    (SDPDShardlow, "conduction"),
+                                                    (SDPDMetropolis, "conduction"),
+                                                    (SDPDSER, "conduction")])
 def test_simulation_on_the_device_matches_cpu(integrator_cls, density):
     """``Simulation(..., device="gpu")`` (the engine's DeviceSystem, device cell build, the
     registry's step): four steps in two stretches equal the CPU run to round-off (3 x 3 x 3
     cells: the same pair order), and so do the thermo columns (counters, virial), with the
     kernel densities and with the normalised ones of the bundled examples (whose sums
-    g = sum m/rho / V and P_w run on the device)."""
-    state, box, model = small_fluid(density=density)
+    g = sum m/rho / V and P_w run on the device), and with heat conduction (after the sweep
+    or the SER step, as on the CPU; the conduction counters equal the CPU's)."""
+    conduction = density == "conduction"
+    state, box, model = small_fluid(density="kernel" if conduction else density)
+    if conduction:
+        model.conduction.default = {"kappa": 3.0}
     cpu = dp.Simulation(state.copy(), box, integrator=integrator_cls(DT, model), seed=SEED,
                         skin=0.0)
     gpu = dp.Simulation(state.copy(), box, integrator=integrator_cls(DT, model), seed=SEED,
@@ -162,3 +170,7 @@ def test_simulation_on_the_device_matches_cpu(integrator_cls, density):
     tc, tg = cpu.integrator.thermo_columns(cpu), gpu.integrator.thermo_columns(gpu)
     for k, v in tc.items():
         assert tg[k] == pytest.approx(v, rel=1e-10, abs=1e-14), k
+    cc, cg = cpu.integrator.counters, gpu.integrator.counters
+    assert cg[CNT_COND_MOVES] == cc[CNT_COND_MOVES]
+    assert cg[CNT_COND_REJECTED] == cc[CNT_COND_REJECTED]
+    assert (cc[CNT_COND_MOVES] > 0) == conduction

@@ -17,6 +17,10 @@ from dissipy.sdpd.eos_kernels import eos_linear_energy
 from dissipy.sdpd.noise import sdpd_pair_noise
 from dissipy.sdpd.setup import set_internal_energies
 from dissipy.sdpd.smoothing import kernel_f
+from dissipy.forces.dpde_pair import CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED
+from dissipy.sdpd.conduction import sdpd_conduction_sweep
+from dissipy.sdpd.eos import Tait
+from dissipy.sdpd.model import SDPDModel
 from dissipy.sdpd.ser import sdpd_ser
 from dissipy.sdpd.sweep import SDPD_METROPOLIS, SDPD_SSA, sdpd_sweep
 from dissipy.state.builders import state_from_arrays
@@ -259,3 +263,69 @@ def test_ser_matches_cpu_ser():
     assert abs(eg.sum() + 0.5 * m * (vg ** 2).sum() - e0) < 1e-13 * e0
     assert np.abs(m * (vg.sum(axis=0) - state.velocities.sum(axis=0))).max() < \
         1e-13 * m * np.abs(vg).sum()
+
+
+def _low_capacity_fluid(kappa):
+    """:func:`small_fluid` with a Tait liquid of heat capacity m c_v = 2 (``C = 0.5``,
+    internal temperatures spread by +-50 %) and conductivity ``kappa``: with ``DT`` the
+    pair's conduction step has ``std ~ 0.3 T`` against a margin ``C T = 0.5 T`` to the
+    domain's edge, so a few % of the moves would leave it (refused or rejected)."""
+    state, box, model = small_fluid()
+    model = SDPDModel(model.h, {"F": Tait(1.0, 10.0, 7.0, heat_capacity=2.0)},
+                      viscosity={"eta": 2.0, "zeta": 0.4})
+    model.conduction.default = {"kappa": kappa}
+    set_internal_energies(state, box, model, 0.05)
+    rng = np.random.default_rng(11)
+    state.internal_energy += 0.5 * 0.05 * rng.uniform(-0.5, 0.5, state.n)
+    return state, box, model
+
+
+@pytest.mark.parametrize("metropolis", [False, True])
+def test_conduction_matches_cpu_on_27_cells(metropolis):
+    """The heat-conduction sweep on 3 x 3 x 3 cells (the CPU's pair order): the internal
+    energies equal the CPU conduction kernel's to round-off with the same noise,
+    Shardlow-like or Metropolized, and so do the counts of moves, rejections and moves
+    that would leave the equation of state's domain (a low heat capacity makes the latter
+    happen: refused by the Shardlow-like sweep, rejected by the Metropolized one); the sum
+    of the energies is conserved to round-off."""
+    state, box, model = _low_capacity_fluid(3.0)
+    rho = cpu_eval(state, box, model).rho[np.argsort(state.tags)]
+    s, ncell, cell_start, _ = sorted_copy(state, box, model.h)
+    rho_s = rho[np.argsort(np.argsort(s.tags))]
+    a = model.compile(s)
+    assert np.all(a["kappa"] == 3.0)
+    table, shift, _, _ = stencil_table(ncell, box.periodic_array, box.L)
+    cells, start = colour_schedule(ncell, box.periodic_array)
+    d = cuda.to_device
+    eps = d(s.internal_energy)
+    counters = gpu_sdpd.new_counters()
+    gpu_sdpd.conduct(d(cells), start, d(s.positions), d(cell_start), d(table), d(shift),
+                     d(s.masses), d(a["frozen_type"]), d(s.typeid), d(s.tags), model.kernel,
+                     model.h, d(rho_s), eps, tuple(d(a[k]) for k in ("kind", "row", "table")),
+                     cuda.device_array(s.n), cuda.device_array(s.n), d(a["kappa"]), DT, SEED,
+                     STEP, counters, metropolis=metropolis)
+    cg = gpu_sdpd.host_counters(counters)
+    c = state.copy()
+    nl = NeighborList(model.h, 0.0)
+    nl.build(c, box)
+    cc = cpu_counters()
+    sdpd_conduction_sweep(c.positions, c.masses, np.zeros(c.n, bool), c.typeid, c.tags, box.L,
+                          box.periodic_array, nl.nbr, nl.count, np.full((1, 1), model.h ** 2),
+                          model.kernel, model.h, rho[np.argsort(np.argsort(c.tags))],
+                          c.internal_energy, a["kind"], a["row"], a["table"], a["kappa"], DT,
+                          SEED, STEP, SDPD_METROPOLIS if metropolis else SDPD_SSA, cc,
+                          nl.schedule)
+    assert cg[CNT_COND_MOVES] == cc[CNT_COND_MOVES] > 500
+    assert cg[CNT_COND_NEGATIVE] == cc[CNT_COND_NEGATIVE] > 0
+    assert cg[CNT_COND_REJECTED] == cc[CNT_COND_REJECTED]
+    if metropolis:
+        assert cc[CNT_COND_REJECTED] >= cc[CNT_COND_NEGATIVE]
+    else:
+        assert cc[CNT_COND_REJECTED] == 0
+    assert cg[CNT_INVALID] == cc[CNT_INVALID] == 0
+    eg = eps.copy_to_host()[np.argsort(s.tags)]
+    ec = c.internal_energy[np.argsort(c.tags)]
+    e0 = state.internal_energy[np.argsort(state.tags)]
+    assert np.abs(eg - e0).max() > 1e-3 * np.abs(eg - e0).mean() > 0
+    np.testing.assert_allclose(eg, ec, rtol=1e-12, atol=0)
+    assert abs(eg.sum() - e0.sum()) < 1e-13 * e0.sum()

@@ -32,15 +32,20 @@ the loops are new:
   colours in sequence (:func:`dissipy.gpu.colouring.colour_schedule`). Each pair sees the
   velocities and energies left by the pairs before it, as on the CPU; the order differs
   from the CPU's x-row tasks (except on 3 x 3 x 3 cells, where the two coincide), which
-  changes the realisation of the noise, not its law.
+  changes the realisation of the noise, not its law;
+* the heat-conduction sweep (:mod:`dissipy.sdpd.conduction`; :func:`conduct`): the pair
+  moves ``eps_i += delta``, ``eps_j -= delta`` of
+  :func:`dissipy.sdpd.conduction.conduction_step`, Shardlow-like or Metropolized
+  (``dissipy.sdpd.conduction._metropolis_conduction``), over the cells, pairs and colours of
+  the viscous sweep, after it (or after the SER step), as the CPU integrators do.
 
 The pair noise is keyed on ``(seed, STREAM_SDPD_*, step, min tag, max tag)`` as on the
 CPU (``step``: the step number at the start of the step, the CPU scheme's level), so a
 pair receives the same numbers on both. :class:`SDPDStep` composes the passes in the CPU's
 order; :func:`make_step` is its builder for :mod:`dissipy.gpu.integrators`;
-:func:`unsupported` lists the SDPD options the GPU does not run (conduction, walls of
-frozen particles, body forces). The SER step (:func:`ser`) needs no colours: one thread
-per particle over the full stencil, as the forces.
+:func:`unsupported` lists the SDPD options the GPU does not run (walls of frozen
+particles, body forces). The SER step (:func:`ser`) needs no colours: one thread per
+particle over the full stencil, as the forces.
 
 Data layout: the contract of :mod:`dissipy.gpu` (rows sorted by (cell, tag), ``cell_start``
 (ncells + 1), ``sorted_cell`` (N), the half stencil ``stencil``/``shift`` and the full one
@@ -60,8 +65,10 @@ import numpy as np
 from numba import cuda
 
 from ..errors import InputError, SimulationError
-from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
+from ..forces.dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED,
+                                CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_MECH_NEGATIVE,
                                 CNT_MECH_REJECTED, ser_pair_impulse)
+from ..sdpd.conduction import _metropolis_conduction, conduction_noise, conduction_step
 from ..sdpd.density import NORMALIZED
 from ..sdpd.eos_kernels import eos_energy, eos_entropy, eos_linear_energy, eos_state
 from ..sdpd.noise import sdpd_pair_noise
@@ -467,6 +474,109 @@ def ser_apply_row(i, vel, dp, deps, eps, rho, masses, inv_mass, typeid, frozen_t
     return not (Ti > 0.0 and Ti < math.inf)
 
 
+@nb.njit(cache=True, error_model="numpy")
+def conduct_cell(c, geo, fields, sph, eos, params, key):
+    """The heat-conduction moves of cell task ``c`` (:mod:`dissipy.sdpd.conduction`), in
+    the order of :func:`sweep_cell`: ``delta = shift + std zeta`` from
+    :func:`dissipy.sdpd.conduction.conduction_step` (``eps_i += delta``, ``eps_j -=
+    delta``), or, ``metropolis``, the Metropolized move
+    (``dissipy.sdpd.conduction._metropolis_conduction``, uniform: word 1 of the pair's
+    ``STREAM_SDPD_ACCEPT`` block), the CPU's pair by pair.
+
+    ``geo = (pos, cell_start, stencil, shift)``, ``fields = (masses, frozen_type, typeid,
+    tags)``, ``sph = (kernel, h, rho)``, ``eos`` as :func:`sweep_cell`, ``params = (kappa,
+    dt, metropolis)`` (``kappa`` (nt, nt)), ``key = (seed, step)``. Returns ``(moves,
+    rejected, negative, invalid, bad_tag)`` as :func:`sweep_cell`.
+    """
+    pos, cell_start, stencil, shift = geo
+    masses, frozen_type, typeid, tags = fields
+    kernel, h, rho = sph
+    eps, kind, row, table, lin_c, lin_C = eos
+    kappa, dt, metropolis = params
+    seed, step = key
+    h2 = h * h
+    n_mv = n_rej = n_neg = n_inv = 0
+    bad_tag = -1
+    for i in range(cell_start[c], cell_start[c + 1]):
+        ti = typeid[i]
+        fr_i = frozen_type[ti]
+        for k in range(stencil.shape[1]):
+            nc = stencil[c, k]
+            if nc < 0:
+                continue
+            sx = shift[c, k, 0]
+            sy = shift[c, k, 1]
+            sz = shift[c, k, 2]
+            j0 = i + 1 if k == 0 else cell_start[nc]
+            for j in range(j0, cell_start[nc + 1]):
+                dx = pos[i, 0] - (pos[j, 0] + sx)
+                dy = pos[i, 1] - (pos[j, 1] + sy)
+                dz = pos[i, 2] - (pos[j, 2] + sz)
+                r2 = dx * dx + dy * dy + dz * dz
+                if not r2 < h2:
+                    continue
+                tj = typeid[j]
+                fr_j = frozen_type[tj]
+                kap = kappa[ti, tj]
+                if (fr_i and fr_j) or not (kap > 0.0):
+                    continue
+                eps_i = eps[i]
+                eps_j = eps[j]
+                T_i, C_i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i,
+                                        rho, ti)
+                T_j, C_j = _temperature(lin_c, lin_C, j, kind, row, table, masses, eps_j,
+                                        rho, tj)
+                if not (_valid(T_i, C_i, fr_i) and _valid(T_j, C_j, fr_j)):
+                    n_inv += 1
+                    bad_tag = _min_tag(bad_tag, tags[i] if not _valid(T_i, C_i, fr_i)
+                                       else tags[j])
+                    continue
+                ic_i = 0.0 if fr_i else 1.0 / C_i
+                ic_j = 0.0 if fr_j else 1.0 / C_j
+                r = math.sqrt(r2)
+                chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
+                kpair = 2.0 * kap * chi
+                if not (kpair > 0.0):
+                    continue
+                zeta = conduction_noise(seed, step, tags[i], tags[j])
+                n_mv += 1
+                if metropolis:
+                    S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i], eps_i, rho[i])
+                    S_j = 0.0
+                    if not fr_j:
+                        S_j = eos_entropy(kind[tj], row[tj], table[tj], masses[j], eps_j,
+                                          rho[j])
+                    uni = pair_uniforms(seed, STREAM_SDPD_ACCEPT, step, tags[i], tags[j])[1]
+                    delta, ok, neg = _metropolis_conduction(
+                        kpair, dt, (eps_i, T_i, ic_i, S_i), (eps_j, T_j, ic_j, S_j),
+                        (i, j, ti, tj, fr_i, fr_j), kind, row, table, masses, rho, zeta, uni)
+                    if not ok:
+                        n_rej += 1
+                        if neg:
+                            n_neg += 1
+                        continue
+                else:
+                    shift_, std = conduction_step(kpair, T_i, T_j, ic_i, ic_j, dt)
+                    delta = shift_ + std * zeta
+                    T1i, C1i, T1j, C1j = T_i, C_i, T_j, C_j
+                    if not fr_i:
+                        T1i, C1i = _temperature(lin_c, lin_C, i, kind, row, table, masses,
+                                                eps_i + delta, rho, ti)
+                    if not fr_j:
+                        T1j, C1j = _temperature(lin_c, lin_C, j, kind, row, table, masses,
+                                                eps_j - delta, rho, tj)
+                    if not (_valid(T1i, C1i, fr_i) and _valid(T1j, C1j, fr_j)):
+                        n_neg += 1
+                        bad_tag = _min_tag(bad_tag, tags[i] if not _valid(T1i, C1i, fr_i)
+                                           else tags[j])
+                        continue
+                if not fr_i:
+                    eps[i] = eps_i + delta
+                if not fr_j:
+                    eps[j] = eps_j - delta
+    return n_mv, n_rej, n_neg, n_inv, bad_tag
+
+
 @nb.njit(cache=True, inline="always")
 def _min_tag(a, b):
     if a < 0 or b < a:
@@ -562,6 +672,32 @@ def sweep_kernel(cells, first, count, pos, cell_start, stencil, shift, vel, mass
             cuda.atomic.min(counters, CNT_FIRST_TAG, bad_tag)
 
 
+def conduct_kernel(cells, first, count, pos, cell_start, stencil, shift, masses, frozen_type,
+                   typeid, tags, kernel, h, rho, eps, kind, row, table, lin_c, lin_C, kappa,
+                   dt, metropolis, seed, step, counters):
+    """One thread per cell of one colour: :func:`conduct_cell`; counts into ``counters``
+    (``CNT_COND_*``, ``CNT_INVALID``, the smallest bad tag)."""
+    t = cuda.grid(1)
+    if t < count:
+        c = cells[first + t]
+        geo = (_raw(pos), _raw(cell_start), _raw(stencil), _raw(shift))
+        fields = (_raw(masses), _raw(frozen_type), _raw(typeid), _raw(tags))
+        eos = (_raw(eps), _raw(kind), _raw(row), _raw(table), _raw(lin_c), _raw(lin_C))
+        n_mv, n_rej, n_neg, n_inv, bad_tag = conduct_cell(
+            c, geo, fields, (kernel, h, _raw(rho)), eos, (_raw(kappa), dt, metropolis),
+            (seed, step))
+        if n_mv > 0:
+            cuda.atomic.add(counters, CNT_COND_MOVES, n_mv)
+        if n_rej > 0:
+            cuda.atomic.add(counters, CNT_COND_REJECTED, n_rej)
+        if n_neg > 0:
+            cuda.atomic.add(counters, CNT_COND_NEGATIVE, n_neg)
+        if n_inv > 0:
+            cuda.atomic.add(counters, CNT_INVALID, n_inv)
+        if bad_tag >= 0:
+            cuda.atomic.min(counters, CNT_FIRST_TAG, bad_tag)
+
+
 def ser_start_kernel(eps, rho, masses, typeid, frozen_type, kind, row, table, tags, T, icap,
                      counters):
     """One thread per row: SER pass 0; an invalid state counted in ``CNT_INVALID``."""
@@ -630,7 +766,8 @@ def _kernel(fn):
 
 
 def ptx_cases():
-    """``(name, function, argument types)`` of every kernel, for the PTX check (sm_90)."""
+    """``(name, function, argument types)`` of every kernel, for the PTX check (sm_90;
+    ``tests/gpu/ptx_compile.py``), named ``sdpd.<kernel>`` as the other GPU modules' cases."""
     from numba import types as T  # lazy: only the PTX harness needs the type objects
     f8, i8 = T.float64, T.int64
     a1, a2, a3 = T.float64[::1], T.float64[:, ::1], T.float64[:, :, ::1]
@@ -638,32 +775,35 @@ def ptx_cases():
     ti = T.int32[::1]
     eos = (i1, T.float64[:, ::1], T.float64[:, :, :, ::1])
     return [
-        ("sdpd_density", density_kernel, (a2, a1, i1, i1, i2, a3, i8, f8, a1)),
-        ("sdpd_forces", forces_kernel, (a2, a1, a1, a1, i1, i1, i2, a3, i8, f8, a2, a2)),
-        ("sdpd_state", state_kernel,
+        ("sdpd.density", density_kernel, (a2, a1, i1, i1, i2, a3, i8, f8, a1)),
+        ("sdpd.forces", forces_kernel, (a2, a1, a1, a1, i1, i1, i2, a3, i8, f8, a2, a2)),
+        ("sdpd.state", state_kernel,
          (a1, a1, a1, ti) + eos + (a1, a1, a1, T.uint8[::1], i1, i8)),
-        ("sdpd_entropy", entropy_kernel, (a1, a1, a1, ti) + eos + (a1,)),
-        ("sdpd_isentropic", isentropic_kernel,
+        ("sdpd.entropy", entropy_kernel, (a1, a1, a1, ti) + eos + (a1,)),
+        ("sdpd.isentropic", isentropic_kernel,
          (a1, a1, a1, ti) + eos + (T.boolean[::1], a1, T.uint8[::1], i1, i8)),
-        ("sdpd_linear", linear_kernel, (a1, a1, ti) + eos + (a1, a1)),
-        ("sdpd_sweep", sweep_kernel,
+        ("sdpd.linear", linear_kernel, (a1, a1, ti) + eos + (a1, a1)),
+        ("sdpd.sweep", sweep_kernel,
          (i1, i8, i8, a2, i1, i2, a3, a2, a1, a1, T.boolean[::1], ti, i1, i8, f8, a1, a1)
          + eos + (a1, a1, a3, f8, T.boolean, i8, i8, i1)),
-        ("sdpd_ser_start", ser_start_kernel,
+        ("sdpd.conduct", conduct_kernel,
+         (i1, i8, i8, a2, i1, i2, a3, a1, T.boolean[::1], ti, i1, i8, f8, a1, a1) + eos
+         + (a1, a1, a2, f8, T.boolean, i8, i8, i1)),
+        ("sdpd.ser_start", ser_start_kernel,
          (a1, a1, a1, ti, T.boolean[::1]) + eos + (i1, a1, a1, i1)),
-        ("sdpd_ser_pass", ser_pass_kernel,
+        ("sdpd.ser_pass", ser_pass_kernel,
          (T.boolean, a2, i1, i1, i2, a3, a2, a1, a1, T.boolean[::1], ti, i1, i8, f8, a1, a1,
           a1, a3, f8, i8, i8, a2, a1, i1)),
-        ("sdpd_ser_apply", ser_apply_kernel,
+        ("sdpd.ser_apply", ser_apply_kernel,
          (a2, a2, a1, a1, a1, a1, a1, ti, T.boolean[::1]) + eos + (i1, i1)),
-        ("sdpd_kick", kick_kernel, (a2, a2, a1, f8)),
-        ("sdpd_drift", drift_kernel, (a2, a2, f8)),
-        ("sdpd_part", part_kernel, (a2, a2)),
-        ("sdpd_ratio_partials", ratio_partials_kernel, (a1, a1, a1, T.boolean, a1)),
-        ("sdpd_ratio_total", ratio_total_kernel, (a1, f8, a1, i8)),
-        ("sdpd_normalize", normalize_kernel, (a1, a1)),
-        ("sdpd_force_pressure", force_pressure_kernel, (a1, a1, a1)),
-        ("sdpd_volume_virial", volume_virial_kernel, (a2, a1, f8)),
+        ("sdpd.kick", kick_kernel, (a2, a2, a1, f8)),
+        ("sdpd.drift", drift_kernel, (a2, a2, f8)),
+        ("sdpd.part", part_kernel, (a2, a2)),
+        ("sdpd.ratio_partials", ratio_partials_kernel, (a1, a1, a1, T.boolean, a1)),
+        ("sdpd.ratio_total", ratio_total_kernel, (a1, f8, a1, i8)),
+        ("sdpd.normalize", normalize_kernel, (a1, a1)),
+        ("sdpd.force_pressure", force_pressure_kernel, (a1, a1, a1)),
+        ("sdpd.volume_virial", volume_virial_kernel, (a2, a1, f8)),
     ]
 
 
@@ -728,6 +868,35 @@ def sweep(cells, colour_start, pos, cell_start, stencil, shift, vel, masses, inv
         k[_grid(count)](cells, first, count, pos, cell_start, stencil, shift, vel, masses,
                         inv_mass, frozen_type, typeid, tags, int(kernel), float(h), rho, eps,
                         *eos, lin_c, lin_C, visc, float(dt), bool(metropolis), int(seed),
+                        int(step), counters)
+
+
+def conduct(cells, colour_start, pos, cell_start, stencil, shift, masses, frozen_type,
+            typeid, tags, kernel, h, rho, eps, eos, lin_c, lin_C, kappa, dt, seed, step,
+            counters, metropolis=False):
+    """One heat-conduction sweep of length ``dt`` (:mod:`dissipy.sdpd.conduction`,
+    :func:`dissipy.sdpd.conduction.sdpd_conduction_sweep` on the CPU) colour after colour
+    on device arrays: the cells ``cells[colour_start[k]:colour_start[k + 1]]`` of colour
+    ``k``, one thread each (:func:`conduct_cell`), Shardlow-like or, ``metropolis``,
+    Metropolized.
+
+    ``eps`` (N,) [energy] is updated in place; ``lin_c, lin_C`` (N,) are filled here from
+    ``rho`` (the linearised energies, :func:`linear_row`); ``kappa`` (nt, nt) the
+    conductivities [energy/(time length temperature)]; ``counters`` the step's status
+    (``CNT_COND_MOVES``, ``CNT_COND_REJECTED``, ``CNT_COND_NEGATIVE``, ``CNT_INVALID``,
+    ``CNT_FIRST_TAG`` the smallest bad tag) accumulated with atomics (integers: the sums
+    do not depend on the threads' order). Noise: ``STREAM_SDPD_COND`` and word 1 of
+    ``STREAM_SDPD_ACCEPT`` at level ``step``, as on the CPU.
+    """
+    n = eps.shape[0]
+    _kernel(linear_kernel)[_grid(n)](rho, masses, typeid, *eos, lin_c, lin_C)
+    k = _kernel(conduct_kernel)
+    bounds = np.asarray(colour_start)
+    for col in range(bounds.shape[0] - 1):
+        first, count = int(bounds[col]), int(bounds[col + 1] - bounds[col])
+        k[_grid(count)](cells, first, count, pos, cell_start, stencil, shift, masses,
+                        frozen_type, typeid, tags, int(kernel), float(h), rho, eps, *eos,
+                        lin_c, lin_C, kappa, float(dt), bool(metropolis), int(seed),
                         int(step), counters)
 
 
@@ -887,9 +1056,6 @@ def unsupported(sim) -> list:
         out.append(("dynamics.integrator", f"integrator = {integ.name!r} (the GPU runs the "
                                            f"SDPD integrators {list(GPU_INTEGRATORS)})"))
     model = integ.model
-    if model.has_conduction():
-        out.append(("sdpd.conduction.kappa", "heat conduction (a conductivity kappa > 0; the "
-                                             "GPU runs kappa = 0)"))
     if model.frozen_types:
         out.append(("sdpd.frozen_types", f"frozen_types = {list(model.frozen_types)} (walls "
                                          "of frozen particles)"))
@@ -928,8 +1094,11 @@ class SDPDStep:
 
         S = S(eps, rho) ; v += dt/2 F/m ; q += dt v ; rebuild (wrap, (cell, tag) sort)
         rho(q) ; eps = eps(S, rho) ; (T, P, C) ; F(q, P) ; v += dt/2 F/m
-        [sdpd_shardlow, sdpd_metropolis:] sweep(dt) at noise level dev.step ;
-        (T, P, C) ; F(q, P)       ([sdpd_ser:] the SER step instead of the sweep)
+        [sdpd_shardlow, sdpd_metropolis:] sweep(dt) at noise level dev.step
+                                  ([sdpd_ser:] the SER step instead of the sweep) ;
+        [kappa > 0:] conduct(dt)  (Metropolized for sdpd_metropolis, Shardlow-like for
+                                  sdpd_shardlow and sdpd_ser) ;
+        (T, P, C) ; F(q, P)
 
     ``dev`` holds the contract's arrays (:class:`dissipy.gpu.engine.DeviceSystem`) with the
     fields ``internal_energy``, ``density`` and ``entropy``; ``integ`` the attached CPU
@@ -944,6 +1113,7 @@ class SDPDStep:
         self.sweeps = integ.scheme is not None
         self.metropolis = bool(getattr(integ, "metropolized", False))
         self.all_pairs = integ.name == "sdpd_ser"       # SER instead of the sweep
+        self.conducts = bool(getattr(integ, "conducts", False))
         model = integ.model
         self.kernel, self.h = int(model.kernel), float(model.h)
         a = integ.arrays
@@ -951,6 +1121,7 @@ class SDPDStep:
         self.eos = tuple(to(np.ascontiguousarray(a[k])) for k in ("kind", "row", "table"))
         self.visc = to(np.ascontiguousarray(a["visc"], np.float64))
         self.frozen_type = to(np.ascontiguousarray(a["frozen_type"]))
+        self.kappa = to(np.ascontiguousarray(a["kappa"], np.float64))
         n = dev.n
         for name in ("internal_energy", "density", "entropy"):
             if name not in dev.fields:
@@ -1022,14 +1193,19 @@ class SDPDStep:
                 dev.vel, dev.masses, dev.inv_mass, self.frozen_type, dev.typeid, dev.tags,
                 self.kernel, self.h, f["density"], f["internal_energy"], self.eos, self.visc,
                 dt, dev.seed, dev.step, self.status, self.ser_scratch)
-            self._state(dev, ST_STATE_SWEEP)
-            self._forces(dev)
         elif self.sweeps:
             sweep(self.d_cells, self.colour_start, dev.pos, dev.cell_start, dev.stencil,
                   dev.shift, dev.vel, dev.masses, dev.inv_mass, self.frozen_type, dev.typeid,
                   dev.tags, self.kernel, self.h, f["density"], f["internal_energy"], self.eos,
                   self.lin_c, self.lin_C, self.visc, dt, dev.seed, dev.step, self.status,
                   metropolis=self.metropolis)
+        if self.sweeps and self.conducts:
+            conduct(self.d_cells, self.colour_start, dev.pos, dev.cell_start, dev.stencil,
+                    dev.shift, dev.masses, self.frozen_type, dev.typeid, dev.tags,
+                    self.kernel, self.h, f["density"], f["internal_energy"], self.eos,
+                    self.lin_c, self.lin_C, self.kappa, dt, dev.seed, dev.step, self.status,
+                    metropolis=self.metropolis)
+        if self.sweeps:
             self._state(dev, ST_STATE_SWEEP)
             self._forces(dev)
         if thermo and hasattr(dev, "part"):
@@ -1096,7 +1272,7 @@ def make_step(dev, sim):
     return SDPDStep(dev, sim.integrator)
 
 
-__all__ = ["GPU_INTEGRATORS", "SDPDStep", "SIMULATOR", "check_supported", "ser",
+__all__ = ["GPU_INTEGRATORS", "SDPDStep", "SIMULATOR", "check_supported", "conduct", "ser",
            "density", "drift", "forces", "full_stencil_table", "host_counters",
            "isentropic_energy", "kick", "make_step", "new_counters", "new_flag",
            "particle_entropy", "particle_state", "ptx_cases", "sweep", "unsupported"]
