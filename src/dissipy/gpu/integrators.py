@@ -35,6 +35,10 @@ ENTRIES = (
     ("dpde_shardlow", "dissipy.gpu.sweeps:make_dpde_step"),
     ("dpde_metropolis", "dissipy.gpu.sweeps:make_dpde_step"),
     ("dpde_ser", "dissipy.gpu.sweeps:make_dpde_step"),
+    ("sph", "dissipy.gpu.sdpd:make_step"),
+    ("sdpd_shardlow", "dissipy.gpu.sdpd:make_step"),
+    ("sdpd_metropolis", "dissipy.gpu.sdpd:make_step"),
+    ("sdpd_ser", "dissipy.gpu.sdpd:make_step"),
 )
 
 
