@@ -22,7 +22,9 @@ import pytest
 if "numba.cuda" not in sys.modules:
     os.environ["NUMBA_ENABLE_CUDASIM"] = "1"
     numba.config.reload_config()
-if not numba.config.ENABLE_CUDASIM:
+from dissipy.gpu import runtime  # noqa: E402
+
+if not runtime.simulating():  # the mode of the loaded numba.cuda (conftest.py)
     pytest.skip("numba.cuda was imported without the simulator; run tests/gpu on their own",
                 allow_module_level=True)
 

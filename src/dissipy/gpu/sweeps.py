@@ -74,6 +74,7 @@ from ..random.philox import (STREAM_DPDE_ACCEPT, STREAM_DPDE_COND, STREAM_DPDE_M
                              STREAM_SHARDLOW_SECOND_HALF, pair_uniforms)
 from ..random.ziggurat import pair_noise_fast
 from ..statelaws.dispatch import entropy_and_inverse_temperature, inverse_temperature
+from . import runtime
 from .colouring import colour_schedule
 from .steps import drift, kick
 
@@ -87,7 +88,7 @@ NACC = 10
 NONE = np.int64(2 ** 62)
 #: threads per block of every kernel here
 THREADS = 64
-if nb.config.ENABLE_CUDASIM:
+if runtime.simulating():  # the mode numba.cuda was loaded in
     def _np(a):
         """Under the simulator: the NumPy array behind a kernel's array argument (the CPU
         ``njit`` functions the kernels call take NumPy arrays, not the simulator's wrappers)."""
