@@ -263,6 +263,10 @@ class NeighborList:
         self.count = np.zeros(0, np.int32)
         self.reference = None
         self.builds = 0
+        #: count of list contents ever made, never restored (:meth:`restore` puts ``builds``
+        #: back): a stamp for data kept per listed pair (e.g.
+        #: :class:`dissipy.reaction.ReactivePotential`'s pair store)
+        self.generation = 0
         self._grid = None
         self.exclude_same_molecule = bool(exclude_same_molecule)
         self.excluded_pairs = excluded_pairs
@@ -405,6 +409,7 @@ class NeighborList:
             self.excluded_pairs.apply(self.nbr, self.count, state.tags)
         self.reference = state.positions.copy()
         self.builds += 1
+        self.generation += 1
         return perm
 
     def restore(self, state, box, reference, capacity: int = 0, cells=None, shear=None):
