@@ -23,6 +23,14 @@ yz)`` and a per-particle share of the pair terms, ``share`` (``sum_i share_i = s
 * ``split = SPLIT_OWN``: the constant part half and half, the ``x`` part to the particle
   whose weight it is, ``share_i += c u_R / 2 + x_i (u_P - u_R) / 2``.
 
+The pair store (``store``, ``pairs`` (n, capacity, 2)): with ``STORE_WRITE`` the loop also
+writes ``u_P - u_R`` and ``F_P - F_R`` of the ``h``-th partner gathered for row ``i`` to
+``pairs[i, h]``; a later ``c = 0`` loop at the same positions, list and types with
+``STORE_READ`` takes them from there instead of evaluating ``u_R, u_P`` again (only the
+geometry, ``r`` and the products remain): the same doubles in the same order, so the same
+bits as the loop without the store (the ``c u_R``, ``c F_R`` terms of ``c = 0`` are signed
+zeros, which leave every sum, each started from +0.0, unchanged).
+
 Arrays are accumulated into (not zeroed). Pairs are visited in the schedule's order
 (:mod:`dissipy.forces.driver`: colour, task, row, listed partner); the tasks of one colour
 share no particle, so :func:`blend_pairs_parallel` runs them on threads with the same result,
@@ -40,6 +48,8 @@ from ..forces.dispatch import conservative_pair
 from ..forces.partners import gather_partners
 
 SPLIT_PAIR, SPLIT_OWN = 0, 1
+STORE_NONE, STORE_WRITE, STORE_READ = 0, 1, 2
+_NO_PAIRS = np.zeros((1, 1, 2))  # the ``pairs`` argument when ``store = STORE_NONE``
 
 
 def _blend_factory():
@@ -47,7 +57,7 @@ def _blend_factory():
 
     @nb.njit(inline="always")
     def _rows(lo, hi, pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
-              prm_p, tab_p, c, x, split, forces, share):
+              prm_p, tab_p, c, x, split, forces, share, mode, pairs):
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
         hit_d = np.empty((5, cap))
@@ -68,29 +78,39 @@ def _blend_factory():
                 xj = x[j]
                 if c == 0.0 and xi == 0.0 and xj == 0.0:
                     continue
-                tj = typeid[j]
                 r2 = hit_d[3, h]
                 r = math.sqrt(r2)
-                ur = 0.0
-                fr = 0.0
-                up = 0.0
-                fp = 0.0
-                rc = prm_r[ti, tj, 0]
-                if r2 < rc * rc:
-                    ur, fr, _ = conservative_pair(style_r, r, prm_r[ti, tj], tab_r)
-                rc = prm_p[ti, tj, 0]
-                if r2 < rc * rc:
-                    up, fp, _ = conservative_pair(style_p, r, prm_p[ti, tj], tab_p)
                 xbar = 0.5 * (xi + xj)
-                du = up - ur
-                u = c * ur + xbar * du
-                a = (c * fr + xbar * (fp - fr)) / r
+                if mode == STORE_READ:  # c = 0: the stored differences, no pair potential
+                    du = pairs[i, h, 0]
+                    u = xbar * du
+                    a = (xbar * pairs[i, h, 1]) / r
+                    base = 0.0
+                else:
+                    tj = typeid[j]
+                    ur = 0.0
+                    fr = 0.0
+                    up = 0.0
+                    fp = 0.0
+                    rc = prm_r[ti, tj, 0]
+                    if r2 < rc * rc:
+                        ur, fr, _ = conservative_pair(style_r, r, prm_r[ti, tj], tab_r)
+                    rc = prm_p[ti, tj, 0]
+                    if r2 < rc * rc:
+                        up, fp, _ = conservative_pair(style_p, r, prm_p[ti, tj], tab_p)
+                    du = up - ur
+                    dfp = fp - fr
+                    if mode == STORE_WRITE:
+                        pairs[i, h, 0] = du
+                        pairs[i, h, 1] = dfp
+                    u = c * ur + xbar * du
+                    a = (c * fr + xbar * dfp) / r
+                    base = 0.5 * c * ur
                 energy += u
                 if split == SPLIT_PAIR:
                     si += 0.5 * u
                     share[j] += 0.5 * u
                 else:
-                    base = 0.5 * c * ur
                     si += base + 0.5 * xi * du
                     share[j] += base + 0.5 * xj * du
                 dx = hit_d[0, h]
@@ -119,7 +139,7 @@ def _blend_factory():
 
     @nb.njit(inline="always")
     def _loop(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-              tab_p, c, x, split, forces, share, virial, schedule, part):
+              tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs):
         cell_start, task_cells, colour_start = schedule
         ntask = task_cells.shape[0]
         for col in range(colour_start.shape[0] - 1):
@@ -127,7 +147,8 @@ def _blend_factory():
                 lo = cell_start[task_cells[t, 0]]
                 hi = cell_start[task_cells[t, 1]]
                 res = _rows(lo, hi, pos, typeid, L, periodic, nbr, count, cut_sq, styles,
-                            prm_r, tab_r, prm_p, tab_p, c, x, split, forces, share)
+                            prm_r, tab_r, prm_p, tab_p, c, x, split, forces, share, mode,
+                            pairs)
                 for k in range(7):
                     part[t, k] = res[k]
         energy = 0.0
@@ -145,23 +166,25 @@ _BLEND = _blend_factory()
 
 @nb.njit(cache=True, error_model="numpy")
 def blend_pairs_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
-                       prm_p, tab_p, c, x, split, forces, share, virial, schedule, part):
+                       prm_p, tab_p, c, x, split, forces, share, virial, schedule, part, mode,
+                       pairs):
     """The serial kernel of :func:`blend_pairs` (``part`` (ntasks, 7): written)."""
     return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                  tab_p, c, x, split, forces, share, virial, schedule, part)
+                  tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def blend_pairs_parallel_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r,
                                 tab_r, prm_p, tab_p, c, x, split, forces, share, virial,
-                                schedule, part):
+                                schedule, part, mode, pairs):
     """The threaded kernel of :func:`blend_pairs` (same bits)."""
     return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                  tab_p, c, x, split, forces, share, virial, schedule, part)
+                  tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs)
 
 
 def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                tab_p, c, x, split, forces, share, virial, schedule, part=None):
+                tab_p, c, x, split, forces, share, virial, schedule, part=None,
+                store=STORE_NONE, pairs=None):
     """Accumulate the blended pair terms (module docstring); return their energy.
 
     Parameters
@@ -197,6 +220,13 @@ def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab
     part : (ntasks, 7) float64, optional
         Written: each task's energy and virial (allocated when not given); the energy and
         ``virial`` are their sums in task order.
+    store : int
+        The pair store (module docstring): ``STORE_NONE`` (default), ``STORE_WRITE``
+        (fill ``pairs``) or ``STORE_READ`` (use ``pairs``; only with ``c = 0``, at the
+        positions, list and types of the ``STORE_WRITE`` pass).
+    pairs : (n, capacity, 2) float64
+        The pair store: ``u_P - u_R`` and ``F_P - F_R`` of the ``h``-th gathered partner of
+        row ``i`` at ``[i, h]``; needed unless ``store = STORE_NONE``.
 
     Returns
     -------
@@ -205,19 +235,38 @@ def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab
     """
     if part is None:
         part = np.empty((schedule[1].shape[0], 7))
+    pairs = _check_store(store, pairs, c, nbr)
     return blend_pairs_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r,
                               tab_r, prm_p, tab_p, c, x, split, forces, share, virial, schedule,
-                              part)
+                              part, store, pairs)
 
 
 def blend_pairs_parallel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
-                         prm_p, tab_p, c, x, split, forces, share, virial, schedule, part=None):
+                         prm_p, tab_p, c, x, split, forces, share, virial, schedule, part=None,
+                         store=STORE_NONE, pairs=None):
     """:func:`blend_pairs` with the tasks of each colour on numba threads (same result).
 
     ``schedule`` must come from a coloured grid (``NeighborList.threaded()``).
     """
     if part is None:
         part = np.empty((schedule[1].shape[0], 7))
+    pairs = _check_store(store, pairs, c, nbr)
     return blend_pairs_parallel_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles,
                                        prm_r, tab_r, prm_p, tab_p, c, x, split, forces, share,
-                                       virial, schedule, part)
+                                       virial, schedule, part, store, pairs)
+
+
+def _check_store(store, pairs, c, nbr):
+    """``pairs`` for the kernel (a dummy when unused); refuses a store of the wrong shape
+    and a read with ``c != 0`` (the store holds no ``u_R``, ``F_R``)."""
+    if store == STORE_NONE:
+        return _NO_PAIRS
+    if store not in (STORE_WRITE, STORE_READ):
+        raise ValueError(f"store = {store!r}: expected STORE_NONE, STORE_WRITE or STORE_READ")
+    if pairs is None or pairs.shape != (nbr.shape[0], nbr.shape[1], 2) \
+            or pairs.dtype != np.float64:
+        raise ValueError(f"pairs: shape {None if pairs is None else pairs.shape}, expected "
+                         f"{(nbr.shape[0], nbr.shape[1], 2)} float64 (the list's shape)")
+    if store == STORE_READ and c != 0.0:
+        raise ValueError(f"store = STORE_READ with c = {c!r}: a read needs c = 0")
+    return pairs

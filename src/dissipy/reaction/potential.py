@@ -17,6 +17,18 @@ the reactive DPDE of Maillet, Vallverdu, Desbiens and Stoltz, Europhys. Lett. 96
 The pair loop is :func:`dissipy.reaction.blend.blend_pairs`. Its virial is added to both
 rows of ``sim.virial`` (it is a conservative force), so the reported pressures include it;
 the configurational temperature ``T_conf`` of :mod:`dissipy.analysis.thermo` does not.
+
+The pair store. Each force evaluation (:meth:`ReactivePotential.extra_forces`) keeps, per
+listed pair within the cut-off, ``u_P - u_R`` and ``F_P - F_R`` (an array shaped like the
+neighbour list, ``(n, capacity, 2)``, 16 bytes per list slot), with a stamp of what they were
+computed from: the list (``NeighborList.generation``, the arrays' identities), the bits of the
+positions, of the types and of the box (``sim.pair_L``, the periodic flags), and the compiled
+parameters. :meth:`ReactivePotential.progress_change` (the reaction step, at the end of the
+step) uses them when the stamp still matches, and evaluates ``u_R, u_P`` again otherwise (a
+rebuilt list, moved particles, changed types or box, a restored checkpoint before its first
+force evaluation): the same bits either way (:mod:`dissipy.reaction.blend`). The DPDE
+integrators leave the positions where the last force evaluation saw them (their pair sweeps
+change velocities and internal energies only), so the store serves every step.
 """
 
 import numpy as np
@@ -24,7 +36,8 @@ import numpy as np
 from ..dynamics.modifiers import Modifier
 from ..errors import InputError
 from ..forces.pair import PairForce
-from .blend import SPLIT_OWN, SPLIT_PAIR, blend_pairs, blend_pairs_parallel
+from .blend import (SPLIT_OWN, SPLIT_PAIR, STORE_NONE, STORE_READ, STORE_WRITE, blend_pairs,
+                    blend_pairs_parallel)
 from .progress import ensure_progress
 from ..analysis.per_particle import blended_per_particle_virial
 
@@ -67,6 +80,8 @@ class ReactivePotential(Modifier):
             raise InputError(f"ReactivePotential.name = {name!r}: expected an identifier")
         self.reactant, self.product, self.name = reactant, product, name
         self._compiled = None
+        self._pairs = None  # the pair store (module docstring) and its stamp
+        self._stamp = None
 
     # ------------------------------------------------------------------------- compiling
     def compile(self, type_names):
@@ -106,27 +121,54 @@ class ReactivePotential(Modifier):
                              "the reactant/product r_cut")
         ensure_progress(sim.state, f"ReactivePotential {self.name!r}")
         self._compiled = c
+        self._stamp = None
 
     def _kernel(self, sim):
         return blend_pairs_parallel if sim.nlist.threaded() else blend_pairs
 
-    def _run(self, sim, c, x, split, forces, share, virial):
+    def _stamp_now(self, sim):
+        """What the pair store depends on (module docstring), as it is now."""
+        s, nl = sim.state, sim.nlist
+        return (id(self._compiled), nl.generation, id(nl.nbr), id(nl.count), nl.nbr.shape,
+                s.positions.tobytes(), s.typeid.tobytes(), np.asarray(sim.pair_L).tobytes(),
+                np.asarray(sim.box.periodic_array).tobytes())
+
+    def store_valid(self, sim) -> bool:
+        """Whether the pair store holds the pairs of ``sim`` as they are now."""
+        return self._stamp is not None and self._stamp == self._stamp_now(sim)
+
+    def _run(self, sim, c, x, split, forces, share, virial, store=STORE_NONE):
         """The blend loop; its energy, or on MPI ranks its per-task partial sums (energy,
         virial; :meth:`dissipy.parallel.Domain.pair_pass`), ``forces`` and ``share``
-        exchanged colour by colour."""
+        exchanged colour by colour. ``store``: :data:`~dissipy.reaction.blend.STORE_WRITE`
+        fills the pair store, ``STORE_READ`` uses it (the caller checked it is valid)."""
         s, k = sim.state, self._compiled
+        pairs = None
+        if store == STORE_WRITE:
+            shape = sim.nlist.nbr.shape + (2,)
+            if self._pairs is None or self._pairs.shape != shape:
+                self._pairs = np.empty(shape)
+            self._stamp = None  # valid once written
+        if store != STORE_NONE:
+            pairs = self._pairs
         args = (s.positions, s.typeid, sim.pair_L, sim.box.periodic_array, sim.nlist.nbr,
                 sim.nlist.count, k["cut_sq"], k["styles"], k["prm_r"], k["tab_r"], k["prm_p"],
                 k["tab_p"], float(c), x, split, forces, share, virial)
         if sim.domain is None:
-            return float(self._kernel(sim)(*args, sim.nlist.schedule))
+            out = float(self._kernel(sim)(*args, sim.nlist.schedule, None, store, pairs))
+            if store == STORE_WRITE:
+                self._stamp = self._stamp_now(sim)
+            return out
 
         def run_colour(sched):
             part = np.empty((sched[1].shape[0], 7))
-            self._kernel(sim)(*args, sched, part)
+            self._kernel(sim)(*args, sched, part, store, pairs)
             return part
 
-        return sim.domain.pair_pass(run_colour, [forces, share])
+        out = sim.domain.pair_pass(run_colour, [forces, share])
+        if store == STORE_WRITE:
+            self._stamp = self._stamp_now(sim)
+        return out
 
     def extra_forces(self, sim, forces: np.ndarray) -> float:
         """Add ``-grad_q U(q, lambda)`` to ``forces`` and its virial to ``sim.virial``; return U
@@ -134,7 +176,8 @@ class ReactivePotential(Modifier):
         :meth:`dissipy.parallel.Domain.add_energy_term`; 0 returned)."""
         s = sim.state
         w = np.zeros(6)
-        energy = self._run(sim, 1.0, s.progress, SPLIT_PAIR, forces, np.zeros(s.n), w)
+        energy = self._run(sim, 1.0, s.progress, SPLIT_PAIR, forces, np.zeros(s.n), w,
+                           STORE_WRITE)
         if sim.domain is not None:
             sim.domain.add_energy_term(None, [energy])
             return 0.0
@@ -168,9 +211,12 @@ class ReactivePotential(Modifier):
         Accumulates the per-particle shares ``Delta e_i`` (``sum_i Delta e_i = Delta U``) into
         ``share``, the change of the forces into ``forces`` and of the virial into ``virial``
         (6,). Nothing of ``sim`` is modified. ``split``: ``SPLIT_PAIR`` or ``SPLIT_OWN``.
-        On MPI ranks: returns the per-task partial sums instead (:meth:`_run`).
+        On MPI ranks: returns the per-task partial sums instead (:meth:`_run`). Takes
+        ``u_P - u_R`` and ``F_P - F_R`` from the pair store when it is valid (module
+        docstring; the same bits as evaluating them again).
         """
-        return self._run(sim, 0.0, dlam, split, forces, share, virial)
+        store = STORE_READ if self.store_valid(sim) else STORE_NONE
+        return self._run(sim, 0.0, dlam, split, forces, share, virial, store)
 
     def to_dict(self) -> dict:
         """Plain-data description."""
