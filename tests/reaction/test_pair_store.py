@@ -20,7 +20,8 @@ from dissipy.dynamics import DPDEMetropolis, DPDEShardlow
 from dissipy.forces.driver import row_order
 from dissipy.reaction import Arrhenius, Reaction, ReactivePotential
 from dissipy.reaction.blend import (SPLIT_OWN, SPLIT_PAIR, STORE_NONE, STORE_READ,
-                                    STORE_WRITE, blend_pairs, blend_pairs_parallel)
+                                    STORE_WRITE, blend_pairs, blend_pairs_parallel,
+                                    store_offsets)
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from reaction_reference import reactive_fluid, soft_pair  # noqa: E402
@@ -34,7 +35,7 @@ def _blend(kernel, box, state, nlist, k, c, x, split, schedule, store, pairs):
     e = kernel(state.positions, state.typeid, box.L, box.periodic_array, nlist.nbr,
                nlist.count, k["cut_sq"], k["styles"], k["prm_r"], k["tab_r"], k["prm_p"],
                k["tab_p"], c, x, SPLITS[split], forces, share, virial, schedule, None, store,
-               pairs)
+               pairs, None if pairs is None else store_offsets(nlist.count))
     return e, forces, share, virial
 
 
@@ -56,7 +57,7 @@ def test_stored_change_pass_equals_fresh_evaluation_bit_for_bit(case, split, thr
     rng = np.random.default_rng(7)
     # a third of the particles with dlam = 0 (pairs of two of them are skipped)
     dlam = (1.0 - lam) * rng.uniform(0.0, 0.1, state.n) * (rng.uniform(size=state.n) < 0.67)
-    pairs = np.full(nlist.nbr.shape + (2,), np.nan)
+    pairs = np.full((int(nlist.count.sum()), 2), np.nan)
     plain = _blend(kernel, box, state, nlist, k, 1.0, lam, split, sched, STORE_NONE, None)
     written = _blend(kernel, box, state, nlist, k, 1.0, lam, split, sched, STORE_WRITE, pairs)
     assert _same_bits(plain, written)
@@ -76,10 +77,10 @@ def test_stored_change_pass_equals_fresh_evaluation_bit_for_bit(case, split, thr
 def test_store_arguments_are_checked():
     box, state, nlist, lam = _listed_state("exp6", n=100, L=4.0)
     k = ReactivePotential(*_pairs("exp6")).compile(state.type_names)
-    good = np.zeros(nlist.nbr.shape + (2,))
+    good = np.zeros((int(nlist.count.sum()), 2))
     with pytest.raises(ValueError, match="pairs: shape"):
         _blend(blend_pairs, box, state, nlist, k, 1.0, lam, "pair", row_order(state.n),
-               STORE_WRITE, good[:, :-1])
+               STORE_WRITE, good[:-1])
     with pytest.raises(ValueError, match="needs c = 0"):
         _blend(blend_pairs, box, state, nlist, k, 1.0, lam, "pair", row_order(state.n),
                STORE_READ, good)

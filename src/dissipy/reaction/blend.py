@@ -23,13 +23,15 @@ yz)`` and a per-particle share of the pair terms, ``share`` (``sum_i share_i = s
 * ``split = SPLIT_OWN``: the constant part half and half, the ``x`` part to the particle
   whose weight it is, ``share_i += c u_R / 2 + x_i (u_P - u_R) / 2``.
 
-The pair store (``store``, ``pairs`` (n, capacity, 2)): with ``STORE_WRITE`` the loop also
-writes ``u_P - u_R`` and ``F_P - F_R`` of the ``h``-th partner gathered for row ``i`` to
-``pairs[i, h]``; a later ``c = 0`` loop at the same positions, list and types with
-``STORE_READ`` takes them from there instead of evaluating ``u_R, u_P`` again (only the
-geometry, ``r`` and the products remain): the same doubles in the same order, so the same
-bits as the loop without the store (the ``c u_R``, ``c F_R`` terms of ``c = 0`` are signed
-zeros, which leave every sum, each started from +0.0, unchanged).
+The pair store (``store``, ``pairs`` (m, 2), row offsets ``first``, a slot per listed pair):
+with ``STORE_WRITE`` the loop also writes ``u_P - u_R`` and ``F_P - F_R`` of the ``h``-th
+partner gathered for row ``i`` to ``pairs[first[i] + h]``; a later ``c = 0`` loop at the
+same positions, list and types with ``STORE_READ`` takes them from there instead of
+evaluating ``u_R, u_P`` again (only the gather, ``r`` and the products remain): the same
+doubles in the same order, so the same bits as the loop without the store (the ``c u_R``,
+``c F_R`` terms of ``c = 0`` are signed zeros, which leave every sum, each started from
++0.0, unchanged; only a non-finite ``u_R`` or ``F_R``, which makes them NaN, differs: then
+the ``STORE_WRITE`` pass's energy and forces are not finite already).
 
 Arrays are accumulated into (not zeroed). Pairs are visited in the schedule's order
 (:mod:`dissipy.forces.driver`: colour, task, row, listed partner); the tasks of one colour
@@ -49,7 +51,8 @@ from ..forces.partners import gather_partners
 
 SPLIT_PAIR, SPLIT_OWN = 0, 1
 STORE_NONE, STORE_WRITE, STORE_READ = 0, 1, 2
-_NO_PAIRS = np.zeros((1, 1, 2))  # the ``pairs`` argument when ``store = STORE_NONE``
+_NO_PAIRS = np.zeros((1, 2))  # the ``pairs``, ``first`` arguments when ``store = STORE_NONE``
+_NO_FIRST = np.zeros(1, np.int64)
 
 
 def _blend_factory():
@@ -57,7 +60,7 @@ def _blend_factory():
 
     @nb.njit(inline="always")
     def _rows(lo, hi, pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
-              prm_p, tab_p, c, x, split, forces, share, mode, pairs):
+              prm_p, tab_p, c, x, split, forces, share, mode, pairs, first):
         cap = nbr.shape[1]
         hit_j = np.empty(cap, np.int64)
         hit_d = np.empty((5, cap))
@@ -68,6 +71,7 @@ def _blend_factory():
         for i in range(lo, hi):
             ti = typeid[i]
             xi = x[i]
+            row = first[i] if mode != STORE_NONE else 0
             nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
             fix = 0.0
             fiy = 0.0
@@ -82,9 +86,9 @@ def _blend_factory():
                 r = math.sqrt(r2)
                 xbar = 0.5 * (xi + xj)
                 if mode == STORE_READ:  # c = 0: the stored differences, no pair potential
-                    du = pairs[i, h, 0]
+                    du = pairs[row + h, 0]
                     u = xbar * du
-                    a = (xbar * pairs[i, h, 1]) / r
+                    a = (xbar * pairs[row + h, 1]) / r
                     base = 0.0
                 else:
                     tj = typeid[j]
@@ -101,8 +105,8 @@ def _blend_factory():
                     du = up - ur
                     dfp = fp - fr
                     if mode == STORE_WRITE:
-                        pairs[i, h, 0] = du
-                        pairs[i, h, 1] = dfp
+                        pairs[row + h, 0] = du
+                        pairs[row + h, 1] = dfp
                     u = c * ur + xbar * du
                     a = (c * fr + xbar * dfp) / r
                     base = 0.5 * c * ur
@@ -139,7 +143,7 @@ def _blend_factory():
 
     @nb.njit(inline="always")
     def _loop(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-              tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs):
+              tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs, first):
         cell_start, task_cells, colour_start = schedule
         ntask = task_cells.shape[0]
         for col in range(colour_start.shape[0] - 1):
@@ -148,7 +152,7 @@ def _blend_factory():
                 hi = cell_start[task_cells[t, 1]]
                 res = _rows(lo, hi, pos, typeid, L, periodic, nbr, count, cut_sq, styles,
                             prm_r, tab_r, prm_p, tab_p, c, x, split, forces, share, mode,
-                            pairs)
+                            pairs, first)
                 for k in range(7):
                     part[t, k] = res[k]
         energy = 0.0
@@ -167,24 +171,26 @@ _BLEND = _blend_factory()
 @nb.njit(cache=True, error_model="numpy")
 def blend_pairs_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
                        prm_p, tab_p, c, x, split, forces, share, virial, schedule, part, mode,
-                       pairs):
+                       pairs, first):
     """The serial kernel of :func:`blend_pairs` (``part`` (ntasks, 7): written)."""
     return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                  tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs)
+                  tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs,
+                  first)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def blend_pairs_parallel_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r,
                                 tab_r, prm_p, tab_p, c, x, split, forces, share, virial,
-                                schedule, part, mode, pairs):
+                                schedule, part, mode, pairs, first):
     """The threaded kernel of :func:`blend_pairs` (same bits)."""
     return _BLEND(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
-                  tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs)
+                  tab_p, c, x, split, forces, share, virial, schedule, part, mode, pairs,
+                  first)
 
 
 def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r, prm_p,
                 tab_p, c, x, split, forces, share, virial, schedule, part=None,
-                store=STORE_NONE, pairs=None):
+                store=STORE_NONE, pairs=None, first=None):
     """Accumulate the blended pair terms (module docstring); return their energy.
 
     Parameters
@@ -224,9 +230,12 @@ def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab
         The pair store (module docstring): ``STORE_NONE`` (default), ``STORE_WRITE``
         (fill ``pairs``) or ``STORE_READ`` (use ``pairs``; only with ``c = 0``, at the
         positions, list and types of the ``STORE_WRITE`` pass).
-    pairs : (n, capacity, 2) float64
+    pairs : (m, 2) float64
         The pair store: ``u_P - u_R`` and ``F_P - F_R`` of the ``h``-th gathered partner of
-        row ``i`` at ``[i, h]``; needed unless ``store = STORE_NONE``.
+        row ``i`` at ``[first[i] + h]``; needed unless ``store = STORE_NONE``.
+    first : (n + 1,) int64
+        The row offsets of ``pairs``: ``first[0] = 0``, ``first[i + 1] = first[i] + count[i]``
+        (:func:`store_offsets`), ``m >= first[n]``.
 
     Returns
     -------
@@ -235,38 +244,49 @@ def blend_pairs(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab
     """
     if part is None:
         part = np.empty((schedule[1].shape[0], 7))
-    pairs = _check_store(store, pairs, c, nbr)
+    pairs, first = _check_store(store, pairs, first, c, count)
     return blend_pairs_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r,
                               tab_r, prm_p, tab_p, c, x, split, forces, share, virial, schedule,
-                              part, store, pairs)
+                              part, store, pairs, first)
 
 
 def blend_pairs_parallel(pos, typeid, L, periodic, nbr, count, cut_sq, styles, prm_r, tab_r,
                          prm_p, tab_p, c, x, split, forces, share, virial, schedule, part=None,
-                         store=STORE_NONE, pairs=None):
+                         store=STORE_NONE, pairs=None, first=None):
     """:func:`blend_pairs` with the tasks of each colour on numba threads (same result).
 
     ``schedule`` must come from a coloured grid (``NeighborList.threaded()``).
     """
     if part is None:
         part = np.empty((schedule[1].shape[0], 7))
-    pairs = _check_store(store, pairs, c, nbr)
+    pairs, first = _check_store(store, pairs, first, c, count)
     return blend_pairs_parallel_kernel(pos, typeid, L, periodic, nbr, count, cut_sq, styles,
                                        prm_r, tab_r, prm_p, tab_p, c, x, split, forces, share,
-                                       virial, schedule, part, store, pairs)
+                                       virial, schedule, part, store, pairs, first)
 
 
-def _check_store(store, pairs, c, nbr):
-    """``pairs`` for the kernel (a dummy when unused); refuses a store of the wrong shape
-    and a read with ``c != 0`` (the store holds no ``u_R``, ``F_R``)."""
+def store_offsets(count):
+    """``first`` (n + 1,) int64 of the pair store for the list counts ``count``: row ``i``'s
+    slots are ``first[i] <= k < first[i + 1]``, one per listed partner."""
+    first = np.zeros(count.shape[0] + 1, np.int64)
+    np.cumsum(count, out=first[1:])
+    return first
+
+
+def _check_store(store, pairs, first, c, count):
+    """``pairs, first`` for the kernel (dummies when unused); refuses a store that does not
+    fit the list and a read with ``c != 0`` (the store holds no ``u_R``, ``F_R``)."""
     if store == STORE_NONE:
-        return _NO_PAIRS
+        return _NO_PAIRS, _NO_FIRST
     if store not in (STORE_WRITE, STORE_READ):
         raise ValueError(f"store = {store!r}: expected STORE_NONE, STORE_WRITE or STORE_READ")
-    if pairs is None or pairs.shape != (nbr.shape[0], nbr.shape[1], 2) \
-            or pairs.dtype != np.float64:
+    n = count.shape[0]
+    if first is None or first.shape != (n + 1,) or first.dtype != np.int64:
+        raise ValueError(f"first: expected ({n + 1},) int64 row offsets (store_offsets)")
+    if pairs is None or pairs.ndim != 2 or pairs.shape[1] != 2 or pairs.dtype != np.float64 \
+            or pairs.shape[0] < first[n]:
         raise ValueError(f"pairs: shape {None if pairs is None else pairs.shape}, expected "
-                         f"{(nbr.shape[0], nbr.shape[1], 2)} float64 (the list's shape)")
+                         f"(>= {int(first[n])}, 2) float64 (a slot per listed pair)")
     if store == STORE_READ and c != 0.0:
         raise ValueError(f"store = STORE_READ with c = {c!r}: a read needs c = 0")
-    return pairs
+    return pairs, first

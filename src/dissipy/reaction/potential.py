@@ -19,8 +19,9 @@ rows of ``sim.virial`` (it is a conservative force), so the reported pressures i
 the configurational temperature ``T_conf`` of :mod:`dissipy.analysis.thermo` does not.
 
 The pair store. Each force evaluation (:meth:`ReactivePotential.extra_forces`) keeps, per
-listed pair within the cut-off, ``u_P - u_R`` and ``F_P - F_R`` (an array shaped like the
-neighbour list, ``(n, capacity, 2)``, 16 bytes per list slot), with a stamp of what they were
+listed pair within the cut-off, ``u_P - u_R`` and ``F_P - F_R`` (16 bytes per listed pair:
+a slot for each of the ``sum_i count_i`` entries of the neighbour list, row offsets
+:func:`~dissipy.reaction.blend.store_offsets`; 25 % room to grow), with a stamp of what they were
 computed from: the list (``NeighborList.generation``, the arrays' identities), the bits of the
 positions, of the types and of the box (``sim.pair_L``, the periodic flags), and the compiled
 parameters. :meth:`ReactivePotential.progress_change` (the reaction step, at the end of the
@@ -37,7 +38,7 @@ from ..dynamics.modifiers import Modifier
 from ..errors import InputError
 from ..forces.pair import PairForce
 from .blend import (SPLIT_OWN, SPLIT_PAIR, STORE_NONE, STORE_READ, STORE_WRITE, blend_pairs,
-                    blend_pairs_parallel)
+                    blend_pairs_parallel, store_offsets)
 from .progress import ensure_progress
 from ..analysis.per_particle import blended_per_particle_virial
 
@@ -80,7 +81,8 @@ class ReactivePotential(Modifier):
             raise InputError(f"ReactivePotential.name = {name!r}: expected an identifier")
         self.reactant, self.product, self.name = reactant, product, name
         self._compiled = None
-        self._pairs = None  # the pair store (module docstring) and its stamp
+        self._pairs = None  # the pair store (module docstring), its row offsets, its stamp
+        self._first = None
         self._stamp = None
 
     # ------------------------------------------------------------------------- compiling
@@ -143,26 +145,28 @@ class ReactivePotential(Modifier):
         exchanged colour by colour. ``store``: :data:`~dissipy.reaction.blend.STORE_WRITE`
         fills the pair store, ``STORE_READ`` uses it (the caller checked it is valid)."""
         s, k = sim.state, self._compiled
-        pairs = None
+        pairs = first = None
         if store == STORE_WRITE:
-            shape = sim.nlist.nbr.shape + (2,)
-            if self._pairs is None or self._pairs.shape != shape:
-                self._pairs = np.empty(shape)
             self._stamp = None  # valid once written
+            self._first = store_offsets(sim.nlist.count)
+            m = int(self._first[-1])
+            if self._pairs is None or self._pairs.shape[0] < m:
+                self._pairs = np.empty((m + m // 4, 2))
         if store != STORE_NONE:
-            pairs = self._pairs
+            pairs, first = self._pairs, self._first
         args = (s.positions, s.typeid, sim.pair_L, sim.box.periodic_array, sim.nlist.nbr,
                 sim.nlist.count, k["cut_sq"], k["styles"], k["prm_r"], k["tab_r"], k["prm_p"],
                 k["tab_p"], float(c), x, split, forces, share, virial)
         if sim.domain is None:
-            out = float(self._kernel(sim)(*args, sim.nlist.schedule, None, store, pairs))
+            out = float(self._kernel(sim)(*args, sim.nlist.schedule, None, store, pairs,
+                                          first))
             if store == STORE_WRITE:
                 self._stamp = self._stamp_now(sim)
             return out
 
         def run_colour(sched):
             part = np.empty((sched[1].shape[0], 7))
-            self._kernel(sim)(*args, sched, part, store, pairs)
+            self._kernel(sim)(*args, sched, part, store, pairs, first)
             return part
 
         out = sim.domain.pair_pass(run_colour, [forces, share])
