@@ -88,19 +88,9 @@ NACC = 10
 NONE = np.int64(2 ** 62)
 #: threads per block of every kernel here
 THREADS = 64
-if runtime.simulating():  # the mode numba.cuda was loaded in
-    def _np(a):
-        """Under the simulator: the NumPy array behind a kernel's array argument (the CPU
-        ``njit`` functions the kernels call take NumPy arrays, not the simulator's wrappers)."""
-        item = a.__dict__.get("_item") if hasattr(a, "__dict__") else None
-        if item is not None:
-            a = item
-        return getattr(a, "_ary", a)
-else:
-    @nb.njit(inline="always")
-    def _np(a):
-        """On the GPU: the array itself (the simulator's version unwraps it)."""
-        return a
+#: a kernel's array as the CPU ``njit`` functions take it
+#: (:func:`dissipy.gpu.runtime.array_view`)
+_np = runtime.array_view()
 
 
 _COUNTER_OF_PART = (CNT_MECH_MOVES, CNT_MECH_REJECTED, CNT_MECH_NEGATIVE, CNT_COND_MOVES,
