@@ -60,7 +60,7 @@ def test_sph_steps_match_cpu():
 
 def test_shardlow_steps_match_cpu_on_27_cells():
     """Three SDPD Shardlow steps on 3 x 3 x 3 cells, where the GPU's sweep order is the
-    CPU's (tests/gpu/test_sdpd_sweep.py): the same trajectory to round-off, noise included
+    CPU's (tests/gpu/test_gpu_sdpd_sweep.py): the same trajectory to round-off, noise included
     (the noise level of step n is n on both)."""
     sim, dev, step = _run_both(SDPDShardlow, 3)
     _compare(sim, dev, 1e-10)
