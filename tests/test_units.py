@@ -85,3 +85,64 @@ def test_reduced_and_real_units_give_the_same_dimensionless_results(tmp_path):
     order_a, order_b = np.argsort(a.fields["tags"]), np.argsort(b.fields["tags"])
     np.testing.assert_allclose(b.fields["positions"][order_b] / SIGMA,
                                a.fields["positions"][order_a], rtol=1e-10, atol=1e-10)
+
+
+_FACTORS = """
+import sys
+from dissipy.statelaws.bose_einstein import wavenumber_to_energy
+from dissipy.units import UnitSystem
+dims = sys.argv[2].split(",")
+if sys.argv[1] == "busy":  # pint used for something else first, the dimensions shuffled
+    import random
+    wavenumber_to_energy(1234.5, "kJ/mol")
+    UnitSystem("metal").factor("pressure")
+    random.Random(1).shuffle(dims)
+u = UnitSystem("real")
+got = {d: u.factor(d) for d in dims}
+got["wavenumber"] = float(wavenumber_to_energy(1000.0, "kcal/mol"))
+print(repr(sorted(got.items())))
+"""
+
+
+def test_factors_do_not_depend_on_what_was_converted_before():
+    """Every factor has the same bits whatever the process converted before and in whatever
+    order it asks for them: a resumed run builds its objects in another order than a fresh
+    start, and pint's own results depend in the last bit on its caches (a factor computed
+    on pint's shared registry at first use made a resumed real-units run leave the
+    uninterrupted one in the last bits)."""
+    import subprocess
+    import sys
+
+    dims = ",".join(["velocity", "time", "mass/time", "temperature", "pressure",
+                     "energy/time", "length/time^2", "mass/length^3", "1/time", "force",
+                     "energy", "length", "mass", "momentum", "energy/length^3",
+                     "1/length^3", "energy^2/time", "mass*energy/time", "length^2/time",
+                     "energy/temperature"])
+    out = [subprocess.run([sys.executable, "-c", _FACTORS, mode, dims], capture_output=True,
+                          text=True, check=True).stdout for mode in ("plain", "busy")]
+    assert out[0] == out[1] and "velocity" in out[0]
+
+
+def test_a_real_units_run_extended_on_resume_continues_bit_for_bit(tmp_path):
+    """A finished real-units run (the nitromethane example: Bose-Einstein law from
+    wavenumbers, a piston, a reaction) extended with ``--resume --set run.steps=...`` in a
+    fresh process gives the state of the uninterrupted run, bit for bit."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "nitromethane_detonation.toml"
+    common = ["--set", "system.fill.equilibrate_steps=100", "--set", "output.profiles.every=0"]
+    cmd = [sys.executable, "-m", "dissipy.cli.main", "run"]
+    for args in ([str(example), "-o", str(tmp_path / "whole"), *common, "--set",
+                  "run.steps=40"],
+                 [str(example), "-o", str(tmp_path / "split"), *common, "--set",
+                  "run.steps=20"],
+                 ["--resume", str(tmp_path / "split"), "--set", "run.steps=40"]):
+        p = subprocess.run(cmd + args, capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr[-2000:]
+    a = read_checkpoint(tmp_path / "whole" / "checkpoint.h5")
+    b = read_checkpoint(tmp_path / "split" / "checkpoint.h5")
+    assert a.step == b.step == 40
+    for name in ("positions", "velocities", "internal_energy", "progress"):
+        assert np.array_equal(a.fields[name], b.fields[name]), name

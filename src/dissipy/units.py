@@ -171,16 +171,46 @@ def _special(spec: dict, dim: str, base: bool = True):
     return None
 
 
-@functools.lru_cache(maxsize=1)
-def _registry():
-    import pint  # lazy: pint takes ~0.4 s to import; only physical unit systems need it
+def _pint_factor(system: str, dim: str) -> float:
+    """The factor of ``dim`` in ``system``: the system's own unit of ``dim`` if it has one
+    (pressure, mass density), else the product of the base dimensions' factors to their
+    powers, in the order of :data:`BASE` (plain float arithmetic)."""
+    factors = _system_factors(system)
+    key = _special_key(SYSTEMS[system], dim)
+    if key is not None:
+        return factors[key]
+    f = 1.0
+    for b, e in zip(BASE, parse_dimension(dim)):
+        if e:
+            f *= factors[b] ** e
+    return f
 
-    return pint.UnitRegistry()
+
+def _special_key(spec: dict, dim: str):
+    """The key of the system's own (non-base) unit of ``dim`` in ``spec``, or None."""
+    for key in (dim, ALIASES.get(dim, dim)):
+        if key in spec and key not in BASE:
+            return key
+    exps = parse_dimension(dim)
+    for key in spec:
+        if key not in BASE and parse_dimension(key) == exps:
+            return key
+    return None
 
 
 @functools.lru_cache(maxsize=None)
-def _pint_factor(system: str, dim: str) -> float:
-    ureg = _registry()
+def _system_factors(system: str) -> dict:
+    """Every factor of ``system`` (its base dimensions and its own units), computed together,
+    once per process, on a registry of their own in a fixed order.
+
+    pint's results depend in the last bit on what its registry converted before (its caches
+    of root units): computed one at a time, when first asked for, a factor would depend on
+    the order in which a run asks for them, and a run resumed from a checkpoint (which
+    builds its objects in another order than a fresh start) would not continue bit for bit.
+    """
+    import pint  # lazy: pint takes ~0.4 s to import; only physical unit systems need it
+
+    ureg = pint.UnitRegistry()
     Q = ureg.Quantity
     spec = SYSTEMS[system]
     avogadro = Q(1.0, "avogadro_constant")
@@ -197,12 +227,13 @@ def _pint_factor(system: str, dim: str) -> float:
     user = {"length": length, "mass": mass, "energy": energy,
             "time": Q(1.0, spec["time"][0]),
             "temperature": Q(1.0, spec["temperature"][0]) * Q(1.0, "boltzmann_constant")}
-    exps = parse_dimension(dim)
-    special = _special(spec, dim, base=False)
-    q_user = (per_particle(Q(1.0, special[0])) if special is not None
-              else _product(user, exps, Q))
-    q_internal = _product(internal, exps, Q)
-    return float((q_user / q_internal).to("dimensionless").magnitude)
+    out = {b: float((user[b] / internal[b]).to("dimensionless").magnitude) for b in BASE}
+    for key in spec:
+        if key not in BASE:
+            q_user = per_particle(Q(1.0, spec[key][0]))
+            q_internal = _product(internal, parse_dimension(key), Q)
+            out[key] = float((q_user / q_internal).to("dimensionless").magnitude)
+    return out
 
 
 def _product(units: dict, exps: tuple, Q):

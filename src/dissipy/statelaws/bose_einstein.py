@@ -177,25 +177,28 @@ def bose_einstein_entropy(row, table, eps):
 
 
 # ---------------------------------------------------------------------------- Python layer
-@functools.lru_cache(maxsize=1)
-def _registry():
-    import pint  # lazy: pint takes ~0.4 s to import; only physical unit systems need it
-
-    return pint.UnitRegistry()
-
-
 def wavenumber_to_energy(wavenumbers_cm, energy_unit="kcal/mol"):
     """``E = h c nu_tilde`` [``energy_unit``] of wavenumbers ``nu_tilde`` [cm^-1].
 
     Per molecule for a plain energy unit (``"eV"``, ``"J"``), times Avogadro's number for a
     per-mole unit (``"kcal/mol"``, ``"kJ/mol"``); ``h``, ``c`` and ``N_A`` are pint's CODATA
-    values (1000 cm^-1 = 0.123984 eV = 2.85914 kcal/mol).
+    values (1000 cm^-1 = 0.123984 eV = 2.85914 kcal/mol). The wavenumbers are multiplied by
+    the factor of ``energy_unit`` (:func:`_wavenumber_factor`), the same in every run.
     """
+    return np.asarray(wavenumbers_cm, dtype=float) * _wavenumber_factor(str(energy_unit))
+
+
+@functools.lru_cache(maxsize=None)
+def _wavenumber_factor(energy_unit: str) -> float:
+    """``h c N_A^k`` of 1 cm^-1 in ``energy_unit`` (``k = 1`` for a molar unit), computed on
+    a registry of its own: pint's results depend in the last bit on what its registry
+    converted before, and a resumed run builds its laws in another order than a fresh one
+    (see :func:`dissipy.units._system_factors`)."""
     import pint  # lazy: pint takes ~0.4 s to import; only physical unit systems need it
 
-    ureg = _registry()
+    ureg = pint.UnitRegistry()
     try:
-        unit = ureg.Unit(str(energy_unit))
+        unit = ureg.Unit(energy_unit)
     except (pint.errors.PintError, AttributeError, TypeError, ValueError):
         raise InputError(f"energy_unit = {energy_unit!r}: not a unit pint understands; "
                          "try 'kcal/mol', 'kJ/mol' or 'eV'") from None
@@ -204,11 +207,11 @@ def wavenumber_to_energy(wavenumbers_cm, energy_unit="kcal/mol"):
     if unit.dimensionality not in (energy_dim, molar_dim):
         raise InputError(f"energy_unit = {energy_unit!r}: not an energy (per molecule, e.g. "
                          "'eV') or a molar energy (e.g. 'kcal/mol')")
-    q = ureg.Quantity(np.asarray(wavenumbers_cm, dtype=float), "1/centimeter")
+    q = ureg.Quantity(1.0, "1/centimeter")
     q = q * ureg.Quantity(1.0, "planck_constant") * ureg.Quantity(1.0, "speed_of_light")
     if unit.dimensionality == molar_dim:
         q = q * ureg.Quantity(1.0, "avogadro_constant")
-    return np.asarray(q.to(unit).magnitude, dtype=float)
+    return float(q.to(unit).magnitude)
 
 
 def _positive_array(name, values):
