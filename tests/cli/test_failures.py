@@ -216,12 +216,27 @@ def test_an_interrupt_during_equilibration_is_one_message(tmp_path, signum):
     assert not d.exists()
 
 
-@pytest.mark.parametrize("delay", [0.1, 0.3, 0.6])
+def _interpreter_start() -> float:
+    """The slowest of three starts of this Python (its site packages and .pth files
+    included): an interrupt before it lands in the interpreter's own start-up, before any
+    line of dissipy runs, where Python prints its traceback whatever the program does."""
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        times.append(time.perf_counter() - t0)
+    return max(times)
+
+
+@pytest.mark.parametrize("delay", [0.05, 0.25, 0.55])
 def test_an_interrupt_during_start_up_is_one_message(tmp_path, delay):
+    """SIGINT ``delay`` seconds after the interpreter's start-up (measured): while the
+    modules load, while the input is built, or during the run."""
+    start = _interpreter_start()
     proc = subprocess.Popen(_cmd("run", GROOT, "-o", tmp_path / "run"),
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                             preexec_fn=_default_sigint)
-    time.sleep(delay)
+    time.sleep(start + delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert "Traceback" not in err and "KeyboardInterrupt" not in err

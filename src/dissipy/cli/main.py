@@ -6,16 +6,20 @@ Exit codes: 0 success; 1 the simulation failed (NaN, lost particle, exploding te
 SIGINT/SIGTERM (a checkpoint was written; continue with ``dissipy run --resume DIR``).
 """
 
-import signal
 import sys
+
+import _signal  # the C module: the early handler below is in place before signal.py loads
 
 _EARLY_SIGNALS = None
 if ((__name__ == "__main__" or sys.argv[0].endswith("dissipy"))
-        and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-    # the command itself: an interrupt while the modules below load is kept for main(),
-    # which ends with the one start-up message (instead of a traceback from the imports)
+        and _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler):
+    # the command itself: an interrupt while the modules below load (signal.py's enums
+    # included) is kept for main(), which ends with the one start-up message (instead of a
+    # traceback from the imports)
     _EARLY_SIGNALS = []
-    signal.signal(signal.SIGINT, lambda signum, frame: _EARLY_SIGNALS.append(signum))
+    _signal.signal(_signal.SIGINT, lambda signum, frame: _EARLY_SIGNALS.append(signum))
+
+import signal  # noqa: E402
 
 import argparse
 import functools
@@ -351,7 +355,7 @@ def main(argv=None) -> int:
     """
     previous = signal.signal(signal.SIGTERM, _terminate)  # until a run installs its own
     if _EARLY_SIGNALS is not None:
-        signal.signal(signal.SIGINT, signal.default_int_handler)  # as any Python program
+        signal.signal(signal.SIGINT, _start_up_interrupt)  # KeyboardInterrupt, remembered
         if _EARLY_SIGNALS:  # interrupted while the command's modules were loading
             signal.signal(signal.SIGTERM, previous)
             return _interrupted(signal.SIGINT)
@@ -381,6 +385,15 @@ def main(argv=None) -> int:
         return _interrupted(signal.SIGTERM)
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _start_up_interrupt(signum, frame):
+    """SIGINT until a run installs its own handler: KeyboardInterrupt, as in any Python
+    program, and remembered, because a module being imported may turn it into another
+    error (numpy's import, interrupted, raises an ImportError): :func:`_guarded` then still
+    ends with the interrupt's message, not with an internal error."""
+    _EARLY_SIGNALS.append(signum)
+    raise KeyboardInterrupt
 
 
 def _interrupted(signum) -> int:
@@ -433,6 +446,8 @@ def _guarded(args) -> int:
         return 1
     except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback behind --debug
         _traceback(debug)
+        if _EARLY_SIGNALS:  # an interrupt during start-up, turned into another error
+            return _interrupted(signal.SIGINT)
         rank = _failed_rank()
         print(f"dissipy: {rank}internal error ({type(exc).__name__}: {exc}); this is a bug in "
               f"dissipy {__version__}: please report it with the output of the same command "
