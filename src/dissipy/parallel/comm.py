@@ -217,6 +217,17 @@ def world() -> Comm:
     return _WORLD
 
 
+def portable_exception(exc) -> bytes:
+    """``exc`` pickled, to be raised on another rank; a RuntimeError with its text where
+    ``exc`` cannot be pickled and unpickled."""
+    try:
+        payload = pickle.dumps(exc)
+        pickle.loads(payload)
+    except Exception:  # noqa: BLE001 - an exception that does not travel
+        payload = pickle.dumps(RuntimeError(str(exc)))
+    return payload
+
+
 def on_root(comm, fn):
     """Run ``fn()`` on rank 0; return its value on every rank, or raise its exception on
     every rank (a copy where it can be pickled, else a RuntimeError with its text)."""
@@ -230,13 +241,7 @@ def on_root(comm, fn):
         if error is not None:
             raise error
         return value
-    payload = None
-    if error is not None:
-        try:
-            payload = pickle.dumps(error)
-            pickle.loads(payload)
-        except Exception:  # noqa: BLE001 - an exception that does not travel
-            payload = pickle.dumps(RuntimeError(str(error)))
+    payload = None if error is None else portable_exception(error)
     payload, value = comm.bcast((payload, value if error is None else None))
     if payload is not None:
         if error is not None:

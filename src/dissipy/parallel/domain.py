@@ -48,6 +48,7 @@ from ..neighbor.verlet import NeighborList, rows_of_cell_ranges
 from ..state.geometry import wrap_positions
 from ..state.ordered_sums import ordered_total, particle_sum
 from ..state.state import State, take_rows_of
+from .comm import portable_exception
 from .decomposition import Decomposition
 
 
@@ -300,13 +301,7 @@ class Domain:
             if error is not None:
                 raise error
             return value
-        payload = None
-        if error is not None:
-            try:
-                payload = pickle.dumps(error)
-                pickle.loads(payload)
-            except Exception:  # noqa: BLE001 - an exception that does not travel
-                payload = pickle.dumps(RuntimeError(str(error)))
+        payload = None if error is None else portable_exception(error)
         first = next((e for e in self.comm.allgather(payload) if e is not None), None)
         if first is not None:
             if error is not None:

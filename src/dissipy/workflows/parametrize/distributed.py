@@ -25,19 +25,10 @@ whole job (:func:`dissipy.cli.main._guarded`).
 import pickle
 
 from ...errors import InputError
+from ...parallel.comm import portable_exception
 
 #: the attribute of an exception raised on every rank that names the rank it came from
 ORIGIN = "dissipy_rank"
-
-
-def _portable(exc) -> bytes:
-    """``exc`` pickled, or a RuntimeError with its text where it does not travel."""
-    try:
-        payload = pickle.dumps(exc)
-        pickle.loads(payload)
-    except Exception:  # noqa: BLE001 - an exception that does not travel
-        payload = pickle.dumps(RuntimeError(str(exc)))
-    return payload
 
 
 def root(comm, fn):
@@ -70,7 +61,7 @@ def each(comm, fn) -> list:
     try:
         value = fn()
     except BaseException as exc:  # noqa: BLE001 - handed to every rank
-        payload = _portable(exc)
+        payload = portable_exception(exc)
     got = comm.allgather((payload, None if payload is not None else value))
     for q, (p, _) in enumerate(got):
         if p is not None:
