@@ -201,3 +201,13 @@ def test_function_level_imports_say_why(path):
                                                  for k in range(first, last + 1)):
             silent.append(f"{first}: {lines[first - 1].strip()}")
     assert sorted(set(silent)) == []
+
+
+def test_test_modules_have_unique_names():
+    """pytest imports the test modules by their file names (the folders of tests/ are not
+    packages): two test files of one name in two folders cannot be collected in one run,
+    which only shows when both folders run together (as in CI)."""
+    tests = Path(__file__).resolve().parent
+    names = collections.Counter(p.name for p in tests.rglob("*.py")
+                                if p.name != "conftest.py" and "__pycache__" not in p.parts)
+    assert [n for n, k in names.items() if k > 1] == []
