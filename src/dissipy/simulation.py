@@ -36,7 +36,9 @@ from .dynamics.modifiers import Modifier
 from .dynamics.lees_edwards import LeesEdwards
 from .operations import Operations
 from .molecules.topology import Topology
-from .molecules.bonded import NSTATUS, angle_forces, bond_forces, bond_status_error
+from .molecules.bonded import (NBONDED_PART, NSTATUS_BLOCKS, bond_status_error,
+                               bonded_block_forces)
+from .state.ordered_sums import column_totals
 
 
 @contextmanager
@@ -185,7 +187,15 @@ class Simulation:
             if not isinstance(topology, Topology):
                 raise InputError(f"topology: expected a dissipy.molecules.Topology, got "
                                  f"{type(topology).__name__}")
-            self.bonded = topology.compile(state)
+            # a distributed run resumed from a checkpoint has template rows here
+            self.bonded = topology.compile(state, sites=domain is None or domain.source is None)
+            #: every bond's and angle's site and every row's tag can be looked up
+            self._ntag = 1 + max([int(state.tags.max()) if state.n else 0]
+                                 + [int(b.max()) for b in (self.bonded["bonds"],
+                                                           self.bonded["angles"]) if b.size])
+            #: every bond and angle, ascending (what one process evaluates)
+            self._bonded_all = (np.arange(len(self.bonded["bonds"]), dtype=np.int64),
+                                np.arange(len(self.bonded["angles"]), dtype=np.int64))
         self.row_of_tag = np.zeros(0, np.int64)
         same_molecule, excluded_pairs = (topology.neighbor_exclusions() if topology is not None
                                          else (False, None))
@@ -325,7 +335,8 @@ class Simulation:
         self.inv_mass = 1.0 / self.state.masses
         if self.bonded is not None:
             tags = self.state.tags
-            self.row_of_tag = np.full(int(tags.max()) + 1, -1, np.int64)
+            self.row_of_tag = np.full(max(self._ntag, int(tags.max()) + 1 if tags.size else 0),
+                                      -1, np.int64)
             self.row_of_tag[tags] = np.arange(self.state.n)
 
     def compute_forces(self, velocities, with_thermostat: bool):
@@ -348,6 +359,8 @@ class Simulation:
             self.virial_has_thermostat = with_th
             if self.force_flags[0]:
                 raise blowup_error(self.force_flags, self._noise_step)
+            if self.bonded is not None:  # their energy and virial: Domain.bonded_parts
+                self.domain.bonded_forces(self, s.forces)
             self.extra_forces(s.forces)  # their energies: Domain.extra_terms
             return
         kernel = pair_forces_parallel if self.nlist.threaded() else pair_forces
@@ -376,25 +389,35 @@ class Simulation:
         """Add the bonds' and angles' forces to ``forces``; return their energy.
 
         Their virial is added to both rows of ``self.virial`` (conservative and all forces).
-        Raises :class:`SimulationError` (at the step being computed) naming the bond when a
-        FENE bond is stretched to ``r >= r_max`` or a bond's force is not finite
-        (:func:`dissipy.molecules.bonded.bond_status_error`).
+        The energy and virial are summed per block of the neighbour list (of each bond's
+        first site, each angle's central site), then in block order
+        (:func:`dissipy.molecules.bonded.bonded_block_forces`): the bits of a distributed run
+        on any number of processes. Raises :class:`SimulationError` (at the step being
+        computed) naming the bond when a FENE bond is stretched to ``r >= r_max`` or a
+        bond's force is not finite (:func:`dissipy.molecules.bonded.bond_status_error`).
+
+        Distributed (``domain``): collective, the forces of every row; the energy and virial
+        are summed at output steps (:meth:`dissipy.parallel.Domain.bonded_totals`), NaN here.
         """
+        if self.domain is not None:
+            self.domain.bonded_forces(self, forces)
+            return float("nan")
         s, b = self.state, self.bonded
-        w = np.zeros(6)
-        status = np.zeros(NSTATUS, np.int64)
-        energy = bond_forces(s.positions, self.pair_L, self.box.periodic_array, self.row_of_tag,
-                             b["bonds"], b["bond_type"], b["bond_style"], b["bond_coeffs"],
-                             forces, w, status)
+        rows = self.nlist.block_rows()
+        row_block = np.repeat(np.arange(rows.shape[0] - 1, dtype=np.int64), np.diff(rows))
+        parts = np.zeros((rows.shape[0] - 1, NBONDED_PART))
+        status = np.zeros(NSTATUS_BLOCKS, np.int64)
+        bonded_block_forces(s.positions, self.pair_L, self.box.periodic_array, self.row_of_tag,
+                            b["bonds"], b["bond_type"], b["bond_style"], b["bond_coeffs"],
+                            self._bonded_all[0], b["angles"], b["angle_type"],
+                            b["angle_style"], b["angle_coeffs"], self._bonded_all[1],
+                            row_block, forces, parts, status)
         if status[0]:  # a FENE bond at r >= r_max, or a non-finite bond
             raise bond_status_error(status, b, s.positions, self.box.L,
                                     self.box.periodic_array, self.row_of_tag, self._noise_step)
-        if len(b["angles"]):  # (a topology without angles compiles no angle kernel)
-            energy += angle_forces(s.positions, self.pair_L, self.box.periodic_array,
-                                   self.row_of_tag, b["angles"], b["angle_type"], b["angle_style"],
-                                   b["angle_coeffs"], forces, w)
-        self.virial += w
-        return float(energy)
+        totals = column_totals(parts)
+        self.virial += totals[1:]
+        return float(totals[0])
 
     def restore_state(self, state: State, step: int, reference, noise_step: int | None = None,
                       capacity: int = 0, potential_energy: float = 0.0, virial=None,

@@ -101,10 +101,11 @@ def collective_thermo(sim) -> bool:
     itself (collective, nothing gathered): the integrator adds no columns of its own, or
     says that its ``thermo_columns`` are collective (``collective_thermo``: SDPD), and
     every modifier's ``thermo`` and ``energy`` are whole-system values on every rank
-    (:attr:`dissipy.dynamics.modifiers.Modifier.collective_thermo`)."""
+    (:attr:`dissipy.dynamics.modifiers.Modifier.collective_thermo`). Bonded molecules
+    allow it: their energy and virial are block sums (:meth:`Domain.bonded_totals
+    <dissipy.parallel.Domain.bonded_totals>`)."""
     integ = sim.integrator
     return (getattr(integ, "collective_thermo", not hasattr(integ, "thermo_columns"))
-            and getattr(sim, "bonded", None) is None
             and all(getattr(m, "collective_thermo", False) for m in sim.modifiers))
 
 

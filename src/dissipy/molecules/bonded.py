@@ -326,6 +326,138 @@ def angle_forces(pos, L, periodic, row_of_tag, angles, angle_type, angle_style, 
     return energy
 
 
+#: ``status`` slots of :func:`bonded_block_forces` past those of :func:`bond_forces`: the
+#: number of selected terms with a site this process does not hold, the first such term
+#: (bonds ``m``, angles ``n_bonds + m``)
+ST_MISSING = 3
+ST_MISSING_FIRST = 4
+NSTATUS_BLOCKS = 5
+#: columns of the per-block partial sums of :func:`bonded_block_forces`: energy, virial
+NBONDED_PART = 7
+
+
+@nb.njit(cache=True)
+def bonded_block_forces(pos, L, periodic, row_of_tag, bonds, bond_type, bond_style,
+                        bond_coeffs, bond_sel, angles, angle_type, angle_style, angle_coeffs,
+                        angle_sel, row_block, forces, parts, status):
+    """The bonds ``bond_sel`` then the angles ``angle_sel`` (ascending indices): forces
+    accumulated on every site as :func:`bond_forces` and :func:`angle_forces` do, energy and
+    virial summed per block of the designated site.
+
+    Each term's energy ``u`` and virial (6 entries, as :func:`bond_forces`) are added to
+    ``parts[row_block[d]]`` (columns :data:`NBONDED_PART`: energy, virial), ``d`` the row of
+    the designated site (a bond's first site, an angle's central site), when ``row_block[d]
+    >= 0`` (the blocks this process owns; -1 elsewhere): the bonds of a block in index
+    order, then its angles. The totals are then the block sums added in block order
+    (:func:`dissipy.state.ordered_sums.column_totals`): the same bits however the blocks are
+    shared by MPI ranks (:meth:`dissipy.parallel.Domain.bonded_forces`). The forces on a
+    site are its terms in index order, bonds then angles, as one pass of :func:`bond_forces`
+    and :func:`angle_forces` over every term adds them.
+
+    Parameters
+    ----------
+    pos, L, periodic, row_of_tag, bonds, bond_type, bond_style, bond_coeffs, forces
+        As in :func:`bond_forces` (``row_of_tag[tag] = -1``: a site not held here).
+    bond_sel, angle_sel : int64 arrays
+        The terms to evaluate, ascending.
+    angles, angle_type, angle_style, angle_coeffs
+        As in :func:`angle_forces`.
+    row_block : (N,) int64
+        Block of each row whose terms' sums this process takes, else -1.
+    parts : (n_blocks, NBONDED_PART) float64
+        Accumulated (``+=``).
+    status : (NSTATUS_BLOCKS,) int64
+        Overwritten: slots of :func:`bond_forces` (counted for the bonds of ``row_block >=
+        0`` only: each bond once over the ranks), then :data:`ST_MISSING` and
+        :data:`ST_MISSING_FIRST` (a selected term with a site whose row is -1: skipped).
+
+    Notes
+    -----
+    Never raises.
+    """
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+    status[ST_BAD] = 0
+    status[ST_FIRST] = -1
+    status[ST_WHAT] = 0
+    status[ST_MISSING] = 0
+    status[ST_MISSING_FIRST] = -1
+    for q in range(bond_sel.shape[0]):
+        m = bond_sel[q]
+        i = row_of_tag[bonds[m, 0]]
+        j = row_of_tag[bonds[m, 1]]
+        if i < 0 or j < 0:
+            if status[ST_MISSING] == 0:
+                status[ST_MISSING_FIRST] = m
+            status[ST_MISSING] += 1
+            continue
+        t = bond_type[m]
+        dx, dy, dz = pair_separation(pos, i, j, L, lx, ly, lz, hx, hy, hz)
+        u, g, bad = bond_term(bond_style[t], bond_coeffs[t], dx * dx + dy * dy + dz * dz)
+        fx = g * dx
+        fy = g * dy
+        fz = g * dz
+        if not (math.isfinite(u) and math.isfinite(fx) and math.isfinite(fy)
+                and math.isfinite(fz)):
+            bad = BAD_NONFINITE
+        blk = row_block[i]
+        if bad:
+            if blk >= 0:
+                if status[ST_BAD] == 0:
+                    status[ST_FIRST] = m
+                    status[ST_WHAT] = bad
+                status[ST_BAD] += 1
+            if bad == BAD_NONFINITE:
+                continue
+        forces[i, 0] += fx
+        forces[i, 1] += fy
+        forces[i, 2] += fz
+        forces[j, 0] -= fx
+        forces[j, 1] -= fy
+        forces[j, 2] -= fz
+        if blk >= 0:
+            parts[blk, 0] += u
+            parts[blk, 1] += dx * fx
+            parts[blk, 2] += dy * fy
+            parts[blk, 3] += dz * fz
+            parts[blk, 4] += dx * fy
+            parts[blk, 5] += dx * fz
+            parts[blk, 6] += dy * fz
+    nb_ = bonds.shape[0]
+    for q in range(angle_sel.shape[0]):
+        m = angle_sel[q]
+        i = row_of_tag[angles[m, 0]]
+        j = row_of_tag[angles[m, 1]]
+        kk = row_of_tag[angles[m, 2]]
+        if i < 0 or j < 0 or kk < 0:
+            if status[ST_MISSING] == 0:
+                status[ST_MISSING_FIRST] = nb_ + m
+            status[ST_MISSING] += 1
+            continue
+        t = angle_type[m]
+        x1, y1, z1 = pair_separation(pos, i, j, L, lx, ly, lz, hx, hy, hz)
+        x2, y2, z2 = pair_separation(pos, kk, j, L, lx, ly, lz, hx, hy, hz)
+        u, f1x, f1y, f1z, f3x, f3y, f3z = angle_term(angle_style[t], angle_coeffs[t], x1, y1,
+                                                     z1, x2, y2, z2)
+        forces[i, 0] += f1x
+        forces[i, 1] += f1y
+        forces[i, 2] += f1z
+        forces[kk, 0] += f3x
+        forces[kk, 1] += f3y
+        forces[kk, 2] += f3z
+        forces[j, 0] -= f1x + f3x
+        forces[j, 1] -= f1y + f3y
+        forces[j, 2] -= f1z + f3z
+        blk = row_block[j]
+        if blk >= 0:
+            parts[blk, 0] += u
+            parts[blk, 1] += x1 * f1x + x2 * f3x
+            parts[blk, 2] += y1 * f1y + y2 * f3y
+            parts[blk, 3] += z1 * f1z + z2 * f3z
+            parts[blk, 4] += x1 * f1y + x2 * f3y
+            parts[blk, 5] += x1 * f1z + x2 * f3z
+            parts[blk, 6] += y1 * f1z + y2 * f3z
+
+
 @nb.njit(cache=True)
 def _harmonic_coeffs(params, width):
     out = np.zeros((params.shape[0], width))

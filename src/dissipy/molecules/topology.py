@@ -257,8 +257,12 @@ class Topology:
                              f"the {list(fields)} rows needed here")
         return np.ascontiguousarray(coeffs[:, :2]), index, used
 
-    def compile(self, state):
+    def compile(self, state, sites: bool = True):
         """Check against ``state`` and return the kernel arrays.
+
+        ``sites`` False: the tags and molecules of the sites are not checked against
+        ``state`` (a few template rows of a distributed run resumed from a checkpoint, whose
+        run checked them; only a site repeated in one entry is refused).
 
         Returns
         -------
@@ -280,6 +284,11 @@ class Topology:
         mol = dict(zip(state.tags.tolist(), state.molecule.tolist()))
         for name, arr in (("bonds", self.bonds), ("angles", self.angles)):
             for row, entry in enumerate(arr):
+                if not sites:
+                    if len(set(entry.tolist())) != len(entry):
+                        raise InputError(f"Topology.{name}[{row}] = {entry.tolist()}: a "
+                                         "site appears twice")
+                    continue
                 unknown = [int(t) for t in entry if int(t) not in tags]
                 if unknown:
                     raise InputError(f"Topology.{name}[{row}] = {entry.tolist()}: tag(s) "

@@ -90,9 +90,14 @@ class Decomposition:
     seg_bounds : (n_seg + 1,) int, optional
         Cell bounds along x of the segments of every pencil
         (:func:`dissipy.neighbor.cells.x_segment_bounds`); default one segment.
+    reach : int, optional
+        Extra ghost blocks for bonded terms (:meth:`halo_of_block`): every rank also holds
+        the blocks within ``reach`` pencils along y and z (both sides) and ``reach``
+        segments along x of each block it owns; default 0 (the ghost ring of the pair
+        loops only).
     """
 
-    def __init__(self, ncell, periodic, size, lengths, grid=None, seg_bounds=None):
+    def __init__(self, ncell, periodic, size, lengths, grid=None, seg_bounds=None, reach=0):
         self.nx, self.ny, self.nz = (int(x) for x in ncell)
         self.periodic = tuple(bool(p) for p in periodic)
         self.size = int(size)
@@ -138,6 +143,10 @@ class Decomposition:
         for k in range(nblock):
             for t in self.touched_by_block(k):
                 self.held[self.owner[k], t] = True
+        self.reach = int(reach)
+        if self.reach > 0:
+            for k in range(nblock):
+                self.held[self.owner[k], self.halo_of_block(k, self.reach)] = True
 
     @property
     def nblocks(self) -> int:
@@ -176,6 +185,24 @@ class Decomposition:
                     if t not in out:
                         out.append(t)
         return out
+
+    def halo_of_block(self, q: int, reach: int) -> np.ndarray:
+        """The blocks within ``reach`` pencils along y and z (both sides) and ``reach``
+        segments along x of block ``q`` (wrapped on periodic axes, clipped on the others),
+        ``q`` included: what the owner of ``q`` holds for the bonded terms of its particles
+        (:meth:`dissipy.parallel.Domain.bonded_forces`)."""
+        s, pen = q % self.nseg, q // self.nseg
+        b, c = pen % self.ny, pen // self.ny
+
+        def axis(centre, n, periodic):
+            v = np.arange(centre - reach, centre + reach + 1)
+            return np.unique(v % n) if periodic else v[(v >= 0) & (v < n)]
+
+        xs = axis(s, self.nseg, self.periodic[0])
+        ys = axis(b, self.ny, self.periodic[1])
+        zs = axis(c, self.nz, self.periodic[2])
+        return (xs[None, None, :] + self.nseg * (ys[None, :, None]
+                                                 + self.ny * zs[:, None, None])).ravel()
 
     def touched_cells_of_block(self, q: int) -> np.ndarray:
         """The cells whose particles the task of block ``q`` may update: x from one cell

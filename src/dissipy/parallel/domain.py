@@ -25,6 +25,14 @@ How the trajectory stays the one of a single process, whatever the number of ran
   Outputs gather the owned rows on rank 0 and sort them by (cell of the last build, tag):
   the single-process row order, so thermo columns, trajectories and checkpoints are the
   files of one process.
+* **Bonded terms on the owners.** With a molecular topology every rank also holds the
+  blocks within ``reach`` pencils (and x segments) of its own on every side (one for
+  bonds, two with angles, :meth:`Domain.bonded_forces`). It evaluates every bond and angle
+  with a site it owns (all their sites are then held), in index order, bonds then angles:
+  each owned particle receives its terms in the order of one process; an owner then sends
+  its rows' forces to the ranks holding copies. The energy and virial are summed per block
+  of a designated site (a bond's first, an angle's central) and the blocks in block order,
+  as one process sums them (:func:`dissipy.molecules.bonded.bonded_block_forces`).
 * **Rebuilds at the same steps.** The rebuild test is a maximum over all ranks; particles
   then move to the rank owning their new pencil and the ghost copies are sent again.
 
@@ -43,10 +51,13 @@ from ..forces.dpde_pair import CNT_FIRST_TAG
 from ..forces.driver import (NFLAGS, NIPART, NPART, blowup_error, pair_forces,
                              pair_forces_parallel, reduce_task_parts)
 from ..forces.thermostat_virial import record_ser_virial
+from ..molecules.bonded import (NBONDED_PART, NSTATUS_BLOCKS, ST_BAD, ST_FIRST,
+                                ST_MISSING, ST_MISSING_FIRST, bond_status_error,
+                                bonded_block_forces)
 from ..neighbor.cells import cell_of_rows, x_segment_bounds
 from ..neighbor.verlet import NeighborList, rows_of_cell_ranges
 from ..state.geometry import wrap_positions
-from ..state.ordered_sums import ordered_total, particle_sum
+from ..state.ordered_sums import column_totals, ordered_total, particle_sum
 from ..state.state import State, take_rows_of
 from .comm import portable_exception
 from .decomposition import Decomposition
@@ -188,6 +199,10 @@ class Domain:
         #: rows of the initial state this rank was given or built (the whole system unless
         #: a :attr:`source` gave it its part only)
         self.rows_built = 0
+        #: per-block energy and virial of the bonded terms of the last force evaluation
+        #: (this rank's blocks; None: none, or no topology)
+        self.bonded_parts = None
+        self._bonded_sel = None
 
     @property
     def rank(self) -> int:
@@ -217,9 +232,13 @@ class Domain:
                 f"modifiers {others} do not run on several processes (walls, pistons, body "
                 "forces, reactions and the Hugoniostat do); run on one process",
                 param="modifiers")
-        if sim.topology is not None:
-            raise InputError("molecular topologies (bonds, angles) do not run on several "
-                             "processes; run on one process", param="topology")
+        if sim.topology is not None and name.startswith("sdpd"):
+            raise InputError(f"dynamics.integrator = {name!r} with bonded molecules does not "
+                             "run on several processes yet (molecular DPD and DPDE do); run "
+                             "it on one process", param="dynamics.integrator")
+        if sim.topology is not None and getattr(sim, "shear", None) is not None:
+            raise InputError("a sheared box (Lees-Edwards) with bonded molecules does not run "
+                             "on several processes; run it on one process", param="shear")
 
     def attach(self, sim) -> None:
         """Decompose the cell grid of ``sim``'s neighbour list (its full initial state)."""
@@ -234,8 +253,12 @@ class Domain:
         self.ncell = np.asarray(ncell, np.int64)
         self.task_cells, self.colour_start = grid[6], grid[7]
         seg = x_segment_bounds(int(self.ncell[0]), sim.nlist.x_segments, bool(box.periodic[0]))
+        #: extra ghost pencils for the bonded terms: their sites within one bond (two
+        #: with angles) of an owned site, bonds shorter than a cell at every rebuild
+        self.reach = 0 if sim.topology is None else (2 if len(sim.bonded["angles"]) else 1)
+        self.cell_width = float(np.min(np.asarray(box.lengths) / self.ncell))
         self.decomp = Decomposition(ncell, box.periodic, self.size, box.lengths,
-                                    self.user_grid, seg)
+                                    self.user_grid, seg, reach=self.reach)
         task_block = self.decomp.block_of_cell(self.task_cells[:, 0])
         self.ncolours = self.colour_start.shape[0] - 1
         d = self.decomp
@@ -388,6 +411,18 @@ class Domain:
                                    for q, cells in self.send_cells[c].items()})
             self.recv_rows.append({q: _rows_of_cells(cell_start, cells)
                                    for q, cells in self.recv_cells[c].items()})
+        self._bonded_sel = None
+        if self.reach:  # owned rows -> their copies (bonded forces), per rank
+            blk = self.decomp.block_of_cell(self.row_cell)
+            own = self.decomp.owner[blk]
+            self.row_block = np.where(self.owned, blk, -1).astype(np.int64)
+            mine = np.flatnonzero(self.owned)
+            self.push_send = {q: mine[self.decomp.held[q, blk[mine]]]
+                              for q in range(self.size) if q != self.rank}
+            self.push_recv = {q: np.flatnonzero(own == q)
+                              for q in range(self.size) if q != self.rank}
+            self.push_send = {q: r for q, r in self.push_send.items() if r.size}
+            self.push_recv = {q: r for q, r in self.push_recv.items() if r.size}
 
     # ------------------------------------------------------------------------ exchanges
     def exchange(self, arrays, colour: int) -> None:
@@ -413,6 +448,94 @@ class Domain:
                 w = int(np.prod(a.shape[1:]))
                 a[rows] = buf[:, k:k + w].reshape((rows.size,) + a.shape[1:])
                 k += w
+
+    def push(self, array) -> None:
+        """Send the owned rows of ``array`` (float64, rows first) to every rank holding a
+        copy, and overwrite the copies here with their owners' rows."""
+        if self.size == 1:
+            return
+        width = int(np.prod(array.shape[1:]))
+        sends = {q: np.ascontiguousarray(array[rows].reshape(rows.size, -1)).ravel()
+                 for q, rows in self.push_send.items()}
+        for buf in sends.values():
+            self.bytes_sent += buf.nbytes
+            self.messages_sent += 1
+        recvs = {q: np.empty(rows.size * width) for q, rows in self.push_recv.items()}
+        self.comm.exchange(sends, recvs)
+        for q, rows in self.push_recv.items():
+            array[rows] = recvs[q].reshape((rows.size,) + array.shape[1:])
+
+    # ------------------------------------------------------------------------ bonded terms
+    def _bonded_selection(self, sim):
+        """The bonds and angles with a site this rank owns (ascending), after each build."""
+        if self._bonded_sel is None:
+            b = sim.bonded
+            own = np.zeros(sim.row_of_tag.shape[0], bool)
+            own[sim.state.tags[self.owned]] = True
+            self._bonded_sel = (
+                np.flatnonzero(own[b["bonds"]].any(axis=1)).astype(np.int64),
+                np.flatnonzero(own[b["angles"]].any(axis=1)).astype(np.int64))
+        return self._bonded_sel
+
+    def bonded_forces(self, sim, forces) -> None:
+        """Collective: add the bonds' and angles' forces to ``forces`` (module docstring),
+        the owners' rows then sent to the copies; record their per-block energy and virial
+        (:attr:`bonded_parts`). Raises on every rank the single-process error of a bad bond
+        (:func:`~dissipy.molecules.bonded.bond_status_error`), or an error naming a term
+        with a site beyond the ghost blocks of the rank owning another of its sites."""
+        s, b = sim.state, sim.bonded
+        bond_sel, angle_sel = self._bonded_selection(sim)
+        parts = np.zeros((self.decomp.nblocks, NBONDED_PART))
+        status = np.zeros(NSTATUS_BLOCKS, np.int64)
+        bonded_block_forces(s.positions, sim.pair_L, sim.box.periodic_array, sim.row_of_tag,
+                            b["bonds"], b["bond_type"], b["bond_style"], b["bond_coeffs"],
+                            bond_sel, b["angles"], b["angle_type"], b["angle_style"],
+                            b["angle_coeffs"], angle_sel, self.row_block, forces, parts,
+                            status)
+        if self.comm.allreduce_sum_int(int(status[ST_BAD]) + int(status[ST_MISSING])):
+            self._raise_bonded(sim, status)
+        self.push(forces)
+        self.bonded_parts = parts
+
+    def _raise_bonded(self, sim, status):
+        """Collective: the error of :meth:`bonded_forces` on every rank (rare path)."""
+        every = self.comm.allgather(status.copy()) if self.size > 1 else [status]
+        b, step = sim.bonded, sim.noise_step
+        missing = [(int(st[ST_MISSING_FIRST]), q) for q, st in enumerate(every)
+                   if st[ST_MISSING]]
+        if missing:
+            m, q = min(missing)
+            nbond = len(b["bonds"])
+            kind, idx = ("bond", m) if m < nbond else ("angle", m - nbond)
+            tags = (b["bonds"] if kind == "bond" else b["angles"])[idx].tolist()
+            width = "one cell" if self.reach == 1 else f"{self.reach} cells"
+            raise SimulationError(
+                f"{kind} {idx} (tags {tags}) has a site farther than the ghost blocks of the "
+                f"process owning another of its sites (rank {q} of {self.size} holds {width} "
+                f"of width {self.cell_width:.6g} around its own, as far as a distributed run "
+                f"lets a {kind} reach): a bond longer than a cell at a neighbour-list "
+                "rebuild; stiffer or shorter bonds (e.g. FENE with r_max below the cell "
+                "width), or run on one process", step, kind="force")
+        bad = [(int(st[ST_FIRST]), q) for q, st in enumerate(every) if st[ST_BAD]]
+        m, q = min(bad)
+        total = sum(int(st[ST_BAD]) for st in every)
+        err = None
+        if q == self.rank:  # the rank that evaluated the first bad bond: its sites held
+            st = status.copy()
+            st[ST_BAD] = total
+            err = bond_status_error(st, b, sim.state.positions, sim.box.L,
+                                    sim.box.periodic_array, sim.row_of_tag, step)
+        raise self.comm.bcast(err, root=q) if self.size > 1 else err
+
+    def bonded_totals(self):
+        """Collective: ``(energy, virial (6,))`` of the bonded terms of the last force
+        evaluation, block by block then in block order (the sums of one process), or None
+        (no topology, or none since a restore)."""
+        if self.bonded_parts is None:
+            return None
+        flat = self.comm.allreduce_disjoint(self.bonded_parts.ravel())
+        tot = column_totals(flat.reshape(self.bonded_parts.shape))
+        return float(tot[0]), tot[1:]
 
     def reduce_parts(self, parts, flags, virial, root_only=False):
         """Sum the per-task partial sums ``parts`` (this rank's ``(task ids, part, ipart)``
@@ -491,6 +614,7 @@ class Domain:
         at output steps); the terms added to the last one are dropped."""
         self.last_parts = parts
         self.extra_terms = []
+        self.bonded_parts = None
 
     def add_energy_term(self, energy, groups) -> None:
         """Record a change of the last force evaluation's energy and virial, as one process
@@ -543,6 +667,9 @@ class Domain:
             main[0, ids] = part[:, 0]
             main[1:, ids] = part[:, 2:14].T
         blocks = [main]
+        bonded = self.bonded_parts is not None
+        if bonded:
+            blocks.append(self.bonded_parts)
         blocks += [self._group_matrix(groups) for _, groups in self.extra_terms]
         blocks += [np.asarray(v, dtype=np.float64).reshape(1, -1) for v in extra]
         flat = self.comm.allreduce_disjoint(np.concatenate([b.ravel() for b in blocks]))
@@ -555,6 +682,10 @@ class Domain:
         virial = np.empty((2, 6))
         virial[0] = sums[1:7]
         virial[1] = sums[1:7] + sums[7:13]
+        if bonded:  # as Simulation.compute_forces adds Simulation.bonded_forces
+            tot = column_totals(got.pop(1))
+            energy = energy + float(tot[0])
+            virial += tot[1:]
         term_sums = [np.array([ordered_total(row) for row in g])
                      for g in got[1:1 + len(self.extra_terms)]]
         energy = self._combine(energy, virial, term_sums)
@@ -742,10 +873,14 @@ class Domain:
             replay = None
         energy = virial = None
         if self.last_parts is not None:
+            bonded = self.bonded_totals()  # collective
             virial = np.zeros((2, 6))
             got = self.reduce_parts(self.last_parts, np.zeros(NFLAGS, np.int64), virial,
                                     root_only=True)
             energy = None if got is None else got[0]
+            if energy is not None and bonded is not None:
+                energy = energy + bonded[0]
+                virial += bonded[1]
             energy = self._extra_terms_total(energy, virial)  # the modifiers' pair terms
         lap = 0.0
         if lap_parts is not None:
@@ -759,6 +894,9 @@ class Domain:
 
         state, reference, extras = got
         view = GlobalView(sim, state, reference, float("nan"))
+        if getattr(sim, "bonded", None) is not None:  # the rows of the gathered state
+            view.row_of_tag = np.full(sim.row_of_tag.shape[0], -1, np.int64)
+            view.row_of_tag[state.tags] = np.arange(state.n)
         if "t_conf_forces" in extras:  # the sum of one process: block by block
             view.domain_t_conf = t_conf_ratio(
                 particle_sum(view, force_squares(extras["t_conf_forces"])), lap)
