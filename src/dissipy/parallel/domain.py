@@ -253,8 +253,9 @@ class Domain:
         self.ncell = np.asarray(ncell, np.int64)
         self.task_cells, self.colour_start = grid[6], grid[7]
         seg = x_segment_bounds(int(self.ncell[0]), sim.nlist.x_segments, bool(box.periodic[0]))
-        #: extra ghost pencils for the bonded terms: their sites within one bond (two
-        #: with angles) of an owned site, bonds shorter than a cell at every rebuild
+        #: extra ghost pencils for the bonded terms: the sites of a term lie within one
+        #: bond (two with angles) of each of its sites, bonds shorter than a cell at every
+        #: rebuild (checked: :meth:`bonded_forces`)
         self.reach = 0 if sim.topology is None else (2 if len(sim.bonded["angles"]) else 1)
         self.cell_width = float(np.min(np.asarray(box.lengths) / self.ncell))
         self.decomp = Decomposition(ncell, box.periodic, self.size, box.lengths,
@@ -508,14 +509,15 @@ class Domain:
             nbond = len(b["bonds"])
             kind, idx = ("bond", m) if m < nbond else ("angle", m - nbond)
             tags = (b["bonds"] if kind == "bond" else b["angles"])[idx].tolist()
-            width = "one cell" if self.reach == 1 else f"{self.reach} cells"
+            width = "one pencil" if self.reach == 1 else f"{self.reach} pencils"
             raise SimulationError(
-                f"{kind} {idx} (tags {tags}) has a site farther than the ghost blocks of the "
-                f"process owning another of its sites (rank {q} of {self.size} holds {width} "
-                f"of width {self.cell_width:.6g} around its own, as far as a distributed run "
-                f"lets a {kind} reach): a bond longer than a cell at a neighbour-list "
-                "rebuild; stiffer or shorter bonds (e.g. FENE with r_max below the cell "
-                "width), or run on one process", step, kind="force")
+                f"{kind} {idx} (tags {tags}) has a site beyond the ghost cells of the process "
+                f"owning another of its sites (rank {q} of {self.size}): a distributed run "
+                f"holds the cells within {width} of a process's own ({self.reach} per bond "
+                f"and angle arm: cells at least {self.cell_width:.6g} wide), so a bond may "
+                "not be longer than a cell at a neighbour-list rebuild; use stiffer or "
+                "shorter bonds (e.g. FENE with r_max below the cell width) or run on one "
+                "process", step, kind="force")
         bad = [(int(st[ST_FIRST]), q) for q, st in enumerate(every) if st[ST_BAD]]
         m, q = min(bad)
         total = sum(int(st[ST_BAD]) for st in every)
