@@ -143,3 +143,42 @@ def test_bad_segment_count_is_refused_by_key_before_any_run():
         build_simulation(cfg)
     (problem,) = exc.value.problems
     assert problem.path == "parallel.x_segments" and "an even number" in problem.message
+
+
+@pytest.mark.parametrize("reach", [1, 2])
+def test_bonded_reach_adds_the_ghost_pencils_on_every_side(reach):
+    """With ``reach`` (bonded molecules) a rank also holds the blocks within ``reach``
+    pencils along y and z, on both sides, of every block it owns: the sites of its bonds
+    and angles; without it the ring of the pair loops alone (the lower z side not held)."""
+    ncell, periodic = (5, 6, 10), (True, True, True)
+    plain = Decomposition(ncell, periodic, 4, (8.0, 8.0, 16.0), grid=(1, 4))
+    d = Decomposition(ncell, periodic, 4, (8.0, 8.0, 16.0), grid=(1, 4), reach=reach)
+    assert np.array_equal(d.owner, plain.owner)
+    assert np.all(d.held >= plain.held)
+    for q in range(d.nblocks):
+        b, c = q % 6, q // 6
+        for dz in range(-reach, reach + 1):
+            for dy in range(-reach, reach + 1):
+                assert d.held[d.owner[q], (b + dy) % 6 + 6 * ((c + dz) % 10)]
+    # the rank owning z pencils 0-1 holds z = 9 .. 2 (reach 1) or 8 .. 3 (reach 2); the
+    # pair loops alone 0 .. 2
+    held_z = sorted({int(q) // 6 for q in np.flatnonzero(d.held[0])})
+    assert held_z == {1: [0, 1, 2, 9], 2: [0, 1, 2, 3, 8, 9]}[reach]
+    assert sorted({int(q) // 6 for q in np.flatnonzero(plain.held[0])}) == [0, 1, 2]
+
+
+def test_molecular_features_not_distributed_are_refused_by_key():
+    """SDPD chains and a sheared molecular box do not run on several processes: refused
+    naming the key, before anything runs."""
+    from types import SimpleNamespace  # noqa: PLC0415 (this test only)
+
+    dom = Domain(SerialComm())
+    for name, shear, key in (("sdpd_shardlow", None, "dynamics.integrator"),
+                             ("shardlow", object(), "shear")):
+        sim = SimpleNamespace(integrator=SimpleNamespace(name=name), modifiers=[],
+                              topology=object(), shear=shear)
+        with pytest.raises(InputError, match="bonded molecules") as exc:
+            dom.check_supported(sim)
+        assert exc.value.param == key
+    dom.check_supported(SimpleNamespace(integrator=SimpleNamespace(name="shardlow"),
+                                        modifiers=[], topology=object(), shear=None))
