@@ -5,11 +5,13 @@ one process.
   angles and trimers in a solvent (``polymer_small.toml``: 3072 beads, 5 x 3 x 10 cells,
   so that the processes, cut along z, do not hold every cell), and FENE chains whose bonded
   pairs are left out of the pair forces (``polymer_fene.toml``); Shardlow S1, velocity
-  Verlet with every pair of a molecule excluded, Groot-Warren, and rows cut in 2 segments
-  along x on a 2 x 1 x 2 grid: the final whole state (every field, the molecule ids and
-  image counters included, hashed) and the thermo series (E_pot with the bonded energy, the
-  pressure with the bonded virial, the momentum) on P = 2 and P = 4 equal those of one
-  process, bit for bit, with the rebuilds at the same steps.
+  Verlet with every pair of a molecule excluded, Groot-Warren, rows cut in 2 segments
+  along x on a 2 x 1 x 2 grid, and the FENE chains with internal energies under the DPDE
+  Metropolized scheme (``polymer_dpde.toml``): the final whole state (every field, the
+  molecule ids and image counters included, hashed) and the thermo series (E_pot with the
+  bonded energy, the pressure with the bonded virial, the momentum; for DPDE E_drift, T_int,
+  E_int, the rejections) on P = 2 and P = 4 equal those of one process, bit for bit, with
+  the rebuilds at the same steps.
 * ``dissipy run`` under ``mpiexec``: started on 2 processes and resumed on 4, and started
   on 1 and resumed on 3, thermo.csv, polymers.csv (radii of gyration, end-to-end
   distances) and trajectory.gsd (with the bonds) are byte for byte those of one process
@@ -39,12 +41,14 @@ HERE = Path(__file__).parent
 SCRIPT = HERE / "mpi_script.py"
 SMALL = HERE / "polymer_small.toml"
 FENE = HERE / "polymer_fene.toml"
+DPDE = HERE / "polymer_dpde.toml"
 BOX = "@[8.0,8.0,16.0]"  # (mpi_script.py sets the box of every spec)
 SPECS = (f"{SMALL}:shardlow{BOX}",
          f"{SMALL}:velocity_verlet{BOX}+system.exclusions=molecule",
          f"{FENE}:groot_warren{BOX}",
          f"{FENE}:shardlow{BOX}",
-         f"{SMALL}:shardlow{BOX}+parallel.x_segments=2+parallel.grid=[2,1,2]")
+         f"{SMALL}:shardlow{BOX}+parallel.x_segments=2+parallel.grid=[2,1,2]",
+         f"{DPDE}:dpde_metropolis{BOX}")
 TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
 
 
