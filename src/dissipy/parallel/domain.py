@@ -897,7 +897,8 @@ class Domain:
         state, reference, extras = got
         view = GlobalView(sim, state, reference, float("nan"))
         if getattr(sim, "bonded", None) is not None:  # the rows of the gathered state
-            view.row_of_tag = np.full(sim.row_of_tag.shape[0], -1, np.int64)
+            ntag = max(sim.row_of_tag.shape[0], int(state.tags.max()) + 1 if state.n else 0)
+            view.row_of_tag = np.full(ntag, -1, np.int64)
             view.row_of_tag[state.tags] = np.arange(state.n)
         if "t_conf_forces" in extras:  # the sum of one process: block by block
             view.domain_t_conf = t_conf_ratio(
