@@ -34,6 +34,13 @@ Both sum to ``Delta U`` exactly.
 If an updated internal energy would be ``<= 0`` or outside its state law's domain (an
 endothermic reaction or a large drop of ``U`` into a cold particle), nothing is applied
 and :class:`~dissipy.SimulationError` is raised.
+
+Reactive SDPD (:mod:`dissipy.sdpd.reactive`): with an SDPD integrator the temperatures come
+from the integrator's ``reaction_inverse_temperatures(sim, eps)`` (the equation of state at
+``(eps_i, rho_i, lambda_i)``), there is no potential energy (``Delta e_i = 0``: the
+``lambda``-dependence is in the equations of state), the validity of ``eps_i'`` is checked
+with the new ``lambda_i'``, and the integrator's ``after_reaction(sim)`` re-evaluates the
+pressures and forces.
 """
 
 import numpy as np
@@ -72,7 +79,8 @@ class Reaction(Modifier):
     ``Delta U`` due to the changes of ``lambda`` [energy]) and ``<name>_rate`` (mean
     ``Delta lambda / dt`` of the reacting particles at the last step [1/time]).
 
-    Requires a DPDE integrator (the rates need the internal temperatures).
+    Requires a DPDE integrator (the rates need the internal temperatures) or an SDPD one
+    (reactive SDPD, :mod:`dissipy.sdpd.reactive`).
     """
 
     #: per-particle steps on every copy; pair terms and sums in the single-process order
@@ -94,6 +102,7 @@ class Reaction(Modifier):
         self.last_rate = 0.0
         self._mask = None
         self._potentials = []
+        self._sdpd = False
         self._n_react = None  # the number of reacting particles (constant over a run)
 
     # ----------------------------------------------------------------------------- hooks
@@ -102,7 +111,10 @@ class Reaction(Modifier):
         potentials among the simulation's modifiers."""
         cls = f"{type(self).__name__} {self.name!r}"
         integ = sim.integrator
-        if (getattr(integ, "laws", None) is None
+        self._sdpd = callable(getattr(integ, "reaction_inverse_temperatures", None))
+        if self._sdpd:
+            self._attach_sdpd(sim, cls)
+        elif (getattr(integ, "laws", None) is None
                 or not callable(getattr(integ, "inverse_temperatures", None))
                 or getattr(integ, "law_kind", None) is None):
             raise InputError(f"{cls}: the rate law needs internal temperatures; use a DPDE "
@@ -126,10 +138,34 @@ class Reaction(Modifier):
         ensure_progress(s, cls)
         self.rate.attach(sim)
         self._potentials = [m for m in sim.modifiers if getattr(m, "depends_on_progress", False)]
+        if self._sdpd and self._potentials:
+            raise InputError(f"{cls}: {type(self._potentials[0]).__name__} "
+                             f"{self._potentials[0].name!r} is a pair potential of DPD; with "
+                             "SDPD the progress variable enters the equations of state "
+                             "(SDPDModel(product_eos=...), [sdpd.product_eos.<type>])")
         self._n_react = None
         self.heat_released = 0.0
         self.potential_change = 0.0
         self.last_rate = 0.0
+
+    def _attach_sdpd(self, sim, cls):
+        """Reactive SDPD: the reacting types must move (a frozen wall is a heat bath)."""
+        if getattr(sim, "domain", None) is not None:
+            raise InputError(f"{cls}: a reaction with an SDPD integrator runs on one process "
+                             "only, not on MPI ranks")
+        frozen = getattr(sim.integrator.model, "frozen_types", ())
+        mine = sim.state.type_names if self.types is None else self.types
+        bad = [t for t in mine if t in frozen]
+        if bad:
+            raise InputError(f"{cls}.types: the frozen (wall) types {bad} cannot react (their "
+                             "internal energy is held fixed); give the reacting fluid types "
+                             "in types")
+
+    def _inverse_temperatures(self, sim, eps=None):
+        """``1/T_i`` (the integrator's state laws; SDPD: its equations of state)."""
+        if self._sdpd:
+            return sim.integrator.reaction_inverse_temperatures(sim, eps)
+        return sim.integrator.inverse_temperatures(sim.state)
 
     def cutoff(self, sim) -> float:
         """Range of the rate law [length] (a pairwise law's kernel support; 0 for Arrhenius)."""
@@ -139,7 +175,7 @@ class Reaction(Modifier):
         """``Delta lambda_i`` of the current step (rows; not applied), ``lambda`` kept in [0, 1]."""
         s = sim.state
         lam = s.progress
-        b = sim.integrator.inverse_temperatures(s)
+        b = self._inverse_temperatures(sim)
         dlam = self.rate.increments(sim, lam, b, sim.integrator.timestep)
         dlam = np.where(self._mask[s.typeid], dlam, 0.0)
         return np.clip(lam + dlam, 0.0, 1.0) - lam
@@ -175,9 +211,20 @@ class Reaction(Modifier):
         q = self.rate.heat
         eps_new = s.internal_energy + q * dlam - share
         integ = sim.integrator
-        b = np.empty(s.n)
-        bad, first = inverse_temperatures(eps_new, s.typeid, integ.law_kind, integ.law_row,
-                                          integ.law_table, b)
+        if self._sdpd:  # the equations of state at the new (eps, lambda)
+            lam_old = s.progress.copy()
+            s.progress[:] = np.clip(lam_old + dlam, 0.0, 1.0)
+            try:
+                b = self._inverse_temperatures(sim, eps_new)
+            finally:
+                s.progress[:] = lam_old
+            invalid = ~((b > 0.0) & (b < np.inf))
+            bad = int(np.count_nonzero(invalid))
+            first = int(np.flatnonzero(invalid)[0]) if bad else -1
+        else:
+            b = np.empty(s.n)
+            bad, first = inverse_temperatures(eps_new, s.typeid, integ.law_kind,
+                                              integ.law_row, integ.law_table, b)
 
         def describe(row):
             return (f"tag {s.tags[row]} the internal energy {float(eps_new[row]):.6g} (<= 0 or "
@@ -198,6 +245,8 @@ class Reaction(Modifier):
         s.progress += dlam
         np.clip(s.progress, 0.0, 1.0, out=s.progress)
         s.forces += dforce
+        if self._sdpd:
+            integ.after_reaction(sim)
         reacting = self._mask[s.typeid]
         if dom is None:
             sim.potential_energy += d_u

@@ -42,6 +42,7 @@ from .loops import (isentropic_energy, particle_entropy, particle_state, sdpd_de
 from ..state.ordered_sums import mass_speed_squares, ordered_total, particle_sums
 from .density import NORMALIZED, force_pressures, normalize
 from .model import SDPDModel
+from .reactive import particle_eos
 from .ser import (sdpd_ser, sdpd_ser_apply, sdpd_ser_parallel, sdpd_ser_pass_kernel,
                   sdpd_ser_pass_parallel_kernel, sdpd_ser_start)
 from .smoothing import kernel_w
@@ -106,6 +107,31 @@ class SPH(Integrator):
         self.density_scale = 1.0
         if self.model.density == NORMALIZED and not np.all(sim.box.periodic_array):
             raise InputError(self._normalized_scope(), param="density")
+        if self.model.reactive:
+            self._attach_reactive(sim)
+
+    #: the integrators that run reactive SDPD (:mod:`dissipy.sdpd.reactive`)
+    REACTIVE = ("sph", "sdpd_shardlow", "sdpd_metropolis")
+
+    def _attach_reactive(self, sim):
+        """Refuse what reactive SDPD does not run; add ``state.progress`` (zeros) if absent."""
+        from ..reaction.progress import ensure_progress  # lazy: reaction imports dynamics
+        cls = type(self).__name__
+        if self.name not in self.REACTIVE:
+            raise InputError(f"{cls}: the model has product equations of state (reactive "
+                             f"SDPD), which the integrators {list(self.REACTIVE)} run, not "
+                             f"{self.name!r}", param="integrator")
+        if self.conducts:
+            raise InputError(f"{cls}: heat conduction is not implemented with product "
+                             "equations of state (reactive SDPD); use conductivity = 0",
+                             param="conductivity")
+        ensure_progress(sim.state, cls)
+
+    def eos_arrays(self, state):
+        """``(eos_id, kind, row, table)`` of the current state for the kernels: the
+        compiled per-type arrays, or one blended entry per particle in reactive SDPD
+        (:func:`dissipy.sdpd.reactive.particle_eos`)."""
+        return particle_eos(self.arrays, state)
 
     def _normalized_scope(self):
         return (f"{type(self).__name__}: density = 'normalized' needs a fully periodic box "
@@ -122,6 +148,10 @@ class SPH(Integrator):
 
     def initial_forces(self, sim) -> None:
         """Densities, equation-of-state values and forces at step 0; ``E_0``."""
+        if self.model.reactive and sim.domain is not None:
+            raise InputError(f"{type(self).__name__}: reactive SDPD (product equations of "
+                             "state) runs on one process only, not on MPI ranks",
+                             param="integrator")
         self._density(sim)
         self._forces(sim, where="initial state")
         self.energy_reference = self.total_energy(sim) + sim.modifier_energy()
@@ -158,11 +188,29 @@ class SPH(Integrator):
 
     def evaluate_state(self, sim):
         """``(T, P, C)`` arrays of every particle; ``SimulationError``-free (NaN if bad)."""
-        s, a = sim.state, self.arrays
+        return self.evaluate_energies(sim, sim.state.internal_energy)
+
+    def evaluate_energies(self, sim, eps):
+        """``(T, P, C, n_bad, first_bad)`` at internal energies ``eps`` and the current
+        densities and progress variables."""
+        s = sim.state
         T, P, C = np.empty(s.n), np.empty(s.n), np.empty(s.n)
-        nbad, first = particle_state(s.internal_energy, s.density, s.masses, s.typeid,
-                                     a["kind"], a["row"], a["table"], T, P, C)
+        eid, kind, row, table = self.eos_arrays(s)
+        nbad, first = particle_state(eps, s.density, s.masses, eid, kind, row, table, T, P, C)
         return T, P, C, nbad, first
+
+    # ----------------------------------------------------- reactive SDPD (dissipy.reaction)
+    def reaction_inverse_temperatures(self, sim, eps=None):
+        """``1/T_i`` at internal energies ``eps`` (default the state's), the current
+        densities and ``state.progress`` (NaN where invalid): what the rate laws of
+        :class:`dissipy.reaction.Reaction` use, and its check of the updated energies."""
+        T = self.evaluate_energies(sim, sim.state.internal_energy if eps is None else eps)[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where((T > 0.0) & (T < np.inf), 1.0 / T, np.nan)
+
+    def after_reaction(self, sim):
+        """The pressures changed with ``eps_i`` and ``lambda_i``: re-evaluate the forces."""
+        self._forces(sim, where="reaction")
 
     def _forces(self, sim, where):
         s = sim.state
@@ -228,11 +276,12 @@ class SPH(Integrator):
                 f"T = {float(T[row])!r}")
 
     def _entropy(self, sim):
-        s, a = sim.state, self.arrays
+        s = sim.state
         if not hasattr(s, "entropy"):      # a state restored from a checkpoint (scratch field)
             s.entropy = np.zeros(s.n)
-        particle_entropy(s.internal_energy, s.density, s.masses, s.typeid, a["kind"],
-                         a["row"], a["table"], s.entropy)
+        eid, kind, row, table = self.eos_arrays(s)
+        particle_entropy(s.internal_energy, s.density, s.masses, eid, kind, row, table,
+                         s.entropy)
 
     def _verlet(self, sim):
         dt = self.timestep
@@ -244,8 +293,7 @@ class SPH(Integrator):
             s = sim.state
             frozen, inv_m = self._masks(s)
         self._density(sim)
-        a = self.arrays
-        eos = (s.masses, s.typeid, a["kind"], a["row"], a["table"], frozen)
+        eos = (s.masses, *self.eos_arrays(s), frozen)   # (after the rebuild's permutation)
         nbad, first = isentropic_energy(s.entropy, s.density, *eos, s.internal_energy)
 
         def describe(row):
@@ -369,10 +417,11 @@ class SDPDShardlow(SPH):
         s, a = sim.state, self.arrays
         frozen, inv_m = self._masks(s)
         k = sdpd_sweep_parallel if sim.nlist.threaded() else sdpd_sweep
+        eid, kind, row, table = self.eos_arrays(s)
         before = (s.positions, s.velocities, s.masses, inv_m, frozen, s.typeid, s.tags,
                   sim.pair_L, sim.box.periodic_array, sim.nlist.nbr, sim.nlist.count,
                   sim.cut_sq, self.model.kernel, self.model.h, s.density, s.internal_energy,
-                  a["kind"], a["row"], a["table"], a["visc"], self.timestep, sim.seed,
+                  kind, row, table, a["visc"], self.timestep, sim.seed,
                   sim.step, True, self.scheme)
         if sim.domain is not None:
             # colour by colour, velocities and internal energies exchanged after each; each
@@ -381,6 +430,9 @@ class SDPDShardlow(SPH):
             sim.domain.sweep(sim, k, before + (local,), (), [s.velocities, s.internal_energy],
                              np.zeros(1, np.int64), sim.step + 1)
             sim.domain.add_counters(self.counters, local)
+            return
+        if self.model.reactive:
+            k(*before, self.counters, sim.nlist.schedule, eos_id=eid)
             return
         k(*before, self.counters, sim.nlist.schedule)
 

@@ -21,6 +21,7 @@ from ..errors import InputError
 from ..forces.parameters import TypePairParameters
 from .eos import EquationsOfState
 from .density import density_id
+from .reactive import ReactiveEOS
 from .smoothing import kernel_id
 
 NVISC = 2
@@ -63,7 +64,8 @@ class SDPDModel:
     """
 
     def __init__(self, smoothing_length, eos, viscosity=None, kernel="lucy",
-                 frozen_types=(), conductivity=0.0, density="kernel"):
+                 frozen_types=(), conductivity=0.0, density="kernel",
+                 product_eos=None):
         try:
             self.h = v.positive_real("SDPDModel.smoothing_length", smoothing_length)
         except InputError as exc:
@@ -74,6 +76,7 @@ class SDPDModel:
         self.density_name = density
         self.density = density_id(density, "SDPDModel.density")
         self.eos = eos if isinstance(eos, EquationsOfState) else EquationsOfState(eos)
+        self.product_eos = None if product_eos is None else ReactiveEOS(self.eos, product_eos)
         self.params = TypePairParameters({"eta": (_viscosity, None),
                                           "zeta": (_viscosity, 0.0)}, "SDPDModel")
         if viscosity is not None:
@@ -95,7 +98,8 @@ class SDPDModel:
     def compile(self, state, viscosity=True):
         """Kernel arrays for ``state``: a dict with ``kind, row, table`` (equations of state),
         ``visc`` (nt, nt, 2), ``frozen_type`` (nt,) bool, ``cut`` (nt, nt), ``kappa`` (nt, nt)
-        (thermal conductivities).
+        (thermal conductivities); with ``product_eos`` also ``reactive`` (nt,) bool,
+        ``row_reactant`` and ``row_product`` (nt, NEOS) (:mod:`dissipy.sdpd.reactive`).
 
         With ``viscosity=False`` (SPH, which has no fluctuation/dissipation) unset
         viscosities are not an error (zeros).
@@ -123,8 +127,22 @@ class SDPDModel:
         frozen = np.array([n in self.frozen_types for n in names], dtype=np.bool_)
         kappa = np.ascontiguousarray(
             self.conduction.dense(names, 1, lambda p, where: [p["kappa"]])[:, :, 0])
-        return {"kind": kind, "row": row, "table": table, "visc": visc, "frozen_type": frozen,
-                "cut": np.full((len(names), len(names)), self.h), "kappa": kappa}
+        out = {"kind": kind, "row": row, "table": table, "visc": visc, "frozen_type": frozen,
+               "cut": np.full((len(names), len(names)), self.h), "kappa": kappa}
+        if self.product_eos is not None:
+            unknown = [t for t in self.product_eos.product if t not in names]
+            if unknown:
+                raise InputError(f"SDPDModel.product_eos: unknown particle types {unknown}; the "
+                                 f"state has types {names}", param="eos")
+            self.product_eos.check_masses(masses)
+            (out["reactive"], out["row_reactant"],
+             out["row_product"]) = self.product_eos.compile(names, kind, row)
+        return out
+
+    @property
+    def reactive(self) -> bool:
+        """Whether some type has a product law (reactive SDPD)."""
+        return self.product_eos is not None
 
     def has_conduction(self) -> bool:
         """Whether some type pair has a thermal conductivity > 0."""
@@ -139,6 +157,8 @@ class SDPDModel:
              "frozen_types": list(self.frozen_types)}
         if self.has_conduction():
             d["conduction"] = self.conduction.to_dict()
+        if self.product_eos is not None:
+            d["product_eos"] = self.product_eos.to_dict()
         return d
 
 

@@ -51,12 +51,18 @@ def kernel_density(state, box, model):
 
 
 def _energies_at(state, model, T, rho, select, out):
-    """``out[k] = eps(T, rho[k])`` for the selected particles, type by type."""
+    """``out[k] = eps(T, rho[k])`` for the selected particles, type by type (reactive SDPD:
+    ``(1 - lambda_k) eps_R + lambda_k eps_P`` for a type with a product law,
+    :mod:`dissipy.sdpd.reactive`)."""
+    products = model.product_eos.product if getattr(model, "product_eos", None) else {}
     for t, name in enumerate(state.type_names):
         sel = select & (state.typeid == t)
         if sel.any():
-            out[sel] = model.eos[name].energy(np.full(int(sel.sum()), T), rho[sel],
-                                              float(state.masses[sel][0]))
+            args = (np.full(int(sel.sum()), T), rho[sel], float(state.masses[sel][0]))
+            out[sel] = model.eos[name].energy(*args)
+            if name in products and hasattr(state, "progress"):
+                lam = state.progress[sel]
+                out[sel] = (1.0 - lam) * out[sel] + lam * products[name].energy(*args)
 
 
 def set_internal_energies(state, box, model, temperature):

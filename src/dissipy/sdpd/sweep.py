@@ -220,8 +220,10 @@ def _sweep_task_factory(SCHEME):
         pairs : tuple
             ``(nbr, count)``.
         eos : tuple
-            ``(eps, kind, row, table, lin_c, lin_C)``: internal energies (updated), the
-            equations of state, and the linear fast path of :func:`_temperature`.
+            ``(eps, kind, row, table, lin_c, lin_C, eos_id)``: internal energies (updated),
+            the equations of state, the linear fast path of :func:`_temperature`, and the
+            entry of the equations of state of each particle (``typeid``, or one entry per
+            particle in reactive SDPD, :mod:`dissipy.sdpd.reactive`).
         params : tuple
             ``(visc, dt, any_perp)``: viscosities, time step, whether some pair has a
             perpendicular friction.
@@ -233,7 +235,7 @@ def _sweep_task_factory(SCHEME):
         vel, masses, inv_mass, frozen, typeid, tags = fields
         nbr, count = pairs
         cut_sq, kernel, h, rho = sph
-        eps, kind, row, table, lin_c, lin_C = eos
+        eps, kind, row, table, lin_c, lin_C, eos_id = eos
         visc, dt, any_perp = params
         seed, step = key
         cap = nbr.shape[1]
@@ -246,14 +248,15 @@ def _sweep_task_factory(SCHEME):
         first = -1
         for i in range(cell_start[task_cells[t, 0]], cell_start[task_cells[t, 1]]):
             ti = typeid[i]
+            ei = eos_id[i]
             fr_i = frozen[i]
             mi = inv_mass[i]
             eps_i = eps[i]
             T_i, C_i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho,
-                                    ti)
+                                    ei)
             S_i = 0.0
             if SCHEME == SDPD_METROPOLIS:
-                S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i], eps_i, rho[i])
+                S_i = eos_entropy(kind[ei], row[ei], table[ei], masses[i], eps_i, rho[i])
             # pass 1: partners within the cut-off; pass 2: their noise blocks
             nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
                                  hit_d)
@@ -265,6 +268,7 @@ def _sweep_task_factory(SCHEME):
             for k in range(nh):
                 j = hit_j[k]
                 tj = typeid[j]
+                ej = eos_id[j]
                 fr_j = frozen[j]
                 eta = visc[ti, tj, VISC_ETA]
                 zeta = visc[ti, tj, VISC_ZETA]
@@ -272,7 +276,7 @@ def _sweep_task_factory(SCHEME):
                     continue
                 eps_j = eps[j]
                 T_j, C_j = _temperature(lin_c, lin_C, j, kind, row, table, masses, eps_j,
-                                        rho, tj)
+                                        rho, ej)
                 if not (_valid(T_i, C_i, fr_i) and _valid(T_j, C_j, fr_j)):
                     n_inv += 1
                     if first < 0:
@@ -299,7 +303,7 @@ def _sweep_task_factory(SCHEME):
                 noise = block_pair_noise(words, perp, k, seed, step, tags[i], tags[j],
                                          s_perp > 0.0)
                 n_mv += 1
-                pair = (i, j, ti, tj, fr_i, fr_j)
+                pair = (i, j, ei, ej, fr_i, fr_j)  # (the entries of their equations of state)
                 if SCHEME == SDPD_SSA:
                     px, py, pz, de, ok, T1i, C1i, _, _ = _ssa_move(
                         v_ij, unit, (mu_inv, s_par, s_perp, b_i, b_j, chi, dt),
@@ -312,7 +316,7 @@ def _sweep_task_factory(SCHEME):
                 else:
                     S_j = 0.0
                     if not fr_j:
-                        S_j = eos_entropy(kind[tj], row[tj], table[tj], masses[j], eps_j,
+                        S_j = eos_entropy(kind[ej], row[ej], table[ej], masses[j], eps_j,
                                           rho[j])
                     uni = block_uniform(words_acc, 0, k)
                     px, py, pz, delta, ok, neg, T1i, C1i, _, _ = _metropolis_move(
@@ -335,7 +339,7 @@ def _sweep_task_factory(SCHEME):
                         eps_i += de
                         T_i, C_i = T1i, C1i
                         if SCHEME == SDPD_METROPOLIS:
-                            S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i],
+                            S_i = eos_entropy(kind[ei], row[ei], table[ei], masses[i],
                                               eps_i, rho[i])
                     if not fr_j:
                         eps[j] = eps_j + de
@@ -403,7 +407,8 @@ def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
         ``(cut_sq, kernel, h, rho)``: squared cut-offs per type pair, smoothing kernel id
         and length, densities.
     eos : tuple
-        ``(eps, kind, row, table)``: internal energies (updated) and equations of state.
+        ``(eps, kind, row, table, eos_id)``: internal energies (updated), equations of state
+        and each particle's entry in them.
     params : tuple
         ``(visc, dt)``.
     key : tuple
@@ -413,10 +418,10 @@ def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
     counters : (NCOUNTERS,) int64
         Accumulated in place.
     """
-    typeid, masses = fields[4], fields[1]
+    masses = fields[1]
     nbr, count, schedule = nlist
     rho = sph[3]
-    eps, kind, row, table = eos
+    eps, kind, row, table, eos_id = eos
     visc, dt = params
     cell_start, task_cells, colour_start = schedule
     ntask = task_cells.shape[0]
@@ -426,11 +431,11 @@ def _sweep_body(geo, fields, nlist, sph, eos, params, key, scheme, counters):
         for b in range(visc.shape[1]):
             if 5.0 / 3.0 * visc[a, b, VISC_ETA] - visc[a, b, VISC_ZETA] > 0.0:
                 any_perp = True
-    lin_c, lin_C = linear_energies(typeid, kind, row, table, masses, rho)
+    lin_c, lin_C = linear_energies(eos_id, kind, row, table, masses, rho)
     # (numba's parallel loops take flat tuples only: the nested groups are rebuilt here)
     cells = (cell_start, task_cells)
     pairs = (nbr, count)
-    eos_lin = (eps, kind, row, table, lin_c, lin_C)
+    eos_lin = (eps, kind, row, table, lin_c, lin_C, eos_id)
     task_params = (visc, dt, any_perp)
     for col in range(colour_start.shape[0] - 1):
         for t in nb.prange(colour_start[col], colour_start[col + 1]):
@@ -450,9 +455,17 @@ def sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, n
             (visc, dt), (seed, step))
 
 
+def _with_eos_id(groups, typeid, eos_id):
+    """The groups of :func:`sdpd_groups` with ``eos_id`` (default ``typeid``) appended to
+    the ``eos`` group."""
+    g = list(groups)
+    g[4] = g[4] + (typeid if eos_id is None else eos_id,)
+    return g
+
+
 def sdpd_sweep(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
                cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, gaussian,
-               scheme, counters, schedule):
+               scheme, counters, schedule, eos_id=None):
     """One SDPD fluctuation/dissipation sweep of length ``dt`` over every pair, in order.
 
     Parameters
@@ -477,23 +490,28 @@ def sdpd_sweep(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nb
         ``SDPD_SSA`` or ``SDPD_METROPOLIS``.
     counters : (NCOUNTERS,) int64
         Accumulated in place (layout :mod:`dissipy.forces.dpde_pair`).
+    eos_id : (N,) int64, optional
+        The entry of ``kind, row, table`` of each particle (default ``typeid``; reactive
+        SDPD gives one entry per particle, :func:`dissipy.sdpd.reactive.particle_eos`).
 
     The kernel (:func:`_sweep_kernel`) takes these arguments in the groups of
     :func:`_sweep_body`.
     """
     _sweep_kernel(int(scheme), False)(
-        *sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-                 cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, schedule),
+        *_with_eos_id(sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic,
+                                  nbr, count, cut_sq, kernel, h, rho, eps, kind, row, table,
+                                  visc, dt, seed, step, schedule), typeid, eos_id),
         counters)
 
 
 def sdpd_sweep_parallel(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr,
                         count, cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed,
-                        step, gaussian, scheme, counters, schedule):
+                        step, gaussian, scheme, counters, schedule, eos_id=None):
     """:func:`sdpd_sweep` with the tasks of each colour on numba threads (same bits)."""
     _sweep_kernel(int(scheme), True)(
-        *sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic, nbr, count,
-                 cut_sq, kernel, h, rho, eps, kind, row, table, visc, dt, seed, step, schedule),
+        *_with_eos_id(sdpd_groups(pos, vel, masses, inv_mass, frozen, typeid, tags, L, periodic,
+                                  nbr, count, cut_sq, kernel, h, rho, eps, kind, row, table,
+                                  visc, dt, seed, step, schedule), typeid, eos_id),
         counters)
 
 
