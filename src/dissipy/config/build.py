@@ -61,6 +61,7 @@ from ..sdpd.body_force import BodyForce
 from ..sdpd import FreeEnergy, IdealGas, MieGruneisen, Tait
 from ..sdpd import SDPDModel
 from ..sdpd import channel_state, fluid_state
+from ..sdpd import set_internal_energies as sdpd_internal_energies
 
 #: streams of :func:`derived_seed`
 SEED_EQUILIBRATE, SEED_VELOCITIES, SEED_INTERNAL = 1, 2, 3
@@ -794,11 +795,22 @@ def build_sdpd_model(cfg, units: UnitSystem, problems: list):
         viscosity = {"eta": 0.0, "zeta": 0.0}  # not used by SPH; the model compiles it
     try:
         kappa = 0.0 if sd.conduction is None else _sdpd(sd.conduction.kappa, "kappa", units)
+        product = {}
+        for t, spec in sd.product_eos.items():
+            corr = sd.kinetic_correction if spec.kinetic_correction is None \
+                else spec.kinetic_correction
+            try:
+                product[t] = _build_eos(spec, corr, units)
+            except InputError as exc:
+                problems.append(Problem(f"sdpd.product_eos.{t}", str(exc)))
+                return None
         model = SDPDModel(h, eos, viscosity=viscosity,
                           kernel=sd.kernel, frozen_types=sdpd_frozen_types(cfg),
-                          conductivity=kappa, density=sd.density)
+                          conductivity=kappa, density=sd.density,
+                          product_eos=product or None)
     except InputError as exc:
-        problems.append(Problem(key if exc.param == "smoothing_length" else "sdpd", str(exc)))
+        where = "sdpd.product_eos" if "product_eos" in str(exc) else "sdpd"
+        problems.append(Problem(key if exc.param == "smoothing_length" else where, str(exc)))
         return None
     for k, e in enumerate(sd.pair):
         pair = (expand_types(e.types[0], names), expand_types(e.types[1], names))
@@ -824,13 +836,20 @@ def build_sdpd_state(cfg, units: UnitSystem, model):
             _sdpd(fl.particle_mass, "particle_mass", units),
             _sdpd(fl.temperature, "temperature", units))
     if fl.wall is None:
-        return fluid_state(*args, type_name=fluid, seed=seed, type_names=names), box
-    state = channel_state(*args, _sdpd(fl.wall.thickness, "thickness", units),
-                          axis=fl.wall.axis, fluid_type=fluid, wall_type=wall, seed=seed)
-    if state.type_names != names:
-        order = np.array([names.index(t) for t in state.type_names], dtype=np.int32)
-        state.typeid = order[state.typeid]
-        state.type_names = names
+        state = fluid_state(*args, type_name=fluid, seed=seed, type_names=names)
+    else:
+        state = channel_state(*args, _sdpd(fl.wall.thickness, "thickness", units),
+                              axis=fl.wall.axis, fluid_type=fluid, wall_type=wall, seed=seed)
+        if state.type_names != names:
+            order = np.array([names.index(t) for t in state.type_names], dtype=np.int32)
+            state.typeid = order[state.typeid]
+            state.type_names = names
+    reaction = getattr(cfg, "reaction", None)
+    if reaction is not None or model.reactive:  # reactive SDPD: lambda from the input
+        lam = 0.0 if reaction is None else float(reaction.initial_progress)
+        state.progress = np.full(state.n, lam)
+        if lam and model.reactive:  # the blended law's energies at the fluid's temperature
+            sdpd_internal_energies(state, box, model, args[4])
     return state, box
 
 

@@ -360,9 +360,7 @@ def _check_sdpd(cfg, base_dir, check_files, problems):
     if cfg.walls:
         problems.append(Problem("walls", f"not with {integ!r}: SDPD walls are frozen particles "
                                 "([system.sdpd_fluid.wall]), not specular walls"))
-    if getattr(cfg, "reaction", None) is not None:
-        problems.append(Problem("reaction", f"needs a DPDE integrator "
-                                f"({', '.join(DPDE_INTEGRATOR_NAMES)}), not {integ!r}"))
+    _check_sdpd_reaction(cfg, integ, problems)
     if integ != "sph" and dyn.seed is None:
         problems.append(Problem("dynamics.seed", f"missing: required by the stochastic "
                                 f"integrator {integ!r} (an integer in [0, 4294967295])"))
@@ -498,6 +496,50 @@ def _check_sdpd(cfg, base_dir, check_files, problems):
                                         f"along {w.axis}, less than two smoothing lengths "
                                         f"(2 h = {2 * h:.6g}); use a thinner wall or a longer "
                                         "box edge", w.thickness))
+
+
+#: the SDPD integrators that run reactive SDPD (dissipy.sdpd.integrators.SPH.REACTIVE)
+SDPD_REACTIVE_INTEGRATORS = ("sph", "sdpd_shardlow", "sdpd_metropolis")
+
+
+def _check_sdpd_reaction(cfg, integ, problems):
+    """``[reaction]`` and ``[sdpd.product_eos]`` of an SDPD input (reactive SDPD)."""
+    reaction, sd = getattr(cfg, "reaction", None), cfg.sdpd
+    product = sd.product_eos if sd is not None else {}
+    names = list(cfg.system.types)
+    if not (reaction is not None or product):
+        return
+    if integ not in SDPD_REACTIVE_INTEGRATORS:
+        key = "reaction" if reaction is not None else "sdpd.product_eos"
+        problems.append(Problem(key, f"reactive SDPD runs with the integrators "
+                                f"{list(SDPD_REACTIVE_INTEGRATORS)}, not {integ!r}"))
+    if sd is not None and sd.conduction is not None and sd.conduction.kappa > 0 or (
+            sd is not None and any(e.kappa for e in sd.pair)):
+        problems.append(Problem("sdpd.conduction", "heat conduction is not implemented with "
+                                "reactive SDPD (a [reaction] or [sdpd.product_eos]); remove "
+                                "it or set kappa = 0"))
+    if reaction is not None:
+        for what in ("reactant", "product"):
+            if getattr(reaction, what, None) is not None:
+                problems.append(Problem(f"reaction.{what}", f"not with {integ!r}: with SDPD "
+                                        "the progress variable enters the equations of state; "
+                                        "give the product's law in [sdpd.product_eos.<type>]"))
+        frozen = set(sdpd_frozen_types(cfg))
+        for t in reaction.types or names:
+            if t in frozen:
+                problems.append(Problem("reaction.types", f"the frozen (wall) type {t!r} "
+                                        "cannot react; list the fluid types", t))
+    for t, eos in product.items():
+        where = f"sdpd.product_eos.{t}"
+        if t not in names:
+            problems.append(Problem(where, f"unknown particle type; system.types is {names}"))
+        if isinstance(eos, TableEOSInput):
+            problems.append(Problem(f"{where}.kind", "reactive SDPD blends the closed forms "
+                                    "only (ideal_gas, tait, mie_gruneisen)", "table"))
+        elif sd is not None and isinstance(sd.eos.get(t), TableEOSInput):
+            problems.append(Problem(f"sdpd.eos.{t}.kind", "a type with a product law needs a "
+                                    "closed-form reactant law (ideal_gas, tait, "
+                                    "mie_gruneisen)", "table"))
 
 
 def _unknown_types_pairs(where, entries, names, problems):

@@ -634,6 +634,8 @@ class SDPDInput(Strict):
     pair: list[SDPDPairInput] = []       # viscosities of some type pairs
     conduction: ConductionInput | None = None   # heat conduction (sdpd_* integrators)
     eos: Annotated[dict[str, EOSInput], Field(min_length=1)]  # an equation of state per type
+    # reactive SDPD: the law at lambda = 1 of some types (closed forms; dissipy.sdpd.reactive)
+    product_eos: dict[str, EOSInput] = {}
 
 
 class BodyForceInput(Strict):
@@ -648,7 +650,9 @@ class BodyForceInput(Strict):
 # --------------------------------------------------------------------------------- reaction
 class ReactionBase(Strict):
     """Reactive DPDE (:mod:`dissipy.reaction`): progress variables, a rate law, the heat of
-    reaction, and optionally a potential between reactant and product parameters.
+    reaction, and optionally a potential between reactant and product parameters. With the
+    SDPD integrators (reactive SDPD) the progress enters the equations of state instead
+    (``[sdpd.product_eos.<type>]``); ``reactant``/``product`` are refused there.
 
     ``reactant`` and ``product`` (both or neither) are pair sections like ``[pair]``:
     ``u_ij = (1 - lbar) u_R + lbar u_P`` with ``lbar = (lambda_i + lambda_j) / 2``; the type
