@@ -1056,6 +1056,9 @@ def unsupported(sim) -> list:
         out.append(("dynamics.integrator", f"integrator = {integ.name!r} (the GPU runs the "
                                            f"SDPD integrators {list(GPU_INTEGRATORS)})"))
     model = integ.model
+    if getattr(model, "reactive", False):
+        out.append(("sdpd.product_eos", "product equations of state (reactive SDPD, "
+                                        "dissipy.sdpd.reactive)"))
     if model.frozen_types:
         out.append(("sdpd.frozen_types", f"frozen_types = {list(model.frozen_types)} (walls "
                                          "of frozen particles)"))
