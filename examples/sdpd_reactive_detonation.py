@@ -22,9 +22,17 @@ moving to +x is tracked (the last 1-wide bin with mean lambda > 0.5) over half t
 
     python examples/sdpd_reactive_detonation.py sdpd 160 24    # 4000 particles, ~11 min
     python examples/sdpd_reactive_detonation.py dpde 100 15    # 7500 particles
+    python examples/sdpd_reactive_detonation.py dpde 100 1.5 1 # no hot slab (T = T0 there)
 
-Measured (2 cores shared with other jobs), speed fitted over the second half of the run:
-see docs/sdpd.md, "Reactive SDPD" (numbers and caveats there).
+Measured (2 cores shared with other jobs), speed fitted over the second half of the run
+(fit errors of the 1-wide bins, not independent-sample errors):
+
+* SDPD, Lx = 160, t = 24 (688 s): 2.57 +- 0.02 over t = 12-24, still accelerating slowly
+  (Lx = 100, t = 15: 2.32 +- 0.03 over t = 7.5-15); D_CJ = 2.836; |E_drift| < 2e-5.
+* DPDE: no front to measure. With the internal heat capacity 1.5 k_B the internal
+  temperatures fluctuate by O(1) and the gas reacts in the bulk (lambda_mean 0 -> 0.075 in
+  1.5 time units with no hot slab: ``dpde 100 1.5 1``).
+  This is not yet the comparison with reactive DPDE of the same material (docs/sdpd.md).
 """
 
 import sys
@@ -43,22 +51,22 @@ def d_cj(c0):
     return np.sqrt(c0 ** 2 + a) + np.sqrt(a)
 
 
-def sdpd_sim(Lx):
+def sdpd_sim(Lx, hot=50.0):
     from dissipy.sdpd import IdealGas, SDPDModel, SDPDShardlow, fluid_state, smoothing_length
     cv, R, Ea, T0 = 30.0, 10.0, 0.15, 0.01
     model = SDPDModel(smoothing_length(1.0, 1.0, 2.5), {"F": IdealGas(cv, R)},
                       viscosity={"eta": 0.5}, product_eos={"F": IdealGas(cv, R)})
     box = dp.Box([Lx, 5.0, 5.0])
     s = fluid_state(box, model, 1.0, 1.0, T0, seed=1)
-    hot = s.positions[:, 0] - box.lo_array[0] < 10.0
-    s.internal_energy[hot] = (cv - 1.5) * 0.5
+    slab = s.positions[:, 0] - box.lo_array[0] < 10.0
+    s.internal_energy[slab] = (cv - 1.5) * hot * T0
     s.progress = np.zeros(s.n)
     sim = dp.Simulation(s, box, integrator=SDPDShardlow(0.04, model), seed=3,
                         modifiers=[Reaction(Arrhenius(Z, Ea, heat=Q))])
     return sim, box, 12, np.sqrt(GAMMA * R * T0)
 
 
-def dpde_sim(Lx):
+def dpde_sim(Lx, hot=50.0):
     from dissipy.statelaws import IdealLaw, StateLaws
     T0, Ea = 0.1, 1.5
     box = dp.Box([Lx, 5.0, 5.0])
@@ -68,7 +76,7 @@ def dpde_sim(Lx):
                   progress=np.zeros(n))
     laws = StateLaws({"A": IdealLaw(1.5)})
     dp.set_internal_temperature(st, laws, T0, seed=5)
-    st.internal_energy[st.positions[:, 0] - box.lo_array[0] < 10.0] = 1.5 * 5.0
+    st.internal_energy[st.positions[:, 0] - box.lo_array[0] < 10.0] = 1.5 * hot * T0
     th = dp.forces.DPDEThermostat()
     th.params[(["A"], ["A"])] = dict(sigma=3.0, kappa=1.0, r_cut=1.0)
     sim = dp.Simulation(st, box, forces=[], integrator=dp.dynamics.DPDEMetropolis(0.01, th, laws),
@@ -87,8 +95,8 @@ def front(sim, box, Lx):
     return idx.max() + 1.0 if idx.size else 10.0
 
 
-def main(which="sdpd", Lx=160.0, t_end=24.0):
-    sim, box, every, c0 = (sdpd_sim if which == "sdpd" else dpde_sim)(Lx)
+def main(which="sdpd", Lx=160.0, t_end=24.0, hot=50.0):
+    sim, box, every, c0 = (sdpd_sim if which == "sdpd" else dpde_sim)(Lx, hot)
     dt = sim.integrator.timestep
     print(f"{which}: N = {sim.state.n}, c0 = {c0:.4f}, D_CJ = {d_cj(c0):.4f}", flush=True)
     rows, t0 = [], time.time()
@@ -100,6 +108,8 @@ def main(which="sdpd", Lx=160.0, t_end=24.0):
               flush=True)
     r = np.array(rows)
     late = r[r[:, 0] > r[-1, 0] / 2]
+    if len(late) < 3:
+        return
     p, cov = np.polyfit(late[:, 0], late[:, 1], 1, cov=True)
     print(f"front speed over t > {r[-1, 0] / 2:g}: {p[0]:.3f} +- {np.sqrt(cov[0, 0]):.3f} "
           f"(fit error of 1-wide bins, not an independent-sample error); D_CJ = "
@@ -108,4 +118,4 @@ def main(which="sdpd", Lx=160.0, t_end=24.0):
 
 if __name__ == "__main__":
     main(sys.argv[1] if len(sys.argv) > 1 else "sdpd",
-         *(float(a) for a in sys.argv[2:4]))
+         *(float(a) for a in sys.argv[2:5]))
