@@ -58,7 +58,8 @@ from .dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, NCOUNTERS, force_pair,
                         valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA
 from .partners import (BAD_COINCIDENT, BAD_POSITION, FL_BAD_ROWS, FL_PARTNER, FL_TAG,
-                       FL_WHAT, NFLAGS, gather_partners, scan_rows)
+                       FL_WHAT, NFLAGS, gather_partners_plain,
+                       gather_partners_sheared, scan_rows)
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
@@ -362,7 +363,13 @@ def _pair_loop_factory(DPDE, STYLE, THERMOSTAT):
             if DPDE:
                 eps_i = eps[i]
             # pass 1: the listed partners within the cut-off, in list order
-            nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
+            # (the branch here, not inside an inlined gather_partners: see its docstring)
+            if L.shape[0] > 3:
+                nh = gather_partners_sheared(i, pos, typeid, nbr, count, cut_sq, L, periodic,
+                                             hit_j, hit_d)
+            else:
+                nh = gather_partners_plain(i, pos, typeid, nbr, count, cut_sq, L, periodic,
+                                           hit_j, hit_d)
             # pass 2: their noise blocks at once (SIMD Philox, dissipy.random.batch)
             if THERMOSTAT:
                 pair_blocks(seed, stream, step, tag_i, tags, hit_j, nh, words)

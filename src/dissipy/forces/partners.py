@@ -15,6 +15,62 @@ import numpy as np
 from ..state.geometry import box_scalars, min_image
 
 
+@nb.njit(cache=True)
+def gather_partners_sheared(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
+                             hit_d):
+    """:func:`gather_partners` under Lees-Edwards shear (``L`` of length 5; a call, not
+    inlined)."""
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+    ti = typeid[i]
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    nh = 0
+    offset = L[3]
+    jump = L[4]
+    for c in range(count[i]):
+        j = nbr[i, c]
+        dyr = yi - pos[j, 1]
+        dy = min_image(dyr, ly, hy)
+        # s = +1: j's image above (y + Ly), at x + offset, moving with vx + jump
+        s = (dyr - dy) / ly
+        dx = min_image(xi - pos[j, 0] - s * offset, lx, hx)
+        dz = min_image(zi - pos[j, 2], lz, hz)
+        r2 = dx * dx + dy * dy + dz * dz
+        hit_j[nh] = j
+        hit_d[0, nh] = dx
+        hit_d[1, nh] = dy
+        hit_d[2, nh] = dz
+        hit_d[3, nh] = r2
+        hit_d[4, nh] = -s * jump
+        nh += r2 < cut_sq[ti, typeid[j]]
+    return nh
+
+
+@nb.njit(cache=True)
+def gather_partners_plain(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d):
+    """:func:`gather_partners` without shear (``L`` of length 3; a call, not inlined)."""
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+    ti = typeid[i]
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    nh = 0
+    for c in range(count[i]):
+        j = nbr[i, c]
+        dx = min_image(xi - pos[j, 0], lx, hx)
+        dy = min_image(yi - pos[j, 1], ly, hy)
+        dz = min_image(zi - pos[j, 2], lz, hz)
+        r2 = dx * dx + dy * dy + dz * dz
+        hit_j[nh] = j
+        hit_d[0, nh] = dx
+        hit_d[1, nh] = dy
+        hit_d[2, nh] = dz
+        hit_d[3, nh] = r2
+        nh += r2 < cut_sq[ti, typeid[j]]
+    return nh
+
+
 @nb.njit(cache=True, inline="always")
 def gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d):
     """Partners ``j`` of row ``i`` with ``r_ij^2 < cut_sq[type_i, type_j]``, in list order.
@@ -39,46 +95,20 @@ def gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_
     -------
     int
         The number of partners gathered.
+
+    The two cases are :func:`gather_partners_plain` and :func:`gather_partners_sheared`. A hot
+    pair loop calls them itself, ``nh = gather_partners_sheared(...) if L.shape[0] > 3 else
+    gather_partners_plain(...)`` written as an ``if``/``else`` in its row loop: this function,
+    inlined into a large loop, makes numba increment and decrement the reference count of
+    its nine array arguments once per row, at a branch its pruning pass does not resolve
+    (0.17 us a row on the 2-core test machine, measured with rows of no partners: a fifth
+    of the force loop at N = 1000; with the branch in the caller and two plain calls,
+    0.01 us). Same arithmetic either way.
     """
-    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
-    ti = typeid[i]
-    xi = pos[i, 0]
-    yi = pos[i, 1]
-    zi = pos[i, 2]
-    nh = 0
     if L.shape[0] > 3:  # Lees-Edwards: the images across y slide along x
-        offset = L[3]
-        jump = L[4]
-        for c in range(count[i]):
-            j = nbr[i, c]
-            dyr = yi - pos[j, 1]
-            dy = min_image(dyr, ly, hy)
-            # s = +1: j's image above (y + Ly), at x + offset, moving with vx + jump
-            s = (dyr - dy) / ly
-            dx = min_image(xi - pos[j, 0] - s * offset, lx, hx)
-            dz = min_image(zi - pos[j, 2], lz, hz)
-            r2 = dx * dx + dy * dy + dz * dz
-            hit_j[nh] = j
-            hit_d[0, nh] = dx
-            hit_d[1, nh] = dy
-            hit_d[2, nh] = dz
-            hit_d[3, nh] = r2
-            hit_d[4, nh] = -s * jump
-            nh += r2 < cut_sq[ti, typeid[j]]
-        return nh
-    for c in range(count[i]):
-        j = nbr[i, c]
-        dx = min_image(xi - pos[j, 0], lx, hx)
-        dy = min_image(yi - pos[j, 1], ly, hy)
-        dz = min_image(zi - pos[j, 2], lz, hz)
-        r2 = dx * dx + dy * dy + dz * dz
-        hit_j[nh] = j
-        hit_d[0, nh] = dx
-        hit_d[1, nh] = dy
-        hit_d[2, nh] = dz
-        hit_d[3, nh] = r2
-        nh += r2 < cut_sq[ti, typeid[j]]
-    return nh
+        return gather_partners_sheared(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
+                                        hit_d)
+    return gather_partners_plain(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
 
 
 @nb.njit(cache=True, inline="always")

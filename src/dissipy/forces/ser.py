@@ -39,7 +39,7 @@ from .dpde_pair import (CNT_COND_MOVES, CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOV
                         CNT_MECH_NEGATIVE, conduction_pair, ser_pair_impulse,
                         valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_EXPONENT, DE_KAPPA, DE_RCUT, DE_SIGMA, DE_SIGMA_PERP
-from .partners import gather_partners, squared_cutoffs
+from .partners import gather_partners_plain, gather_partners_sheared, squared_cutoffs
 from .thermostat import weight
 
 
@@ -85,7 +85,12 @@ def _ser_rows(second, lo, hi, geo, fields, pairs, params, key, work):
         tag_i = tags[i]
         b_i = beta[i]
         # pass a: the listed partners within the cut-off, in list order
-        nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
+        if L.shape[0] > 3:  # (the branch here: see gather_partners' docstring)
+            nh = gather_partners_sheared(i, pos, typeid, nbr, count, cut_sq, L, periodic,
+                                         hit_j, hit_d)
+        else:
+            nh = gather_partners_plain(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
+                                       hit_d)
         # pass b: their noise blocks at once (SIMD Philox, dissipy.random.batch)
         pair_blocks(seed, STREAM_DPDE_MECH, step, tag_i, tags, hit_j, nh, words)
         if second and any_kappa:

@@ -48,8 +48,9 @@ from .dpde_pair import (CNT_COND_MOVES, CNT_COND_NEGATIVE, CNT_COND_REJECTED, CN
                         metropolis_mech_pair, ssa_mech_pair, valid_inverse_temperature)
 from .dpde_thermostat import DE_ALPHA, DE_KAPPA, DE_SIGMA, DE_SIGMA_PERP
 from .fd_pair import exact_ou_impulse, shardlow_s1_impulse
-from .partners import (FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS, gather_partners,
-                       scan_rows, squared_cutoffs)
+from .partners import (FL_BAD_ROWS, FL_PARTNER, FL_TAG, FL_WHAT, NFLAGS,
+                       gather_partners_plain, gather_partners_sheared, scan_rows,
+                       squared_cutoffs)
 from .thermostat import (TH_EXPONENT, TH_GAMMA, TH_GAMMA_PERP, TH_RCUT, TH_SIGMA,
                          TH_SIGMA_PERP, weight)
 
@@ -225,7 +226,12 @@ def _sweep_factory(SCHEME, PERP=False):
                 bc_i = cache[1, i]
             # pass 1 (positions do not change in a sweep): the listed partners within the
             # cut-off, in list order
-            nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
+            if L.shape[0] > 3:  # (the branch here: see gather_partners' docstring)
+                nh = gather_partners_sheared(i, pos, typeid, nbr, count, cut_sq, L, periodic,
+                                             hit_j, hit_d)
+            else:
+                nh = gather_partners_plain(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
+                                           hit_d)
             # pass 2: their noise blocks at once (SIMD Philox, dissipy.random.batch)
             pair_blocks(seed, stream, step, tag_i, tags, hit_j, nh, words)
             if any_kappa:

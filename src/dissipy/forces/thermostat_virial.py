@@ -44,7 +44,8 @@ import numpy as np
 
 from ..forces.dpde_pair import ser_pair_impulse
 from ..forces.dpde_thermostat import DE_EXPONENT, DE_RCUT, DE_SIGMA, DE_SIGMA_PERP
-from ..forces.partners import gather_partners, squared_cutoffs
+from ..forces.partners import (gather_partners_plain, gather_partners_sheared,
+                               squared_cutoffs)
 from ..forces.thermostat import weight
 from ..random.batch import pair_blocks
 from ..random.dpd_noise import dpd_block_noise
@@ -100,7 +101,12 @@ def ser_pair_virial(pos, vel, typeid, tags, L, periodic, nbr, count, de, dt, see
     for i in range(n):
         ti = typeid[i]
         tag_i = tags[i]
-        nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
+        if L.shape[0] > 3:  # (the branch here: see gather_partners' docstring)
+            nh = gather_partners_sheared(i, pos, typeid, nbr, count, cut_sq, L, periodic,
+                                         hit_j, hit_d)
+        else:
+            nh = gather_partners_plain(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
+                                       hit_d)
         pair_blocks(seed, STREAM_DPDE_MECH, step, tag_i, tags, hit_j, nh, words)
         for k in range(nh):
             j = hit_j[k]
