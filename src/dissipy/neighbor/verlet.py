@@ -26,17 +26,17 @@ from .cells import (cell_colouring, cell_grid, colourable_grid, sheared_stencil,
                     stencil_table, x_segment_bounds)
 
 
-@nb.njit(cache=True, inline="always")
-def _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L, periodic,
-               ncell, r_list_sq, nbr):
-    """Fill row ``i`` of ``nbr``; return the number of partners found (may exceed capacity).
+@nb.njit(cache=True)
+def _build_row_half(i, pos, sorted_cell, cell_start, stencil, shift, offsets, lo, L, ncell,
+                    r_list_sq, nbr):
+    """Fill row ``i`` of ``nbr`` (half stencil); return the number of partners found (may
+    exceed capacity).
 
-    Half mode: for each stencil cell, the periodic image shift is constant, neighbour cells
-    farther than ``r_list`` from the particle are skipped, and the candidate loop is
-    branch-free (the entry is always written, the count advances only for a hit).
+    For each stencil cell, the periodic image shift is constant, neighbour cells farther
+    than ``r_list`` from the particle are skipped, and the candidate loop is branch-free
+    (the entry is always written, the count advances only for a hit).
     """
     capacity = nbr.shape[1]
-    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
     csx = L[0] / ncell[0]
     csy = L[1] / ncell[1]
     csz = L[2] / ncell[2]
@@ -45,73 +45,96 @@ def _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half, l
     yi = pos[i, 1]
     zi = pos[i, 2]
     c = 0
-    if half:
-        # position inside its own cell, for the cell-distance pruning
-        ux = (xi - lo[0]) - (ci % ncell[0]) * csx
-        uy = (yi - lo[1]) - ((ci // ncell[0]) % ncell[1]) * csy
-        uz = (zi - lo[2]) - (ci // (ncell[0] * ncell[1])) * csz
-        for s in range(stencil.shape[1]):
-            cj = stencil[ci, s]
-            if cj < 0:
-                continue
-            ox = offsets[s, 0]
-            oy = offsets[s, 1]
-            oz = offsets[s, 2]
-            # distance from the particle to the neighbour cell, per axis
-            gx = 0.0
-            gy = 0.0
-            gz = 0.0
-            if ox > 0:
-                gx = ox * csx - ux
-            elif ox < 0:
-                gx = (-ox - 1) * csx + ux
-            if oy > 0:
-                gy = oy * csy - uy
-            elif oy < 0:
-                gy = (-oy - 1) * csy + uy
-            if oz > 0:
-                gz = oz * csz - uz
-            elif oz < 0:
-                gz = (-oz - 1) * csz + uz
-            if gx * gx + gy * gy + gz * gz >= r_list_sq:
-                continue
-            sx = xi - shift[ci, s, 0]
-            sy = yi - shift[ci, s, 1]
-            sz = zi - shift[ci, s, 2]
-            start = cell_start[cj]
-            if cj == ci:
-                start = i + 1
-            end = cell_start[cj + 1]
-            if c + end - start <= capacity:  # every candidate fits: no test per store
-                for j in range(start, end):
-                    dx = sx - pos[j, 0]
-                    dy = sy - pos[j, 1]
-                    dz = sz - pos[j, 2]
-                    nbr[i, c] = j
-                    c += dx * dx + dy * dy + dz * dz < r_list_sq
-            else:
-                for j in range(start, end):
-                    dx = sx - pos[j, 0]
-                    dy = sy - pos[j, 1]
-                    dz = sz - pos[j, 2]
-                    if c < capacity:
-                        nbr[i, c] = j
-                    c += dx * dx + dy * dy + dz * dz < r_list_sq
-    else:
-        for s in range(stencil.shape[1]):
-            cj = stencil[ci, s]
-            if cj < 0:
-                continue
-            start = cell_start[cj]
-            if start <= i:
-                start = i + 1
-            for j in range(start, cell_start[cj + 1]):
-                dx = min_image(xi - pos[j, 0], lx, hx)
-                dy = min_image(yi - pos[j, 1], ly, hy)
-                dz = min_image(zi - pos[j, 2], lz, hz)
+    # position inside its own cell, for the cell-distance pruning
+    ux = (xi - lo[0]) - (ci % ncell[0]) * csx
+    uy = (yi - lo[1]) - ((ci // ncell[0]) % ncell[1]) * csy
+    uz = (zi - lo[2]) - (ci // (ncell[0] * ncell[1])) * csz
+    for s in range(stencil.shape[1]):
+        cj = stencil[ci, s]
+        if cj < 0:
+            continue
+        ox = offsets[s, 0]
+        oy = offsets[s, 1]
+        oz = offsets[s, 2]
+        # distance from the particle to the neighbour cell, per axis
+        gx = 0.0
+        gy = 0.0
+        gz = 0.0
+        if ox > 0:
+            gx = ox * csx - ux
+        elif ox < 0:
+            gx = (-ox - 1) * csx + ux
+        if oy > 0:
+            gy = oy * csy - uy
+        elif oy < 0:
+            gy = (-oy - 1) * csy + uy
+        if oz > 0:
+            gz = oz * csz - uz
+        elif oz < 0:
+            gz = (-oz - 1) * csz + uz
+        if gx * gx + gy * gy + gz * gz >= r_list_sq:
+            continue
+        sx = xi - shift[ci, s, 0]
+        sy = yi - shift[ci, s, 1]
+        sz = zi - shift[ci, s, 2]
+        start = cell_start[cj]
+        if cj == ci:
+            start = i + 1
+        end = cell_start[cj + 1]
+        if c + end - start <= capacity:  # every candidate fits: no test per store
+            for j in range(start, end):
+                dx = sx - pos[j, 0]
+                dy = sy - pos[j, 1]
+                dz = sz - pos[j, 2]
+                nbr[i, c] = j
+                c += dx * dx + dy * dy + dz * dz < r_list_sq
+        else:
+            for j in range(start, end):
+                dx = sx - pos[j, 0]
+                dy = sy - pos[j, 1]
+                dz = sz - pos[j, 2]
                 if c < capacity:
                     nbr[i, c] = j
                 c += dx * dx + dy * dy + dz * dz < r_list_sq
+    return c
+
+
+@nb.njit(cache=True)
+def _build_row_full(i, pos, sorted_cell, cell_start, stencil, L, periodic, r_list_sq, nbr, r2):
+    """Fill row ``i`` of ``nbr`` (small grid: every neighbour cell, the partners ``j > i``,
+    minimum image); return the number of partners found (may exceed capacity). ``r2``:
+    scratch of at least as many rows as the largest cell."""
+    capacity = nbr.shape[1]
+    lx, ly, lz, hx, hy, hz = box_scalars(L, periodic)
+    ci = sorted_cell[i]
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    zi = pos[i, 2]
+    c = 0
+    for s in range(stencil.shape[1]):
+        cj = stencil[ci, s]
+        if cj < 0:
+            continue
+        start = cell_start[cj]
+        if start <= i:
+            start = i + 1
+        end = cell_start[cj + 1]
+        # the squared distances first, in a loop of no stores but to ``r2`` (vectorised),
+        # then the hits in order
+        for j in range(start, end):
+            dx = min_image(xi - pos[j, 0], lx, hx)
+            dy = min_image(yi - pos[j, 1], ly, hy)
+            dz = min_image(zi - pos[j, 2], lz, hz)
+            r2[j - start] = dx * dx + dy * dy + dz * dz
+        if c + end - start <= capacity:  # every candidate fits: no test per store
+            for j in range(start, end):
+                nbr[i, c] = j
+                c += r2[j - start] < r_list_sq
+        else:
+            for j in range(start, end):
+                if c < capacity:
+                    nbr[i, c] = j
+                c += r2[j - start] < r_list_sq
     return c
 
 
@@ -122,8 +145,16 @@ def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half,
     return the largest count needed."""
     for k in nb.prange(rows.shape[0]):
         i = rows[k]
-        count[i] = _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half,
-                              lo, L, periodic, ncell, r_list_sq, nbr)
+        r2 = np.empty(0 if half else pos.shape[0])
+        # two plain calls, the branch here: inlined behind it, the row loops made numba
+        # count references to their array arguments at every row (an atomic operation each;
+        # see dissipy.forces.partners.gather_partners)
+        if half:
+            count[i] = _build_row_half(i, pos, sorted_cell, cell_start, stencil, shift, offsets,
+                                       lo, L, ncell, r_list_sq, nbr)
+        else:
+            count[i] = _build_row_full(i, pos, sorted_cell, cell_start, stencil, L, periodic,
+                                       r_list_sq, nbr, r2)
     return count.max() if count.shape[0] else 0
 
 
@@ -131,10 +162,18 @@ def build_half_list(pos, sorted_cell, cell_start, stencil, shift, offsets, half,
 def build_half_list_serial(pos, sorted_cell, cell_start, stencil, shift, offsets, half, lo, L,
                            periodic, ncell, r_list_sq, rows, nbr, count):
     """Serial :func:`build_half_list` (small systems, where starting threads costs more)."""
+    r2 = np.empty(0 if half else pos.shape[0])
     for k in range(rows.shape[0]):
         i = rows[k]
-        count[i] = _build_row(i, pos, sorted_cell, cell_start, stencil, shift, offsets, half,
-                              lo, L, periodic, ncell, r_list_sq, nbr)
+        # two plain calls, the branch here: inlined behind it, the row loops made numba
+        # count references to their array arguments at every row (an atomic operation each;
+        # see dissipy.forces.partners.gather_partners)
+        if half:
+            count[i] = _build_row_half(i, pos, sorted_cell, cell_start, stencil, shift, offsets,
+                                       lo, L, ncell, r_list_sq, nbr)
+        else:
+            count[i] = _build_row_full(i, pos, sorted_cell, cell_start, stencil, L, periodic,
+                                       r_list_sq, nbr, r2)
     return count.max() if count.shape[0] else 0
 
 

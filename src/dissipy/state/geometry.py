@@ -90,6 +90,12 @@ def _wrap_axis(pos, image, i, d, lo, length):
 
 
 @nb.njit(cache=True)
+def _wrap_axis_call(pos, image, i, d, lo, length):
+    """:func:`_wrap_axis` as a plain call."""
+    return _wrap_axis(pos, image, i, d, lo, length)
+
+
+@nb.njit(cache=True)
 def wrap_positions(pos, image, lo, L, periodic):
     """Wrap periodic coordinates into ``[lo, lo + L)`` and count box crossings in ``image``.
 
@@ -101,7 +107,12 @@ def wrap_positions(pos, image, lo, L, periodic):
     for i in range(pos.shape[0]):
         for d in range(3):
             if periodic[d]:
-                _wrap_axis(pos, image, i, d, lo[d], L[d])
+                # inside: nothing to do (the test of _wrap_axis); the wrap itself is a call,
+                # not inlined: inlined, it made numba count references to ``pos`` and
+                # ``image`` for every coordinate (atomic operations, 0.1 us a particle)
+                x = pos[i, d] - lo[d]
+                if not (x >= 0.0 and x < L[d]):
+                    _wrap_axis_call(pos, image, i, d, lo[d], L[d])
             else:
                 x = pos[i, d] - lo[d]
                 if not (x >= 0.0 and x <= L[d]):

@@ -17,9 +17,10 @@ def take_rows_of(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
 
     ``np.take(axis=0)`` for fields of several columns: numpy's fancy indexing of a 2-D
     array takes its general path, 3-4 times slower at 10^5 rows (and 1.5 times at 10^2)
-    than ``take``; for one column, fancy indexing is the faster of the two.
+    than ``take``; for one column, fancy indexing is the faster of the two. (The method, not
+    ``np.take``: its Python wrapper costs as much as the copy at 10^2 rows.)
     """
-    return a[rows] if a.ndim == 1 else np.take(a, rows, axis=0)
+    return a[rows] if a.ndim == 1 else a.take(rows, axis=0)
 
 
 class State:
