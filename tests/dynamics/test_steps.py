@@ -13,7 +13,9 @@ import pytest
 
 import dissipy as dp
 from dissipy.dynamics import LangevinBAOAB, VelocityVerlet
+from dissipy.dynamics import steps
 from dissipy.dynamics.steps import drift, kick, ou_velocities, predicted_velocities
+from dissipy.neighbor.verlet import max_displacement_sq, max_displacement_sq_serial
 from dissipy.random import STREAM_LANGEVIN, particle_noise_array
 
 N = 57
@@ -39,6 +41,23 @@ def test_drift(arrays):
     q = arrays["pos"].copy()
     drift(q, arrays["vel"], -0.21)
     np.testing.assert_allclose(q, arrays["pos"] - 0.21 * arrays["vel"], rtol=1e-15, atol=1e-15)
+
+
+def test_serial_twins_give_the_same_bits(arrays, monkeypatch):
+    """Small systems take the serial kernels (kick_rows, drift_rows, the rebuild test): the
+    same operations row by row, so the same bits as the threaded ones."""
+    f, m = arrays["forces"], arrays["inv_mass"]
+    for threshold in (0, 10 ** 9):  # the parallel, then the serial kernels
+        monkeypatch.setattr(steps, "PARALLEL_STEP_MIN", threshold)
+        v, q = arrays["vel"].copy(), arrays["pos"].copy()
+        steps.kick_rows(v, f, m, 0.037)
+        steps.drift_rows(q, v, -0.21)
+        v_ref, q_ref = arrays["vel"].copy(), arrays["pos"].copy()
+        kick(v_ref, f, m, 0.037)
+        drift(q_ref, v_ref, -0.21)
+        assert v.tobytes() == v_ref.tobytes() and q.tobytes() == q_ref.tobytes()
+    assert (max_displacement_sq_serial(arrays["pos"], arrays["vel"])
+            == max_displacement_sq(arrays["pos"], arrays["vel"]))
 
 
 def test_predicted_velocities(arrays):

@@ -2,27 +2,36 @@
 
 import numba as nb
 import numpy as np
+import pytest
 
-from dissipy.forces.partners import gather_partners, squared_cutoffs
-
-
-@nb.njit
-def _gather_rows(pos, typeid, nbr, count, cut_sq, L, periodic):
-    n, cap = nbr.shape
-    hits = np.full((n, cap), -1, np.int64)
-    seps = np.zeros((n, cap, 4))
-    hit_j = np.empty(cap, np.int64)
-    hit_d = np.empty((4, cap))
-    for i in range(n):
-        nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
-        for h in range(nh):
-            hits[i, h] = hit_j[h]
-            for k in range(4):
-                seps[i, h, k] = hit_d[k, h]
-    return hits, seps
+from dissipy.forces.partners import gather_partners, gather_partners_plain, squared_cutoffs
 
 
-def test_gather_partners_matches_numpy_in_list_order():
+def _gather_rows_with(gather):
+    @nb.njit
+    def rows(pos, typeid, nbr, count, cut_sq, L, periodic):
+        n, cap = nbr.shape
+        hits = np.full((n, cap), -1, np.int64)
+        seps = np.zeros((n, cap, 4))
+        hit_j = np.empty(cap, np.int64)
+        hit_d = np.empty((4, cap))
+        for i in range(n):
+            nh = gather(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_d)
+            for h in range(nh):
+                hits[i, h] = hit_j[h]
+                for k in range(4):
+                    seps[i, h, k] = hit_d[k, h]
+        return hits, seps
+    return rows
+
+
+_GATHERS = {"gather_partners": _gather_rows_with(gather_partners),
+            "gather_partners_plain": _gather_rows_with(gather_partners_plain)}
+
+
+@pytest.mark.parametrize("gather", sorted(_GATHERS))
+def test_gather_partners_matches_numpy_in_list_order(gather):
+    """The inlined dispatcher and the plain call the pair loops make (same bits)."""
     rng = np.random.default_rng(3)
     n, cap = 60, 12
     L = np.array([3.0, 4.0, 5.0])
@@ -32,7 +41,7 @@ def test_gather_partners_matches_numpy_in_list_order():
     nbr = rng.integers(0, n, (n, cap)).astype(np.int32)
     count = rng.integers(0, cap + 1, n).astype(np.int32)
     cut_sq = np.array([[1.0, 1.44], [1.44, 2.25]])
-    hits, seps = _gather_rows(pos, typeid, nbr, count, cut_sq, L, periodic)
+    hits, seps = _GATHERS[gather](pos, typeid, nbr, count, cut_sq, L, periodic)
     for i in range(n):
         want = []
         for j in nbr[i, :count[i]]:

@@ -149,6 +149,45 @@ def test_order_is_canonical(case):
         np.testing.assert_array_equal(nl_b.nbr[i, :nl_b.count[i]], nl_a.nbr[i, :nl_a.count[i]])
 
 
+def _min_image_like_the_kernel(d, length, periodic):
+    """``dissipy.state.geometry.min_image``: one shift when ``|d| > L/2`` (periodic axes)."""
+    if not periodic:
+        return d
+    return np.where(d > 0.5 * length, d - length, np.where(d < -0.5 * length, d + length, d))
+
+
+@pytest.mark.parametrize("name", ["two_cells", "one_cell", "mixed_few", "nonperiodic_x_few",
+                                  "all_nonperiodic"])
+def test_small_grid_list_order(name, random_state_factory):
+    """Fewer than 3 cells on some axis (the "full, j > i" stencil): row ``i`` lists, cell by
+    cell in the stencil table's column order and by row within a cell, the rows ``j > i``
+    with ``r^2 < r_list^2`` (squared distance summed as the kernel does): the order the pair
+    loops accumulate in, which the list build must keep."""
+    from dissipy.neighbor.cells import cell_grid, colourable_grid, stencil_table
+
+    box, n = BOXES[name]
+    state = random_state_factory(box, n, seed=5)
+    nl = NeighborList(R_CUT, SKIN)
+    nl.build(state, box)
+    ncell, _ = colourable_grid(cell_grid(box.lengths, R_LIST), box.periodic)
+    table, _, _, half = stencil_table(ncell, box.periodic, box.lengths)
+    assert not half
+    cell = expected_cells(state.positions, box)
+    q, L = state.positions, box.L
+    for i in range(state.n):
+        want = []
+        for cj in table[cell[i]]:
+            if cj < 0:
+                continue
+            js = np.nonzero(cell == cj)[0]
+            js = js[js > i]
+            d = [_min_image_like_the_kernel(q[i, a] - q[js, a], L[a], box.periodic[a])
+                 for a in range(3)]
+            r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+            want += js[r2 < R_LIST ** 2].tolist()
+        assert nl.nbr[i, :nl.count[i]].tolist() == want, f"row {i}"
+
+
 def test_rebuild_of_sorted_state_is_identity(case):
     box, state = case
     nl = NeighborList(R_CUT, SKIN)

@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..forces.driver import blowup_error
 from ..forces.sweep import EXACT_OU, SHARDLOW_S1, fd_sweep, fd_sweep_parallel
 from ..forces.thermostat import TH_RCUT, DPDThermostat
-from .steps import drift, kick, ou_velocities, predicted_velocities
+from .steps import drift_rows, kick_rows, ou_velocities, predicted_velocities
 
 
 class Integrator:
@@ -110,8 +110,8 @@ class GrootWarren(Integrator):
         """One step (see the class docstring for the order)."""
         s = sim.state
         dt = self.timestep
-        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
-        drift(s.positions, s.velocities, dt)
+        kick_rows(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        drift_rows(s.positions, s.velocities, dt)
         sim.update_neighbors()
         s = sim.state
         if self.lam == 0.5 or self.thermostat is None:
@@ -123,7 +123,7 @@ class GrootWarren(Integrator):
                                  self._vpred)
             v_force = self._vpred
         sim.compute_forces(v_force, with_thermostat=self.thermostat is not None)
-        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        kick_rows(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
 
     def to_dict(self):
         """Plain-data description."""
@@ -185,12 +185,12 @@ class _SweepThenVerlet(Integrator):
         strang = self.splitting == "strang"
         self._sweep(sim, 0.5 * dt if strang else dt, False)
         s = sim.state
-        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
-        drift(s.positions, s.velocities, dt)
+        kick_rows(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        drift_rows(s.positions, s.velocities, dt)
         sim.update_neighbors()
         s = sim.state
         sim.compute_forces(s.velocities, with_thermostat=False)
-        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        kick_rows(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
         if strang:
             self._sweep(sim, 0.5 * dt, True)
 
@@ -294,8 +294,8 @@ class LangevinBAOAB(Integrator):
         """One step (see the class docstring for the order)."""
         s = sim.state
         dt = self.timestep
-        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
-        drift(s.positions, s.velocities, 0.5 * dt)
+        kick_rows(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        drift_rows(s.positions, s.velocities, 0.5 * dt)
         # per-type frictions follow the rows, which a neighbour-list rebuild may reorder
         key = (id(sim.nlist), sim.nlist.builds, s.n)
         if self._gamma_rows is None or self._gamma_rows[0] != key:
@@ -303,11 +303,11 @@ class LangevinBAOAB(Integrator):
         gamma = self._gamma_rows[1]
         ou_velocities(s.velocities, sim.inv_mass, s.tags, gamma, self.kT, dt, sim.seed, sim.step,
                       self.noise == "gaussian")
-        drift(s.positions, s.velocities, 0.5 * dt)
+        drift_rows(s.positions, s.velocities, 0.5 * dt)
         sim.update_neighbors()
         s = sim.state
         sim.compute_forces(s.velocities, with_thermostat=False)
-        kick(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
+        kick_rows(s.velocities, s.forces, sim.inv_mass, 0.5 * dt)
 
     def to_dict(self):
         """Plain-data description."""

@@ -34,6 +34,48 @@ def drift(pos, vel, h):
 
 
 @nb.njit(cache=True)
+def kick_serial(vel, forces, inv_mass, h):
+    """:func:`kick` in one thread (small systems; the same bits)."""
+    for i in range(vel.shape[0]):
+        c = h * inv_mass[i]
+        vel[i, 0] += c * forces[i, 0]
+        vel[i, 1] += c * forces[i, 1]
+        vel[i, 2] += c * forces[i, 2]
+
+
+@nb.njit(cache=True)
+def drift_serial(pos, vel, h):
+    """:func:`drift` in one thread (small systems; the same bits)."""
+    for i in range(pos.shape[0]):
+        pos[i, 0] += h * vel[i, 0]
+        pos[i, 1] += h * vel[i, 1]
+        pos[i, 2] += h * vel[i, 2]
+
+
+#: below this many rows :func:`kick_rows` and :func:`drift_rows` run the serial kernels: a
+#: parallel loop costs about 1.5 us to start on one numba thread (N = 100: 1.9 us a kick
+#: against 0.44 us serially, on the 2-core test machine), and with several threads waking
+#: them can cost far more on a busy machine
+PARALLEL_STEP_MIN = 20000
+
+
+def kick_rows(vel, forces, inv_mass, h):
+    """:func:`kick`, or :func:`kick_serial` below :data:`PARALLEL_STEP_MIN` rows."""
+    if vel.shape[0] >= PARALLEL_STEP_MIN:
+        kick(vel, forces, inv_mass, h)
+    else:
+        kick_serial(vel, forces, inv_mass, h)
+
+
+def drift_rows(pos, vel, h):
+    """:func:`drift`, or :func:`drift_serial` below :data:`PARALLEL_STEP_MIN` rows."""
+    if pos.shape[0] >= PARALLEL_STEP_MIN:
+        drift(pos, vel, h)
+    else:
+        drift_serial(pos, vel, h)
+
+
+@nb.njit(cache=True)
 def predicted_velocities(vel, forces, inv_mass, h, out):
     """``out_i = v_i + h F_i / m_i`` (Groot–Warren's predicted velocity)."""
     for i in range(vel.shape[0]):

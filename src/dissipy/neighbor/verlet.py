@@ -229,6 +229,18 @@ def max_displacement_sq(pos, ref):
     return best
 
 
+@nb.njit(cache=True)
+def max_displacement_sq_serial(pos, ref):
+    """:func:`max_displacement_sq` in one thread (small systems)."""
+    best = 0.0
+    for i in range(pos.shape[0]):
+        x = pos[i, 0] - ref[i, 0]
+        y = pos[i, 1] - ref[i, 1]
+        z = pos[i, 2] - ref[i, 2]
+        best = max(best, x * x + y * y + z * z)
+    return best
+
+
 @nb.njit(cache=True, parallel=True)
 def max_peculiar_displacement_sq(pos, ref, strain, y_mid):
     """Largest squared displacement since ``ref`` less the affine shear part: ``|q - ref -
@@ -373,7 +385,9 @@ class NeighborList:
             worst = max_peculiar_displacement_sq(state.positions, self.reference,
                                                  float(strain), float(y_mid))
             return not sheared_list_holds(worst, strain, self.r_cut, self.r_list)
-        return max_displacement_sq(state.positions, self.reference) > (0.5 * self.skin) ** 2
+        worst = (max_displacement_sq if state.n >= PARALLEL_BUILD_MIN
+                 else max_displacement_sq_serial)(state.positions, self.reference)
+        return worst > (0.5 * self.skin) ** 2
 
     def shear_supported(self, box) -> str:
         """Why the grid of ``box`` cannot take Lees-Edwards shear ("" if it can)."""

@@ -1,0 +1,109 @@
+"""Final states of fixed-seed runs, to check that a change leaves the trajectories bit for bit.
+
+Run it under the tree before the change and under the tree after it (``PYTHONPATH`` pointing
+at each ``src``, each with its own ``NUMBA_CACHE_DIR``), then compare::
+
+    PYTHONPATH=old/src python benchmarks/bitwise_states.py --out before.npz
+    PYTHONPATH=new/src python benchmarks/bitwise_states.py --out after.npz
+    python benchmarks/bitwise_states.py --compare before.npz after.npz
+
+The runs: velocity Verlet and Shardlow on the standard fluid of ``dissipy_case.py`` at
+N = 100 (a box of 2 list cells per axis: the small-grid list) and N = 1000 (threaded pair
+kernels), 150 steps; Groot-Warren, Peters, Langevin and Strang-split Shardlow at N = 100;
+DPDE Shardlow, Metropolis and SER at N = 300 (100 steps); velocity Verlet and Shardlow under
+Lees-Edwards shear (100 steps). Every state field, the potential energy and the virial of
+each are stored; ``--compare`` lists the arrays whose bytes differ (exit status 1 if any).
+Use one numba thread (``NUMBA_NUM_THREADS=1``) for the same threaded/serial choice in both.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def _save(out, name, sim):
+    s = sim.state
+    for f in s.field_names():
+        out[f"{name}.{f}"] = getattr(s, f)
+    out[f"{name}.pe"] = np.array([sim.potential_energy])
+    out[f"{name}.virial"] = sim.virial.copy()
+
+
+def states() -> dict:
+    """The final states of the runs (module docstring), by ``run.field``."""
+    import dissipy as dp
+    from dissipy_case import build_dpde_simulation, build_simulation
+
+    out = {}
+    for scheme in ("vv", "shardlow"):
+        for n in (100, 1000):
+            sim = build_simulation(dp, scheme, n, 0.04, 0.4, 7)
+            sim.run(150)
+            _save(out, f"{scheme}{n}", sim)
+    D = dp.dynamics
+
+    def fluid():
+        soft = dp.forces.SoftRepulsion(types=["A"])
+        soft.params[("A", "A")] = dict(a=25.0, r_cut=1.0)
+        th = dp.forces.DPDThermostat(types=["A"], kT=1.0)
+        th.params[("A", "A")] = dict(gamma=4.5, r_cut=1.0)
+        return soft, th
+
+    box = dp.Box.cubic((100 / 3.0) ** (1.0 / 3.0))
+    for name in ("groot_warren", "peters", "langevin", "shardlow_strang"):
+        state = dp.random_state(box, n=100, types=["A"], temperature=1.0, seed=3)
+        soft, th = fluid()
+        integ = {"groot_warren": lambda: D.GrootWarren(0.04, th),
+                 "peters": lambda: D.PetersOU(0.04, th),
+                 "langevin": lambda: D.LangevinBAOAB(0.04, kT=1.0, gamma=2.0),
+                 "shardlow_strang": lambda: D.Shardlow(0.04, th, splitting="strang")}[name]()
+        sim = dp.Simulation(state, box, forces=[soft], integrator=integ, seed=11)
+        sim.run(150)
+        _save(out, name, sim)
+    for scheme in ("dpde_shardlow", "dpde_metropolis", "dpde_ser"):
+        sim = build_dpde_simulation(dp, scheme, 300, 0.02, 0.4, 5)
+        sim.run(100)
+        _save(out, scheme, sim)
+    for scheme in ("vv", "shardlow"):
+        box = dp.Box((6.0, 5.0, 5.0))
+        state = dp.random_state(box, density=3.0, types=["A"], temperature=1.0, seed=1)
+        soft, th = fluid()
+        integ = (D.VelocityVerlet(timestep=0.02, thermostat=th) if scheme == "vv"
+                 else D.Shardlow(timestep=0.02, thermostat=th))
+        sim = dp.Simulation(state, box, [soft], integ, seed=3,
+                            modifiers=[D.LeesEdwards(rate=0.8)])
+        sim.run(100)
+        _save(out, "le_" + scheme, sim)
+    return out
+
+
+def compare(a_path, b_path) -> int:
+    a, b = np.load(a_path), np.load(b_path)
+    if set(a.files) != set(b.files):
+        print("different runs:", sorted(set(a.files) ^ set(b.files)))
+        return 1
+    bad = [k for k in a.files if a[k].shape != b[k].shape or a[k].tobytes() != b[k].tobytes()]
+    print(f"{len(a.files)} arrays: " + ("identical" if not bad else f"differ: {bad}"))
+    return 1 if bad else 0
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", type=Path, help="write the final states to this .npz")
+    p.add_argument("--compare", nargs=2, type=Path, metavar=("A", "B"))
+    args = p.parse_args(argv)
+    if args.compare:
+        return compare(*args.compare)
+    if not args.out:
+        p.error("give --out or --compare")
+    np.savez(args.out, **states())
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
