@@ -21,7 +21,8 @@ import numba as nb
 import numpy as np
 
 from ..errors import InputError, SimulationError
-from ..state.geometry import box_scalars, min_image, wrap_positions, wrap_positions_sheared
+from ..state.geometry import (box_scalars, min_image_select, wrap_positions,
+                              wrap_positions_sheared)
 from .cells import (cell_colouring, cell_grid, colourable_grid, sheared_stencil, sort_by_cell,
                     stencil_table, x_segment_bounds)
 
@@ -122,9 +123,9 @@ def _build_row_full(i, pos, sorted_cell, cell_start, stencil, L, periodic, r_lis
         # the squared distances first, in a loop of no stores but to ``r2`` (vectorised),
         # then the hits in order
         for j in range(start, end):
-            dx = min_image(xi - pos[j, 0], lx, hx)
-            dy = min_image(yi - pos[j, 1], ly, hy)
-            dz = min_image(zi - pos[j, 2], lz, hz)
+            dx = min_image_select(xi - pos[j, 0], lx, hx)
+            dy = min_image_select(yi - pos[j, 1], ly, hy)
+            dz = min_image_select(zi - pos[j, 2], lz, hz)
             r2[j - start] = dx * dx + dy * dy + dz * dz
         if c + end - start <= capacity:  # every candidate fits: no test per store
             for j in range(start, end):

@@ -52,6 +52,17 @@ def min_image(d, length, half):
 
 
 @nb.njit(cache=True, inline="always")
+def min_image_select(d, length, half):
+    """:func:`min_image` without a branch, the same bits: ``d - length s`` with ``s`` = 1, -1
+    or 0 is exactly ``d - length``, ``d + length`` or ``d`` (signed zeros and NaN included).
+
+    For loops over many pairs whose shifts are random (a box of a few list radii), where
+    the branches of :func:`min_image` are mispredicted a quarter to half of the time.
+    """
+    return d - length * (np.float64(d > half) - np.float64(d < -half))
+
+
+@nb.njit(cache=True, inline="always")
 def pair_separation(pos, i, j, L, lx, ly, lz, hx, hy, hz):
     """``r_ij = q_i - q_j`` to the nearest image, with the scalars of :func:`box_scalars`.
 
