@@ -52,6 +52,17 @@ def min_image(d, length, half):
 
 
 @nb.njit(cache=True, inline="always")
+def min_image_select(d, length, half):
+    """:func:`min_image` without a branch, the same bits: ``d - length s`` with ``s`` = 1, -1
+    or 0 is exactly ``d - length``, ``d + length`` or ``d`` (signed zeros and NaN included).
+
+    For loops over many pairs whose shifts are random (a box of a few list radii), where
+    the branches of :func:`min_image` are mispredicted a quarter to half of the time.
+    """
+    return d - length * (np.float64(d > half) - np.float64(d < -half))
+
+
+@nb.njit(cache=True, inline="always")
 def pair_separation(pos, i, j, L, lx, ly, lz, hx, hy, hz):
     """``r_ij = q_i - q_j`` to the nearest image, with the scalars of :func:`box_scalars`.
 
@@ -90,6 +101,12 @@ def _wrap_axis(pos, image, i, d, lo, length):
 
 
 @nb.njit(cache=True)
+def _wrap_axis_call(pos, image, i, d, lo, length):
+    """:func:`_wrap_axis` as a plain call."""
+    return _wrap_axis(pos, image, i, d, lo, length)
+
+
+@nb.njit(cache=True)
 def wrap_positions(pos, image, lo, L, periodic):
     """Wrap periodic coordinates into ``[lo, lo + L)`` and count box crossings in ``image``.
 
@@ -101,7 +118,12 @@ def wrap_positions(pos, image, lo, L, periodic):
     for i in range(pos.shape[0]):
         for d in range(3):
             if periodic[d]:
-                _wrap_axis(pos, image, i, d, lo[d], L[d])
+                # inside: nothing to do (the test of _wrap_axis); the wrap itself is a call,
+                # not inlined: inlined, it made numba count references to ``pos`` and
+                # ``image`` for every coordinate (atomic operations, 0.1 us a particle)
+                x = pos[i, d] - lo[d]
+                if not (x >= 0.0 and x < L[d]):
+                    _wrap_axis_call(pos, image, i, d, lo[d], L[d])
             else:
                 x = pos[i, d] - lo[d]
                 if not (x >= 0.0 and x <= L[d]):
