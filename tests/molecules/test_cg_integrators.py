@@ -26,16 +26,18 @@ def dpd_thermostat():
     return th
 
 
-def dpde_integrator(dt):
+def dpde_integrator(dt, scheme=dp.dynamics.DPDEShardlow):
     th = dp.forces.DPDEThermostat()
     th.params[("A", "A")] = dict(sigma=3.0, kappa=1.0, r_cut=1.0)
-    return dp.dynamics.DPDEShardlow(dt, th, StateLaws({"A": IdealLaw(10.0)}))
+    return scheme(dt, th, StateLaws({"A": IdealLaw(10.0)}))
 
 
 INTEGRATORS = {
     "velocity_verlet": (lambda: dp.dynamics.VelocityVerlet(0.02, dpd_thermostat()), True),
     "shardlow": (lambda: dp.dynamics.Shardlow(0.04, dpd_thermostat()), True),
     "dpde_shardlow": (lambda: dpde_integrator(0.01), True),
+    # (before 25 December 2026 this scheme left the bonds out of its forces)
+    "dpde_verlet": (lambda: dpde_integrator(0.01, dp.dynamics.DPDEVerlet), True),
     "langevin": (lambda: dp.dynamics.LangevinBAOAB(0.02, kT=1.0, gamma=1.0), False),
 }
 
@@ -46,7 +48,7 @@ INTEGRATORS = {
 def test_chains_under_each_integrator(name, bond, angle, exclusions):
     make, conserves = INTEGRATORS[name]
     integ = make()
-    if name == "dpde_shardlow":
+    if name.startswith("dpde_"):
         box, state, bonds, angles = chain_state(bond_length=0.5)
         dp.set_internal_temperature(state, integ.laws, 1.0, seed=4)
         sim = dp.Simulation(state, box, forces=[soft()], integrator=integ, seed=11,
@@ -64,7 +66,7 @@ def test_chains_under_each_integrator(name, bond, angle, exclusions):
     assert 0.3 < lengths.mean() < 1.5
     th = sim.thermo()
     assert np.isfinite(th["E_pot"])
-    if name == "dpde_shardlow":  # energy conserving: E_pot + E_kin + sum eps, bonds included
+    if name.startswith("dpde_"):  # energy conserving: E_pot + E_kin + sum eps, bonds included
         assert abs(th["E_drift"]) < 2.5e-3  # the Verlet error of the relaxing start (dt^2)
     else:
         assert 0.5 < th["T_kin"] < 2.0  # kT = 1 after a transient

@@ -7,7 +7,7 @@ one process.
   pairs are left out of the pair forces (``polymer_fene.toml``); Shardlow S1, velocity
   Verlet with every pair of a molecule excluded, Groot-Warren, rows cut in 2 segments
   along x on a 2 x 1 x 2 grid, and the FENE chains with internal energies under the DPDE
-  Metropolized scheme (``polymer_dpde.toml``): the final whole state (every field, the
+  Metropolized scheme and DPDE velocity Verlet (``polymer_dpde.toml``): the final whole state (every field, the
   molecule ids and image counters included, hashed) and the thermo series (E_pot with the
   bonded energy, the pressure with the bonded virial, the momentum; for DPDE E_drift, T_int,
   E_int, the rejections) on P = 2 and P = 4 equal those of one process, bit for bit, with
@@ -48,7 +48,8 @@ SPECS = (f"{SMALL}:shardlow{BOX}",
          f"{FENE}:groot_warren{BOX}",
          f"{FENE}:shardlow{BOX}",
          f"{SMALL}:shardlow{BOX}+parallel.x_segments=2+parallel.grid=[2,1,2]",
-         f"{DPDE}:dpde_metropolis{BOX}")
+         f"{DPDE}:dpde_metropolis{BOX}",
+         f"{DPDE}:dpde_verlet{BOX}")
 TIMEOUT = 600  # compilation on every rank at once with an empty cache; a hang fails here
 
 

@@ -487,7 +487,7 @@ class DPDEVerlet(_DPDEIntegrator):
 
         v   += dt/2 F/m ;  eps += dt/2 deps/dt      # rates of the last force evaluation
         q   += dt v ; neighbours
-        F, deps/dt = F^C(q) + F^D(q, v, eps) + F^R(q) ; heating + conduction rates
+        F, deps/dt = F^C(q) + F^D(q, v, eps) + F^R(q) (+ bonds, angles) ; heating + conduction rates
         v   += dt/2 F/m ;  eps += dt/2 deps/dt
         check                                      # SimulationError if some eps <= 0
         project                                    # only with projection=True
@@ -525,6 +525,8 @@ class DPDEVerlet(_DPDEIntegrator):
         # raised by check(), after the internal-energy errors (an invalid internal energy
         # also gives NaN forces: that is the error to report)
         self._blowup = blowup_error(sim.force_flags, sim.noise_step)
+        if sim.bonded is not None:
+            sim.potential_energy += sim.bonded_forces(s.forces)
         sim.potential_energy += sim.extra_forces(s.forces)
         sim.virial_has_thermostat = True
 
@@ -552,6 +554,8 @@ class DPDEVerlet(_DPDEIntegrator):
         sim.potential_energy = float("nan")  # summed at output steps (Domain.global_view)
         sim.virial[:] = np.nan
         sim.virial_has_thermostat = True
+        if sim.bonded is not None:  # their energy and virial: Domain.bonded_parts
+            sim.bonded_forces(s.forces)
         sim.extra_forces(s.forces)  # their energies: Domain.extra_terms
 
     def initial_forces(self, sim) -> None:
