@@ -11,7 +11,8 @@ soft ``U = (a r_c/2)(1 - r/r_c)^2``, ``f = a (1 - r/r_c)`` by default). With the
   U_ij`` and the virial ``sum_pairs r_ij (x) F_ij``. A pair with ``w_ij = 1`` is evaluated
   as the DPD driver does (:mod:`dissipy.forces.driver`) and one with ``w_ij = 0`` as the SDPD
   loop (:func:`dissipy.sdpd.loops.sdpd_forces`), with the same operations in the same order:
-  the same bits.
+  the same bits: the SDPD part is the SDPD pair evaluator
+  (:func:`dissipy.sdpd.pair.pressure_pair`), the DPD part the DPD one.
 * :func:`coupled_increments`: from the positions before and after a drift, per particle
   ``A_i = sum_j (1 - wbar_ij) m_j (W(r_ij') - W(r_ij))`` (the SDPD-weighted density change),
   ``B_i = -(1/2) sum_j Ubar_ij (w_ij' - w_ij)`` (the internal-energy share of the potential
@@ -30,8 +31,9 @@ import numba as nb
 import numpy as np
 
 from ..forces.dispatch import conservative_pair
-from ..forces.partners import gather_partners_plain
-from ..sdpd.smoothing import kernel_f, kernel_w
+from ..forces.partners import add_pair_virial, gather_partners_plain
+from ..sdpd.pair import pressure_pair, pressure_ratio
+from ..sdpd.smoothing import kernel_w
 from ..state.geometry import box_scalars, min_image
 
 
@@ -97,7 +99,7 @@ def coupled_forces_kernel(geo, fields, nlist, cons, state, forces, phi, virial, 
                 nh = gather_partners_plain(i, pos, typeid, nbr, count, cut_sq, L, periodic,
                                            hit_j, hit_d)
                 wi = w[i]
-                a_i = P[i] / (rho[i] * rho[i])
+                a_i = pressure_ratio(P[i], rho[i])
                 fxi = fyi = fzi = 0.0
                 for k in range(nh):
                     j = hit_j[k]
@@ -118,8 +120,8 @@ def coupled_forces_kernel(geo, fields, nlist, cons, state, forces, phi, virial, 
                         dfz = c * dz
                     sfx = sfy = sfz = 0.0
                     if wij < 1.0:
-                        c = (masses[i] * masses[j] * (a_i + P[j] / (rho[j] * rho[j]))
-                             * kernel_f(kernel, r, h))
+                        c = pressure_pair(masses[i], masses[j], a_i,
+                                          pressure_ratio(P[j], rho[j]), kernel, r, h)
                         sfx = c * dx
                         sfy = c * dy
                         sfz = c * dz
@@ -143,12 +145,7 @@ def coupled_forces_kernel(geo, fields, nlist, cons, state, forces, phi, virial, 
                     forces[j, 0] -= fx
                     forces[j, 1] -= fy
                     forces[j, 2] -= fz
-                    virial[0] += dx * fx
-                    virial[1] += dy * fy
-                    virial[2] += dz * fz
-                    virial[3] += dx * fy
-                    virial[4] += dx * fz
-                    virial[5] += dy * fz
+                    add_pair_virial(virial, dx, dy, dz, fx, fy, fz)
                     pv = 0.5 * (dx * fx + dy * fy + dz * fz)
                     pvir[i] += pv
                     pvir[j] += pv

@@ -49,8 +49,7 @@ from ..random.philox import STREAM_DPDE_MECH
 from ..random.ziggurat import pair_noise_fast
 from ..sdpd.eos_kernels import eos_state
 from ..sdpd.noise import sdpd_pair_noise
-from ..sdpd.pair import fd_coefficients
-from ..sdpd.smoothing import kernel_f
+from ..sdpd.pair import fd_coefficients, pair_chi
 from ..state.geometry import box_scalars, min_image
 
 #: counters: moves applied, refused (non-positive or invalid energy), pairs with an invalid
@@ -149,8 +148,8 @@ def coupled_sweep_kernel(geo, fields, nlist, cons, fd, key, eps, counts):
                         continue
                     b_i += w[i] * ic_i / T_i    # from the SDPD target to the blended one
                     b_j += w[j] * ic_j / T_j
-                    chi = math.sqrt((1.0 - wij) * m_i * m_j * kernel_f(kernel, r, h)
-                                    / (rho[i] * rho[j]))
+                    chi = math.sqrt(pair_chi(1.0 - wij, m_i, m_j, rho[i], rho[j], kernel, r,
+                                             h))
                     noise = sdpd_pair_noise(seed, step, tags[i], tags[j], s_perp > 0.0)
                 v = (vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2])
                 px, py, pz, de = ssa_mech_pair(v, e, mu_inv, s_par, s_perp, b_i, b_j, chi,

@@ -88,7 +88,7 @@ from ..random.batch import block_noise, block_uniform, pair_blocks
 from ..random.philox import STREAM_SDPD_ACCEPT, STREAM_SDPD_COND
 from ..random.ziggurat import pair_noise_fast
 from .eos_kernels import eos_entropy, eos_state
-from .pair import log_target
+from .pair import log_target, pair_chi
 from .smoothing import kernel_f, kernel_id
 from .sweep import (SDPD_METROPOLIS, SDPD_SSA, _temperature, _valid, colour_task_driver,
                     linear_energies)
@@ -237,7 +237,7 @@ def _task_factory(SCHEME):
                 ic_i = 0.0 if fr_i else 1.0 / C_i
                 ic_j = 0.0 if fr_j else 1.0 / C_j
                 r = math.sqrt(hit_d[3, k])
-                chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
+                chi = pair_chi(1.0, masses[i], masses[j], rho[i], rho[j], kernel, r, h)
                 kpair = 2.0 * kap * chi
                 if not (kpair > 0.0):
                     continue

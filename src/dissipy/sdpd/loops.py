@@ -13,7 +13,8 @@ partial sums are reduced in task order). Partners are gathered by
   ``eps_i(S_i, rho_i)`` (the isentropic update of the conservative step);
 * :func:`sdpd_density`: ``rho_i = m_i W(0) + sum_j m_j W(r_ij)``;
 * :func:`sdpd_forces`: ``F_i = sum_j m_i m_j (P_i/rho_i^2 + P_j/rho_j^2) F(r_ij) r_ij``
-  (:mod:`dissipy.sdpd.smoothing`) and the virial ``sum_pairs r_ij (x) F_ij``.
+  (the pair evaluator :func:`dissipy.sdpd.pair.pressure_pair`) and the virial
+  ``sum_pairs r_ij (x) F_ij``.
 The kernels never raise; bad states come back as counts and the first bad row.
 """
 
@@ -22,9 +23,10 @@ import math
 import numba as nb
 import numpy as np
 
-from ..forces.partners import gather_partners
+from ..forces.partners import add_pair_virial, gather_partners
 from .eos_kernels import eos_energy, eos_entropy, eos_state
-from .smoothing import kernel_f, kernel_w
+from .pair import pressure_pair, pressure_ratio
+from .smoothing import kernel_w
 
 
 # ------------------------------------------------------------------------ per particle
@@ -195,15 +197,15 @@ def _forces_body(geo, fields, nlist, smoothing, state, forces, virial, part, zer
             for i in range(lo, hi):
                 nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
                                      hit_d)
-                a_i = P[i] / (rho[i] * rho[i])
+                a_i = pressure_ratio(P[i], rho[i])
                 fxi = fyi = fzi = 0.0
                 for k in range(nh):
                     j = hit_j[k]
                     dx = hit_d[0, k]
                     dy = hit_d[1, k]
                     dz = hit_d[2, k]
-                    c = (masses[i] * masses[j] * (a_i + P[j] / (rho[j] * rho[j]))
-                         * kernel_f(kernel, math.sqrt(hit_d[3, k]), h))
+                    c = pressure_pair(masses[i], masses[j], a_i, pressure_ratio(P[j], rho[j]),
+                                      kernel, math.sqrt(hit_d[3, k]), h)
                     fx = c * dx
                     fy = c * dy
                     fz = c * dz
@@ -213,12 +215,7 @@ def _forces_body(geo, fields, nlist, smoothing, state, forces, virial, part, zer
                     forces[j, 0] -= fx
                     forces[j, 1] -= fy
                     forces[j, 2] -= fz
-                    w[0] += dx * fx
-                    w[1] += dy * fy
-                    w[2] += dz * fz
-                    w[3] += dx * fy
-                    w[4] += dx * fz
-                    w[5] += dy * fz
+                    add_pair_virial(w, dx, dy, dz, fx, fy, fz)
                 forces[i, 0] += fxi
                 forces[i, 1] += fyi
                 forces[i, 2] += fzi

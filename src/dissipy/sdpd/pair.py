@@ -1,6 +1,17 @@
-"""The SDPD fluctuation/dissipation of one pair (layer 1), energy formulation.
+"""The SDPD terms of one pair (layer 1): the conservative pressure force, the pair weight
+of the fluctuation/dissipation and its coefficients, energy formulation.
 
-Faure, Maillet, Roussel & Stoltz, Phys. Rev. E 94, 043305 (2016); Español & Revenga,
+*Conservative force* (Español & Revenga, Phys. Rev. E 67, 026705 (2003)): with the kernel factor
+``F(r) = -W'(r)/r`` of :mod:`.smoothing` and ``r_ij = q_i - q_j``,
+
+    F_ij = m_i m_j (P_i/rho_i^2 + P_j/rho_j^2) F(r_ij) r_ij = c_ij r_ij   [force]
+
+(:func:`pressure_ratio` gives ``P/rho^2``, :func:`pressure_pair` the factor ``c_ij``), the
+gradient of ``-sum_i eps_i(S_i, rho_i(q))`` at fixed entropies. The SDPD loops
+(:func:`dissipy.sdpd.loops.sdpd_forces`) and the adaptive-resolution loops
+(:mod:`dissipy.coupling.loops`) both evaluate it here.
+
+*Fluctuation/dissipation*: Faure, Maillet, Roussel & Stoltz, Phys. Rev. E 94, 043305 (2016); Español & Revenga,
 Phys. Rev. E 67, 026705 (2003); Metropolis: Faure & Stoltz, Appl. Math. Mech. 39, 83 (2018).
 Notation: ``e = r_ij/r``, ``v = v_i - v_j``, ``P_par = e e^T``, ``P_perp = I - e e^T``,
 ``mu_inv = 1/m_i + 1/m_j``, ``F = F(r_ij)`` the kernel factor of :mod:`.smoothing`, k_B = 1.
@@ -10,7 +21,7 @@ Notation: ``e = r_ij/r``, ``v = v_i - v_j``, ``P_par = e e^T``, ``P_perp = I - e
 
 with, for shear and bulk viscosities eta, zeta [mass/(length time)],
 
-    chi_ij   = m_i m_j F / (rho_i rho_j)                           [mass^2 / (length^2 ...)]
+    chi_ij   = m_i m_j F / (rho_i rho_j)                           [length]
     gamma0_par = 10 eta/3 + 4 zeta ,  gamma0_perp = 5 eta/3 - zeta
     d_ij     = T_i T_j / (T_i + T_j)^2 (1/C_i + 1/C_j)               (heat-capacity correction)
     gamma^th = gamma0^th chi_ij (1 - d_ij)
@@ -37,6 +48,52 @@ particle has ``1/m = 0`` and ``1/C = 0``: a heat bath at its fixed temperature.
 import math
 
 import numba as nb
+
+from .smoothing import kernel_f
+
+
+@nb.njit(cache=True, inline="always")
+def pressure_ratio(P, rho):
+    """``P/rho^2`` of one particle [energy length^3/mass^2] (pressure [energy/length^3],
+    density [mass/length^3]): its share of the pressure force (module docstring)."""
+    return P / (rho * rho)
+
+
+@nb.njit(cache=True, inline="always")
+def pressure_pair(m_i, m_j, a_i, a_j, kernel, r, h):
+    """The factor ``c_ij = m_i m_j (a_i + a_j) F(r)`` of the pressure force ``F_ij = c_ij
+    r_ij`` on ``i`` (module docstring).
+
+    Parameters
+    ----------
+    m_i, m_j : float
+        Masses [mass].
+    a_i, a_j : float
+        ``P/rho^2`` of each particle (:func:`pressure_ratio`).
+    kernel : int
+        :data:`dissipy.sdpd.smoothing.KERNELS` id.
+    r, h : float
+        Distance and support radius [length] (zero for ``r >= h``).
+
+    Returns
+    -------
+    float
+        ``c_ij`` [force/length].
+    """
+    return m_i * m_j * (a_i + a_j) * kernel_f(kernel, r, h)
+
+
+@nb.njit(cache=True, inline="always")
+def pair_chi(share, m_i, m_j, rho_i, rho_j, kernel, r, h):
+    """The weight ``chi_ij = s m_i m_j F(r) / (rho_i rho_j)`` of the pair's friction and
+    noise (module docstring; the noise amplitude is ``sigma0 sqrt(chi_ij)``).
+
+    ``share`` is the pair's share ``s`` of the SDPD representation: 1 in SDPD (the product
+    is then exactly ``m_i m_j F/(rho_i rho_j)``), ``1 - w_ij`` in adaptive resolution
+    (:mod:`dissipy.coupling.sweep`); masses [mass], densities [mass/length^3], distance and
+    support ``r``, ``h`` [length]; ``chi`` [length] (``gamma0 chi`` is a friction [mass/time]).
+    """
+    return share * m_i * m_j * kernel_f(kernel, r, h) / (rho_i * rho_j)
 
 
 @nb.njit(cache=True, inline="always")

@@ -30,8 +30,7 @@ from ..forces.dpde_pair import (CNT_FIRST_TAG, CNT_INVALID, CNT_MECH_MOVES, CNT_
 from ..forces.partners import gather_partners
 from .eos_kernels import eos_state
 from .noise import block_pair_noise, row_blocks
-from .pair import fd_coefficients
-from .smoothing import kernel_f
+from .pair import fd_coefficients, pair_chi
 from .sweep import VISC_ETA, VISC_ZETA, sdpd_groups
 
 
@@ -92,7 +91,7 @@ def _pass(second, geo, fields, nlist, sph, temps, params, key, dp, deps):
                     ex = hit_d[0, k] / r
                     ey = hit_d[1, k] / r
                     ez = hit_d[2, k] / r
-                    chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
+                    chi = pair_chi(1.0, masses[i], masses[j], rho[i], rho[j], kernel, r, h)
                     vx = vel[i, 0] - vel[j, 0]
                     if L.shape[0] > 3:  # Lees-Edwards: the image's velocity jump
                         vx += hit_d[4, k]

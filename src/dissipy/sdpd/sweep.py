@@ -38,8 +38,7 @@ from ..random.batch import block_uniform, pair_blocks
 from ..random.philox import STREAM_SDPD_ACCEPT
 from .eos_kernels import eos_entropy, eos_linear_energy, eos_state
 from .noise import block_pair_noise, row_blocks
-from .pair import fd_coefficients, frozen_ou, log_target
-from .smoothing import kernel_f
+from .pair import fd_coefficients, frozen_ou, log_target, pair_chi
 
 SDPD_SSA, SDPD_METROPOLIS = 0, 1
 VISC_ETA, VISC_ZETA = 0, 1
@@ -287,7 +286,7 @@ def _sweep_task_factory(SCHEME):
                 r = math.sqrt(hit_d[3, k])
                 inv_r = 1.0 / r
                 unit = (hit_d[0, k] * inv_r, hit_d[1, k] * inv_r, hit_d[2, k] * inv_r)
-                chi = masses[i] * masses[j] * kernel_f(kernel, r, h) / (rho[i] * rho[j])
+                chi = pair_chi(1.0, masses[i], masses[j], rho[i], rho[j], kernel, r, h)
                 mj = inv_mass[j]
                 mu_inv = mi + mj
                 v_ij = (vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2])
