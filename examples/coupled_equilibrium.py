@@ -44,12 +44,9 @@ import time
 
 import numpy as np
 
-import dissipy as dp
-from dissipy.coupling import (GROOT_WARREN_ALPHA, CoupledModel, CoupledVerlet, ResolutionWeight,
-                              ThermodynamicForce, iterate_thermodynamic_force, mean_field_eos)
+from dissipy.coupling import (GROOT_WARREN_ALPHA, CoupledVerlet, ResolutionWeight,
+                              ThermodynamicForce, iterate_thermodynamic_force, mean_field_fluid)
 from dissipy.forces.thermostat import DPDThermostat
-from dissipy.sdpd import SDPDModel
-from dissipy.state.builders import state_from_arrays
 
 A, RC, N_DENSITY, KT, C, H = 25.0, 1.0, 3.0, 1.0, 50.0, 1.6
 L = (24.0, 6.0, 6.0)
@@ -71,15 +68,10 @@ def compressibility(alpha):
 
 
 def build(seed=1, alpha=GROOT_WARREN_ALPHA, lengths=L, weight=None, fd=False, thf=None):
-    rng = np.random.default_rng(seed)
-    box = dp.Box(list(lengths))
-    n = int(N_DENSITY * np.prod(lengths))
-    s = state_from_arrays(rng.uniform(0, 1, (n, 3)) * np.array(lengths),
-                          velocities=rng.normal(0, np.sqrt(KT), (n, 3)), masses=1.0,
-                          internal_energy=np.full(n, C * KT))
-    eos = mean_field_eos(A, 1.0, C, "lucy", H, alpha=alpha)
-    model = CoupledModel(SDPDModel(H, {"A": eos}), A, RC, C,
-                         weight or ResolutionWeight(CENTRE, DPDE_WIDTH, BUFFER))
+    s, box, model = mean_field_fluid(lengths, weight or ResolutionWeight(CENTRE, DPDE_WIDTH,
+                                                                          BUFFER),
+                                     number_density=N_DENSITY, kT=KT, a=A, r_cut=RC,
+                                     heat_capacity=C, h=H, alpha=alpha, seed=seed)
     th = DPDThermostat(kT=KT)
     th.params.default = {"gamma": 4.5, "r_cut": RC}
     if fd:   # the coupled fluctuation/dissipation: energy-conserving, no thermostat

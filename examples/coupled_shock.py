@@ -46,12 +46,9 @@ import types
 
 import numpy as np
 
-import dissipy as dp
-from dissipy.coupling import CoupledModel, CoupledVerlet, ResolutionWeight, mean_field_eos
+from dissipy.coupling import CoupledVerlet, ResolutionWeight, mean_field_fluid
 from dissipy.forces.thermostat import DPDThermostat
-from dissipy.sdpd import SDPDModel
 from dissipy.shock.analysis import fit_front, front_position, shock_speed_from_jumps
-from dissipy.state.builders import state_from_arrays
 
 A, RC, N_DENSITY, KT, C, H = 25.0, 1.0, 3.0, 1.0, 50.0, 1.6
 #: the calibrated excess-pressure coefficient of docs/coupling.md (coupled_equilibrium.py
@@ -84,16 +81,9 @@ def weight_for(case, cfg):
 
 def build(case, cfg, seed=1):
     """Initial state, box and model of one run (the same particles for every case)."""
-    L = cfg["lengths"]
-    rng = np.random.default_rng(seed)
-    box = dp.Box(list(L))
-    n = int(N_DENSITY * np.prod(L))
-    s = state_from_arrays(rng.uniform(0, 1, (n, 3)) * np.array(L),
-                          velocities=rng.normal(0, np.sqrt(KT), (n, 3)), masses=1.0,
-                          internal_energy=np.full(n, C * KT))
-    eos = mean_field_eos(A, 1.0, C, "lucy", H, alpha=ALPHA)
-    model = CoupledModel(SDPDModel(H, {"A": eos}), A, RC, C, weight_for(case, cfg))
-    return s, box, model
+    return mean_field_fluid(cfg["lengths"], weight_for(case, cfg), number_density=N_DENSITY,
+                            kT=KT, a=A, r_cut=RC, heat_capacity=C, h=H, alpha=ALPHA,
+                            seed=seed)
 
 
 def impact(state, box, u_p):

@@ -13,13 +13,12 @@ import pytest
 import dissipy as dp
 from dissipy import runner
 from dissipy.config import ConfigError, build_simulation, load_file, load_text
-from dissipy.coupling import (CoupledModel, CoupledVerlet, CoupledVerletIntegrator,
-                              ResolutionWeight, ThermodynamicForce, mean_field_eos)
+from dissipy.coupling import (CoupledVerlet, CoupledVerletIntegrator, ResolutionWeight,
+                              ThermodynamicForce, mean_field_eos, mean_field_model)
 from dissipy.dynamics import INTEGRATORS
 from dissipy.forces.thermostat import DPDThermostat
 from dissipy.io.checkpoint import read_checkpoint
 from dissipy.io.thermo_csv import read_thermo
-from dissipy.sdpd import SDPDModel
 from dissipy.state.builders import state_from_arrays
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,9 +31,7 @@ SHORT = ["run.steps=30", "system.fill.equilibrate_steps=0", "output.thermo.every
 
 
 def _model(weight=None):
-    eos = mean_field_eos(A, 1.0, C, "lucy", H)
-    return CoupledModel(SDPDModel(H, {"A": eos}), A, RC, C,
-                        weight or ResolutionWeight(4.0, 1.0, 2.5))
+    return mean_field_model(weight or ResolutionWeight(4.0, 1.0, 2.5), A, RC, C, H)
 
 
 def _state():
