@@ -31,10 +31,10 @@ import numba as nb
 import numpy as np
 
 from ..forces.dispatch import conservative_pair
-from ..forces.partners import add_pair_virial, gather_partners_plain
+from ..forces.partners import gather_partners_plain
 from ..sdpd.pair import pressure_pair, pressure_ratio
 from ..sdpd.smoothing import kernel_w
-from ..state.geometry import box_scalars, min_image
+from ..state.geometry import add_pair_virial, box_scalars, min_image
 
 
 @nb.njit(inline="always")

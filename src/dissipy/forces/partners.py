@@ -112,19 +112,6 @@ def gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j, hit_
 
 
 @nb.njit(cache=True, inline="always")
-def add_pair_virial(w, dx, dy, dz, fx, fy, fz):
-    """Add one pair's virial ``r_ij (x) F_ij`` to ``w`` (6,) in the order xx, yy, zz, xy,
-    xz, yz [energy] (``r_ij = (dx, dy, dz)`` [length], ``F_ij = (fx, fy, fz)`` the force on
-    ``i`` [force]): the one accumulation of the pair and bond loops."""
-    w[0] += dx * fx
-    w[1] += dy * fy
-    w[2] += dz * fz
-    w[3] += dx * fy
-    w[4] += dx * fz
-    w[5] += dy * fz
-
-
-@nb.njit(cache=True, inline="always")
 def squared_cutoffs(rows, slot):
     """``rows[a, b, slot] ** 2`` as an ``(nt, nt)`` array (the cut-off slot of parameter rows)."""
     nt = rows.shape[0]

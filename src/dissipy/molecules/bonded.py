@@ -76,7 +76,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import InputError, SimulationError
-from ..state.geometry import box_scalars, pair_separation
+from ..state.geometry import add_pair_virial, box_scalars, pair_separation
 
 #: lower clamp of sin(theta) in the angle-force prefactor (LAMMPS uses 0.001)
 SIN_CLAMP = 1e-8
@@ -222,12 +222,7 @@ def bond_forces(pos, L, periodic, row_of_tag, bonds, bond_type, bond_style, bond
         forces[j, 0] -= fx
         forces[j, 1] -= fy
         forces[j, 2] -= fz
-        virial[0] += dx * fx
-        virial[1] += dy * fy
-        virial[2] += dz * fz
-        virial[3] += dx * fy
-        virial[4] += dx * fz
-        virial[5] += dy * fz
+        add_pair_virial(virial, dx, dy, dz, fx, fy, fz)
     return energy
 
 

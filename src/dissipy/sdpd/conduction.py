@@ -91,7 +91,7 @@ from .eos_kernels import eos_entropy, eos_state
 from .pair import log_target, pair_chi
 from .smoothing import kernel_f, kernel_id
 from .sweep import (SDPD_METROPOLIS, SDPD_SSA, _temperature, _valid, colour_task_driver,
-                    linear_energies)
+                    linear_energies, row_state)
 
 __all__ = ["conduction_step", "conduction_noise", "sdpd_conduction_sweep",
            "sdpd_conduction_sweep_parallel", "kernel_wavenumber_squared"]
@@ -208,11 +208,8 @@ def _task_factory(SCHEME):
             ti = typeid[i]
             fr_i = frozen[i]
             eps_i = eps[i]
-            T_i, C_i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho,
-                                    ti)
-            S_i = 0.0
-            if SCHEME == SDPD_METROPOLIS:
-                S_i = eos_entropy(kind[ti], row[ti], table[ti], masses[i], eps_i, rho[i])
+            T_i, C_i, S_i = row_state(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho,
+                                      ti, SCHEME == SDPD_METROPOLIS)
             nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
                                  hit_d)
             pair_blocks(seed, STREAM_SDPD_COND, step, tags[i], tags, hit_j, nh, words)

@@ -23,7 +23,8 @@ import math
 import numba as nb
 import numpy as np
 
-from ..forces.partners import add_pair_virial, gather_partners
+from ..forces.partners import gather_partners
+from ..state.geometry import add_pair_virial
 from .eos_kernels import eos_energy, eos_entropy, eos_state
 from .pair import pressure_pair, pressure_ratio
 from .smoothing import kernel_w

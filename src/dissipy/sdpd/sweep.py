@@ -60,6 +60,19 @@ def _temperature(lin_c, lin_C, i, kind, row, table, masses, eps, rho, t):
 
 
 @nb.njit(inline="always")
+def row_state(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho, t, entropy):
+    """``(T_i, C_i, S_i)`` of the particle of a row at internal energy ``eps_i``, with
+    ``t`` its entry of the equations of state: :func:`_temperature` and, when ``entropy``
+    (the Metropolis schemes), ``S_i = S(eps_i, rho_i)`` [k_B] (else 0). The row prologue
+    of the viscous and the conduction sweeps."""
+    T_i, C_i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho, t)
+    S_i = 0.0
+    if entropy:
+        S_i = eos_entropy(kind[t], row[t], table[t], masses[i], eps_i, rho[i])
+    return T_i, C_i, S_i
+
+
+@nb.njit(inline="always")
 def _valid(T, C, frozen):
     return T > 0.0 and T < math.inf and (frozen or C > 0.0)
 
@@ -251,11 +264,8 @@ def _sweep_task_factory(SCHEME):
             fr_i = frozen[i]
             mi = inv_mass[i]
             eps_i = eps[i]
-            T_i, C_i = _temperature(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho,
-                                    ei)
-            S_i = 0.0
-            if SCHEME == SDPD_METROPOLIS:
-                S_i = eos_entropy(kind[ei], row[ei], table[ei], masses[i], eps_i, rho[i])
+            T_i, C_i, S_i = row_state(lin_c, lin_C, i, kind, row, table, masses, eps_i, rho,
+                                      ei, SCHEME == SDPD_METROPOLIS)
             # pass 1: partners within the cut-off; pass 2: their noise blocks
             nh = gather_partners(i, pos, typeid, nbr, count, cut_sq, L, periodic, hit_j,
                                  hit_d)

@@ -1,4 +1,4 @@
-"""Geometry kernels shared by every loop: minimum image and wrapping.
+"""Geometry kernels shared by every loop: minimum image, wrapping, a pair's virial.
 
 Sign convention (used by all of dissipy): ``r_ij = q_i - q_j``, ``e_ij = r_ij / |r_ij|``,
 ``v_ij = v_i - v_j``; a pair force ``F_ij`` is the force on ``i`` due to ``j`` and
@@ -160,3 +160,16 @@ def wrap_positions_sheared(pos, vel, image, lo, L, periodic, offset, jump):
                 if first < 0:
                     first = i
     return lost, first
+
+
+@nb.njit(cache=True, inline="always")
+def add_pair_virial(w, dx, dy, dz, fx, fy, fz):
+    """Add one pair's virial ``r_ij (x) F_ij`` to ``w`` (6,) in the order xx, yy, zz, xy,
+    xz, yz [energy] (``r_ij = (dx, dy, dz)`` [length], ``F_ij = (fx, fy, fz)`` the force on
+    ``i`` [force]): the one accumulation of the pair and bond loops."""
+    w[0] += dx * fx
+    w[1] += dy * fy
+    w[2] += dz * fz
+    w[3] += dx * fy
+    w[4] += dx * fz
+    w[5] += dy * fz
