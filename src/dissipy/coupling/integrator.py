@@ -419,28 +419,32 @@ class CoupledVerletIntegrator(Integrator):
         if sim.domain is not None or sim.bonded is not None or sim.shear is not None:
             raise InputError(f"{cls}: one process, no topology, no shear")
         self._sim = sim        # (a resumed run re-evaluates on the restored state)
-        self._bind(sim)
+        e = self.engine
+        e.box, e.nlist, e.seed = sim.box, sim.nlist, sim.seed
+        e._rebuild = self._rebuild_with_simulation
+        self._follow(sim)
         self.engine.evaluate(self.temperature)
         self._publish(sim)
         self.energy_reference = self.total_energy(sim)
 
-    def _bind(self, sim):
-        e = self.engine
-        e.state, e.box, e.nlist = sim.state, sim.box, sim.nlist
-        e.seed, e.step_count = sim.seed, sim.step
+    def _follow(self, sim):
+        """Point the engine at the simulation's state arrays and step (a list rebuild, a
+        restored checkpoint or the user may give the simulation new arrays)."""
+        self.engine.state, self.engine.step_count = sim.state, sim.step
 
-        def rebuild():           # the simulation's rebuild (no modifiers), and its permutation
-            s = sim.state
-            if not sim.nlist.needs_rebuild(s):
-                return None
-            tags = s.tags        # (the rows are permuted into new arrays)
-            sim.update_neighbors(force=True)
-            e.state = sim.state
-            row = np.empty(int(tags.max()) + 1, np.int64)
-            row[tags] = np.arange(tags.shape[0])
-            return row[sim.state.tags]
-
-        e._rebuild = rebuild
+    def _rebuild_with_simulation(self):
+        """The simulation's list rebuild (no modifiers) in place of the engine's own; returns
+        the permutation of the rows (new row of each old one) or None if no rebuild."""
+        sim, e = self._sim, self.engine
+        s = sim.state
+        if not sim.nlist.needs_rebuild(s):
+            return None
+        tags = s.tags        # (the rows are permuted into new arrays)
+        sim.update_neighbors(force=True)
+        e.state = sim.state
+        row = np.empty(int(tags.max()) + 1, np.int64)
+        row[tags] = np.arange(tags.shape[0])
+        return row[sim.state.tags]
 
     def _publish(self, sim):
         e = self.engine
@@ -451,7 +455,7 @@ class CoupledVerletIntegrator(Integrator):
 
     def step(self, sim):
         """One :meth:`CoupledVerlet._one_step` (its class docstring gives the order)."""
-        self._bind(sim)
+        self._follow(sim)
         self.engine._one_step()
         self._publish(sim)
 
@@ -511,7 +515,7 @@ class CoupledVerletIntegrator(Integrator):
         e0 = float(np.asarray(d["energy_reference"]).ravel()[0])
         self.energy_reference = None if np.isnan(e0) else e0
         if self._sim is not None:
-            self._bind(self._sim)
+            self._follow(self._sim)
             self.engine.evaluate(None)
             self._publish(self._sim)
 
