@@ -27,28 +27,20 @@ def main(argv=None):
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--calls", type=int, default=300)
     args = p.parse_args(argv)
-    import dissipy as dp
-    from dissipy.coupling import CoupledModel, CoupledVerlet, ResolutionWeight, mean_field_eos
-    from dissipy.sdpd import SDPDModel
-    from dissipy.state.builders import state_from_arrays
+    from dissipy.coupling import CoupledVerlet, ResolutionWeight, mean_field_fluid
 
-    lengths = (16.0, 4.0, 4.0)
-    rng = np.random.default_rng(1)
-    n = int(3 * np.prod(lengths))
-    s = state_from_arrays(rng.uniform(0, 1, (n, 3)) * np.array(lengths),
-                          velocities=rng.normal(0, 1, (n, 3)), masses=1.0,
-                          internal_energy=np.full(n, 50.0))
-    eos = mean_field_eos(25.0, 1.0, 50.0, "lucy", 1.6)
-    model = CoupledModel(SDPDModel(1.6, {"A": eos}), 25.0, 1.0, 50.0,
-                         ResolutionWeight(8.0, 4.0, 2.0))
+    s, box, model = mean_field_fluid((16.0, 4.0, 4.0), ResolutionWeight(8.0, 4.0, 2.0),
+                                     number_density=3.0, kT=1.0, a=25.0, r_cut=1.0,
+                                     heat_capacity=50.0, h=1.6, seed=1)
     integ = CoupledVerlet(model, 0.005, seed=3, dpde_sigma=3.0, sdpd_viscosity={"eta": 1.0})
-    integ.attach(s, dp.Box(list(lengths)), temperature=1.0)
+    integ.attach(s, box, temperature=1.0)
     integ.step(20)
     per_step = []
     for _ in range(args.reps):
         t0 = time.perf_counter()
         integ.step(args.steps)
         per_step.append((time.perf_counter() - t0) / args.steps)
+    n = s.n
     A, B, touched = np.zeros(n), np.zeros(n), np.zeros(n, np.int8)
     q0, w0 = s.positions.copy(), np.array(integ.w)
     tf, ti = [], []

@@ -131,14 +131,10 @@ def test_force_evaluation_adds_bonds_and_modifiers(name):
 
 
 def test_the_coupled_integrator_refuses_bonds_and_modifiers():
-    from dissipy.coupling import (CoupledModel, CoupledVerletIntegrator, ResolutionWeight,
-                                  mean_field_eos)
-    from dissipy.sdpd import SDPDModel
+    from dissipy.coupling import CoupledVerletIntegrator, ResolutionWeight, mean_field_model
 
     def integ():
-        eos = mean_field_eos(25.0, 1.0, 50.0, "lucy", 1.4)
-        model = CoupledModel(SDPDModel(1.4, {"A": eos}), 25.0, 1.0, 50.0,
-                             ResolutionWeight(1.6, 0.5, 0.8))
+        model = mean_field_model(ResolutionWeight(1.6, 0.5, 0.8), 25.0, 1.0, 50.0, 1.4)
         return CoupledVerletIntegrator(0.01, model, temperature=1.0)
 
     box, state, _, _ = chain_state(n_chains=10, bond_length=0.5, seed=2)

@@ -57,12 +57,9 @@ import sys
 import numpy as np
 import pytest
 
-import dissipy as dp
-from dissipy.coupling import (CoupledModel, CoupledVerlet, ResolutionWeight, ThermodynamicForce,
-                              mean_field_eos)
+from dissipy.coupling import (CoupledVerlet, ResolutionWeight, ThermodynamicForce,
+                              mean_field_fluid, mean_field_model)
 from dissipy.forces.thermostat import DPDThermostat
-from dissipy.sdpd import SDPDModel
-from dissipy.state.builders import state_from_arrays
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 from helpers import block_average
@@ -81,9 +78,7 @@ NSIGMA = 4.5
 
 
 def _integrator(thf):
-    eos = mean_field_eos(A, 1.0, C, "lucy", H, alpha=ALPHA)
-    weight = ResolutionWeight(CENTRE, 8.0, 3.0)
-    model = CoupledModel(SDPDModel(H, {"A": eos}), A, RC, C, weight)
+    model = mean_field_model(ResolutionWeight(CENTRE, 8.0, 3.0), A, RC, C, H, alpha=ALPHA)
     th = DPDThermostat(kT=KT)
     th.params.default = {"gamma": 4.5, "r_cut": RC}
     return CoupledVerlet(model, 0.01, thermostat=th, seed=11, thermodynamic_force=thf)
@@ -94,12 +89,8 @@ def run(treated=True):
     """Time series of the folded density and temperature per bin and of the region counts."""
     weight = ResolutionWeight(CENTRE, 8.0, 3.0)
     thf = ThermodynamicForce.load(TABLE, weight) if treated else None
-    rng = np.random.default_rng(11)
-    n = int(N_DENSITY * np.prod(L))
-    s = state_from_arrays(rng.uniform(0, 1, (n, 3)) * np.array(L),
-                          velocities=rng.normal(0, np.sqrt(KT), (n, 3)), masses=1.0,
-                          internal_energy=np.full(n, C * KT))
-    box = dp.Box(list(L))
+    s, box, _ = mean_field_fluid(L, weight, number_density=N_DENSITY, kT=KT, a=A, r_cut=RC,
+                                 heat_capacity=C, h=H, alpha=ALPHA, seed=11)
     integ = _integrator(thf)
     integ.attach(s, box, temperature=KT)
     integ.step(WARM)
