@@ -38,6 +38,20 @@ def test_column_dimensions_follow_the_naming_rules():
     assert column_dimension("P_xy") == "pressure" and column_dimension("p_x") == "momentum"
 
 
+def test_the_mean_kernel_density_is_written_as_a_mass_density(tmp_path):
+    """``rho_mean`` (SDPD, adaptive resolution) is the mean of ``sum_j m_j W``: in real units
+    g/cm^3, converted with the mass-density factor, not as a number density."""
+    assert column_dimension("rho_mean") == "mass/length^3"
+    real = UnitSystem("real")
+    w = ThermoWriter(tmp_path / "t.csv", real)
+    w.write({"step": 0, "rho_mean": 0.5})
+    w.close()
+    cols, labels, rows = read_thermo(tmp_path / "t.csv")
+    assert dict(zip(cols, labels))["rho_mean"] == "g/cm^3"
+    # 1 g/mol per cubic angstrom = 1.66054 g/cm^3 (1 / Avogadro's number * 1e24)
+    assert rows[0][cols.index("rho_mean")] == pytest.approx(0.5 * 1.66053907, rel=1e-6)
+
+
 def test_gsd_frames_carry_every_field_in_tag_order(tmp_path, example_sim):
     _, sim = example_sim("groot_warren")
     sim.state.internal_energy = np.linspace(1.0, 2.0, sim.state.n)  # a per-particle field

@@ -35,7 +35,9 @@ COLUMN_DIMENSIONS = {"step": "1", "time": "time", "T_kin": "temperature",
                      "rejected": "1", "negative_moves": "1",  # cumulative counts
                      "rejection_rate": "1", "rejection_rate_mech": "1",
                      "rejection_rate_cond": "1",
-                     "E_projection": "energy", "E_projection_sum": "energy"}
+                     "E_projection": "energy", "E_projection_sum": "energy",
+                     # SDPD and adaptive resolution: the mean kernel density, a mass density
+                     "rho_mean": "mass/length^3"}
 
 
 def column_dimension(name: str) -> str:
