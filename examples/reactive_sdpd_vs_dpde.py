@@ -58,19 +58,19 @@ from dissipy.reaction import Arrhenius, Reaction
 from dissipy.shock.analysis import fit_front
 from dissipy.shock.chapman_jouguet import front_speed_halves
 
-C_INT, T0, N0, Q, EA, Z, K = 3.0, 1.0, 3.0, 100.0, 40.0, 4000.0, 24.0
+C_INT, T0, N0, Q, EA, Z, K = 3.0, 1.0, 3.0, 100.0, 60.0, 5.0e4, 24.0
 CV = 2.5 + C_INT                      # per molecule (= per unit mass): DPDE <eps_i> = (C+1) T
 GAMMA = (CV + 1.0) / CV
 OVERDRIVE = 1.3
 ETA_SDPD = float(__import__("os").environ.get("ETA_SDPD", 100.0))
-HOT_WIDTH = 6.0                       # the driver slab |x - L_x/2| < 6 (burnt, at rest, hot)
+S0 = 10.0                             # the slab |x - L_x/2| < S0 starts in the burnt state
 INERT = 8.0                           # the outer band s > L_x/2 - 8 starts burnt (lambda = 1)
 BIN = 2.0                             # profile bin width along s (the SDPD lattice spacing)
 
 FULL = dict(L={"dpde": 160.0, "sdpd": 160.0}, A={"dpde": 4.0, "sdpd": 10.0},
-            t_end=8.0, t_fit=4.0, every=0.1)
-QUICK = dict(L={"dpde": 64.0, "sdpd": 64.0}, A={"dpde": 3.0, "sdpd": 10.0},
-             t_end=2.2, t_fit=1.0, every=0.1)
+            t_end=5.5, t_fit=1.5, every=0.1)
+QUICK = dict(L={"dpde": 80.0, "sdpd": 80.0}, A={"dpde": 3.0, "sdpd": 10.0},
+             t_end=2.6, t_fit=1.0, every=0.1)
 
 
 # ------------------------------------------------------------------ analytic
@@ -110,16 +110,37 @@ def von_neumann(D):
 
 
 # ------------------------------------------------------------------ simulations
+def _squeeze(lengths):
+    """The box to fill at density ``n_0`` so that, squeezed by :func:`_map`, the slab
+    ``|x - L_x/2| < S0`` holds the burnt density ``rho_1`` and the rest ``n_0``."""
+    L, A = lengths
+    rho1 = downstream(OVERDRIVE * cj()[1])[1]
+    return dp.Box([L + 2.0 * S0 * (rho1 / N0 - 1.0), A, A]), rho1 / N0
+
+
+def _map(st, big, box, ratio):
+    """Squeeze the x coordinates of ``st`` (filling ``big``) into ``box`` (module docstring)."""
+    x = np.mod(st.positions[:, 0] - big.lo_array[0], big.lengths[0]) - 0.5 * big.lengths[0]
+    a = np.abs(x)
+    s = np.where(a < S0 * ratio, a / ratio, a - S0 * (ratio - 1.0))
+    st.positions[:, 0] = box.lo_array[0] + 0.5 * box.lengths[0] + np.sign(x) * s
+    return st
+
+
 def dpde_sim(L, A, seed, prepare):
     from dissipy.statelaws import IdealLaw, StateLaws
     box = dp.Box([L, A, A])
-    n = int(round(N0 * box.volume))
-    st = dp.random_state(box, n=n, types=("A",), temperature=T0, seed=seed)
+    big, ratio = _squeeze((L, A)) if prepare else (box, 1.0)
+    n = int(round(N0 * big.volume))
+    st = dp.random_state(big, n=n, types=("A",), temperature=T0, seed=seed)
     st = dp.State(st.positions, st.velocities, st.masses, st.typeid, st.type_names,
                   progress=np.zeros(n))
+    if prepare:
+        _map(st, big, box, ratio)
     laws = StateLaws({"A": IdealLaw(C_INT)})
     dp.set_internal_temperature(st, laws, T0, seed=seed + 100)
-    prepare(st, box, (C_INT + 1.0))
+    if prepare:
+        prepare(st, box, C_INT + 1.0)
     th = dp.forces.DPDEThermostat()
     th.params[(["A"], ["A"])] = dict(sigma=6.0, kappa=3.0, r_cut=1.0)
     sim = dp.Simulation(st, box, forces=[], integrator=dp.dynamics.DPDEMetropolis(0.004, th, laws),
@@ -133,9 +154,12 @@ def sdpd_sim(L, A, seed, prepare):
     model = SDPDModel(h, {"F": IdealGas(CV, 1.0)}, viscosity={"eta": ETA_SDPD},
                       product_eos={"F": IdealGas(CV, 1.0)})
     box = dp.Box([L, A, A])
-    s = fluid_state(box, model, N0, K, T0, seed=seed)
+    big, ratio = _squeeze((L, A)) if prepare else (box, 1.0)
+    s = fluid_state(big, model, N0, K, T0, seed=seed)
     s.progress = np.zeros(s.n)
-    prepare(s, box, K * CV - 1.5)
+    if prepare:
+        _map(s, big, box, ratio)
+        prepare(s, box, K * CV - 1.5)
     sim = dp.Simulation(s, box, integrator=SDPDShardlow(0.01, model), seed=seed + 200,
                         modifiers=[Reaction(Arrhenius(Z, EA, heat=K * Q))])
     return sim, box
@@ -197,22 +221,21 @@ def run(which, cfg, seed, control=False, log=print):
     _, u_cj = cj()
     u_p = OVERDRIVE * u_cj
 
-    t_hot = downstream(u_p)[2] / N0
+    t1 = downstream(u_p)[3]
 
     def prepare(st, box, c_particle):
-        if control:
-            return
         s, _ = folded(st, box)
-        hot = s < HOT_WIDTH
-        v_hot = st.velocities[hot] * math.sqrt(t_hot / T0)
+        hot = s < S0
+        v_hot = st.velocities[hot] * math.sqrt(t1 / T0)
         impact(st, box, u_p)
         st.velocities[hot] = v_hot
         st.velocities[:, 0] -= np.average(st.velocities[:, 0], weights=st.masses)
-        st.internal_energy[hot] = c_particle * t_hot
+        st.internal_energy[hot] = c_particle * t1
         st.progress[hot] = 1.0
         st.progress[s > 0.5 * box.lengths[0] - INERT] = 1.0
 
-    sim, box = (dpde_sim if which == "dpde" else sdpd_sim)(L, A, seed, prepare)
+    sim, box = (dpde_sim if which == "dpde" else sdpd_sim)(L, A, seed,
+                                                           None if control else prepare)
     dt = sim.integrator.timestep
     every = int(round(cfg["every"] / dt))
     nb = int(L / 2 / BIN)
@@ -245,9 +268,9 @@ def analyse(r, cfg):
     rows = []
     for k in np.flatnonzero(w):
         p = r["profiles"][k]
-        hi = int(np.floor((sf[k] - 6.0) / BIN))
+        lo, hi = int(np.ceil((S0 + 2.0) / BIN)), int(np.floor((sf[k] - 6.0) / BIN))
         sel = np.zeros_like(p["lam"], bool)
-        sel[2:max(hi, 2)] = True
+        sel[lo:max(hi, lo)] = True
         sel &= p["lam"] > 0.97
         if sel.any():
             rows.append([np.nanmean(p[f][sel]) for f in ("rho", "u", "T_kin", "T_int_harm")])
@@ -285,7 +308,8 @@ def figure(path, runs, cfg):
         ax[1].plot(xi, p["lam"], color=c, label=lab)
         ax[2].plot(xi, p["rho"], color=c, label=lab)
     t = np.linspace(0, runs[0]["times"][-1], 10)
-    ax[0].plot(t, (D_an - runs[0]["u_p"]) * t, "k--", lw=0.8, label="analytic D - u_p")
+    ax[0].plot(t, S0 + (D_an - runs[0]["u_p"]) * t, "k--", lw=0.8,
+               label="S0 + (D(u_p) - u_p) t")
     ax[0].set_xlabel("t")
     ax[0].set_ylabel("front s_f")
     ax[1].set_xlabel("s - s_f (last output)")
