@@ -69,8 +69,8 @@ BIN = 2.0                             # profile bin width along s (the SDPD latt
 
 FULL = dict(L={"dpde": 160.0, "sdpd": 160.0}, A={"dpde": 4.0, "sdpd": 10.0},
             t_end=5.5, t_fit=1.5, every=0.1)
-QUICK = dict(L={"dpde": 80.0, "sdpd": 80.0}, A={"dpde": 3.0, "sdpd": 10.0},
-             t_end=2.6, t_fit=1.0, every=0.1)
+QUICK = dict(L={"dpde": 100.0, "sdpd": 100.0}, A={"dpde": 3.0, "sdpd": 10.0},
+             t_end=3.0, t_fit=1.2, every=0.1)
 
 
 # ------------------------------------------------------------------ analytic
