@@ -1,49 +1,56 @@
 """A supported (overdriven) detonation of one reactive ideal gas in DPDE and in SDPD.
 
-    python examples/reactive_sdpd_vs_dpde.py [--quick] [--seeds 1,2] [--control]
-        [--figure docs/figures/reactive_sdpd_vs_dpde.png] [--json out.json]
+    python examples/reactive_sdpd_vs_dpde.py [--quick] [--seeds 1,2] [--models dpde,sdpd]
+        [--control] [--figure docs/figures/reactive_sdpd_vs_dpde.png] [--json out.json]
 
 The material (``k_B = 1``, molecular mass 1, ``T`` is ``k_B T`` per molecule): an ideal gas of
 molecules with an internal heat capacity ``C = 3``, number density ``n_0 = 3``, ``T_0 = 1``,
 heat of reaction ``q = 100`` per unit mass, one-step Arrhenius kinetics
-``d lambda / dt = Z exp(-E_a / T) (1 - lambda)`` with ``E_a = 40``, ``Z = 400``.
+``d lambda / dt = Z exp(-E_a / T) (1 - lambda)`` with ``E_a = 60``, ``Z = 5e4``.
 
 * DPDE (``dpde``): one particle per molecule, no conservative force (``P = n k_B T`` exactly:
   the dissipative and random forces have zero mean), ``IdealLaw(C)``. The canonical law of
   ``eps_i`` is ``Gamma(C + 1, T)``, so the mean internal energy is ``(C + 1) T`` and the
-  heat capacity per molecule is ``c_v = 1.5 + C + 1 = 5.5``: ``gamma = 6.5/5.5 = 1.182``.
+  heat capacity per molecule is ``c_v = 1.5 + C + 1 = 5.5``: ``gamma = 6.5/5.5 = 13/11``.
   ``DPDEMetropolis`` (``sigma = 6``, ``kappa = 3``, ``r_c = 1``), ``dt = 0.004``, heat
   ``Q = q = 100`` per particle, rate on ``T_i = eps_i / C``.
 * SDPD (``sdpd``): particles of ``K = 24`` molecules (mass 24, lattice spacing 2 at mass
   density 3), ``IdealGas(c_v = 5.5, R = 1)`` per unit mass as reactant and product law (the
   lambda-dependence is the heat only), ``Q = K q = 2400`` per particle, the same ``Z, E_a``
   (the rate on the particle temperature from ``eps_i = (K c_v - 1.5) T_i``),
-  ``SDPDShardlow``, ``h = 5`` (2.5 spacings), ``eta = 2``, no heat conduction (not implemented with ``product_eos``), ``dt = 0.01``.
+  ``SDPDShardlow``, ``h = 5`` (2.5 spacings), ``eta = 100`` (``ETA_SDPD`` in the
+  environment overrides it), no heat conduction (not implemented with ``product_eos``),
+  ``dt = 0.01``.
 
 Set-up (both models, periodic box ``[L_x, A, A]``): a symmetric impact, ``+u_p`` added to the
-x-velocity of the half ``x < L_x/2`` and ``-u_p`` to the other, ``u_p = 1.3 u_CJ``. Two
-detonation fronts leave the collision plane; the burnt gas between them is at rest, so each
-front is a detonation driven by a piston at ``u_p`` relative to the upstream gas. Folded
-about the plane (``s = |x - L_x/2|``, bins of width 1), the front ``s_f(t)`` is where the
-bin-mean ``lambda`` crosses 1/2 (linear interpolation, outermost crossing); its lab speed
-plus ``u_p`` is ``D``. The speed is fitted over the late window ``t > t_fit`` (before the
-rarefactions from the periodic image ``x = 0`` reach the front) with
-:func:`dissipy.shock.analysis.fit_front` (errors corrected for correlated residuals); the
-seeds are independent runs and the quoted error of the mean over seeds is the combination
-of the per-seed fit errors (``sqrt(sum err^2)/n_seeds``), compared with the scatter.
+x-velocity of the half ``x < L_x/2`` and ``-u_p`` to the other, ``u_p = 1.3 u_CJ``. The slab
+``|x - L_x/2| < S0 = 10`` starts in the burnt state of the analytic solution (lambda = 1,
+``rho_1`` by squeezing the x coordinates of a filling at ``n_0``, ``T_1``, at rest); the outer
+band ``s > L_x/2 - 8`` starts with lambda = 1 (inert: where the halves separate, at
+``x = 0``, viscous heating would ignite a second front). Two detonation fronts leave the
+slab; the burnt gas behind them is at rest, so each is driven by a piston at ``u_p``
+relative to the gas ahead. Folded about the plane (``s = |x - L_x/2|``, bins of width 2),
+the front ``s_f(t)`` is where the bin-mean lambda crosses 1/2 going out from the slab; its
+lab speed plus ``u_p`` is ``D``. The speed is fitted over ``t > t_fit`` (before the inert
+band, which moves in with the gas at ``u_p``, reaches the front) with
+:func:`dissipy.shock.analysis.fit_front` (errors corrected for correlated residuals) and
+:func:`dissipy.shock.chapman_jouguet.front_speed_halves`; seeds are independent runs, the
+error of their mean ``sqrt(sum err^2) / n_seeds``, printed with the seeds' scatter.
 
-The analytic speed (docs/sdpd.md, Fickett & Davis, *Detonation* (1979), ch. 2): polytropic
+The analytic speed (docs/sdpd.md; Fickett & Davis, *Detonation* (1979), ch. 2): polytropic
 gas, complete burn, piston speed ``u``::
 
     D(u) = b + sqrt(b^2 + c_0^2),   b = (gamma + 1) u / 4 + (gamma - 1) q / (2 u)
 
 with ``rho_1 = rho_0 D/(D - u)``, ``P_1 = P_0 + rho_0 D u``, ``T_1 = P_1 / rho_1``;
 ``D_CJ = sqrt(c_0^2 + (gamma^2 - 1) q/2) + sqrt((gamma^2 - 1) q/2)`` is its minimum.
+Here ``D(u_p) = 9.342``, ``rho_1 = 6.946``, ``P_1 = 151.7``, ``T_1 = 21.85``.
 
-``--control``: the same boxes without the impact, to show that the bulk does not react over
-the run (the DPDE ``T_i`` fluctuate, ``Gamma(C + 1)``; estimated bulk rate
-``<k(T_i)> = 2e-4`` per time at ``T_0``, against ``k = 2`` at the von Neumann temperature 7.7).
-``--quick``: short boxes, one seed, for the tests (under a minute per model on one core).
+Measured (docs/sdpd.md, seeds 1 and 2, full boxes ``[160, 4, 4]`` DPDE and ``[160, 10, 10]``
+SDPD, window ``t = 1.5-5.5``, ~4 min per run on 2 shared cores): DPDE 8.734 +- 0.029, SDPD
+8.021 +- 0.064, both still accelerating; the issue's agreement is not met. ``--control``
+(no impact): DPDE lambda_mean = 0.018 at t = 5.5 (independent particles: 0.002).
+``--quick``: ``L_x = 100``, ``t <= 3``, one seed (the test's boxes; ~3 min for both).
 """
 
 import argparse
