@@ -32,7 +32,8 @@ Measured (2 cores shared with other jobs), speed fitted over the second half of 
 * DPDE: no front to measure. With the internal heat capacity 1.5 k_B the internal
   temperatures fluctuate by O(1) and the gas reacts in the bulk (lambda_mean 0 -> 0.075 in
   1.5 time units with no hot slab: ``dpde 100 1.5 1``).
-  This is not yet the comparison with reactive DPDE of the same material (docs/sdpd.md).
+  This is not the comparison with reactive DPDE of the same material: see
+  examples/reactive_sdpd_vs_dpde.py (docs/sdpd.md).
 """
 
 import sys

@@ -15,11 +15,10 @@ slab starts in the burnt state; the example's ``--quick`` boxes, fixed seeds
   in the full box of docs/sdpd.md) and it must stay below 5 %. SDPD: the particle
   temperatures hardly fluctuate (``K = 24`` molecules), ``k(T_0) t ~ 1e-21``: below 1e-6.
 - The detonation, what holds: energy conserved (``|E_drift| < 1e-4``, the reaction heat
-  counted), the front driven by the heat of reaction (``D`` above the inert shock speed
-  ``D(u_p, q = 0) = 5.99`` by more than 5 fit errors) and the kinetic temperature of the
-  burnt gas at the Rankine-Hugoniot ``T_1 = 21.85`` within 5 % (the full runs give
-  21.4-22.4; the DPDE internal temperature, 23.4 there, has not yet relaxed to the kinetic
-  one: docs/sdpd.md).
+  counted) and the front driven by the heat of reaction (``D`` above the inert shock speed
+  ``D(u_p, q = 0) = 5.99`` by more than 5 fit errors). The quick boxes are too short for a
+  burnt region behind the front away from the initial slab; the burnt state of the full
+  runs (kinetic temperature 21.4-22.4 against ``T_1 = 21.85``) is in docs/sdpd.md.
 - The issue's criterion, not met (``xfail``, strict): ``|D_SDPD - D_DPDE| <= 3`` combined
   fit errors and each ``D`` within 3 fit errors of ``D(u_p) = 9.342``. The fronts are still
   accelerating at the end of the window (the speeds over its two halves differ by several
@@ -78,15 +77,12 @@ def test_the_bulk_hardly_reacts_without_the_impact():
 
 
 @pytest.mark.validate
-def test_the_detonation_conserves_energy_is_reaction_driven_and_burns_to_t1(detonations):
+def test_the_detonation_conserves_energy_and_is_driven_by_the_reaction(detonations):
     ex, out = detonations
-    u_p = ex.OVERDRIVE * ex.cj()[1]
-    D_inert = ex.d_of_u(u_p, 0.0)
-    T1 = ex.downstream(u_p)[3]
+    D_inert = ex.d_of_u(ex.OVERDRIVE * ex.cj()[1], 0.0)
     for which, (r, a) in out.items():
         assert abs(r["E_drift"]) < 1e-4, (which, r["E_drift"])
         assert a["D"] - D_inert > 5.0 * a["D_err"], (which, a["D"], a["D_err"], D_inert)
-        assert abs(a["state"]["T_kin"] / T1 - 1.0) < 0.05, (which, a["state"], T1)
 
 
 @pytest.mark.validate
