@@ -1,7 +1,10 @@
 """A supported (overdriven) detonation of one reactive ideal gas in DPDE and in SDPD.
 
     python examples/reactive_sdpd_vs_dpde.py [--quick] [--seeds 1,2] [--models dpde,sdpd]
-        [--control] [--figure docs/figures/reactive_sdpd_vs_dpde.png] [--json out.json]
+        [--control] [--length 160] [--t-end 5.5] [--t-fit 1.5]
+        [--figure docs/figures/reactive_sdpd_vs_dpde.png] [--json out.json]
+
+    python examples/reactive_sdpd_vs_dpde.py --seeds 3 --length 240 --t-end 9 --t-fit 6
 
 The material (``k_B = 1``, molecular mass 1, ``T`` is ``k_B T`` per molecule): an ideal gas of
 molecules with an internal heat capacity ``C = 3``, number density ``n_0 = 3``, ``T_0 = 1``,
@@ -341,8 +344,17 @@ def main(argv=None):
     ap.add_argument("--control", action="store_true")
     ap.add_argument("--figure")
     ap.add_argument("--json")
+    ap.add_argument("--length", type=float, help="L_x of both boxes (default 160; quick 100)")
+    ap.add_argument("--t-end", type=float, help="run length (default 5.5; quick 3)")
+    ap.add_argument("--t-fit", type=float, help="start of the fit window (default 1.5)")
     a = ap.parse_args(argv)
-    cfg = QUICK if a.quick else FULL
+    cfg = dict(QUICK if a.quick else FULL)
+    if a.length:
+        cfg["L"] = {"dpde": a.length, "sdpd": a.length}
+    if a.t_end:
+        cfg["t_end"] = a.t_end
+    if a.t_fit:
+        cfg["t_fit"] = a.t_fit
     seeds = [int(s) for s in a.seeds.split(",")]
     models = a.models.split(",")
     D_cj, u_cj = cj()

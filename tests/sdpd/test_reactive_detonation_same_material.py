@@ -20,9 +20,11 @@ slab starts in the burnt state; the example's ``--quick`` boxes, fixed seeds
   burnt region behind the front away from the initial slab; the burnt state of the full
   runs (kinetic temperature 21.4-22.4 against ``T_1 = 21.85``) is in docs/sdpd.md.
 - The issue's criterion, not met (``xfail``, strict): ``|D_SDPD - D_DPDE| <= 3`` combined
-  fit errors and each ``D`` within 3 fit errors of ``D(u_p) = 9.342``. The fronts are still
-  accelerating at the end of the window (the speeds over its two halves differ by several
-  errors), the SDPD front more slowly than the DPDE one; docs/sdpd.md gives the figures.
+  fit errors and each ``D`` within 3 fit errors of ``D(u_p) = 9.342``. In these short boxes
+  the fronts are still accelerating (the speeds over the two halves of the window differ by
+  several errors), the SDPD front more slowly than the DPDE one. In a box of length 240
+  over ``t = 6-9`` (docs/sdpd.md, too long for a test) the two agree (9.068 +- 0.024 SDPD,
+  9.138 +- 0.028 DPDE) but both stay 2-3 % below ``D(u_p)``.
   Errors: line fits of the front positions with the variance corrected for correlated
   residuals (``dissipy.shock.analysis.fit_front``), one seed.
 """
@@ -86,8 +88,9 @@ def test_the_detonation_conserves_energy_and_is_driven_by_the_reaction(detonatio
 
 
 @pytest.mark.validate
-@pytest.mark.xfail(strict=True, reason="issue 23 item 3 not met: the fronts are not yet "
-                   "steady in the window and the SDPD front is slower (docs/sdpd.md)")
+@pytest.mark.xfail(strict=True, reason="issue 23 item 3 not met: in the quick boxes the fronts "
+                   "are not yet steady and the SDPD one is slower; in a long box they agree "
+                   "but stay 2-3 % below D(u_p) (docs/sdpd.md)")
 def test_the_detonation_speeds_agree_with_each_other_and_with_the_analytic(detonations):
     ex, out = detonations
     D_an = ex.downstream(ex.OVERDRIVE * ex.cj()[1])[0]
