@@ -21,8 +21,7 @@ heat of reaction ``q = 100`` per unit mass, one-step Arrhenius kinetics
   density 3), ``IdealGas(c_v = 5.5, R = 1)`` per unit mass as reactant and product law (the
   lambda-dependence is the heat only), ``Q = K q = 2400`` per particle, the same ``Z, E_a``
   (the rate on the particle temperature from ``eps_i = (K c_v - 1.5) T_i``),
-  ``SDPDShardlow``, ``h = 5`` (2.5 spacings), ``eta = 100`` (``ETA_SDPD`` in the
-  environment overrides it), no heat conduction (not implemented with ``product_eos``),
+  ``SDPDShardlow``, ``h = 5`` (2.5 spacings), ``eta = 100``, no heat conduction (not implemented with ``product_eos``),
   ``dt = 0.01``.
 
 Set-up (both models, periodic box ``[L_x, A, A]``): a symmetric impact, ``+u_p`` added to the
@@ -72,7 +71,7 @@ C_INT, T0, N0, Q, EA, Z, K = 3.0, 1.0, 3.0, 100.0, 60.0, 5.0e4, 24.0
 CV = 2.5 + C_INT                      # per molecule (= per unit mass): DPDE <eps_i> = (C+1) T
 GAMMA = (CV + 1.0) / CV
 OVERDRIVE = 1.3
-ETA_SDPD = float(__import__("os").environ.get("ETA_SDPD", 100.0))
+ETA_SDPD = 100.0                      # SDPD shear viscosity (docs/sdpd.md: why so large)
 S0 = 10.0                             # the slab |x - L_x/2| < S0 starts in the burnt state
 INERT = 8.0                           # the outer band s > L_x/2 - 8 starts burnt (lambda = 1)
 BIN = 2.0                             # profile bin width along s (the SDPD lattice spacing)
