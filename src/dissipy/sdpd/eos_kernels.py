@@ -266,6 +266,45 @@ def _table_state(row, table, m, eps, rho):
 
 
 # -------------------------------------------------------------------------------- dispatch
+# Two sets of the same dispatch: ``eos_*`` (every kind) and ``closed_*`` (the closed-form kinds
+# only; the table kind gives NaN there). A kernel that serves only closed-form laws calls the
+# ``closed_*`` functions, so that it does not compile the table branch (inlined: several
+# seconds of compile per kernel); the operations of a closed-form law are the same in both,
+# so are the bits. Kernels choose the set with :func:`any_table` (a closure constant of a
+# specialised kernel, :mod:`dissipy.kernels`).
+def any_table(kind):
+    """Whether any of the equations of state ``kind`` (ids) is a table (``KIND_TABLE``)."""
+    return bool((kind == KIND_TABLE).any())
+
+
+@_jit_inline
+def closed_state(kind, row, table, m, eps, rho):
+    """:func:`eos_state` of the closed-form kinds (NaN for the table kind)."""
+    if kind >= 0 and kind < KIND_TABLE:
+        t, p, cap, _, _ = _separable_state(row, m, eps, rho)
+        return t, p, cap
+    return _NAN, _NAN, _NAN
+
+
+@_jit_inline
+def closed_entropy(kind, row, table, m, eps, rho):
+    """:func:`eos_entropy` of the closed-form kinds (NaN for the table kind)."""
+    if kind >= 0 and kind < KIND_TABLE:
+        t = _separable_state(row, m, eps, rho)[0]
+        if not (t > 0.0):
+            return _NAN
+        return (m * row[1] - 1.5 * row[0]) * math.log(t) + _separable_phi(row, m, rho)
+    return _NAN
+
+
+@_jit_inline
+def closed_energy(kind, row, table, m, s, rho):
+    """:func:`eos_energy` of the closed-form kinds (NaN for the table kind)."""
+    if kind >= 0 and kind < KIND_TABLE:
+        return _separable_energy(row, m, s, rho)
+    return _NAN
+
+
 @_jit_inline
 def eos_state(kind, row, table, m, eps, rho):
     """``(T, P, C)``: temperature [energy], pressure, heat capacity ``d eps/dT|_rho`` [k_B]."""

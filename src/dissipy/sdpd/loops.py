@@ -18,35 +18,55 @@ partial sums are reduced in task order). Partners are gathered by
 The kernels never raise; bad states come back as counts and the first bad row.
 """
 
+import functools
 import math
 
 import numba as nb
 import numpy as np
 
 from ..forces.partners import gather_partners
+from ..kernels import specialised
 from ..state.geometry import add_pair_virial
-from .eos_kernels import eos_energy, eos_entropy, eos_state
+from .eos_kernels import (any_table, closed_energy, closed_entropy, closed_state, eos_energy,
+                          eos_entropy, eos_state)
 from .pair import pressure_pair, pressure_ratio
 from .smoothing import kernel_w
 
 
 # ------------------------------------------------------------------------ per particle
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+# Each loop is a specialised kernel (:mod:`dissipy.kernels`) on ``TABLE``, whether a law is a
+# table (:func:`.eos_kernels.any_table`): with closed-form laws only, the table branch of the
+# equations of state is not compiled (several seconds of a cold start per loop).
+@functools.cache
+def _state_kernel(table_law):
+    TABLE, THREADED = table_law, True
+
+    def particle_state_kernel(eps, rho, masses, typeid, kind, row, table, T, P, C):
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
+        n = eps.shape[0]
+        bad = np.zeros(n, np.bool_)
+        for i in nb.prange(n):
+            t = typeid[i]
+            if TABLE:
+                Ti, Pi, Ci = eos_state(kind[t], row[t], table[t], masses[i], eps[i], rho[i])
+            else:
+                Ti, Pi, Ci = closed_state(kind[t], row[t], table[t], masses[i], eps[i],
+                                          rho[i])
+            T[i] = Ti
+            P[i] = Pi
+            C[i] = Ci
+            bad[i] = not (Ti > 0.0 and Ti < math.inf and Ci > 0.0 and math.isfinite(Pi))
+        return _first_bad(bad)
+
+    return specialised(particle_state_kernel, True)
+
+
 def particle_state(eps, rho, masses, typeid, kind, row, table, T, P, C):
     """``T_i, P_i, C_i`` into the output arrays; returns ``(n_bad, first_bad_row)``.
 
     A state is bad when ``T_i`` is not finite and ``> 0`` or ``C_i`` not ``> 0``.
     """
-    n = eps.shape[0]
-    bad = np.zeros(n, np.bool_)
-    for i in nb.prange(n):
-        t = typeid[i]
-        Ti, Pi, Ci = eos_state(kind[t], row[t], table[t], masses[i], eps[i], rho[i])
-        T[i] = Ti
-        P[i] = Pi
-        C[i] = Ci
-        bad[i] = not (Ti > 0.0 and Ti < math.inf and Ci > 0.0 and math.isfinite(Pi))
-    return _first_bad(bad)
+    return _state_kernel(any_table(kind))(eps, rho, masses, typeid, kind, row, table, T, P, C)
 
 
 @nb.njit(cache=True)
@@ -61,29 +81,56 @@ def _first_bad(bad):
     return nbad, first
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@functools.cache
+def _entropy_kernel(table_law):
+    TABLE, THREADED = table_law, True
+
+    def particle_entropy_kernel(eps, rho, masses, typeid, kind, row, table, S):
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
+        for i in nb.prange(eps.shape[0]):
+            t = typeid[i]
+            if TABLE:
+                S[i] = eos_entropy(kind[t], row[t], table[t], masses[i], eps[i], rho[i])
+            else:
+                S[i] = closed_entropy(kind[t], row[t], table[t], masses[i], eps[i], rho[i])
+
+    return specialised(particle_entropy_kernel, True)
+
+
 def particle_entropy(eps, rho, masses, typeid, kind, row, table, S):
     """``S_i = S(eps_i, rho_i)`` [k_B] into ``S``."""
-    for i in nb.prange(eps.shape[0]):
-        t = typeid[i]
-        S[i] = eos_entropy(kind[t], row[t], table[t], masses[i], eps[i], rho[i])
+    _entropy_kernel(any_table(kind))(eps, rho, masses, typeid, kind, row, table, S)
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@functools.cache
+def _energy_kernel(table_law):
+    TABLE, THREADED = table_law, True
+
+    def isentropic_energy_kernel(S, rho, masses, typeid, kind, row, table, frozen, eps):
+        cache_key = THREADED  # noqa: F841 (dissipy.kernels: serial and threaded keys differ)
+        n = eps.shape[0]
+        bad = np.zeros(n, np.bool_)
+        for i in nb.prange(n):
+            if frozen[i]:
+                continue
+            t = typeid[i]
+            if TABLE:
+                e = eos_energy(kind[t], row[t], table[t], masses[i], S[i], rho[i])
+            else:
+                e = closed_energy(kind[t], row[t], table[t], masses[i], S[i], rho[i])
+            bad[i] = not math.isfinite(e)
+            if not bad[i]:
+                eps[i] = e
+        return _first_bad(bad)
+
+    return specialised(isentropic_energy_kernel, True)
+
+
 def isentropic_energy(S, rho, masses, typeid, kind, row, table, frozen, eps):
     """``eps_i = eps(S_i, rho_i)`` for every particle not ``frozen``; returns
     ``(n_bad, first_bad_row)`` (bad: the result is not finite)."""
-    n = eps.shape[0]
-    bad = np.zeros(n, np.bool_)
-    for i in nb.prange(n):
-        if frozen[i]:
-            continue
-        t = typeid[i]
-        e = eos_energy(kind[t], row[t], table[t], masses[i], S[i], rho[i])
-        bad[i] = not math.isfinite(e)
-        if not bad[i]:
-            eps[i] = e
-    return _first_bad(bad)
+    return _energy_kernel(any_table(kind))(S, rho, masses, typeid, kind, row, table, frozen,
+                                           eps)
 
 
 # ------------------------------------------------------------------------------ pairs
