@@ -43,6 +43,7 @@ non-positive ``eps`` or an invalid SDPD state is not applied and is counted.
 import math
 
 import numba as nb
+import numpy as np
 
 from ..forces.dpde_pair import ssa_mech_pair
 from ..random.philox import STREAM_DPDE_MECH
@@ -138,8 +139,11 @@ def coupled_sweep_kernel(geo, fields, nlist, cons, fd, key, eps, counts):
                     b_i = (1.0 - (1.0 - w[i]) * ic_i) / T_i     # d/d eps of the target
                     b_j = (1.0 - (1.0 - w[j]) * ic_j) / T_j
                     chi = math.sqrt(wij) * (1.0 - r / rc)
-                    noise = (pair_noise_fast(seed, STREAM_DPDE_MECH, step, tags[i], tags[j],
-                                             True), 0.0, 0.0, 0.0)
+                    # the stream typed (np.int64), not a literal: the compiled
+                    # pair_noise_fast of sdpd_pair_noise's streams serves it too
+                    xi = pair_noise_fast(seed, np.int64(STREAM_DPDE_MECH), step, tags[i],
+                                         tags[j], True)
+                    noise = (xi, 0.0, 0.0, 0.0)
                 else:
                     s_par, s_perp, b_i, b_j, d = fd_coefficients(eta, zeta, T_i, T_j, ic_i,
                                                                  ic_j)

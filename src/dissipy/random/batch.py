@@ -89,7 +89,9 @@ def block_noise(words, c, seed, stream, step, tag_a, tag_b, gaussian):
     is rejected, 0.67 % of pairs); otherwise ``sqrt(3) (2 u0 - 1)`` from word 0.
     """
     if gaussian:
-        c0, c1, c2, c3, k0, k1 = pair_counter_key(seed, stream, step, tag_a, tag_b)
+        # np.int64(stream): a typed, not a literal, stream, so that one compiled
+        # pair_counter_key serves every stream (a literal argument is a signature of its own)
+        c0, c1, c2, c3, k0, k1 = pair_counter_key(seed, np.int64(stream), step, tag_a, tag_b)
         z, _ = normal_from_block0(words[0, c], words[1, c], words[2, c], words[3, c], c0, c1,
                                   c2, c3, k0, k1, MAX_BLOCKS)
         return z

@@ -132,7 +132,7 @@ def conduction_step(kpair, T_i, T_j, ic_i, ic_j, dt):
 def conduction_noise(seed, step, tag_i, tag_j):
     """``zeta`` of the pair ``(i, j)`` seen from ``i`` (antisymmetric), drawn pair by pair
     (the bits of the sweep's blocks; for tests and references)."""
-    z = pair_noise_fast(seed, STREAM_SDPD_COND, step, tag_i, tag_j, True)
+    z = pair_noise_fast(seed, np.int64(STREAM_SDPD_COND), step, tag_i, tag_j, True)  # typed
     return -z if tag_i > tag_j else z
 
 

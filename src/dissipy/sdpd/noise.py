@@ -13,6 +13,7 @@ that DPD uses; :func:`sdpd_pair_noise` draws the same bits pair by pair (tests, 
 """
 
 import numba as nb
+import numpy as np
 
 from ..random.batch import block_noise, pair_blocks
 from ..random.philox import (STREAM_SDPD_MECH, STREAM_SDPD_PERP_X, STREAM_SDPD_PERP_Y,
@@ -49,12 +50,14 @@ def block_pair_noise(words, perp, c, seed, step, tag_i, tag_j, with_perp):
 @nb.njit(cache=True)
 def sdpd_pair_noise(seed, step, tag_i, tag_j, with_perp):
     """``(xi, x1, x2, x3)`` of the pair ``(i, j)`` seen from ``i``, drawn pair by pair."""
-    xi = pair_noise_fast(seed, STREAM_SDPD_MECH, step, tag_i, tag_j, True)
+    # the streams as typed integers (np.int64), not literals: one compiled pair_noise_fast
+    # for the four streams (a literal argument is a signature of its own)
+    xi = pair_noise_fast(seed, np.int64(STREAM_SDPD_MECH), step, tag_i, tag_j, True)
     if not with_perp:
         return xi, 0.0, 0.0, 0.0
-    x1 = pair_noise_fast(seed, STREAM_SDPD_PERP_X, step, tag_i, tag_j, True)
-    x2 = pair_noise_fast(seed, STREAM_SDPD_PERP_Y, step, tag_i, tag_j, True)
-    x3 = pair_noise_fast(seed, STREAM_SDPD_PERP_Z, step, tag_i, tag_j, True)
+    x1 = pair_noise_fast(seed, np.int64(STREAM_SDPD_PERP_X), step, tag_i, tag_j, True)
+    x2 = pair_noise_fast(seed, np.int64(STREAM_SDPD_PERP_Y), step, tag_i, tag_j, True)
+    x3 = pair_noise_fast(seed, np.int64(STREAM_SDPD_PERP_Z), step, tag_i, tag_j, True)
     if tag_i > tag_j:
         return xi, -x1, -x2, -x3
     return xi, x1, x2, x3
