@@ -492,7 +492,10 @@ def _sweep_body_factory(drive):
         rho = sph[3]
         eps, kind, row, table, eos_id = eos
         visc, dt = params
-        any_perp = False                    # some pair has a perpendicular friction
+        # some pair has a perpendicular friction; np.bool_, not the literal False: typed as
+        # a literal first, the flag made numba compile the task function twice (for
+        # Literal[bool](False) and for bool, several seconds of a cold start)
+        any_perp = np.bool_(False)
         for a in range(visc.shape[0]):
             for b in range(visc.shape[1]):
                 if 5.0 / 3.0 * visc[a, b, VISC_ETA] - visc[a, b, VISC_ZETA] > 0.0:
