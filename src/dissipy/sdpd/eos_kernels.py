@@ -35,6 +35,7 @@ Kinds
 import math
 
 import numba as nb
+import numpy as np
 
 KIND_IDEAL, KIND_TAIT, KIND_MIE_GRUNEISEN, KIND_TABLE = 0, 1, 2, 3
 #: length of a parameter row
@@ -274,7 +275,7 @@ def _table_state(row, table, m, eps, rho):
 # specialised kernel, :mod:`dissipy.kernels`).
 def any_table(kind):
     """Whether any of the equations of state ``kind`` (ids) is a table (``KIND_TABLE``)."""
-    return bool((kind == KIND_TABLE).any())
+    return bool(np.any(np.asarray(kind) == KIND_TABLE))
 
 
 @_jit_inline
