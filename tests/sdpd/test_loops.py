@@ -97,3 +97,28 @@ def test_particle_state_flags_invalid_energy():
     nbad, first = particle_state(eps, np.ones(5), s.masses, s.typeid, a["kind"], a["row"],
                                  a["table"], T, P, C)
     assert (nbad, first) == (2, 2)
+
+
+def test_closed_form_variants_give_the_bits_of_the_full_dispatch():
+    """The state loops compiled without the table branch (every law a closed form,
+    ``eos_kernels.any_table`` false) give the bits of the loops with every kind."""
+    from dissipy.sdpd.eos_kernels import any_table
+    from dissipy.sdpd.loops import _energy_kernel, _entropy_kernel, _state_kernel
+    s, _, _ = _system(n=40, seed=7)
+    s.masses[:] = 1.0
+    law = Tait(density=1.0, sound_speed=3.0, heat_capacity=50.0)
+    a = SDPDModel(H, {"A": law}, viscosity={"eta": 1.0}).compile(s)
+    assert not any_table(a["kind"]) and any_table(np.array([0, 3])) and not any_table(1)
+    rng = np.random.default_rng(2)
+    rho = rng.uniform(0.9, 1.1, s.n)
+    eps = rng.uniform(30.0, 40.0, s.n)
+    eos = (s.masses, s.typeid, a["kind"], a["row"], a["table"])
+    out = {}
+    for table_law in (True, False):
+        T, P, C, S, e = (np.empty(s.n) for _ in range(5))
+        _state_kernel(table_law)(eps, rho, *eos, T, P, C)
+        _entropy_kernel(table_law)(eps, rho, *eos, S)
+        _energy_kernel(table_law)(S, rho * 1.01, *eos, np.zeros(s.n, bool), e)
+        out[table_law] = np.concatenate([T, P, C, S, e])
+    assert np.all(np.isfinite(out[True]))
+    assert out[True].tobytes() == out[False].tobytes()

@@ -275,7 +275,9 @@ def _table_state(row, table, m, eps, rho):
 # specialised kernel, :mod:`dissipy.kernels`).
 def any_table(kind):
     """Whether any of the equations of state ``kind`` (ids) is a table (``KIND_TABLE``)."""
-    return bool(np.any(np.asarray(kind) == KIND_TABLE))
+    if isinstance(kind, np.ndarray):
+        return bool((kind == KIND_TABLE).any())
+    return int(kind) == KIND_TABLE
 
 
 @_jit_inline
