@@ -314,10 +314,7 @@ def eos_state(kind, row, table, m, eps, rho):
     if kind == KIND_TABLE:
         t, _, p, cap, _, _ = _table_state(row, table, m, eps, rho)
         return t, p, cap
-    if kind >= 0 and kind < KIND_TABLE:
-        t, p, cap, _, _ = _separable_state(row, m, eps, rho)
-        return t, p, cap
-    return _NAN, _NAN, _NAN
+    return closed_state(kind, row, table, m, eps, rho)
 
 
 @_jit_inline
@@ -325,12 +322,7 @@ def eos_entropy(kind, row, table, m, eps, rho):
     """``S(eps, rho)`` [k_B] (the additive constant is fixed per kind, see the module docstring)."""
     if kind == KIND_TABLE:
         return _table_state(row, table, m, eps, rho)[1]
-    if kind >= 0 and kind < KIND_TABLE:
-        t = _separable_state(row, m, eps, rho)[0]
-        if not (t > 0.0):
-            return _NAN
-        return (m * row[1] - 1.5 * row[0]) * math.log(t) + _separable_phi(row, m, rho)
-    return _NAN
+    return closed_entropy(kind, row, table, m, eps, rho)
 
 
 @_jit_inline
@@ -345,9 +337,7 @@ def eos_energy(kind, row, table, m, s, rho):
         f = _hermite_line(table, i, j, rho, t)[0]
         corr = row[0]
         return m * f - 1.5 * corr * t + corr * t * (1.5 * math.log(t) - math.log(rho)) + t * s
-    if kind >= 0 and kind < KIND_TABLE:
-        return _separable_energy(row, m, s, rho)
-    return _NAN
+    return closed_energy(kind, row, table, m, s, rho)
 
 
 @_jit_inline
